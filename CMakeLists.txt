@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.22)
+# C is needed: PCL's VTK config looks for MPI::MPI_C.
+project(telepresence VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# No -march=native: Debian's Eigen/PCL are built without it (alignment mismatch).
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+option(TP_BUILD_TESTS "Build unit tests" ON)
+option(TP_BUILD_BENCHMARKS "Build benchmark programs" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
+find_package(embree 3 REQUIRED)
+find_package(Threads REQUIRED)
+if(TP_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  enable_testing()
+endif()
+if(TP_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Where tests look for third-party data when TP_DATASETS is unset.
+set(TP_DEFAULT_DATASETS_DIR "${CMAKE_SOURCE_DIR}/../shared/datasets")
+
+include(cmake/TpHelpers.cmake)
+include_directories(${CMAKE_SOURCE_DIR})
+
+add_subdirectory(core)
+add_subdirectory(calib)
+add_subdirectory(datasets)
+add_subdirectory(tests)
