@@ -1,4 +1,4 @@
-tp_library(NAME tp_core SRCS check.cc progress.cc yaml.cc DEPS Threads::Threads Eigen3::Eigen opencv_core)
+tp_library(NAME tp_core SRCS check.cc cli.cc progress.cc yaml.cc DEPS Threads::Threads Eigen3::Eigen opencv_core)
 
 if(TP_BUILD_TESTS)
   add_library(tp_test_support STATIC test_support.cc)

@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <opencv2/core.hpp>
+
 #include "core/check.h"
 
 namespace tp {

@@ -1,0 +1,220 @@
+#include "datasets/frame_source.h"
+
+#include <thread>
+
+#include <opencv2/videoio.hpp>
+
+#include "core/check.h"
+#include "datasets/synthetic/renderer.h"
+#include "datasets/synthetic/scene.h"
+
+namespace tp {
+namespace {
+
+void SleepUntil(std::chrono::steady_clock::time_point when) {
+  if (when > std::chrono::steady_clock::now()) std::this_thread::sleep_until(when);
+}
+
+std::chrono::steady_clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Recorded dataset
+
+RecordedFrameSource::RecordedFrameSource(const std::string& root, RecordedSourceOptions options)
+    : reader_(root), options_(options) {
+  const int64_t n = reader_.num_frames();
+  end_ = options_.end_frame < 0 ? n : options_.end_frame;
+  TP_THROW_UNLESS(options_.start_frame >= 0 && options_.start_frame < n && end_ > options_.start_frame && end_ <= n,
+                  root << ": frame range [" << options_.start_frame << ", " << end_ << ") is outside the dataset's "
+                       << n << " frames");
+  TP_THROW_UNLESS(options_.speed > 0, root << ": replay speed must be positive, got " << options_.speed);
+  next_ = options_.start_frame;
+}
+
+void RecordedFrameSource::Seek(int64_t frame) {
+  TP_THROW_UNLESS(frame >= options_.start_frame && frame < end_,
+                  reader_.root() << ": cannot seek to frame " << frame << " outside [" << options_.start_frame << ", "
+                                 << end_ << ")");
+  next_ = frame;
+  pace_started_ = false;
+}
+
+bool RecordedFrameSource::Next(FrameSet* out) {
+  while (true) {
+    if (next_ >= end_) {
+      if (!options_.loop) return false;
+      next_ = options_.start_frame;
+      pace_started_ = false;
+    }
+    const int64_t index = next_++;
+    if (options_.pacing == Pacing::kRealTime) {
+      const double stamp = reader_.timestamp(index);
+      if (!pace_started_) {
+        pace_started_ = true;
+        pace_origin_ = std::chrono::steady_clock::now();
+        pace_first_stamp_ = stamp;
+      }
+      SleepUntil(pace_origin_ + Seconds((stamp - pace_first_stamp_) / options_.speed));
+    }
+    try {
+      reader_.Read(index, options_.read, out);
+    } catch (const InputError& e) {
+      ++stats_.skipped;
+      stats_.last_error = e.what();
+      continue;  // survive a bad frame: skip and count it
+    }
+    ++stats_.delivered;
+    return true;
+  }
+}
+
+std::string RecordedFrameSource::Describe() const {
+  return "dataset " + reader_.root() + " (" + std::to_string(reader_.num_frames()) + " frames, " +
+         std::to_string(reader_.rig().num_cameras()) + " cameras)";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Live cameras / video files
+
+struct VideoCaptureFrameSource::Device {
+  std::string spec;
+  cv::VideoCapture capture;
+};
+
+VideoCaptureFrameSource::VideoCaptureFrameSource(Rig rig, VideoSourceOptions options)
+    : rig_(std::move(rig)), options_(std::move(options)) {
+  TP_THROW_UNLESS(static_cast<int>(options_.specs.size()) == rig_.num_cameras(),
+                  "video source: " << options_.specs.size() << " device specs given for a rig of "
+                                   << rig_.num_cameras() << " cameras");
+  for (int i = 0; i < rig_.num_cameras(); ++i) {
+    auto dev = std::make_shared<Device>();
+    dev->spec = options_.specs[i];
+    const std::string& cam = rig_.cameras()[i].name;
+    bool opened = false;
+    const bool numeric = !dev->spec.empty() && dev->spec.find_first_not_of("0123456789") == std::string::npos;
+    try {
+      opened = numeric ? dev->capture.open(std::stoi(dev->spec)) : dev->capture.open(dev->spec);
+    } catch (const cv::Exception& e) {
+      TP_THROW("camera '" << cam << "': cannot open video source '" << dev->spec << "': " << e.err);
+    }
+    TP_THROW_UNLESS(opened && dev->capture.isOpened(),
+                    "camera '" << cam << "': cannot open video source '" << dev->spec << "'");
+    const double f = dev->capture.get(cv::CAP_PROP_FPS);
+    if (i == 0 && f > 0 && f < 1000) fps_ = f;
+    devices_.push_back(dev);
+  }
+  origin_ = std::chrono::steady_clock::now();
+}
+
+bool VideoCaptureFrameSource::Next(FrameSet* out) {
+  int failures = 0;
+  while (failures < options_.max_consecutive_failures) {
+    bool grabbed = true;
+    for (auto& d : devices_) grabbed = d->capture.grab() && grabbed;
+    const double stamp = std::chrono::duration<double>(std::chrono::steady_clock::now() - origin_).count();
+    if (!grabbed) {
+      // A file at its end stops grabbing for good; count it as the end after a few tries.
+      ++failures;
+      ++stats_.skipped;
+      stats_.last_error = "grab failed";
+      continue;
+    }
+    out->index = next_index_;
+    out->timestamp_s = stamp;
+    out->frames.resize(devices_.size());
+    bool ok = true;
+    for (size_t i = 0; i < devices_.size() && ok; ++i) {
+      Frame& f = out->frames[i];
+      const RigCamera& rc = rig_.cameras()[i];
+      f.camera = CameraId{static_cast<int>(i)};
+      f.camera_name = rc.name;
+      f.frame_index = next_index_;
+      f.timestamp_s = stamp;
+      f.depth.release();
+      f.mask.release();
+      if (!devices_[i]->capture.retrieve(f.image) || f.image.empty()) {
+        stats_.last_error = "camera '" + rc.name + "', frame " + std::to_string(next_index_) + ": no image";
+        ok = false;
+      } else if (f.image.cols != rc.camera.width() || f.image.rows != rc.camera.height()) {
+        stats_.last_error = "camera '" + rc.name + "', frame " + std::to_string(next_index_) + ": image is " +
+                            std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) + ", expected " +
+                            std::to_string(rc.camera.width()) + "x" + std::to_string(rc.camera.height());
+        ok = false;
+      } else if (f.image.type() != CV_8UC3) {
+        stats_.last_error = "camera '" + rc.name + "': unsupported pixel format";
+        ok = false;
+      }
+    }
+    ++next_index_;
+    if (!ok) {
+      ++failures;
+      ++stats_.skipped;
+      continue;
+    }
+    ++stats_.delivered;
+    return true;
+  }
+  return false;
+}
+
+std::string VideoCaptureFrameSource::Describe() const {
+  std::string s = "video capture (";
+  for (size_t i = 0; i < devices_.size(); ++i) s += (i ? ", " : "") + rig_.cameras()[i].name + "=" + devices_[i]->spec;
+  return s + ")";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Synthetic world
+
+SyntheticFrameSource::SyntheticFrameSource(std::shared_ptr<const Scene> scene, SyntheticSourceOptions options)
+    : scene_(std::move(scene)), options_(options) {
+  TP_THROW_UNLESS(scene_ != nullptr, "synthetic source: no scene");
+  renderer_ = std::make_unique<Renderer>(*scene_);
+  rig_ = scene_->MakeRig(0.0);
+  num_frames_ = options_.num_frames < 0 ? scene_->num_frames : options_.num_frames;
+  origin_ = std::chrono::steady_clock::now();
+}
+
+SyntheticFrameSource::~SyntheticFrameSource() = default;
+
+double SyntheticFrameSource::fps() const { return scene_->fps; }
+
+bool SyntheticFrameSource::Next(FrameSet* out) {
+  if (next_ >= num_frames_) return false;
+  const int64_t index = next_++;
+  const double t = scene_->TimeOfFrame(index);
+  if (options_.pacing == Pacing::kRealTime) SleepUntil(origin_ + Seconds(t));
+  renderer_->SetTime(t);
+  RenderOptions ro;
+  ro.threads = options_.threads;
+  out->index = index;
+  out->timestamp_s = t;
+  out->frames.resize(scene_->cameras.size());
+  RenderOutput r;
+  for (size_t i = 0; i < scene_->cameras.size(); ++i) {
+    Frame& f = out->frames[i];
+    f.camera = CameraId{static_cast<int>(i)};
+    f.camera_name = scene_->cameras[i].name;
+    f.frame_index = index;
+    f.timestamp_s = t;
+    renderer_->RenderCamera(f.camera_name, index, ro, &r);
+    f.image = r.image;
+    f.depth = options_.depth ? r.depth : cv::Mat();
+    f.mask = options_.masks ? r.mask : cv::Mat();
+    rays_ += r.rays;
+    r = RenderOutput();  // the frame keeps the buffers; render the next camera into new ones
+  }
+  ++stats_.delivered;
+  return true;
+}
+
+std::string SyntheticFrameSource::Describe() const {
+  return "synthetic scene '" + scene_->name + "' from " + scene_->file + " (" + std::to_string(num_frames_) +
+         " frames, " + std::to_string(scene_->cameras.size()) + " cameras)";
+}
+
+}  // namespace tp
