@@ -9,6 +9,9 @@
 #include <iostream>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "core/check.h"
 #include "core/cli.h"
 #include "core/progress.h"
@@ -44,6 +47,46 @@ std::string MarkersYaml(const Scene& scene) {
       << m.normal.z() << "], size: " << m.size << ", id: " << m.object_id << "}\n";
   }
   return s.str();
+}
+
+// A contact sheet of the first frame set: every camera's image, and below each its depth (false
+// colour, near = warm) where depth is recorded, so a person can check a dataset at a glance.
+void WritePreview(const Scene& scene, const FrameSet& set, const std::string& path) {
+  const int tile_w = 320, tile_h = 240;
+  const int cols = std::min<int>(4, static_cast<int>(set.frames.size()));
+  const int rows_of_cams = (static_cast<int>(set.frames.size()) + cols - 1) / cols;
+  cv::Mat sheet(rows_of_cams * 2 * tile_h, cols * tile_w, CV_8UC3, cv::Scalar(30, 30, 30));
+  for (size_t i = 0; i < set.frames.size(); ++i) {
+    const Frame& f = set.frames[i];
+    const int c = static_cast<int>(i) % cols, r = static_cast<int>(i) / cols;
+    cv::Mat tile;
+    cv::resize(f.image, tile, cv::Size(tile_w, tile_h), 0, 0, cv::INTER_AREA);
+    cv::putText(tile, f.camera_name, {6, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {255, 255, 255}, 2);
+    tile.copyTo(sheet(cv::Rect(c * tile_w, 2 * r * tile_h, tile_w, tile_h)));
+    if (!f.depth.empty() && scene.RecordsDepth(f.camera_name)) {
+      double lo = 0, hi = 0;
+      cv::Mat valid = f.depth > 0;
+      cv::minMaxLoc(f.depth, &lo, &hi, nullptr, nullptr, valid);
+      cv::Mat d8, colour;
+      f.depth.convertTo(d8, CV_8U, -255.0 / std::max(1e-6, hi - lo), 255.0 * hi / std::max(1e-6, hi - lo));
+      cv::applyColorMap(d8, colour, cv::COLORMAP_TURBO);
+      colour.setTo(cv::Scalar(0, 0, 0), ~valid);
+      cv::resize(colour, tile, cv::Size(tile_w, tile_h), 0, 0, cv::INTER_NEAREST);
+      std::ostringstream label;
+      label.precision(2);
+      label << std::fixed << "depth " << lo << "-" << hi << " m";
+      cv::putText(tile, label.str(), {6, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1);
+      tile.copyTo(sheet(cv::Rect(c * tile_w, (2 * r + 1) * tile_h, tile_w, tile_h)));
+    } else if (!f.mask.empty()) {
+      cv::Mat m8, colour;
+      f.mask.convertTo(m8, CV_8U, 7.0);
+      cv::applyColorMap(m8, colour, cv::COLORMAP_JET);
+      cv::resize(colour, tile, cv::Size(tile_w, tile_h), 0, 0, cv::INTER_NEAREST);
+      cv::putText(tile, "object ids", {6, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1);
+      tile.copyTo(sheet(cv::Rect(c * tile_w, (2 * r + 1) * tile_h, tile_w, tile_h)));
+    }
+  }
+  TP_THROW_UNLESS(cv::imwrite(path, sheet), path << ": cannot write preview image");
 }
 
 struct Stat {
@@ -92,6 +135,8 @@ Summary RenderScene(const std::string& scene_path, const fs::path& out_root, int
   DatasetWriter writer(root.string(), source.rig(), info, overwrite);
   WriteTextFile((root / "scene.yaml").string(), ReadTextFile(scene_path));
   if (!scene->markers.empty()) WriteTextFile((root / "markers.yaml").string(), MarkersYaml(*scene));
+  for (const RigCamera& c : source.rig().cameras())
+    WriteCameraInfo(c.name, c.camera, (root / c.name / "camera_info.yaml").string());
 
   // Which ids belong to moving objects (the ground truth of "changed regions").
   std::vector<bool> dynamic_id(256, false);
@@ -133,8 +178,11 @@ Summary RenderScene(const std::string& scene_path, const fs::path& out_root, int
     }
     for (const std::string& stream : scene->pose_streams)
       writer.AddPose(stream, {set.index, t, scene->StreamPose(stream, t)});
-    if (!masks)
-      for (Frame& f : set.frames) f.mask.release();
+    if (set.index == 0) WritePreview(*scene, set, (root / "preview.png").string());
+    for (Frame& f : set.frames) {
+      if (!masks) f.mask.release();
+      if (!scene->RecordsDepth(f.camera_name)) f.depth.release();
+    }
     writer.Write(set);
     progress.Update(++done);
   }

@@ -165,11 +165,15 @@ TEST(RendererTest, FiducialColourCentroidsMatchProjectedCentres) {
   const PinholeCamera& cam = scene.camera("hmd").camera;
   int checked = 0;
   double worst = 0;
-  for (int frame = 0; frame < 200; frame += 9) {
+  for (int frame = 0; frame < 160; frame += 7) {
     const double t = scene.TimeOfFrame(frame);
     renderer.SetTime(t);
     RenderOutput out;
-    renderer.RenderCamera("hmd", frame, {}, &out);
+    // Shadows off: the other hand's shadow darkens part of a marker now and then, which biases any
+    // colour centroid; this test checks where the renderer puts markers, not the detector.
+    RenderOptions opts;
+    opts.shadows = false;
+    renderer.RenderCamera("hmd", frame, opts, &out);
     const Rigid3d hmd_from_world = scene.WorldFrom("hmd", t).Inverse();
     for (const Marker& m : scene.markers) {
       const Eigen::Vector3d p = hmd_from_world * (scene.WorldFrom(m.frame, t) * m.center);

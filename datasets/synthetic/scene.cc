@@ -333,6 +333,14 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
     s.triples.push_back({t.GetString("name"), t.GetString("reference"), partners[0], partners[1]});
   }
   if (root.Has("pose_streams")) s.pose_streams = root["pose_streams"].AsStrings();
+  if (root.Has("depth_cameras") || !root["depth_cameras"].node.empty()) {
+    const YamlNode dc = root["depth_cameras"];
+    TP_THROW_UNLESS(dc.IsSeq(), dc.Location() << ": expected a list of camera names");
+    s.depth_cameras = dc.size() ? dc.AsStrings() : std::vector<std::string>();
+    for (const std::string& c : s.depth_cameras) s.camera(c);  // throws naming an unknown camera
+  } else {
+    for (const SceneCamera& c : s.cameras) s.depth_cameras.push_back(c.name);
+  }
 
   // Cross-references: parents, attachment frames, look-at targets, stream names, triples.
   for (const SceneFrame& f : s.frames) {

@@ -7,6 +7,7 @@
 // datasets/synthetic/scenes/. Errors name the file and the field.
 #pragma once
 
+#include <algorithm>
 #include <map>
 #include <string>
 #include <vector>
@@ -91,6 +92,11 @@ class Scene {
   std::vector<SceneCamera> cameras;
   std::vector<std::array<std::string, 4>> triples;  // name, reference, partner0, partner1
   std::vector<std::string> pose_streams;            // a_from_b names to record
+  std::vector<std::string> depth_cameras;           // cameras whose depth is recorded (default: all)
+
+  bool RecordsDepth(const std::string& camera) const {
+    return std::find(depth_cameras.begin(), depth_cameras.end(), camera) != depth_cameras.end();
+  }
 
   double TimeOfFrame(int64_t frame) const { return static_cast<double>(frame) / fps; }
   const SceneFrame& frame(const std::string& name) const;

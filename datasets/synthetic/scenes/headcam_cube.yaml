@@ -5,8 +5,10 @@
 # the cube frame (origin at the cube's centre, z up).
 name: headcam_cube
 fps: 15
-num_frames: 150
+num_frames: 120
 seed: 23
+# No depth ground truth for the head camera (poses are its ground truth); masks are kept.
+depth_cameras: []
 light: {direction: [0.3, -0.4, 1.0], ambient: 0.45, diffuse: 0.6, shadows: true}
 noise: {sigma: 2.0, blur_sigma: 0.6}
 background: [0.08, 0.08, 0.09]
@@ -35,14 +37,14 @@ cameras:
       up: [0, 0, 1]
       eye_motion:
         # In and out along the viewing direction (about 0.28 m to 0.74 m from the top front edge).
-        - {amplitude: [0.0, -0.17, 0.17], frequency: 0.1, phase: [0, 0, 0]}
+        - {amplitude: [0.0, -0.17, 0.17], frequency: 0.125, phase: [0, 0, 0]}
         - {amplitude: [0.01, 0.01, 0.01], frequency: 1.3}
       target_motion:
         - {amplitude: [0.01, 0.01, 0.0], frequency: 0.9}
 
 objects:
   - {name: table, id: 1, shape: box, size: [1.6, 1.2, 0.04], pose: {translation: [0.6, 0, -0.02]},
-     texture: {type: wood, color: [0.50, 0.35, 0.22], color2: [0.68, 0.52, 0.34], scale: 0.05, seed: 2}}
+     texture: {type: noise, color: [0.45, 0.33, 0.22], color2: [0.62, 0.50, 0.36], scale: 0.03, seed: 2}}
   - {name: cube, id: 10, frame: cube, shape: box, size: [0.1905, 0.1905, 0.1905],
      texture: {type: solid, color: [0.04, 0.04, 0.04]}}
 

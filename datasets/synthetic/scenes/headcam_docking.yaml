@@ -6,8 +6,10 @@
 # (OpenCV optical frame).
 name: headcam_docking
 fps: 20
-num_frames: 200
+num_frames: 160
 seed: 17
+# No depth ground truth for the head camera (poses are its ground truth); masks are kept.
+depth_cameras: []
 light: {direction: [0.2, 0.3, 1.0], ambient: 0.45, diffuse: 0.6, shadows: true}
 noise: {sigma: 2.0, blur_sigma: 0.6}
 background: [0.08, 0.08, 0.09]
@@ -56,16 +58,16 @@ cameras:
       eye: [0.40, 0.0, 0.83]
       up: [1, 0, 0]
       eye_motion:
-        - {amplitude: [0.06, 0.08, 0.19], frequency: 0.09}
+        - {amplitude: [0.06, 0.08, 0.19], frequency: 0.125}
         - {amplitude: [0.04, 0.05, 0.02], frequency: 0.83}
         - {amplitude: [0.02, 0.02, 0.01], frequency: 1.9}
       target_motion:
-        - {amplitude: [0.05, 0.04, 0.0], frequency: 0.7}
-        - {amplitude: [0.03, 0.03, 0.0], frequency: 1.6}
+        - {amplitude: [0.03, 0.025, 0.0], frequency: 0.7}
+        - {amplitude: [0.02, 0.02, 0.0], frequency: 1.6}
 
 objects:
   - {name: table, id: 1, shape: box, size: [1.6, 1.2, 0.04], pose: {translation: [0.6, 0, -0.02]},
-     texture: {type: wood, color: [0.50, 0.35, 0.22], color2: [0.68, 0.52, 0.34], scale: 0.05, seed: 2}}
+     texture: {type: noise, color: [0.45, 0.33, 0.22], color2: [0.62, 0.50, 0.36], scale: 0.03, seed: 2}}
   - {name: floor, id: 2, shape: quad, size: [8, 8], pose: {translation: [0, 0, -0.75]},
      texture: {type: checker, color: [0.4, 0.4, 0.42], color2: [0.3, 0.3, 0.32], scale: 0.4}}
   - {name: target, id: 10, frame: fiducials, shape: box, size: [0.22, 0.17, 0.005], pose: {translation: [0, 0, -0.0025]},
