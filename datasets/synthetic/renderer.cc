@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -25,20 +26,19 @@ uint64_t Mix64(uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// Runs body(r0, r1) over blocks of rows on `threads` threads, handing out blocks dynamically so an
+// uneven image (a busy object in one half) still keeps every core busy.
 template <typename F>
 void ParallelRows(int rows, int threads, const F& body) {
-  const int n = std::max(1, std::min(threads, rows));
-  if (n == 1) {
-    body(0, rows);
-    return;
-  }
+  constexpr int kBlock = 8;
+  const int n = std::max(1, std::min(threads, (rows + kBlock - 1) / kBlock));
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (int r0 = next.fetch_add(kBlock); r0 < rows; r0 = next.fetch_add(kBlock)) body(r0, std::min(rows, r0 + kBlock));
+  };
   std::vector<std::thread> pool;
-  const int chunk = (rows + n - 1) / n;
-  for (int i = 1; i < n; ++i) {
-    const int r0 = i * chunk, r1 = std::min(rows, r0 + chunk);
-    if (r0 < r1) pool.emplace_back([&body, r0, r1] { body(r0, r1); });
-  }
-  body(0, std::min(rows, chunk));
+  for (int i = 1; i < n; ++i) pool.emplace_back(worker);
+  worker();
   for (auto& t : pool) t.join();
 }
 
@@ -297,15 +297,27 @@ void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam
   if (options.sensor_effects && scene_.noise.blur_sigma > 0)
     cv::GaussianBlur(color, color, cv::Size(0, 0), scene_.noise.blur_sigma, scene_.noise.blur_sigma,
                      cv::BORDER_REFLECT);
-  if (options.sensor_effects && scene_.noise.sigma > 0) {
-    cv::RNG rng(Mix64(noise_key ^ (static_cast<uint64_t>(scene_.seed) << 32)));
-    cv::Mat noise(H, W, CV_32FC3);
-    rng.fill(noise, cv::RNG::NORMAL, 0.0, scene_.noise.sigma / 255.0);
-    color += noise;
-  }
-  cv::Mat bgr;
-  cv::cvtColor(color, bgr, cv::COLOR_RGB2BGR);
-  bgr.convertTo(out->image, CV_8UC3, 255.0);
+  // Noise (one counter-based stream per row, so the result does not depend on the thread count),
+  // RGB -> BGR and 8-bit quantisation in one parallel pass.
+  const bool noisy = options.sensor_effects && scene_.noise.sigma > 0;
+  const uint64_t noise_seed = Mix64(noise_key ^ (static_cast<uint64_t>(scene_.seed) << 32));
+  const float sigma = static_cast<float>(scene_.noise.sigma / 255.0);
+  out->image.create(H, W, CV_8UC3);
+  ParallelRows(H, threads, [&](int r0, int r1) {
+    cv::Mat noise_row(1, W, CV_32FC3, cv::Scalar::all(0));
+    for (int v = r0; v < r1; ++v) {
+      if (noisy) {
+        cv::RNG rng(Mix64(noise_seed + static_cast<uint64_t>(v)));
+        rng.fill(noise_row, cv::RNG::NORMAL, 0.0, sigma);
+      }
+      const auto* c = color.ptr<cv::Vec3f>(v);
+      const auto* n = noise_row.ptr<cv::Vec3f>(0);
+      auto* o = out->image.ptr<cv::Vec3b>(v);
+      for (int u = 0; u < W; ++u) {
+        for (int k = 0; k < 3; ++k) o[u][2 - k] = cv::saturate_cast<uint8_t>((c[u][k] + n[u][k]) * 255.0f);
+      }
+    }
+  });
   out->rays = 0;
   for (int64_t c : ray_counts) out->rays += c;
 }
