@@ -30,14 +30,14 @@ frames:
         - {amplitude: [12, 10, 25], frequency: 0.11}
         - {amplitude: [4, 5, 6], frequency: 0.37}
   - {name: fiducials, parent: tool, pose: {translation: [0, 0, 0.04]}}
-  # The user's other hand, sweeping over the +x corners now and then (occludes fiducials 1 and 2).
+  # The user's other hand, sweeping over fiducial 1 now and then (about a fifth of the time).
   - name: other_hand
     parent: fiducials
-    pose: {translation: [0.25, 0.0, 0.05]}
+    pose: {translation: [0.23, -0.06, 0.05]}
     motion:
       type: sinusoid
       translation:
-        - {amplitude: [0.13, 0.03, 0.0], frequency: 0.16, phase: [0, 1.0, 0]}
+        - {amplitude: [0.12, 0.03, 0.0], frequency: 0.16, phase: [0, 1.0, 0]}
 
 cameras:
   # The head camera: fast random head motion, looking at (and around) the target from 0.28 to 0.72 m.
