@@ -7,3 +7,5 @@ if(TP_BUILD_TESTS)
     TP_DEFAULT_DATASETS_DIR="${TP_DEFAULT_DATASETS_DIR}")
   target_link_libraries(tp_test_support PUBLIC tp_core GTest::gtest)
 endif()
+
+tp_test(NAME core_tests SRCS yaml_test.cc cli_test.cc DEPS tp_core)

@@ -1,1 +1,4 @@
-# Cross-module scenarios and end-to-end checks (added as the modules that they join land).
+# Cross-module scenarios and end-to-end checks.
+if(TP_BUILD_TESTS)
+  add_test(NAME tp_synth_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_synth_cli_test.sh $<TARGET_FILE:tp_synth>)
+endif()
