@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/check.h"
+#include "core/test_support.h"
 
 namespace tp {
 namespace {
@@ -34,15 +35,6 @@ constexpr double kJacobianRelTol = 1e-6;
 constexpr double kKnownAnswerTol = 1e-12;
 constexpr int kNumCameras = 10;
 constexpr int kPointsPerCamera = 2000;
-
-std::string InputErrorMessage(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "<no tp::InputError thrown>";
-}
 
 // A realistic random camera: 4:3 image, focal 0.8-1.4 x width, principal point near the centre,
 // |k1| < 0.3, |k2| < 0.1, |k3| < 0.02, |p| < 3e-3. Rejects draws whose radial map r -> r*radial(r) is

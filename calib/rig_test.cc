@@ -27,15 +27,6 @@ constexpr double kPoseRoundTripTol = 1e-15;
 // Values typed in a YAML string, compared after a few flops at most.
 constexpr double kParseTol = 1e-15;
 
-std::string InputErrorMessage(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "<no tp::InputError thrown>";
-}
-
 RigCamera MakeRigCamera(const std::string& name, double x = 0) {
   RigCamera c;
   c.name = name;

@@ -10,6 +10,7 @@
 
 #include "calib/camera.h"
 #include "core/check.h"
+#include "core/test_support.h"
 
 namespace tp {
 namespace {
@@ -21,15 +22,6 @@ using ::testing::HasSubstr;
 constexpr double kComposeTol = 1e-12;
 // Exact-by-construction quantities computed with a handful of flops on O(1) values.
 constexpr double kExactTol = 1e-15;
-
-std::string InputErrorMessage(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "<no tp::InputError thrown>";
-}
 
 Rigid3d RandomRigid(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);

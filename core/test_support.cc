@@ -4,6 +4,21 @@
 #include <filesystem>
 #include <random>
 
+#include "core/check.h"
+
+namespace tp {
+
+std::string InputErrorMessage(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no tp::InputError thrown>";
+}
+
+}  // namespace tp
+
 namespace tp::testing {
 
 std::string DatasetsDir() {

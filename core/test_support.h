@@ -1,7 +1,15 @@
 // Shared helpers for tests: where third-party data lives, and skipping when it is absent.
 #pragma once
 
+#include <functional>
 #include <string>
+
+namespace tp {
+
+// Runs f and returns the message of the tp::InputError it throws, or "<no tp::InputError thrown>".
+std::string InputErrorMessage(const std::function<void()>& f);
+
+}  // namespace tp
 
 namespace tp::testing {
 

@@ -25,16 +25,6 @@ constexpr double kExactDisparity = 0;
 // zero disparity (measured: 4.3/20.4 Tsukuba, 3.7/19.5 Venus, 7.8/33.1 Aloe, all below 0.25).
 constexpr double kPhotoConsistencyRatio = 0.5;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected tp::InputError";
-  return {};
-}
-
 int CountUnknown(const cv::Mat& d) {
   int n = 0;
   for (int r = 0; r < d.rows; ++r)
@@ -227,7 +217,7 @@ TEST(Middlebury, ErrorsNameTheFile) {
   } cleanup{tmp};
 
   const std::string missing = tmp + "/no_such_scene";
-  std::string msg = ErrorOf([&] { ImportMiddleburyTwoView(missing); });
+  std::string msg = InputErrorMessage([&] { ImportMiddleburyTwoView(missing); });
   EXPECT_NE(msg.find(missing), std::string::npos) << msg;
 
   const std::string dir = tmp + "/tsukuba";
@@ -236,12 +226,12 @@ TEST(Middlebury, ErrorsNameTheFile) {
   // Copies of read-only files are read-only; make them writable so the test can change them.
   for (const auto& e : fs::directory_iterator(dir))
     fs::permissions(e.path(), fs::perms::owner_read | fs::perms::owner_write, fs::perm_options::add);
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(dir); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/imR.png"), std::string::npos) << msg;
 
   // A right image of another size.
   fs::copy_file(venus + "/imR.png", dir + "/imR.png");
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(dir); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/imR.png"), std::string::npos) << msg;
   EXPECT_NE(msg.find("434x383"), std::string::npos) << msg;
   fs::remove(dir + "/imR.png");
@@ -252,22 +242,22 @@ TEST(Middlebury, ErrorsNameTheFile) {
   {
     std::ofstream(dir + "/info.txt", std::ios::trunc) << "sixteen\n15\n";
   }
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(dir); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/info.txt:1:"), std::string::npos) << msg;
   fs::remove(dir + "/info.txt");
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(dir); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/info.txt"), std::string::npos) << msg;
 
   // Missing ground truth.
   fs::copy_file(src + "/info.txt", dir + "/info.txt");
   fs::remove(dir + "/groundtruth.png");
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(dir); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/groundtruth.png"), std::string::npos) << msg;
 
   // A folder with neither layout.
   const std::string empty = tmp + "/empty";
   fs::create_directories(empty);
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(empty); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(empty); });
   EXPECT_NE(msg.find(empty), std::string::npos) << msg;
   EXPECT_NE(msg.find("not a Middlebury"), std::string::npos) << msg;
 
@@ -275,7 +265,7 @@ TEST(Middlebury, ErrorsNameTheFile) {
   const std::string adir = tmp + "/aloe";
   fs::create_directories(adir);
   for (const char* f : {"aloeL.jpg", "aloeGT.png"}) fs::copy_file(aloe + "/" + f, adir + "/" + f);
-  msg = ErrorOf([&] { ImportMiddleburyTwoView(adir); });
+  msg = InputErrorMessage([&] { ImportMiddleburyTwoView(adir); });
   EXPECT_NE(msg.find(adir + "/aloeR.jpg"), std::string::npos) << msg;
 }
 
