@@ -62,6 +62,11 @@ struct TrackerOptions {
   double min_window_px = 24;      // half-size of a search window around a prediction
   double window_velocity_factor = 2.0;  // plus this times the predicted speed (px/frame)
   bool output_filtered = true;    // report filtered positions (else the raw measurements)
+  // An unseen fiducial moves with the measured ones: its prediction is mapped by the transform that
+  // takes the measured fiducials' predictions to their measurements (affine from three, similarity
+  // from two, translation from one), and that position updates its filter as a measurement would (it
+  // still counts as unseen). False: the constant-velocity prediction alone.
+  bool predict_unseen_from_measured = true;
 };
 
 enum class TargetState {

@@ -1,0 +1,632 @@
+// tp_eval_pose: evaluation of the visual registration (issue: local station visual registration).
+//
+// Sections (all by default, or pick with --only):
+//   epnp     the EPnP synthetic protocol: 640x480, f = 800, Gaussian pixel noise 0..5 px, N trials per
+//            level; our four-point (rectangles) and n-point (n = 4..20) solvers, with and without
+//            refinement, against OpenCV solvePnP (IPPE, SQPNP, EPNP, ITERATIVE) on the same data.
+//   table1   the paper's Table 1: percentage of frames tracked on synthetic head-camera sequences at
+//            15, 20, 25 and 30 inches with fast random motion.
+//   fig8     the paper's Fig 8: pixel error of the cube's fifth marker predicted from the four-point
+//            pose, against distance (10 to 30 inches).
+//   fig6     the paper's Fig 6: the alpha-beta filter smoothing a fast circular motion.
+//   apriltag real images: tag corners by OpenCV aruco (AprilTag 36h11), the square's pose from our
+//            four-point solver and from IPPE_SQUARE, their agreement and reprojection errors.
+// Writes OUT/eval_pose.json, OUT/*.csv and OUT/*.png (plots through /usr/bin/python3 + matplotlib).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <optional>
+#include <random>
+#include <sstream>
+
+#include <opencv2/aruco.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/check.h"
+#include "core/cli.h"
+#include "core/progress.h"
+#include "core/yaml.h"
+#include "datasets/synthetic/renderer.h"
+#include "local_station/four_point_pose.h"
+#include "local_station/npoint_pose.h"
+#include "local_station/pose_refine.h"
+#include "local_station/registration.h"
+
+namespace fs = std::filesystem;
+using namespace tp;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr double kInch = 0.0254;
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double idx = q * (v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(idx)), hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (idx - lo) * (v[hi] - v[lo]);
+}
+
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+double RotationErrorDeg(const Rigid3d& est, const Rigid3d& truth) {
+  return RotationAngleBetween(est.rotation, truth.rotation) * 180.0 / M_PI;
+}
+double TranslationErrorRel(const Rigid3d& est, const Rigid3d& truth) {
+  return (est.translation - truth.translation).norm() / truth.translation.norm();
+}
+
+Rigid3d FromCv(const cv::Mat& rvec, const cv::Mat& tvec) {
+  const Eigen::Vector3d w(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
+  const double a = w.norm();
+  const Eigen::Quaterniond q = a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity();
+  return Rigid3d(q, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+}
+
+// ------------------------------------------------------------------------------------------------
+// EPnP protocol
+
+struct Trial {
+  std::vector<Eigen::Vector3d> X;       // object points
+  std::vector<Eigen::Vector2d> x;       // noisy normalised image points
+  std::vector<cv::Point3d> X_cv;
+  std::vector<cv::Point2d> px_cv;       // noisy pixels
+  Rigid3d truth;                        // cam_from_object
+};
+
+constexpr double kF = 800, kCx = 320, kCy = 240;
+
+// Points uniformly in [-2,2]x[-2,2]x[4,8] in the camera frame (the EPnP paper's protocol), expressed
+// in a random object frame; or a rectangle (planar) at 4-8 m of 1-4 m sides, facing the camera.
+Trial MakeTrial(std::mt19937_64& rng, int n, bool rectangle, double sigma) {
+  std::uniform_real_distribution<double> u(-1, 1), depth(4, 8), side(1, 4);
+  std::normal_distribution<double> noise(0, sigma > 0 ? sigma : 1);
+  for (;;) {
+    Trial t;
+    const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    std::vector<Eigen::Vector3d> in_cam;
+    if (rectangle) {
+      const double w = side(rng), h = side(rng);
+      const Eigen::Vector3d tilt_axis = Eigen::Vector3d(u(rng), u(rng), 0).normalized();
+      t.truth = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.9 * u(rng), tilt_axis)) *
+                            Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
+                            Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d::UnitZ())),
+                        Eigen::Vector3d(u(rng), u(rng), depth(rng)));
+      for (const auto& c : RectangleCorners(w, h)) t.X.push_back(c);
+      for (const auto& c : t.X) in_cam.push_back(t.truth * c);
+    } else {
+      t.truth = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), axis)), Eigen::Vector3d(u(rng), u(rng), 6 + u(rng)));
+      for (int i = 0; i < n; ++i) in_cam.emplace_back(2 * u(rng), 2 * u(rng), depth(rng));
+      const Rigid3d object_from_cam = t.truth.Inverse();
+      for (const auto& p : in_cam) t.X.push_back(object_from_cam * p);
+    }
+    bool ok = true;
+    for (const auto& p : in_cam) {
+      const double px = kF * p.x() / p.z() + kCx + (sigma > 0 ? noise(rng) : 0);
+      const double py = kF * p.y() / p.z() + kCy + (sigma > 0 ? noise(rng) : 0);
+      if (p.z() <= 0.1 || px < 0 || py < 0 || px > 639 || py > 479) ok = false;
+      t.px_cv.emplace_back(px, py);
+      t.x.emplace_back((px - kCx) / kF, (py - kCy) / kF);
+    }
+    for (const auto& p : t.X) t.X_cv.emplace_back(p.x(), p.y(), p.z());
+    if (ok) return t;
+  }
+}
+
+struct MethodStats {
+  std::vector<double> rot_deg, trans_rel;
+  double seconds = 0;
+  int calls = 0, failures = 0;
+};
+
+using Solver = std::function<bool(const Trial&, Rigid3d*)>;
+
+std::string EvalEpnp(const fs::path& out, int trials, bool quiet) {
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << kF, 0, kCx, 0, kF, kCy, 0, 0, 1);
+  auto opencv = [&](int flag) -> Solver {
+    return [&, flag](const Trial& t, Rigid3d* pose) {
+      cv::Mat rvec, tvec;
+      bool ok = false;
+      try {
+        ok = cv::solvePnP(t.X_cv, t.px_cv, K, cv::noArray(), rvec, tvec, false, flag);
+      } catch (const cv::Exception&) {
+        ok = false;
+      }
+      if (!ok) return false;
+      *pose = FromCv(rvec, tvec);
+      return pose->translation.allFinite();
+    };
+  };
+  RefineOptions ro;
+  ro.pixel_scale = kF;
+  auto four_point = [](bool paper, bool refine, const RefineOptions& ro) -> Solver {
+    return [=](const Trial& t, Rigid3d* pose) {
+      FourPointOptions fp;
+      fp.side_01_m = (t.X[1] - t.X[0]).norm();
+      fp.side_12_m = (t.X[2] - t.X[1]).norm();
+      fp.max_corner_angle_error_rad = M_PI;  // evaluate accuracy, do not reject
+      const std::array<Eigen::Vector2d, 4> c = {t.x[0], t.x[1], t.x[2], t.x[3]};
+      const RectanglePose r = paper ? SolveRectanglePaper(c, fp) : SolveRectangleLinear(c, fp);
+      if (!r.pose.ok()) return false;
+      *pose = r.pose.cam_from_object;
+      if (refine) {
+        const RefineResult rr = RefinePose(t.X, t.x, *pose, ro);
+        if (!rr.pose.ok()) return false;
+        *pose = rr.pose.cam_from_object;
+      }
+      return true;
+    };
+  };
+  auto npoint = [](bool refine, const RefineOptions& ro) -> Solver {
+    return [=](const Trial& t, Rigid3d* pose) {
+      const PoseEstimate e = SolveNPointLinear(t.X, t.x);
+      if (!e.ok()) return false;
+      *pose = e.cam_from_object;
+      if (refine) {
+        const RefineResult rr = RefinePose(t.X, t.x, *pose, ro);
+        if (!rr.pose.ok()) return false;
+        *pose = rr.pose.cam_from_object;
+      }
+      return true;
+    };
+  };
+  struct Config {
+    std::string name;
+    bool rectangle;
+    int n;
+    Solver solve;
+  };
+  std::vector<Config> configs = {
+      {"four_point_linear", true, 4, four_point(false, false, ro)},
+      {"four_point_paper", true, 4, four_point(true, false, ro)},
+      {"four_point_linear+refine", true, 4, four_point(false, true, ro)},
+      {"npoint_linear", true, 4, npoint(false, ro)},
+      {"opencv_ippe", true, 4, opencv(cv::SOLVEPNP_IPPE)},
+      {"opencv_sqpnp", true, 4, opencv(cv::SOLVEPNP_SQPNP)},
+      {"opencv_iterative", true, 4, opencv(cv::SOLVEPNP_ITERATIVE)},
+  };
+  for (int n : {4, 6, 9, 20}) {
+    configs.push_back({"npoint_linear", false, n, npoint(false, ro)});
+    configs.push_back({"npoint_linear+refine", false, n, npoint(true, ro)});
+    configs.push_back({"opencv_epnp", false, n, opencv(cv::SOLVEPNP_EPNP)});
+    configs.push_back({"opencv_sqpnp", false, n, opencv(cv::SOLVEPNP_SQPNP)});
+    configs.push_back({"opencv_iterative", false, n, opencv(cv::SOLVEPNP_ITERATIVE)});
+  }
+  const std::vector<double> sigmas = {0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5, 5};
+  std::ofstream csv(out / "epnp.csv");
+  csv << "method,data,n,sigma_px,trials,failures,rot_deg_median,rot_deg_p90,trans_rel_median,trans_rel_p90,us_per_call\n";
+  std::ostringstream js;
+  js << "[";
+  Progress progress("tp_eval_pose epnp", static_cast<int64_t>(sigmas.size()), !quiet);
+  bool first = true;
+  for (size_t si = 0; si < sigmas.size(); ++si) {
+    const double sigma = sigmas[si];
+    for (const Config& c : configs) {
+      // The same seed for every method of a (data kind, n, sigma): all methods see the same trials.
+      std::mt19937_64 rng(1000003ull * (c.rectangle ? 1 : 2) + 7919ull * c.n + static_cast<uint64_t>(sigma * 10));
+      MethodStats st;
+      for (int k = 0; k < trials; ++k) {
+        const Trial t = MakeTrial(rng, c.n, c.rectangle, sigma);
+        Rigid3d pose;
+        const auto t0 = Clock::now();
+        const bool ok = c.solve(t, &pose);
+        st.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+        ++st.calls;
+        if (!ok) {
+          ++st.failures;
+          continue;
+        }
+        st.rot_deg.push_back(RotationErrorDeg(pose, t.truth));
+        st.trans_rel.push_back(TranslationErrorRel(pose, t.truth));
+      }
+      const std::string data = c.rectangle ? "rectangle" : "points";
+      const double us = 1e6 * st.seconds / std::max(1, st.calls);
+      csv << c.name << "," << data << "," << c.n << "," << sigma << "," << trials << "," << st.failures << ","
+          << Num(Percentile(st.rot_deg, 0.5)) << "," << Num(Percentile(st.rot_deg, 0.9)) << ","
+          << Num(Percentile(st.trans_rel, 0.5)) << "," << Num(Percentile(st.trans_rel, 0.9)) << "," << Num(us) << "\n";
+      js << (first ? "" : ", ") << "{\"method\": \"" << c.name << "\", \"data\": \"" << data << "\", \"n\": " << c.n
+         << ", \"sigma_px\": " << sigma << ", \"failures\": " << st.failures
+         << ", \"rot_deg_median\": " << Num(Percentile(st.rot_deg, 0.5))
+         << ", \"rot_deg_p90\": " << Num(Percentile(st.rot_deg, 0.9))
+         << ", \"trans_rel_median\": " << Num(Percentile(st.trans_rel, 0.5))
+         << ", \"trans_rel_p90\": " << Num(Percentile(st.trans_rel, 0.9)) << ", \"us_per_call\": " << Num(us) << "}";
+      first = false;
+    }
+    progress.Update(static_cast<int64_t>(si + 1));
+  }
+  progress.Finish();
+  js << "]";
+  return js.str();
+}
+
+// ------------------------------------------------------------------------------------------------
+// Synthetic head-camera sequences
+
+std::string SceneFile(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
+
+SceneFrame& MutableFrame(Scene& scene, const std::string& name) {
+  for (SceneFrame& f : scene.frames)
+    if (f.name == name) return f;
+  TP_THROW(scene.file << ": no frame '" << name << "'");
+}
+
+TargetLayout LayoutOf(const Scene& scene, const std::string& frame) {
+  std::array<Eigen::Vector3d, 4> c;
+  int found = 0;
+  for (const Marker& m : scene.markers)
+    for (int k = 0; k < 4; ++k)
+      if (m.frame == frame && m.name == "fiducial" + std::to_string(k)) {
+        c[k] = m.center;
+        ++found;
+      }
+  TP_THROW_UNLESS(found == 4, scene.file << ": needs markers fiducial0..3 in frame '" << frame << "'");
+  return MakeTargetLayout(c, scene.file);
+}
+
+double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame, const std::string& frame) {
+  double d = 1e300;
+  for (const Marker& m : scene.markers)
+    if (m.frame == frame && m.name.rfind("fiducial", 0) == 0) d = std::min(d, (cam_from_frame * m.center).norm());
+  return d;
+}
+
+// The paper's Table 1: the head sequence with the eye held at a given distance from the target
+// (the fast lateral head motion and the target's own motion kept), `frames` frames each.
+std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
+  std::ofstream csv(out / "table1.csv");
+  csv << "distance_in,frames,tracked,acquired,lost,percent_tracked,mean_distance_in,rot_err_deg_median,trans_err_mm_median\n";
+  std::ostringstream js;
+  js << "[";
+  bool first = true;
+  for (double inches : {15.0, 20.0, 25.0, 30.0}) {
+    Scene scene = LoadScene(SceneFile("headcam_docking"));
+    scene.num_frames = frames;
+    Motion& m = MutableFrame(scene, "hmd").motion;
+    // Eye above and behind the target centre at `inches`, looking down at about 18 degrees from vertical.
+    const Eigen::Vector3d target = scene.WorldFrom("fiducials", 0).translation;
+    m.eye = target + inches * kInch * Eigen::Vector3d(-0.3, 0.0, 0.954);
+    if (!m.translation_terms.empty()) m.translation_terms[0].amplitude *= 0.05;  // hold the distance
+    Renderer renderer(scene);
+    const SceneCamera& cam = scene.camera("hmd");
+    VisualRegistration reg(cam.camera, LayoutOf(scene, "fiducials"));
+    RegistrationOutput r;
+    RenderOutput img;
+    int tracked = 0, lost = 0, acquired = 0;
+    std::vector<double> rot, trans, dist;
+    Progress progress("tp_eval_pose table1 " + std::to_string(static_cast<int>(inches)) + " in", frames, !quiet);
+    for (int f = 0; f < frames; ++f) {
+      const double t = scene.TimeOfFrame(f);
+      renderer.SetTime(t);
+      renderer.RenderCamera("hmd", f, {}, &img);
+      reg.Process(img.image, f, t, nullptr, &r);
+      const Rigid3d truth = scene.Transform("hmd", "fiducials", t);
+      dist.push_back(NearestMarkerDistance(scene, truth, "fiducials") / kInch);
+      if (r.target == TargetState::kLost) ++lost;
+      else ++tracked;
+      if (r.target == TargetState::kAcquired) ++acquired;
+      if (r.pose_valid) {
+        rot.push_back(RotationErrorDeg(r.cam_from_fiducials, truth));
+        trans.push_back(1000 * (r.cam_from_fiducials.translation - truth.translation).norm());
+      }
+      progress.Update(f + 1);
+    }
+    progress.Finish();
+    const double pct = 100.0 * tracked / frames;
+    double mean_d = 0;
+    for (double d : dist) mean_d += d / dist.size();
+    csv << inches << "," << frames << "," << tracked << "," << acquired << "," << lost << "," << pct << "," << mean_d << ","
+        << Num(Percentile(rot, 0.5)) << "," << Num(Percentile(trans, 0.5)) << "\n";
+    js << (first ? "" : ", ") << "{\"distance_in\": " << inches << ", \"frames\": " << frames << ", \"tracked\": " << tracked
+       << ", \"reacquired\": " << acquired << ", \"lost\": " << lost << ", \"percent_tracked\": " << Num(pct)
+       << ", \"mean_nearest_fiducial_in\": " << Num(mean_d) << ", \"rot_err_deg_median\": " << Num(Percentile(rot, 0.5))
+       << ", \"rot_err_deg_p90\": " << Num(Percentile(rot, 0.9)) << ", \"trans_err_mm_median\": " << Num(Percentile(trans, 0.5))
+       << ", \"trans_err_mm_p90\": " << Num(Percentile(trans, 0.9)) << "}";
+    first = false;
+  }
+  js << "]";
+  return js.str();
+}
+
+// Largest blue component's chroma-weighted centroid (the cube's fifth marker); false if none.
+bool DetectBlue(const cv::Mat& bgr, Eigen::Vector2d* center) {
+  cv::Mat mask(bgr.size(), CV_8UC1), weight(bgr.size(), CV_32FC1);
+  for (int v = 0; v < bgr.rows; ++v) {
+    const auto* p = bgr.ptr<cv::Vec3b>(v);
+    for (int u = 0; u < bgr.cols; ++u) {
+      const double b = p[u][0], other = std::max(p[u][1], p[u][2]);
+      const bool on = b - other >= 25 && b >= 1.8 * std::max(other, 1.0);
+      mask.at<uint8_t>(v, u) = on ? 255 : 0;
+      weight.at<float>(v, u) = on ? static_cast<float>(b - other) : 0.f;
+    }
+  }
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  int best = -1;
+  for (int i = 1; i < n; ++i)
+    if (stats.at<int>(i, cv::CC_STAT_AREA) >= 3 && (best < 0 || stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)))
+      best = i;
+  if (best < 0) return false;
+  double sw = 0, su = 0, sv = 0;
+  for (int v = 0; v < bgr.rows; ++v)
+    for (int u = 0; u < bgr.cols; ++u)
+      if (labels.at<int>(v, u) == best) {
+        const double w = weight.at<float>(v, u);
+        sw += w;
+        su += w * u;
+        sv += w * v;
+      }
+  *center = Eigen::Vector2d(su / sw, sv / sw);
+  return true;
+}
+
+// The paper's Fig 8: the fifth cube marker predicted from the four-point pose of the top four.
+std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
+  Scene scene = LoadScene(SceneFile("headcam_cube"));
+  scene.num_frames = frames;
+  Renderer renderer(scene);
+  const SceneCamera& cam = scene.camera("hmd");
+  const TargetLayout layout = LayoutOf(scene, "cube");
+  const Marker* fifth = nullptr;
+  for (const Marker& m : scene.markers)
+    if (m.name == "vertex5") fifth = &m;
+  TP_THROW_UNLESS(fifth != nullptr, scene.file << ": no marker 'vertex5'");
+  VisualRegistration reg(cam.camera, layout);
+  RegistrationOutput r;
+  RenderOutput img;
+  std::map<int, std::vector<double>> err_by_inch, err_truth_by_inch;
+  std::ofstream frames_csv(out / "fig8_frames.csv");
+  frames_csv << "frame,distance_in,pixel_error,pixel_error_vs_true_projection\n";
+  Progress progress("tp_eval_pose fig8", frames, !quiet);
+  int used = 0;
+  for (int f = 0; f < frames; ++f) {
+    const double t = scene.TimeOfFrame(f);
+    renderer.SetTime(t);
+    renderer.RenderCamera("hmd", f, {}, &img);
+    reg.Process(img.image, f, t, nullptr, &r);
+    progress.Update(f + 1);
+    Eigen::Vector2d seen;
+    if (!r.pose_valid || !DetectBlue(img.image, &seen)) continue;
+    const Eigen::Vector3d p = r.cam_from_fiducials * fifth->center;
+    const Eigen::Vector3d p_true = scene.Transform("hmd", "cube", t) * fifth->center;
+    Eigen::Vector2d predicted, truth_px;
+    if (!cam.camera.ProjectChecked(p, &predicted) || !cam.camera.ProjectChecked(p_true, &truth_px)) continue;
+    // Distance as the paper measured it: from the estimated pose, camera to the nearest fiducial.
+    const int inch = static_cast<int>(std::lround(NearestMarkerDistance(scene, r.cam_from_fiducials, "cube") / kInch));
+    const double e = (predicted - seen).norm(), e_true = (predicted - truth_px).norm();
+    err_by_inch[inch].push_back(e);
+    err_truth_by_inch[inch].push_back(e_true);
+    frames_csv << f << "," << inch << "," << e << "," << e_true << "\n";
+    ++used;
+  }
+  progress.Finish();
+  std::ofstream csv(out / "fig8.csv");
+  csv << "distance_in,frames,mean_pixel_error,median_pixel_error,mean_error_vs_true_projection\n";
+  std::ostringstream js;
+  js << "{\"frames\": " << frames << ", \"frames_with_pose_and_marker\": " << used << ", \"by_inch\": [";
+  bool first = true;
+  for (const auto& [inch, errs] : err_by_inch) {
+    double mean = 0, mean_t = 0;
+    for (double e : errs) mean += e / errs.size();
+    for (double e : err_truth_by_inch[inch]) mean_t += e / errs.size();
+    csv << inch << "," << errs.size() << "," << mean << "," << Percentile(errs, 0.5) << "," << mean_t << "\n";
+    js << (first ? "" : ", ") << "{\"inch\": " << inch << ", \"n\": " << errs.size() << ", \"mean_px\": " << Num(mean)
+       << ", \"median_px\": " << Num(Percentile(errs, 0.5)) << ", \"mean_px_vs_true_projection\": " << Num(mean_t) << "}";
+    first = false;
+  }
+  js << "]}";
+  return js.str();
+}
+
+// The paper's Fig 6: a fast roughly circular image motion (the head circling its aim point once
+// every 0.75 s) and the alpha-beta filter's estimates of fiducial 0 against the raw measurements.
+std::string EvalFig6(const fs::path& out, bool quiet) {
+  Scene scene = LoadScene(SceneFile("headcam_docking"));
+  const int frames = 30;
+  scene.num_frames = frames;
+  MutableFrame(scene, "tool").motion.type = Motion::Type::kStatic;
+  MutableFrame(scene, "other_hand").motion.type = Motion::Type::kStatic;
+  Motion& m = MutableFrame(scene, "hmd").motion;
+  m.eye = scene.WorldFrom("fiducials", 0).translation + Eigen::Vector3d(-0.1, 0, 0.45);
+  m.translation_terms.clear();
+  SineTerm circle;
+  circle.amplitude = Eigen::Vector3d(0.04, 0.04, 0);
+  circle.frequency_hz = 1.0 / 0.75;
+  circle.phase = Eigen::Vector3d(0, M_PI / 2, 0);
+  m.target_terms = {circle};
+  Renderer renderer(scene);
+  const SceneCamera& cam = scene.camera("hmd");
+  FiducialTracker tracker;
+  TrackerOutput tr;
+  RenderOutput img;
+  std::ofstream csv(out / "fig6.csv");
+  csv << "frame,true_u,true_v,measured_u,measured_v,filtered_u,filtered_v\n";
+  std::vector<double> raw_err, filt_err;
+  const Marker& m0 = scene.markers[0];
+  for (int f = 0; f < frames; ++f) {
+    const double t = scene.TimeOfFrame(f);
+    renderer.SetTime(t);
+    renderer.RenderCamera("hmd", f, {}, &img);
+    tracker.Process(img.image, &tr);
+    const Eigen::Vector2d truth = cam.camera.Project(scene.Transform("hmd", m0.frame, t) * m0.center);
+    const FiducialTrack& ft = tr.fiducials[0];
+    if (tr.state == TargetState::kLost || !ft.measured) continue;
+    csv << f << "," << truth.x() << "," << truth.y() << "," << ft.measurement.x() << "," << ft.measurement.y() << ","
+        << ft.position.x() << "," << ft.position.y() << "\n";
+    if (f >= 5) {  // after the filter's start-up
+      raw_err.push_back((ft.measurement - truth).norm());
+      filt_err.push_back((ft.position - truth).norm());
+    }
+  }
+  auto rms = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x * x;
+    return v.empty() ? std::nan("") : std::sqrt(s / v.size());
+  };
+  if (!quiet) std::fprintf(stderr, "[tp_eval_pose fig6] %d frames\n", frames);
+  std::ostringstream js;
+  js << "{\"frames\": " << frames << ", \"rms_measured_vs_truth_px\": " << Num(rms(raw_err))
+     << ", \"rms_filtered_vs_truth_px\": " << Num(rms(filt_err)) << "}";
+  return js.str();
+}
+
+// Real images: AprilTag corners by OpenCV aruco; our four-point pose against IPPE_SQUARE.
+std::string EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) {
+  const fs::path dir = fs::path(datasets) / "apriltag_dt_testset";
+  if (!fs::exists(dir / "test_info.yaml")) {
+    if (!quiet) std::fprintf(stderr, "[tp_eval_pose apriltag] skipped: %s not found (set TP_DATASETS)\n", dir.c_str());
+    return "{\"skipped\": \"" + dir.string() + " not found; set TP_DATASETS\"}";
+  }
+  const YamlReader info((dir / "test_info.yaml").string());
+  const YamlNode root = YamlNode::Root(info);
+  const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
+  const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
+  std::ofstream csv(out / "apriltag.csv");
+  csv << "image,tag,ours_rms_px,ours_refined_rms_px,ippe_square_rms_px,rotation_diff_deg,refined_rotation_diff_deg,"
+         "translation_diff_mm,refined_translation_diff_mm,distance_m\n";
+  std::vector<double> rot_diff, trans_diff, ours_rms, ippe_rms, ref_rot_diff, ref_trans_diff, ref_rms;
+  int images = 0, tags = 0;
+  for (const char* set : {"sample_test", "rotation_test", "multiple_tags_test"}) {
+    const YamlNode s = root.Required(set);
+    const Eigen::MatrixXd K = s.Required("K").AsMatrix(3, 3);
+    const double size = s.GetDouble("tag_size");
+    std::vector<std::string> files = s.Has("files") ? s["files"].AsStrings() : std::vector<std::string>{s.GetString("file")};
+    const PinholeCamera camera(s.GetInt("width"), s.GetInt("height"), K(0, 0), K(1, 1), K(0, 2), K(1, 2), {},
+                               (dir / "test_info.yaml").string() + ": " + set);
+    const cv::Mat Kcv = (cv::Mat_<double>(3, 3) << K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1);
+    for (const std::string& file : files) {
+      const cv::Mat image = cv::imread((dir / file).string(), cv::IMREAD_COLOR);
+      TP_THROW_UNLESS(!image.empty(), (dir / file).string() << ": cannot read image");
+      ++images;
+      std::vector<int> ids;
+      std::vector<std::vector<cv::Point2f>> corners;
+      cv::aruco::detectMarkers(image, dict, corners, ids, params);
+      for (size_t k = 0; k < ids.size(); ++k) {
+        // aruco gives TL, TR, BR, BL; our order (negative image area) is BL, BR, TR, TL.
+        const int order[4] = {3, 2, 1, 0};
+        std::array<Eigen::Vector2d, 4> n;
+        std::vector<Eigen::Vector2d> nv;
+        std::vector<cv::Point2d> px;
+        for (int i = 0; i < 4; ++i) {
+          const cv::Point2f c = corners[k][order[i]];
+          n[i] = camera.Unproject(Eigen::Vector2d(c.x, c.y)).head<2>();
+          nv.push_back(n[i]);
+          px.emplace_back(c.x, c.y);
+        }
+        FourPointOptions fp;
+        fp.side_01_m = size;
+        fp.side_12_m = size;
+        const RectanglePose ours = SolveRectangleLinear(n, fp);
+        std::vector<cv::Point3d> obj;
+        const auto rc = RectangleCorners(size, size);
+        std::vector<Eigen::Vector3d> X(rc.begin(), rc.end());
+        for (const auto& p : rc) obj.emplace_back(p.x(), p.y(), p.z());
+        // IPPE_SQUARE wants (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2): TL, TR, BR, BL.
+        const std::vector<cv::Point3d> obj_sq = {obj[3], obj[2], obj[1], obj[0]};
+        const std::vector<cv::Point2d> px_sq = {px[3], px[2], px[1], px[0]};
+        cv::Mat rvec, tvec;
+        const bool ok_ippe = cv::solvePnP(obj_sq, px_sq, Kcv, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE_SQUARE);
+        if (!ours.pose.ok() || !ok_ippe) continue;
+        const Rigid3d ippe = FromCv(rvec, tvec);
+        const double r_ours = ReprojectionRms(X, nv, ours.pose.cam_from_object, camera.fx());
+        const double r_ippe = ReprojectionRms(X, nv, ippe, camera.fx());
+        const double dr = RotationErrorDeg(ours.pose.cam_from_object, ippe);
+        const double dt = 1000 * (ours.pose.cam_from_object.translation - ippe.translation).norm();
+        // Refined with Ceres, choosing between the two planar branches by reprojection error (no
+        // previous frame here), which is what IPPE_SQUARE does with its two solutions.
+        FlipOptions flip;
+        flip.refine.pixel_scale = camera.fx();
+        const FlipResult refined = ResolvePlanarFlip(X, nv, ours.pose.cam_from_object, std::nullopt, flip);
+        const Rigid3d ref = refined.chosen.pose.ok() ? refined.chosen.pose.cam_from_object : ours.pose.cam_from_object;
+        const double r_ref = ReprojectionRms(X, nv, ref, camera.fx());
+        const double dr_ref = RotationErrorDeg(ref, ippe);
+        const double dt_ref = 1000 * (ref.translation - ippe.translation).norm();
+        csv << file << "," << ids[k] << "," << r_ours << "," << r_ref << "," << r_ippe << "," << dr << "," << dr_ref << ","
+            << dt << "," << dt_ref << "," << ippe.translation.norm() << "\n";
+        ref_rot_diff.push_back(dr_ref);
+        ref_trans_diff.push_back(dt_ref);
+        ref_rms.push_back(r_ref);
+        rot_diff.push_back(dr);
+        trans_diff.push_back(dt);
+        ours_rms.push_back(r_ours);
+        ippe_rms.push_back(r_ippe);
+        ++tags;
+      }
+    }
+  }
+  std::ostringstream js;
+  js << "{\"images\": " << images << ", \"tags\": " << tags << ", \"rotation_diff_deg_median\": " << Num(Percentile(rot_diff, 0.5))
+     << ", \"rotation_diff_deg_max\": " << Num(Percentile(rot_diff, 1.0))
+     << ", \"translation_diff_mm_median\": " << Num(Percentile(trans_diff, 0.5))
+     << ", \"ours_rms_px_median\": " << Num(Percentile(ours_rms, 0.5))
+     << ", \"ippe_square_rms_px_median\": " << Num(Percentile(ippe_rms, 0.5))
+     << ", \"refined_rotation_diff_deg_median\": " << Num(Percentile(ref_rot_diff, 0.5))
+     << ", \"refined_rotation_diff_deg_max\": " << Num(Percentile(ref_rot_diff, 1.0))
+     << ", \"refined_translation_diff_mm_median\": " << Num(Percentile(ref_trans_diff, 0.5))
+     << ", \"ours_refined_rms_px_median\": " << Num(Percentile(ref_rms, 0.5)) << "}";
+  return js.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ArgParser args("tp_eval_pose", "Evaluates fiducial tracking and pose estimation (see the header of tp_eval_pose.cc).");
+  std::string out = "out/eval_pose", only;
+  int trials = 500, frames = 800, fig8_frames = 1500;
+  std::string datasets = std::getenv("TP_DATASETS") ? std::getenv("TP_DATASETS") : "../shared/datasets";
+  bool json = false, quiet = false, no_plots = false;
+  args.AddString("--out", &out, "DIR", "output folder for JSON, CSV and PNG");
+  args.AddString("--only", &only, "LIST", "comma-separated sections: epnp,table1,fig8,fig6,apriltag (default all)");
+  args.AddInt("--trials", &trials, "N", "EPnP protocol: trials per noise level");
+  args.AddInt("--frames", &frames, "N", "Table 1: frames per distance");
+  args.AddInt("--fig8-frames", &fig8_frames, "N", "Fig 8: frames of the cube sequence");
+  args.AddString("--datasets", &datasets, "DIR", "third-party data (AprilTag images); default $TP_DATASETS or ../shared/datasets");
+  args.AddFlag("--json", &json, "print the summary JSON on stdout");
+  args.AddFlag("--quiet", &quiet, "no progress on stderr");
+  args.AddFlag("--no-plots", &no_plots, "do not run the matplotlib plotting script");
+  if (const int code = args.Parse(argc, argv); code >= 0) return code;
+  if (trials < 1 || frames < 1 || fig8_frames < 1) {
+    std::fprintf(stderr, "tp_eval_pose: --trials, --frames and --fig8-frames must be >= 1\n");
+    return kExitUsage;
+  }
+  auto wanted = [&](const std::string& s) { return only.empty() || ("," + only + ",").find("," + s + ",") != std::string::npos; };
+  try {
+    fs::create_directories(out);
+    std::ostringstream js;
+    js << "{";
+    bool first = true;
+    auto section = [&](const std::string& name, const std::string& body) {
+      js << (first ? "" : ", ") << "\"" << name << "\": " << body;
+      first = false;
+    };
+    if (wanted("epnp")) section("epnp", EvalEpnp(out, trials, quiet));
+    if (wanted("fig6")) section("fig6", EvalFig6(out, quiet));
+    if (wanted("apriltag")) section("apriltag", EvalAprilTag(out, datasets, quiet));
+    if (wanted("fig8")) section("fig8", EvalFig8(out, fig8_frames, quiet));
+    if (wanted("table1")) section("table1", EvalTable1(out, frames, quiet));
+    js << "}\n";
+    WriteTextFile((fs::path(out) / "eval_pose.json").string(), js.str());
+    if (json) std::fputs(js.str().c_str(), stdout);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "tp_eval_pose: error: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tp_eval_pose: failure: %s\n", e.what());
+    return kExitFailure;
+  }
+  return kExitOk;
+}
