@@ -3,8 +3,9 @@ tp_library(NAME tp_local_station
   DEPS tp_datasets Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 
 tp_test(NAME local_station_tests
-  SRCS pose_test.cc npoint_pose_test.cc four_point_pose_test.cc pose_refine_test.cc fiducials_test.cc
+  SRCS pose_test.cc npoint_pose_test.cc four_point_pose_test.cc pose_refine_test.cc fiducials_test.cc registration_test.cc
   DEPS tp_local_station)
 
 tp_binary(NAME tp_eval_pose SRCS tp_eval_pose.cc DEPS tp_local_station opencv_aruco opencv_imgcodecs)
 tp_benchmark(NAME fiducials_benchmark SRCS fiducials_benchmark.cc DEPS tp_local_station)
+target_compile_definitions(tp_eval_pose PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

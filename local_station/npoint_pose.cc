@@ -225,6 +225,9 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
     x_full(u) = 1;
     Eigen::VectorXd g(u + 1);
     double step = INFINITY;
+#ifdef NPOINT_DEBUG
+    int dbg_iters = 0;
+#endif
     for (int iter = 0; iter < options.max_refinement_steps; ++iter) {
       Residual(system, x_full, &residual);
       g.setZero();
@@ -239,10 +242,16 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
       // Converged to round-off, or stagnated (no longer shrinking by 2x per step).
       const bool done = new_step < 1e-15 || new_step > 0.5 * step;
       step = new_step;
+#ifdef NPOINT_DEBUG
+      dbg_iters = iter + 1;
+#endif
       if (done) break;
     }
     // The last correction bounds the remaining error: 1e-11 relative keeps the pose well inside 1e-9.
     constexpr double kMaxFinalStep = 1e-11;
+#ifdef NPOINT_DEBUG
+    fprintf(stderr, "rcond %.3g step %.3g iters %d\n", llt.rcond(), step, dbg_iters);
+#endif
     if (step < kMaxFinalStep && x_full.allFinite()) {
       Residual(system, x_full, &residual);
       sol->x = x_full.head(u);

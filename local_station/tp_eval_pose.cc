@@ -432,7 +432,8 @@ std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
 }
 
 // The paper's Fig 6: a fast roughly circular image motion (the head circling its aim point once
-// every 0.75 s) and the alpha-beta filter's estimates of fiducial 0 against the raw measurements.
+// every 1.5 s, ~8 px/frame) and the alpha-beta filter's estimates of fiducial 0 against the raw
+// measurements.
 std::string EvalFig6(const fs::path& out, bool quiet) {
   Scene scene = LoadScene(SceneFile("headcam_docking"));
   const int frames = 30;
@@ -443,8 +444,8 @@ std::string EvalFig6(const fs::path& out, bool quiet) {
   m.eye = scene.WorldFrom("fiducials", 0).translation + Eigen::Vector3d(-0.1, 0, 0.45);
   m.translation_terms.clear();
   SineTerm circle;
-  circle.amplitude = Eigen::Vector3d(0.04, 0.04, 0);
-  circle.frequency_hz = 1.0 / 0.75;
+  circle.amplitude = Eigen::Vector3d(0.03, 0.03, 0);  // about 40 px radius in the image
+  circle.frequency_hz = 1.0 / 1.5;                     // one circle in 30 frames, ~8 px/frame
   circle.phase = Eigen::Vector3d(0, M_PI / 2, 0);
   m.target_terms = {circle};
   Renderer renderer(scene);
@@ -453,9 +454,18 @@ std::string EvalFig6(const fs::path& out, bool quiet) {
   TrackerOutput tr;
   RenderOutput img;
   std::ofstream csv(out / "fig6.csv");
-  csv << "frame,true_u,true_v,measured_u,measured_v,filtered_u,filtered_v\n";
-  std::vector<double> raw_err, filt_err;
+  csv << "frame,true_u,true_v,measured_u,measured_v,filtered_u,filtered_v,noisy_u,noisy_v,noisy_filtered_u,noisy_filtered_v\n";
+  std::vector<double> raw_err, filt_err, noisy_err, noisy_filt_err;
   const Marker& m0 = scene.markers[0];
+  // The paper's centroids were noisy (colour segmentation of a 1999 frame grabber); ours are accurate
+  // to ~0.1 px. A second series adds Gaussian noise of `kNoise` px to the same measurements and runs
+  // the same alpha-beta equations with the tracker's gains, to show the smoothing the paper plots.
+  constexpr double kNoise = 1.5;
+  std::mt19937_64 rng(66);
+  std::normal_distribution<double> noise(0, kNoise);
+  const TrackerOptions& gains = tracker.options();
+  Eigen::Vector2d nx = Eigen::Vector2d::Zero(), nv = Eigen::Vector2d::Zero();
+  bool started = false;
   for (int f = 0; f < frames; ++f) {
     const double t = scene.TimeOfFrame(f);
     renderer.SetTime(t);
@@ -464,11 +474,23 @@ std::string EvalFig6(const fs::path& out, bool quiet) {
     const Eigen::Vector2d truth = cam.camera.Project(scene.Transform("hmd", m0.frame, t) * m0.center);
     const FiducialTrack& ft = tr.fiducials[0];
     if (tr.state == TargetState::kLost || !ft.measured) continue;
+    const Eigen::Vector2d z = ft.measurement + Eigen::Vector2d(noise(rng), noise(rng));
+    if (!started) {
+      nx = z;
+      started = true;
+    } else {
+      const Eigen::Vector2d xp = nx + nv, r = z - xp;
+      nx = xp + gains.alpha * r;
+      nv += gains.beta * r;
+    }
     csv << f << "," << truth.x() << "," << truth.y() << "," << ft.measurement.x() << "," << ft.measurement.y() << ","
-        << ft.position.x() << "," << ft.position.y() << "\n";
+        << ft.position.x() << "," << ft.position.y() << "," << z.x() << "," << z.y() << "," << nx.x() << "," << nx.y()
+        << "\n";
     if (f >= 5) {  // after the filter's start-up
       raw_err.push_back((ft.measurement - truth).norm());
       filt_err.push_back((ft.position - truth).norm());
+      noisy_err.push_back((z - truth).norm());
+      noisy_filt_err.push_back((nx - truth).norm());
     }
   }
   auto rms = [](const std::vector<double>& v) {
@@ -479,7 +501,9 @@ std::string EvalFig6(const fs::path& out, bool quiet) {
   if (!quiet) std::fprintf(stderr, "[tp_eval_pose fig6] %d frames\n", frames);
   std::ostringstream js;
   js << "{\"frames\": " << frames << ", \"rms_measured_vs_truth_px\": " << Num(rms(raw_err))
-     << ", \"rms_filtered_vs_truth_px\": " << Num(rms(filt_err)) << "}";
+     << ", \"rms_filtered_vs_truth_px\": " << Num(rms(filt_err)) << ", \"added_noise_px\": " << kNoise
+     << ", \"rms_noisy_vs_truth_px\": " << Num(rms(noisy_err))
+     << ", \"rms_noisy_filtered_vs_truth_px\": " << Num(rms(noisy_filt_err)) << "}";
   return js.str();
 }
 
@@ -620,6 +644,12 @@ int main(int argc, char** argv) {
     if (wanted("table1")) section("table1", EvalTable1(out, frames, quiet));
     js << "}\n";
     WriteTextFile((fs::path(out) / "eval_pose.json").string(), js.str());
+    if (!no_plots) {
+      const std::string cmd = "/usr/bin/python3 " + std::string(TP_SOURCE_DIR) +
+                              "/local_station/scripts/plot_eval_pose.py '" + out + "'";
+      if (std::system(cmd.c_str()) != 0)
+        std::fprintf(stderr, "tp_eval_pose: warning: plotting failed (%s); the CSV and JSON are written\n", cmd.c_str());
+    }
     if (json) std::fputs(js.str().c_str(), stdout);
   } catch (const InputError& e) {
     std::fprintf(stderr, "tp_eval_pose: error: %s\n", e.what());
