@@ -93,6 +93,11 @@ struct RowBlock {
   std::vector<Row> rows;                         // rows_per_group consecutive rows per group
 
   size_t row_count() const { return rows.size(); }
+  void Reserve(size_t groups, int rows_each) {
+    rows_per_group = rows_each;
+    lambda_index.reserve(groups);
+    rows.reserve(groups * rows_each);
+  }
 };
 
 // Builds the rows of one group. `vars` are the V entries of s (the point indices, then rho); `forms`
@@ -163,19 +168,20 @@ struct RelinearisedSystem {
   }
 };
 
-// Full normal matrix C^T C, (unknowns + 1)^2, accumulated per group as a small dense Gram matrix.
+// Full normal matrix C^T C, (unknowns + 1)^2, lower triangle: each row's outer product is added
+// straight into it (global indices grow with the local ones, so local a >= b is the lower triangle).
 template <int V>
 void AccumulateNormal(const RowBlock<V>& block, Eigen::MatrixXd* normal) {
   constexpr int L = RowBlock<V>::L;
-  for (size_t g = 0; g < block.lambda_index.size(); ++g) {
-    Eigen::Matrix<double, L, L> gram = Eigen::Matrix<double, L, L>::Zero();
-    for (int r = 0; r < block.rows_per_group; ++r) {
-      const auto& row = block.rows[g * block.rows_per_group + r];
-      gram.noalias() += row * row.transpose();
-    }
-    const auto& idx = block.lambda_index[g];
+  double* data = normal->data();
+  const Eigen::Index stride = normal->outerStride();
+  for (size_t r = 0; r < block.rows.size(); ++r) {
+    const auto& row = block.rows[r];
+    const auto& idx = block.lambda_index[r / block.rows_per_group];
     for (int b = 0; b < L; ++b) {
-      for (int a = 0; a < L; ++a) (*normal)(idx[a], idx[b]) += gram(a, b);
+      double* col = data + idx[b] * stride;
+      const double rb = row(b);
+      for (int a = b; a < L; ++a) col[idx[a]] += row(a) * rb;
     }
   }
 }
@@ -221,37 +227,29 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
   // rcond(C^T C) ~ cond(C)^-2: below 1e-13 the refinement would converge slowly or not at all.
   constexpr double kFastPathMinRcond = 1e-13;
   if (llt.info() == Eigen::Success && llt.rcond() > kFastPathMinRcond) {
-    x_full.head(u) = llt.solve(-normal.col(u).head(u));
+    x_full.head(u) = llt.solve(-normal.row(u).head(u).transpose());  // lower triangle holds row u
     x_full(u) = 1;
     Eigen::VectorXd g(u + 1);
     double step = INFINITY;
-#ifdef NPOINT_DEBUG
-    int dbg_iters = 0;
-#endif
     for (int iter = 0; iter < options.max_refinement_steps; ++iter) {
-      Residual(system, x_full, &residual);
+      // g = C^T C [x; 1], one pass over the rows.
       g.setZero();
-      Eigen::Index q = 0;
       system.ForEachRow([&](const auto& row, const auto& idx) {
-        const double rq = residual(q++);
+        double rq = 0;
+        for (int a = 0; a < row.size(); ++a) rq += row(a) * x_full(idx[a]);
         for (int a = 0; a < row.size(); ++a) g(idx[a]) += row(a) * rq;
       });
       const Eigen::VectorXd dx = llt.solve(g.head(u));
       x_full.head(u) -= dx;
       const double new_step = dx.norm() / std::max(x_full.norm(), 1e-300);
-      // Converged to round-off, or stagnated (no longer shrinking by 2x per step).
-      const bool done = new_step < 1e-15 || new_step > 0.5 * step;
+      // Converged (the error left after this step is ~new_step times the contraction factor, far
+      // below new_step), or stagnated at round-off (no longer shrinking by 2x per step).
+      const bool done = new_step < 1e-13 || new_step > 0.5 * step;
       step = new_step;
-#ifdef NPOINT_DEBUG
-      dbg_iters = iter + 1;
-#endif
       if (done) break;
     }
     // The last correction bounds the remaining error: 1e-11 relative keeps the pose well inside 1e-9.
     constexpr double kMaxFinalStep = 1e-11;
-#ifdef NPOINT_DEBUG
-    fprintf(stderr, "rcond %.3g step %.3g iters %d\n", llt.rcond(), step, dbg_iters);
-#endif
     if (step < kMaxFinalStep && x_full.allFinite()) {
       Residual(system, x_full, &residual);
       sol->x = x_full.head(u);
@@ -377,9 +375,11 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
   const LambdaIndex lambda(m);
   RelinearisedSystem system;
   system.unknowns = lambda.count() - 1;
-  system.pairs.rows_per_group = 1;
-  system.triples.rows_per_group = 3;
-  system.quadruples.rows_per_group = 2;
+  const size_t pairs = static_cast<size_t>(n) * (n - 1) / 2, triples = pairs * (n - 2) / 3,
+               quadruples = triples * (n - 3) / 4;
+  system.pairs.Reserve(pairs, 1);
+  system.triples.Reserve(triples, 3);
+  system.quadruples.Reserve(quadruples, 2);
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       // t_ii t_jj = t_ij t_ij

@@ -11,6 +11,7 @@
 //   fig6     the paper's Fig 6: the alpha-beta filter smoothing a fast circular motion.
 //   apriltag real images: tag corners by OpenCV aruco (AprilTag 36h11), the square's pose from our
 //            four-point solver and from IPPE_SQUARE, their agreement and reprojection errors.
+//   overlay  HMD overlay snapshots (side-by-side stereo) from the estimated poses.
 // Writes OUT/eval_pose.json, OUT/*.csv and OUT/*.png (plots through /usr/bin/python3 + matplotlib).
 #include <algorithm>
 #include <chrono>
@@ -36,6 +37,7 @@
 #include "datasets/synthetic/renderer.h"
 #include "local_station/four_point_pose.h"
 #include "local_station/npoint_pose.h"
+#include "local_station/overlay.h"
 #include "local_station/pose_refine.h"
 #include "local_station/registration.h"
 
@@ -288,13 +290,23 @@ double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame, 
 // (the fast lateral head motion and the target's own motion kept), `frames` frames each.
 std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
   std::ofstream csv(out / "table1.csv");
-  csv << "distance_in,frames,tracked,acquired,lost,percent_tracked,mean_distance_in,rot_err_deg_median,trans_err_mm_median\n";
+  csv << "distance_in,occluding_hand,frames,tracked,acquired,lost,percent_tracked,mean_distance_in,rot_err_deg_median,"
+         "trans_err_mm_median\n";
   std::ostringstream js;
   js << "[";
   bool first = true;
-  for (double inches : {15.0, 20.0, 25.0, 30.0}) {
+  // The paper's experiment moved the camera randomly with nothing in the way: the other hand is
+  // parked out of view for the four distances; a fifth run at 20 in keeps its sweeps over fiducial 1
+  // (occlusions longer than three frames lose the target by design, then it is reacquired).
+  const std::vector<std::pair<double, bool>> runs = {{15.0, false}, {20.0, false}, {25.0, false}, {30.0, false}, {20.0, true}};
+  for (const auto& [inches, with_hand] : runs) {
     Scene scene = LoadScene(SceneFile("headcam_docking"));
     scene.num_frames = frames;
+    if (!with_hand) {
+      SceneFrame& hand = MutableFrame(scene, "other_hand");
+      hand.motion.type = Motion::Type::kStatic;
+      hand.motion.pose.translation = Eigen::Vector3d(2.0, 0, 0.05);  // far outside the view
+    }
     Motion& m = MutableFrame(scene, "hmd").motion;
     // Eye above and behind the target centre at `inches`, looking down at about 18 degrees from vertical.
     const Eigen::Vector3d target = scene.WorldFrom("fiducials", 0).translation;
@@ -307,7 +319,8 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
     RenderOutput img;
     int tracked = 0, lost = 0, acquired = 0;
     std::vector<double> rot, trans, dist;
-    Progress progress("tp_eval_pose table1 " + std::to_string(static_cast<int>(inches)) + " in", frames, !quiet);
+    Progress progress("tp_eval_pose table1 " + std::to_string(static_cast<int>(inches)) + " in" +
+                          (with_hand ? " with occluding hand" : ""), frames, !quiet);
     for (int f = 0; f < frames; ++f) {
       const double t = scene.TimeOfFrame(f);
       renderer.SetTime(t);
@@ -328,9 +341,10 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
     const double pct = 100.0 * tracked / frames;
     double mean_d = 0;
     for (double d : dist) mean_d += d / dist.size();
-    csv << inches << "," << frames << "," << tracked << "," << acquired << "," << lost << "," << pct << "," << mean_d << ","
+    csv << inches << "," << (with_hand ? 1 : 0) << "," << frames << "," << tracked << "," << acquired << "," << lost << "," << pct << "," << mean_d << ","
         << Num(Percentile(rot, 0.5)) << "," << Num(Percentile(trans, 0.5)) << "\n";
-    js << (first ? "" : ", ") << "{\"distance_in\": " << inches << ", \"frames\": " << frames << ", \"tracked\": " << tracked
+    js << (first ? "" : ", ") << "{\"distance_in\": " << inches << ", \"occluding_hand\": " << (with_hand ? "true" : "false")
+       << ", \"frames\": " << frames << ", \"tracked\": " << tracked
        << ", \"reacquired\": " << acquired << ", \"lost\": " << lost << ", \"percent_tracked\": " << Num(pct)
        << ", \"mean_nearest_fiducial_in\": " << Num(mean_d) << ", \"rot_err_deg_median\": " << Num(Percentile(rot, 0.5))
        << ", \"rot_err_deg_p90\": " << Num(Percentile(rot, 0.9)) << ", \"trans_err_mm_median\": " << Num(Percentile(trans, 0.5))
@@ -605,6 +619,47 @@ std::string EvalAprilTag(const fs::path& out, const std::string& datasets, bool 
   return js.str();
 }
 
+// HMD overlay snapshots: the registered remote dock and virtual laptop over the head camera, from the
+// estimated poses (not ground truth), side-by-side stereo.
+std::string EvalOverlay(const fs::path& out, bool quiet) {
+  const Scene head = LoadScene(SceneFile("headcam_docking"));
+  const Scene remote = LoadScene(SceneFile("docking_remote"));
+  Renderer renderer(head);
+  const SceneCamera& cam = head.camera("hmd");
+  RegistrationOptions ro;
+  ro.fiducials_from_tool = head.Transform("fiducials", "tool", 0);
+  VisualRegistration reg(cam.camera, LayoutOf(head, "fiducials"), ro);
+  PoseStream robot_from_tool{"robot_from_tool", {}};
+  for (int f = 0; f < head.num_frames; ++f)
+    robot_from_tool.poses.push_back({f, head.TimeOfFrame(f), head.Transform("robot", "tool", head.TimeOfFrame(f))});
+  PoseStreamToolSource tool(robot_from_tool);
+  OverlayOptions oo;
+  oo.robot_from_world = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.55, 0.20, -0.65));
+  OverlayRenderer overlay(cam.camera, SelectObjects(remote, {"docking_station"}), SelectObjects(head, {"robot_link"}, false), oo);
+  RegistrationOutput r;
+  RenderOutput img;
+  OverlayFrame o;
+  std::ostringstream js;
+  js << "[";
+  int written = 0;
+  for (int f = 0; f < head.num_frames; ++f) {
+    const double t = head.TimeOfFrame(f);
+    renderer.SetTime(t);
+    renderer.RenderCamera("hmd", f, {}, &img);
+    reg.Process(img.image, f, t, &tool, &r);
+    if (f % 40 != 20 || !r.has_robot) continue;
+    Rigid3d robot_from_tool_now;
+    tool.RobotFromTool(f, t, &robot_from_tool_now);
+    overlay.Render(img.image, r.cam_from_robot, r.cam_from_fiducials, robot_from_tool_now, &o);
+    const std::string name = "overlay_" + std::to_string(f) + ".png";
+    TP_THROW_UNLESS(cv::imwrite((out / name).string(), o.side_by_side), (out / name).string() << ": cannot write");
+    js << (written++ ? ", " : "") << "\"" << name << "\"";
+  }
+  if (!quiet) std::fprintf(stderr, "[tp_eval_pose overlay] %d snapshots\n", written);
+  js << "]";
+  return js.str();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -614,7 +669,7 @@ int main(int argc, char** argv) {
   std::string datasets = std::getenv("TP_DATASETS") ? std::getenv("TP_DATASETS") : "../shared/datasets";
   bool json = false, quiet = false, no_plots = false;
   args.AddString("--out", &out, "DIR", "output folder for JSON, CSV and PNG");
-  args.AddString("--only", &only, "LIST", "comma-separated sections: epnp,table1,fig8,fig6,apriltag (default all)");
+  args.AddString("--only", &only, "LIST", "comma-separated sections: epnp,table1,fig8,fig6,apriltag,overlay (default all)");
   args.AddInt("--trials", &trials, "N", "EPnP protocol: trials per noise level");
   args.AddInt("--frames", &frames, "N", "Table 1: frames per distance");
   args.AddInt("--fig8-frames", &fig8_frames, "N", "Fig 8: frames of the cube sequence");
@@ -640,6 +695,7 @@ int main(int argc, char** argv) {
     if (wanted("epnp")) section("epnp", EvalEpnp(out, trials, quiet));
     if (wanted("fig6")) section("fig6", EvalFig6(out, quiet));
     if (wanted("apriltag")) section("apriltag", EvalAprilTag(out, datasets, quiet));
+    if (wanted("overlay")) section("overlay", EvalOverlay(out, quiet));
     if (wanted("fig8")) section("fig8", EvalFig8(out, fig8_frames, quiet));
     if (wanted("table1")) section("table1", EvalTable1(out, frames, quiet));
     js << "}\n";

@@ -109,6 +109,7 @@ Eigen::Vector3d Motion::TargetOffset(double t) const { return target_offset + Su
 Rigid3d Motion::Evaluate(double t, const Eigen::Vector3d& target_in_parent) const {
   switch (type) {
     case Type::kStatic:
+    case Type::kExternal:
       return pose;
     case Type::kSinusoid: {
       const Eigen::Vector3d dt = SumSines(translation_terms, t);

@@ -10,6 +10,8 @@
 //               rpy_deg}, with smoothstep easing; held constant outside the key times.
 //  - look_at:   a camera frame whose eye follows a sinusoid around `eye` and which looks at the
 //               origin of another frame (plus `target_offset`), image-up along `up`.
+//  - external:  set by the program each frame through `pose` (a tracked object, e.g. the overlay's
+//               virtual laptop on the fiducials); not available in scene files.
 #pragma once
 
 #include <string>
@@ -34,7 +36,7 @@ struct Keyframe {
 };
 
 struct Motion {
-  enum class Type { kStatic, kSinusoid, kKeyframes, kLookAt };
+  enum class Type { kStatic, kSinusoid, kKeyframes, kLookAt, kExternal };
   Type type = Type::kStatic;
   Rigid3d pose;                              // static pose / base pose
   std::vector<SineTerm> translation_terms;   // sinusoid and look_at (eye)

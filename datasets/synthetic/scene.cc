@@ -190,6 +190,28 @@ bool Scene::IsDynamic(const std::string& name) const {
   return !f.parent.empty() && IsDynamic(f.parent);
 }
 
+SceneFrame& Scene::mutable_frame(const std::string& name) {
+  const auto it = frame_index_.find(name);
+  TP_THROW_UNLESS(it != frame_index_.end(), file << ": unknown frame '" << name << "'");
+  return frames[it->second];
+}
+
+Scene Scene::Empty(const std::string& name) {
+  Scene s;
+  s.name = name;
+  s.file = "(scene '" + name + "' built in code)";
+  s.frames.push_back({"world", "", Motion()});
+  s.frame_index_["world"] = 0;
+  return s;
+}
+
+void Scene::AddFrame(const std::string& name, const std::string& parent, const Motion& motion) {
+  TP_THROW_UNLESS(!frame_index_.count(name), file << ": frame '" << name << "' defined twice");
+  TP_THROW_UNLESS(frame_index_.count(parent), file << ": frame '" << name << "' has unknown parent '" << parent << "'");
+  frame_index_[name] = static_cast<int>(frames.size());
+  frames.push_back({name, parent, motion});
+}
+
 const SceneCamera& Scene::camera(const std::string& name) const {
   for (const auto& c : cameras)
     if (c.name == name) return c;

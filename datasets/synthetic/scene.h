@@ -111,6 +111,12 @@ class Scene {
   // The rig of the scene's cameras with their poses at time t.
   Rig MakeRig(double t = 0) const;
   const SceneCamera& camera(const std::string& name) const;
+  SceneFrame& mutable_frame(const std::string& name);
+
+  // Builds scenes in code: an empty scene with only "world", and frames added under known parents
+  // (throws InputError for a duplicate name or an unknown parent).
+  static Scene Empty(const std::string& name);
+  void AddFrame(const std::string& name, const std::string& parent, const Motion& motion);
 
  private:
   friend Scene ParseScene(const std::string&, const std::string&);

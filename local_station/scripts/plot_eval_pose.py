@@ -97,7 +97,7 @@ def plot_table1(d):
     p = os.path.join(d, "table1.csv")
     if not os.path.exists(p):
         return
-    data = rows(p)
+    data = [r for r in rows(p) if r.get("occluding_hand", "0") == "0"]
     fig, ax = plt.subplots(figsize=(6, 4))
     x = [r["distance_in"] for r in data]
     y = [num(r["percent_tracked"]) for r in data]
