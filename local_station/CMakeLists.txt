@@ -9,3 +9,4 @@ tp_test(NAME local_station_tests
 tp_binary(NAME tp_eval_pose SRCS tp_eval_pose.cc DEPS tp_local_station opencv_aruco opencv_imgcodecs)
 tp_benchmark(NAME fiducials_benchmark SRCS fiducials_benchmark.cc DEPS tp_local_station)
 target_compile_definitions(tp_eval_pose PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+tp_benchmark(NAME npoint_pose_benchmark SRCS npoint_pose_benchmark.cc DEPS tp_local_station opencv_calib3d)

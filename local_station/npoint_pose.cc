@@ -18,7 +18,7 @@
 // is a homogeneous linear equation in the lambda_kl = s_k s_l, (n+1)(n+2)/2 unknowns. Its solution
 // space is one-dimensional for points in general position; the scale is fixed by rho = 1, i.e.
 // lambda_rho,rho = 1, which turns the system into an inhomogeneous least-squares problem. It is solved
-// through the normal equations (assembled from the sparse rows, LDLT, then refined against the true
+// through the normal equations (assembled from the sparse rows, Cholesky, then refined against the true
 // residual, which restores full accuracy on exact data), or, when that is too ill-conditioned to
 // converge, by the SVD of the dense system (which also decides degeneracy). The paper fixes the scale
 // after a homogeneous SVD; fixing lambda_rho,rho = 1 first is the same on exact data and avoids an
@@ -100,8 +100,8 @@ struct RowBlock {
   }
 };
 
-// Builds the rows of one group. `vars` are the V entries of s (the point indices, then rho); `forms`
-// gives t_ab; each row is the pair of products a b - e f.
+// Builds the rows of one group. `vars` are the V entries of s (the point indices, increasing, then
+// rho); each row is a difference of two products of t's, a b - e f, expanded in the group's lambdas.
 template <int V>
 class GroupBuilder {
  public:
@@ -189,7 +189,6 @@ void AccumulateNormal(const RowBlock<V>& block, Eigen::MatrixXd* normal) {
 struct RelinearisedSolution {
   Eigen::VectorXd x;        // lambda_kl except lambda_rho,rho (= 1)
   double residual_rms = 0;  // rms of C [x; 1] over the rows
-  bool used_svd = false;    // the fast normal-equation path was not accurate enough
 };
 
 // r = C [x; 1].
@@ -232,7 +231,7 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
     Eigen::VectorXd g(u + 1);
     double step = INFINITY;
     for (int iter = 0; iter < options.max_refinement_steps; ++iter) {
-      // g = C^T C [x; 1], one pass over the rows.
+      // g = C^T r with r = C [x; 1], one pass over the rows.
       g.setZero();
       system.ForEachRow([&](const auto& row, const auto& idx) {
         double rq = 0;
@@ -254,7 +253,6 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
       Residual(system, x_full, &residual);
       sol->x = x_full.head(u);
       sol->residual_rms = residual.norm() / std::sqrt(rows);
-      sol->used_svd = false;
       return true;
     }
   }
@@ -280,7 +278,6 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
   Residual(system, x_full, &residual);
   sol->x = x_full.head(u);
   sol->residual_rms = residual.norm() / std::sqrt(rows);
-  sol->used_svd = true;
   return true;
 }
 

@@ -318,7 +318,7 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
     RegistrationOutput r;
     RenderOutput img;
     int tracked = 0, lost = 0, acquired = 0;
-    std::vector<double> rot, trans, dist;
+    std::vector<double> rot, trans, dist, frame_ms;
     Progress progress("tp_eval_pose table1 " + std::to_string(static_cast<int>(inches)) + " in" +
                           (with_hand ? " with occluding hand" : ""), frames, !quiet);
     for (int f = 0; f < frames; ++f) {
@@ -326,6 +326,7 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
       renderer.SetTime(t);
       renderer.RenderCamera("hmd", f, {}, &img);
       reg.Process(img.image, f, t, nullptr, &r);
+      frame_ms.push_back(r.track_ms + r.pose_ms);
       const Rigid3d truth = scene.Transform("hmd", "fiducials", t);
       dist.push_back(NearestMarkerDistance(scene, truth, "fiducials") / kInch);
       if (r.target == TargetState::kLost) ++lost;
@@ -348,7 +349,9 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
        << ", \"reacquired\": " << acquired << ", \"lost\": " << lost << ", \"percent_tracked\": " << Num(pct)
        << ", \"mean_nearest_fiducial_in\": " << Num(mean_d) << ", \"rot_err_deg_median\": " << Num(Percentile(rot, 0.5))
        << ", \"rot_err_deg_p90\": " << Num(Percentile(rot, 0.9)) << ", \"trans_err_mm_median\": " << Num(Percentile(trans, 0.5))
-       << ", \"trans_err_mm_p90\": " << Num(Percentile(trans, 0.9)) << "}";
+       << ", \"trans_err_mm_p90\": " << Num(Percentile(trans, 0.9))
+       << ", \"detect_track_pose_ms_median\": " << Num(Percentile(frame_ms, 0.5))
+       << ", \"detect_track_pose_ms_p99\": " << Num(Percentile(frame_ms, 0.99)) << "}";
     first = false;
   }
   js << "]";
@@ -387,7 +390,8 @@ bool DetectBlue(const cv::Mat& bgr, Eigen::Vector2d* center) {
   return true;
 }
 
-// The paper's Fig 8: the fifth cube marker predicted from the four-point pose of the top four.
+// The paper's Fig 8: the fifth cube marker predicted from the four-point pose of the top four, with
+// the four-point solution alone (as in the paper) and after Ceres refinement.
 std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
   Scene scene = LoadScene(SceneFile("headcam_cube"));
   scene.num_frames = frames;
@@ -398,47 +402,63 @@ std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
   for (const Marker& m : scene.markers)
     if (m.name == "vertex5") fifth = &m;
   TP_THROW_UNLESS(fifth != nullptr, scene.file << ": no marker 'vertex5'");
-  VisualRegistration reg(cam.camera, layout);
-  RegistrationOutput r;
+  RegistrationOptions four_point_only;
+  four_point_only.refine = false;
+  VisualRegistration reg_paper(cam.camera, layout, four_point_only);
+  VisualRegistration reg_refined(cam.camera, layout);
+  RegistrationOutput r, rr;
   RenderOutput img;
-  std::map<int, std::vector<double>> err_by_inch, err_truth_by_inch;
+  struct Bin {
+    std::vector<double> paper, paper_true, refined, refined_true;
+  };
+  std::map<int, Bin> bins;
   std::ofstream frames_csv(out / "fig8_frames.csv");
-  frames_csv << "frame,distance_in,pixel_error,pixel_error_vs_true_projection\n";
+  frames_csv << "frame,distance_in,pixel_error,pixel_error_vs_true_projection,refined_pixel_error,refined_error_vs_true_projection\n";
   Progress progress("tp_eval_pose fig8", frames, !quiet);
   int used = 0;
   for (int f = 0; f < frames; ++f) {
     const double t = scene.TimeOfFrame(f);
     renderer.SetTime(t);
     renderer.RenderCamera("hmd", f, {}, &img);
-    reg.Process(img.image, f, t, nullptr, &r);
+    reg_paper.Process(img.image, f, t, nullptr, &r);
+    reg_refined.Process(img.image, f, t, nullptr, &rr);
     progress.Update(f + 1);
-    Eigen::Vector2d seen;
-    if (!r.pose_valid || !DetectBlue(img.image, &seen)) continue;
-    const Eigen::Vector3d p = r.cam_from_fiducials * fifth->center;
-    const Eigen::Vector3d p_true = scene.Transform("hmd", "cube", t) * fifth->center;
-    Eigen::Vector2d predicted, truth_px;
-    if (!cam.camera.ProjectChecked(p, &predicted) || !cam.camera.ProjectChecked(p_true, &truth_px)) continue;
+    Eigen::Vector2d seen, truth_px, predicted, predicted_refined;
+    if (!r.pose_valid || !rr.pose_valid || !DetectBlue(img.image, &seen)) continue;
+    if (!cam.camera.ProjectChecked(scene.Transform("hmd", "cube", t) * fifth->center, &truth_px) ||
+        !cam.camera.ProjectChecked(r.cam_from_fiducials * fifth->center, &predicted) ||
+        !cam.camera.ProjectChecked(rr.cam_from_fiducials * fifth->center, &predicted_refined))
+      continue;
     // Distance as the paper measured it: from the estimated pose, camera to the nearest fiducial.
     const int inch = static_cast<int>(std::lround(NearestMarkerDistance(scene, r.cam_from_fiducials, "cube") / kInch));
-    const double e = (predicted - seen).norm(), e_true = (predicted - truth_px).norm();
-    err_by_inch[inch].push_back(e);
-    err_truth_by_inch[inch].push_back(e_true);
-    frames_csv << f << "," << inch << "," << e << "," << e_true << "\n";
+    Bin& b = bins[inch];
+    b.paper.push_back((predicted - seen).norm());
+    b.paper_true.push_back((predicted - truth_px).norm());
+    b.refined.push_back((predicted_refined - seen).norm());
+    b.refined_true.push_back((predicted_refined - truth_px).norm());
+    frames_csv << f << "," << inch << "," << b.paper.back() << "," << b.paper_true.back() << "," << b.refined.back() << ","
+               << b.refined_true.back() << "\n";
     ++used;
   }
   progress.Finish();
+  auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x / v.size();
+    return m;
+  };
   std::ofstream csv(out / "fig8.csv");
-  csv << "distance_in,frames,mean_pixel_error,median_pixel_error,mean_error_vs_true_projection\n";
+  csv << "distance_in,frames,mean_pixel_error,median_pixel_error,mean_error_vs_true_projection,refined_mean_pixel_error,"
+         "refined_mean_error_vs_true_projection\n";
   std::ostringstream js;
   js << "{\"frames\": " << frames << ", \"frames_with_pose_and_marker\": " << used << ", \"by_inch\": [";
   bool first = true;
-  for (const auto& [inch, errs] : err_by_inch) {
-    double mean = 0, mean_t = 0;
-    for (double e : errs) mean += e / errs.size();
-    for (double e : err_truth_by_inch[inch]) mean_t += e / errs.size();
-    csv << inch << "," << errs.size() << "," << mean << "," << Percentile(errs, 0.5) << "," << mean_t << "\n";
-    js << (first ? "" : ", ") << "{\"inch\": " << inch << ", \"n\": " << errs.size() << ", \"mean_px\": " << Num(mean)
-       << ", \"median_px\": " << Num(Percentile(errs, 0.5)) << ", \"mean_px_vs_true_projection\": " << Num(mean_t) << "}";
+  for (const auto& [inch, b] : bins) {
+    csv << inch << "," << b.paper.size() << "," << mean(b.paper) << "," << Percentile(b.paper, 0.5) << ","
+        << mean(b.paper_true) << "," << mean(b.refined) << "," << mean(b.refined_true) << "\n";
+    js << (first ? "" : ", ") << "{\"inch\": " << inch << ", \"n\": " << b.paper.size() << ", \"mean_px\": " << Num(mean(b.paper))
+       << ", \"median_px\": " << Num(Percentile(b.paper, 0.5)) << ", \"mean_px_vs_true_projection\": " << Num(mean(b.paper_true))
+       << ", \"refined_mean_px\": " << Num(mean(b.refined))
+       << ", \"refined_mean_px_vs_true_projection\": " << Num(mean(b.refined_true)) << "}";
     first = false;
   }
   js << "]}";
