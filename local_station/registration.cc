@@ -52,6 +52,20 @@ TargetLayout ReadTargetLayout(const std::string& path, const std::string& frame)
   return MakeTargetLayout(c, path);
 }
 
+TargetLayout SceneTargetLayout(const Scene& scene, const std::string& frame) {
+  std::array<Eigen::Vector3d, 4> c;
+  std::array<bool, 4> found{};
+  for (const Marker& m : scene.markers)
+    for (int k = 0; k < 4; ++k)
+      if (m.frame == frame && m.name == "fiducial" + std::to_string(k)) {
+        c[k] = m.center;
+        found[k] = true;
+      }
+  for (int k = 0; k < 4; ++k)
+    TP_THROW_UNLESS(found[k], scene.file << ": no marker 'fiducial" << k << "' in frame '" << frame << "'");
+  return MakeTargetLayout(c, scene.file);
+}
+
 PoseStreamToolSource::PoseStreamToolSource(PoseStream s) : stream_(std::move(s)) {}
 
 bool PoseStreamToolSource::RobotFromTool(int64_t frame, double, Rigid3d* out) {

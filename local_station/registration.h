@@ -19,6 +19,7 @@
 
 #include "calib/camera.h"
 #include "datasets/frame.h"
+#include "datasets/synthetic/scene.h"
 #include "local_station/fiducials.h"
 #include "local_station/four_point_pose.h"
 #include "local_station/pose_refine.h"
@@ -39,6 +40,8 @@ TargetLayout MakeTargetLayout(const std::array<Eigen::Vector3d, 4>& centers, con
                               double tolerance_m = 1e-4);
 // Reads markers.yaml as written by tp_synth: markers fiducial0..fiducial3 of `frame`.
 TargetLayout ReadTargetLayout(const std::string& markers_yaml, const std::string& frame = "fiducials");
+// The same from a synthetic scene's markers.
+TargetLayout SceneTargetLayout(const Scene& scene, const std::string& frame = "fiducials");
 
 // Where tool_from_robot comes from: the arm's forward kinematics (haptics issue) or, until then, the
 // synthetic sequence's ground truth.

@@ -15,14 +15,6 @@ using ::testing::HasSubstr;
 
 std::string SceneFile(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
 
-TargetLayout SceneLayout(const Scene& scene) {
-  std::array<Eigen::Vector3d, 4> c;
-  for (const Marker& m : scene.markers)
-    for (int k = 0; k < 4; ++k)
-      if (m.name == "fiducial" + std::to_string(k)) c[k] = m.center;
-  return MakeTargetLayout(c, scene.file);
-}
-
 // Over the synthetic head sequence, the registered poses match the ground truth: cam_from_fiducials
 // directly, and cam_from_robot through the arm's pose (ground truth here) and the hand-eye transform.
 TEST(RegistrationTest, MatchesGroundTruthOnTheSyntheticHeadSequence) {
@@ -32,7 +24,7 @@ TEST(RegistrationTest, MatchesGroundTruthOnTheSyntheticHeadSequence) {
   // fiducials_from_tool: the hand-eye transform, known exactly in the synthetic world.
   opts.fiducials_from_tool = scene.Transform("fiducials", "tool", 0);
   const SceneCamera& cam = scene.camera("hmd");
-  VisualRegistration reg(cam.camera, SceneLayout(scene), opts);
+  VisualRegistration reg(cam.camera, SceneTargetLayout(scene), opts);
   PoseStream robot_from_tool{"robot_from_tool", {}};
   for (int f = 0; f < 60; ++f)
     robot_from_tool.poses.push_back({f, scene.TimeOfFrame(f), scene.Transform("robot", "tool", scene.TimeOfFrame(f))});
@@ -72,7 +64,7 @@ TEST(RegistrationTest, MatchesGroundTruthOnTheSyntheticHeadSequence) {
 TEST(RegistrationTest, KeepsTheLastPoseWhileLost) {
   const Scene scene = LoadScene(SceneFile("headcam_docking"));
   Renderer renderer(scene);
-  VisualRegistration reg(scene.camera("hmd").camera, SceneLayout(scene));
+  VisualRegistration reg(scene.camera("hmd").camera, SceneTargetLayout(scene));
   RegistrationOutput out;
   RenderOutput img;
   renderer.SetTime(0);

@@ -266,19 +266,6 @@ SceneFrame& MutableFrame(Scene& scene, const std::string& name) {
   TP_THROW(scene.file << ": no frame '" << name << "'");
 }
 
-TargetLayout LayoutOf(const Scene& scene, const std::string& frame) {
-  std::array<Eigen::Vector3d, 4> c;
-  int found = 0;
-  for (const Marker& m : scene.markers)
-    for (int k = 0; k < 4; ++k)
-      if (m.frame == frame && m.name == "fiducial" + std::to_string(k)) {
-        c[k] = m.center;
-        ++found;
-      }
-  TP_THROW_UNLESS(found == 4, scene.file << ": needs markers fiducial0..3 in frame '" << frame << "'");
-  return MakeTargetLayout(c, scene.file);
-}
-
 double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame, const std::string& frame) {
   double d = 1e300;
   for (const Marker& m : scene.markers)
@@ -314,7 +301,7 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
     if (!m.translation_terms.empty()) m.translation_terms[0].amplitude *= 0.05;  // hold the distance
     Renderer renderer(scene);
     const SceneCamera& cam = scene.camera("hmd");
-    VisualRegistration reg(cam.camera, LayoutOf(scene, "fiducials"));
+    VisualRegistration reg(cam.camera, SceneTargetLayout(scene, "fiducials"));
     RegistrationOutput r;
     RenderOutput img;
     int tracked = 0, lost = 0, acquired = 0;
@@ -397,7 +384,7 @@ std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
   scene.num_frames = frames;
   Renderer renderer(scene);
   const SceneCamera& cam = scene.camera("hmd");
-  const TargetLayout layout = LayoutOf(scene, "cube");
+  const TargetLayout layout = SceneTargetLayout(scene, "cube");
   const Marker* fifth = nullptr;
   for (const Marker& m : scene.markers)
     if (m.name == "vertex5") fifth = &m;
@@ -648,7 +635,7 @@ std::string EvalOverlay(const fs::path& out, bool quiet) {
   const SceneCamera& cam = head.camera("hmd");
   RegistrationOptions ro;
   ro.fiducials_from_tool = head.Transform("fiducials", "tool", 0);
-  VisualRegistration reg(cam.camera, LayoutOf(head, "fiducials"), ro);
+  VisualRegistration reg(cam.camera, SceneTargetLayout(head, "fiducials"), ro);
   PoseStream robot_from_tool{"robot_from_tool", {}};
   for (int f = 0; f < head.num_frames; ++f)
     robot_from_tool.poses.push_back({f, head.TimeOfFrame(f), head.Transform("robot", "tool", head.TimeOfFrame(f))});

@@ -42,6 +42,25 @@ void ParallelRows(int rows, int threads, const F& body) {
   for (auto& t : pool) t.join();
 }
 
+// A ray from `o` along `d` (world frame) ready for rtcIntersect1, with no hit recorded yet.
+RTCRayHit MakeRayHit(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tnear) {
+  RTCRayHit rh;
+  rh.ray.org_x = o.x();
+  rh.ray.org_y = o.y();
+  rh.ray.org_z = o.z();
+  rh.ray.dir_x = d.x();
+  rh.ray.dir_y = d.y();
+  rh.ray.dir_z = d.z();
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = std::numeric_limits<float>::infinity();
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.time = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
 struct Hit {
   bool valid = false;
   float depth_param = 0;  // ray parameter (= depth along the optical axis for z = 1 rays)
@@ -136,20 +155,7 @@ void Renderer::SetTime(double t) {
 double Renderer::CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, int* object_id) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  RTCRayHit rh;
-  rh.ray.org_x = static_cast<float>(origin.x());
-  rh.ray.org_y = static_cast<float>(origin.y());
-  rh.ray.org_z = static_cast<float>(origin.z());
-  rh.ray.dir_x = static_cast<float>(direction.x());
-  rh.ray.dir_y = static_cast<float>(direction.y());
-  rh.ray.dir_z = static_cast<float>(direction.z());
-  rh.ray.tnear = 0;
-  rh.ray.tfar = std::numeric_limits<float>::infinity();
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.time = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  RTCRayHit rh = MakeRayHit(origin.cast<float>(), direction.cast<float>(), 0.0f);
   rtcIntersect1(impl_->rtc, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
     if (object_id) *object_id = 0;
@@ -189,16 +195,7 @@ void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam
     const Eigen::Vector3f d = R * dir_cam;
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    RTCRayHit rh;
-    rh.ray.org_x = C.x(); rh.ray.org_y = C.y(); rh.ray.org_z = C.z();
-    rh.ray.dir_x = d.x(); rh.ray.dir_y = d.y(); rh.ray.dir_z = d.z();
-    rh.ray.tnear = 1e-4f;
-    rh.ray.tfar = std::numeric_limits<float>::infinity();
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.ray.time = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    RTCRayHit rh = MakeRayHit(C, d, 1e-4f);
     rtcIntersect1(rtc, &ctx, &rh);
     ++*counter;
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
