@@ -6,7 +6,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config
-  libeigen3-dev libopencv-dev libembree-dev
+  libeigen3-dev libopencv-dev libopencv-contrib-dev libembree-dev
   libpcl-dev libceres-dev libfcl-dev colmap
   cyclonedds-dev cyclonedds-tools
   libgtest-dev libgmock-dev libbenchmark-dev
