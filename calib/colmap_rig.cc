@@ -223,6 +223,40 @@ struct ReprojectionCostShot0 {
   }
 };
 
+// Centre of a camera (cam_from_rig as angle-axis + translation) in the rig frame.
+template <typename T>
+void CenterOf(const T* cam_from_rig, T* c) {
+  const T minus_aa[3] = {-cam_from_rig[0], -cam_from_rig[1], -cam_from_rig[2]};
+  ceres::AngleAxisRotatePoint(minus_aa, cam_from_rig + 3, c);
+  for (int k = 0; k < 3; ++k) c[k] = -c[k];
+}
+// Soft gauge prior: a camera centre near its known position (sigma in metres).
+struct CenterPrior {
+  Eigen::Vector3d known;
+  double sigma;
+  template <typename T>
+  bool operator()(const T* cam_from_rig, T* r) const {
+    T c[3];
+    CenterOf(cam_from_rig, c);
+    for (int k = 0; k < 3; ++k) r[k] = (c[k] - T(known[k])) / T(sigma);
+    return true;
+  }
+};
+// Soft scale prior: the distance between two camera centres.
+struct DistancePrior {
+  double distance, sigma;
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* r) const {
+    T ca[3], cb[3];
+    CenterOf(a, ca);
+    CenterOf(b, cb);
+    const T d = ceres::sqrt((ca[0] - cb[0]) * (ca[0] - cb[0]) + (ca[1] - cb[1]) * (ca[1] - cb[1]) +
+                            (ca[2] - cb[2]) * (ca[2] - cb[2]));
+    r[0] = (d - T(distance)) / T(sigma);
+    return true;
+  }
+};
+
 std::array<double, 6> ToAngleAxis(const Rigid3d& t) {
   Eigen::AngleAxisd aa(t.rotation);
   Eigen::Vector3d v = aa.axis() * aa.angle();
@@ -544,12 +578,13 @@ RigCalibrationReport CalibrateRigWithColmap(const Rig& initial, const std::vecto
     Eigen::Vector2d uv;
   };
   std::vector<Obs> obs;
+  const double kShift = 0.5;  // COLMAP pixel coordinates -> OpenCV's
   for (int s = 0; s < S; ++s)
     for (int c = 0; c < N; ++c) {
       if (reg[s][c] < 0) continue;
       const ColmapImage& im = model.images.at(reg[s][c]);
       for (size_t k = 0; k < im.xy.size(); ++k)
-        if (im.point3d_ids[k] >= 0) obs.push_back({s, c, im.point3d_ids[k], im.xy[k] - Eigen::Vector2d(0.5, 0.5)});
+        if (im.point3d_ids[k] >= 0) obs.push_back({s, c, im.point3d_ids[k], im.xy[k] - Eigen::Vector2d(kShift, kShift)});
     }
   auto rms = [&]() {
     double sum = 0;
@@ -584,13 +619,29 @@ RigCalibrationReport CalibrateRigWithColmap(const Rig& initial, const std::vecto
       problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(kIntrinsics, {8}));  // no k3 unless given
     }
   }
-  if (problem.HasParameterBlock(cam_params[0].data())) problem.SetParameterBlockConstant(cam_params[0].data());
+  // Gauge: with known centres, a weak prior (10 mm) on each of them (the images carry no information on
+  // the 7 gauge directions, so this fixes them without bending the reconstruction); with a distance,
+  // camera 0 held and a prior on the distance. The anchoring similarity is applied again afterwards.
+  if (!options.known_centers.empty()) {
+    for (const auto& [name, pos] : options.known_centers) {
+      const int c = initial.FindCamera(name).value;
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CenterPrior, 3, 6>(new CenterPrior{pos, 0.01}),
+                               nullptr, cam_params[c].data());
+    }
+  } else {
+    problem.SetParameterBlockConstant(cam_params[0].data());
+    const int a = initial.FindCamera(options.distance_camera_a).value;
+    const int b = initial.FindCamera(options.distance_camera_b).value;
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DistancePrior, 1, 6, 6>(
+                                 new DistancePrior{options.distance_m, 1e-3 * options.distance_m}),
+                             nullptr, cam_params[a].data(), cam_params[b].data());
+  }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::SPARSE_SCHUR;
   so.max_num_iterations = options.ba_max_iterations;
   so.num_threads = 2;
-  so.function_tolerance = 1e-10;
-  so.parameter_tolerance = 1e-10;
+  so.function_tolerance = 1e-7;
+  so.parameter_tolerance = 1e-9;
   so.minimizer_progress_to_stdout = false;
   if (options.verbose)
     std::fprintf(stderr, "rig: bundle adjustment: %d cameras, %d shots, %zu points, %zu observations\n", N, S,

@@ -2,8 +2,13 @@
 // COLMAP. The full chain on rendered images is tests/rig_calibration_test.cc.
 #include "calib/colmap_rig.h"
 
+#include <sys/stat.h>
+
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
+#include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -126,6 +131,166 @@ TEST(CalibrateRigWithColmap, RejectsBadImagesBeforeRunningColmap) {
   o.colmap = "tp_no_such_colmap_on_path";
   EXPECT_THAT(InputErrorMessage([&] { CalibrateRigWithColmap(rig, {{good, good}}, o); }),
               HasSubstr("tp_no_such_colmap_on_path"));
+}
+
+// A stand-in for the COLMAP executable: feature_extractor and exhaustive_matcher do nothing, mapper
+// creates one model folder per folder under `models` (sparse/0, sparse/1, ...), and model_converter
+// copies models/<k>/*.txt to its output. So the import, the checks and the bundle adjustment are
+// tested on hand-made models without COLMAP.
+std::string WriteFakeColmap(const std::string& dir, const std::string& models) {
+  const std::string path = dir + "/fake_colmap";
+  Write(path,
+        "#!/bin/bash\n"
+        "cmd=$1; shift; in=; out=\n"
+        "while [ $# -gt 0 ]; do case $1 in --input_path) in=$2; shift;; --output_path) out=$2; shift;; esac; shift; done\n"
+        "case $cmd in\n"
+        "  mapper) for m in '" + models + "'/*; do mkdir -p \"$out/$(basename $m)\"; done;;\n"
+        "  model_converter) cp '" + models + "'/$(basename \"$in\")/*.txt \"$out\"/;;\n"
+        "esac\n");
+  chmod(path.c_str(), 0755);
+  return path;
+}
+
+struct SyntheticModel {
+  Rig truth;
+  std::vector<std::vector<std::string>> images;
+  std::string dir, models;
+};
+
+// Three cameras, two shots; images.txt/points3D.txt from exact projections (COLMAP's pixel convention)
+// in a COLMAP frame that is a similarity (scale 2.5) of the world. `register_mask[s][c]` = false drops an
+// image from the model.
+SyntheticModel MakeSyntheticModel(const std::string& name, std::vector<std::vector<bool>> register_mask = {}) {
+  SyntheticModel m;
+  m.dir = testing::MakeTempDir(name);
+  m.models = m.dir + "/models";
+  std::filesystem::create_directories(m.models + "/0");
+  m.truth = Rig("synthetic");
+  const Eigen::Vector3d target(0, 0, 3);
+  const Eigen::Vector3d eyes[3] = {{-0.3, 0, 0}, {0.3, 0.02, 0}, {0, -0.25, 0.05}};
+  for (int c = 0; c < 3; ++c) {
+    const Distortion d{-0.05 * (c + 1), 0.01, 0.001, -0.0005, c == 2 ? 0.002 : 0.0};
+    m.truth.AddCamera({"cam" + std::string(1, static_cast<char>('A' + c)),
+                       PinholeCamera(64, 48, 60 + c, 61, 31.5 + 0.3 * c, 23.2, d),
+                       LookAt(eyes[c], target, Eigen::Vector3d(0, -1, 0))});
+  }
+  const std::vector<Rigid3d> world_from_shot = {
+      Rigid3d::Identity(),
+      Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+              Eigen::Vector3d(0.2, -0.1, 0.05))};
+  // COLMAP's frame: colmap = s * R * world + t.
+  const double s = 2.5;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(1, -2, 0.5);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ux(-1.2, 1.2), uz(2.2, 4.0);
+  std::vector<Eigen::Vector3d> points(150);
+  for (auto& p : points) p = Eigen::Vector3d(ux(rng), ux(rng), uz(rng));
+  std::ostringstream cams, imgs, pts;
+  cams.precision(17);
+  imgs.precision(17);
+  pts.precision(17);
+  for (int c = 0; c < 3; ++c) cams << c + 1 << " OPENCV 64 48 60 61 32 24 0 0 0 0\n";
+  int id = 0;
+  for (int sh = 0; sh < 2; ++sh) {
+    for (int c = 0; c < 3; ++c) {
+      const std::string path = m.dir + "/s" + std::to_string(sh) + "_" + std::to_string(c) + ".png";
+      cv::imwrite(path, cv::Mat(48, 64, CV_8UC3, cv::Scalar(0, 0, 0)));
+      if (m.images.size() <= static_cast<size_t>(sh)) m.images.emplace_back();
+      m.images[sh].push_back(path);
+      if (!register_mask.empty() && !register_mask[sh][c]) continue;
+      const RigCamera& rc = m.truth.cameras()[c];
+      const Rigid3d cam_from_world = (world_from_shot[sh] * rc.world_from_cam).Inverse();
+      // cam_from_colmap = cam_from_world * world_from_colmap; world = R^T (colmap - t) / s.
+      const Eigen::Matrix3d Rc = cam_from_world.RotationMatrix() * R.transpose();
+      const Eigen::Vector3d center_colmap = s * (R * (-(cam_from_world.rotation.conjugate() * cam_from_world.translation))) + t;
+      const Eigen::Quaterniond q(Rc);
+      const Eigen::Vector3d tc = -(Rc * center_colmap);
+      imgs << ++id << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " " << tc.x() << " " << tc.y()
+           << " " << tc.z() << " " << c + 1 << " " << rc.name << "/shot" << sh << ".png\n";
+      for (size_t k = 0; k < points.size(); ++k) {
+        const Eigen::Vector2d uv = rc.camera.Project(cam_from_world * points[k]) + Eigen::Vector2d(0.5, 0.5);
+        imgs << uv.x() << " " << uv.y() << " " << k << " ";
+      }
+      imgs << "\n";
+    }
+  }
+  for (size_t k = 0; k < points.size(); ++k) {
+    const Eigen::Vector3d p = s * (R * points[k]) + t;
+    pts << k << " " << p.x() << " " << p.y() << " " << p.z() << " 0 0 0 0.1\n";
+  }
+  Write(m.models + "/0/cameras.txt", cams.str());
+  Write(m.models + "/0/images.txt", imgs.str());
+  Write(m.models + "/0/points3D.txt", pts.str());
+  return m;
+}
+
+TEST(CalibrateRigWithColmap, AlignsAndAdjustsAnExactModel) {
+  const SyntheticModel m = MakeSyntheticModel("colmap_rig_exact");
+  RigCalibrationOptions o;
+  o.colmap = WriteFakeColmap(m.dir, m.models);
+  o.work_dir = m.dir + "/work";
+  o.verbose = false;
+  for (const RigCamera& c : m.truth.cameras()) o.known_centers.emplace_back(c.name, c.center_in_world());
+  Rig initial("synthetic");
+  for (RigCamera c : m.truth.cameras()) {
+    c.world_from_cam = Rigid3d::Identity();  // ignored
+    initial.AddCamera(c);
+  }
+  const RigCalibrationReport r = CalibrateRigWithColmap(initial, m.images, o);
+  EXPECT_EQ(r.registered_images, 6);
+  EXPECT_EQ(r.points, 150);
+  EXPECT_LT(r.ba_initial_rms_px, 1e-6);  // the +0.5 pixel convention is undone on import
+  EXPECT_LT(r.ba_final_rms_px, 1e-6);
+  for (int c = 0; c < 3; ++c) {
+    const RigCamera& est = r.rig.cameras()[c];
+    const RigCamera& gt = m.truth.cameras()[c];
+    EXPECT_LT((est.center_in_world() - gt.center_in_world()).norm(), 1e-6) << gt.name;
+    EXPECT_LT(RotationAngleBetween(est.world_from_cam.rotation, gt.world_from_cam.rotation), 1e-6) << gt.name;
+    EXPECT_DOUBLE_EQ(est.camera.fx(), gt.camera.fx());
+  }
+
+  // By distance: the world is camA's frame, scaled to the given distance.
+  o.known_centers.clear();
+  o.distance_camera_a = "camA";
+  o.distance_camera_b = "camB";
+  o.distance_m = (m.truth.cameras()[0].center_in_world() - m.truth.cameras()[1].center_in_world()).norm();
+  const RigCalibrationReport d = CalibrateRigWithColmap(initial, m.images, o);
+  const Rigid3d a_from_world = m.truth.cameras()[0].cam_from_world();
+  for (int c = 0; c < 3; ++c) {
+    const Rigid3d expected = a_from_world * m.truth.cameras()[c].world_from_cam;
+    EXPECT_LT((d.rig.cameras()[c].world_from_cam.translation - expected.translation).norm(), 1e-6);
+    EXPECT_LT(RotationAngleBetween(d.rig.cameras()[c].world_from_cam.rotation, expected.rotation), 1e-6);
+  }
+}
+
+TEST(CalibrateRigWithColmap, NamesUnregisteredImagesAndDisconnectedModels) {
+  const SyntheticModel m = MakeSyntheticModel("colmap_rig_unreg", {{true, true, true}, {true, false, true}});
+  RigCalibrationOptions o;
+  o.colmap = WriteFakeColmap(m.dir, m.models);
+  o.work_dir = m.dir + "/work";
+  o.verbose = false;
+  for (const RigCamera& c : m.truth.cameras()) o.known_centers.emplace_back(c.name, c.center_in_world());
+  const std::string msg = InputErrorMessage([&] { CalibrateRigWithColmap(m.truth, m.images, o); });
+  EXPECT_THAT(msg, HasSubstr("registered 5 of 6"));
+  EXPECT_THAT(msg, HasSubstr(m.images[1][1]));
+  EXPECT_THAT(msg, HasSubstr("camB"));
+  // Allowed with min_registered_images; the unregistered image is reported.
+  o.min_registered_images = 5;
+  const RigCalibrationReport r = CalibrateRigWithColmap(m.truth, m.images, o);
+  ASSERT_EQ(r.unregistered.size(), 1u);
+  EXPECT_EQ(r.unregistered[0], m.images[1][1]);
+  EXPECT_LT((r.rig.cameras()[1].center_in_world() - m.truth.cameras()[1].center_in_world()).norm(), 1e-6);
+
+  // A second model: the error counts them and names the images of each.
+  std::filesystem::create_directories(m.models + "/1");
+  for (const char* f : {"cameras.txt", "points3D.txt"})
+    std::filesystem::copy_file(m.models + "/0/" + f, m.models + "/1/" + f);
+  Write(m.models + "/1/images.txt", "1 1 0 0 0 0 0 0 2 camB/shot1.png\n\n");
+  const std::string split = InputErrorMessage([&] { CalibrateRigWithColmap(m.truth, m.images, o); });
+  EXPECT_THAT(split, HasSubstr("COLMAP produced 2 disconnected models"));
+  EXPECT_THAT(split, HasSubstr(m.images[1][1]));
+  EXPECT_THAT(split, HasSubstr(m.images[0][0]));
 }
 
 }  // namespace

@@ -139,7 +139,7 @@ int RunRigCommand(int argc, char** argv) {
   args.AddEpilog(
       "\n  --distance CAM_A CAM_B METRES   align by a known distance between two camera centres; the world is\n"
       "                                  then camera 0's frame at shot 0\n"
-      "Give --known-centers or --distance. Exit codes: 0 ok, 1 failure, 2 usage, 3 bad input.\n");
+      "Give --known-centers or --distance.\n");
   if (int code = args.Parse(static_cast<int>(rest.size()), rest.data()); code >= 0) return code;
   auto usage = [](const char* msg) {
     std::fprintf(stderr, "tp_calibrate rig: %s (see --help)\n", msg);
@@ -192,9 +192,9 @@ int RunRigCommand(int argc, char** argv) {
       const RigCamera& rc = r.rig.cameras()[c];
       const Eigen::Vector3d p = rc.center_in_world();
       char buf[160];
-      std::snprintf(buf, sizeof buf, "rig: %-8s centre [%.4f, %.4f, %.4f] m\n", rc.name.c_str(), p.x(), p.y(), p.z());
+      std::snprintf(buf, sizeof buf, "rig: %-8s centre [%.4f, %.4f, %.4f] m\n", rc.name.c_str(), p.x() + 0.0, p.y() + 0.0, p.z() + 0.0);
       text << buf;
-      js << (c ? ", " : "") << JsonString(rc.name) << ": [" << p.x() << ", " << p.y() << ", " << p.z() << "]";
+      js << (c ? ", " : "") << JsonString(rc.name) << ": [" << p.x() + 0.0 << ", " << p.y() + 0.0 << ", " << p.z() + 0.0 << "]";
     }
     js << "}}";
     for (const auto& u : r.unregistered) text << "rig: unregistered: " << u << "\n";
