@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include <Eigen/SVD>
+#include <opencv2/calib3d.hpp>
 
 #include "core/check.h"
 
@@ -149,6 +150,32 @@ HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<
   out.rms_rotation_rad = std::sqrt(sr / B.size());
   out.rms_translation_m = std::sqrt(st / B.size());
   return out;
+}
+
+Rigid3d HandEyeOpenCv(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>& C, int method) {
+  TP_THROW_UNLESS(B.size() == C.size() && B.size() >= 3, "hand-eye (OpenCV): needs at least 3 pose pairs of equal count");
+  std::vector<cv::Mat> Rg, tg, Rt, tt;
+  auto mat = [](const Eigen::Matrix3d& R) {
+    cv::Mat m(3, 3, CV_64F);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) m.at<double>(i, j) = R(i, j);
+    return m;
+  };
+  auto vec = [](const Eigen::Vector3d& t) { return cv::Mat((cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z())); };
+  for (size_t i = 0; i < B.size(); ++i) {
+    const Rigid3d tool_from_robot = B[i].Inverse();
+    Rg.push_back(mat(tool_from_robot.RotationMatrix()));
+    tg.push_back(vec(tool_from_robot.translation));
+    Rt.push_back(mat(C[i].RotationMatrix()));
+    tt.push_back(vec(C[i].translation));
+  }
+  cv::Mat R, t;
+  cv::calibrateHandEye(Rg, tg, Rt, tt, R, t, static_cast<cv::HandEyeCalibrationMethod>(method));
+  Eigen::Matrix3d Re;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) Re(i, j) = R.at<double>(i, j);
+  const Rigid3d robot_from_cam(Re, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)));
+  return B[0].Inverse() * robot_from_cam * C[0];
 }
 
 }  // namespace tp

@@ -34,4 +34,10 @@ struct HandEyeResult {
 HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& robot_from_tool, const std::vector<Rigid3d>& cam_from_fiducials,
                                const HandEyeOptions& options = {});
 
+// The peer: OpenCV's cv::calibrateHandEye in the eye-to-hand arrangement (it is given the inverted arm
+// poses, tool_from_robot, and returns robot_from_cam), with tool_from_fiducials then taken from the
+// first pose pair. `method` is a cv::HandEyeCalibrationMethod (Tsai, Park, Horaud, Andreff, Daniilidis).
+Rigid3d HandEyeOpenCv(const std::vector<Rigid3d>& robot_from_tool, const std::vector<Rigid3d>& cam_from_fiducials,
+                      int method);
+
 }  // namespace tp

@@ -45,32 +45,8 @@ Data Make(std::mt19937_64& rng, int n, double rot_noise_rad, double trans_noise_
   return d;
 }
 
-// OpenCV's eye-to-hand use of calibrateHandEye: pass base-to-gripper (inverted arm poses); it returns
-// the camera in the base frame; X then follows from each pose, averaged by taking the first.
 Rigid3d OpenCvToolFromFiducials(const Data& d, cv::HandEyeCalibrationMethod method) {
-  std::vector<cv::Mat> Rg, tg, Rt, tt;
-  auto mat = [](const Eigen::Matrix3d& R) {
-    cv::Mat m(3, 3, CV_64F);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) m.at<double>(i, j) = R(i, j);
-    return m;
-  };
-  auto vec = [](const Eigen::Vector3d& t) { return cv::Mat((cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z())); };
-  for (size_t i = 0; i < d.B.size(); ++i) {
-    const Rigid3d tool_from_robot = d.B[i].Inverse();
-    Rg.push_back(mat(tool_from_robot.RotationMatrix()));
-    tg.push_back(vec(tool_from_robot.translation));
-    Rt.push_back(mat(d.C[i].RotationMatrix()));
-    tt.push_back(vec(d.C[i].translation));
-  }
-  cv::Mat R, t;
-  cv::calibrateHandEye(Rg, tg, Rt, tt, R, t, method);
-  Eigen::Matrix3d Re;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) Re(i, j) = R.at<double>(i, j);
-  const Rigid3d robot_from_cam(Re, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)));
-  // tool_from_fiducials = tool_from_robot * robot_from_cam * cam_from_fiducials (pose 0).
-  return d.B[0].Inverse() * robot_from_cam * d.C[0];
+  return HandEyeOpenCv(d.B, d.C, method);
 }
 
 TEST(HandEyeTest, ExactDataGivesTheTruth) {

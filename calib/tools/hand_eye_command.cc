@@ -15,32 +15,6 @@
 namespace tp {
 namespace {
 
-// OpenCV's calibrateHandEye in the eye-to-hand arrangement (inverted arm poses), as the peer:
-// returns tool_from_fiducials from the first pose pair.
-Rigid3d OpenCvPeer(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>& C, cv::HandEyeCalibrationMethod method) {
-  std::vector<cv::Mat> Rg, tg, Rt, tt;
-  auto mat = [](const Eigen::Matrix3d& R) {
-    cv::Mat m(3, 3, CV_64F);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) m.at<double>(i, j) = R(i, j);
-    return m;
-  };
-  auto vec = [](const Eigen::Vector3d& t) { return cv::Mat((cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z())); };
-  for (size_t i = 0; i < B.size(); ++i) {
-    const Rigid3d tool_from_robot = B[i].Inverse();
-    Rg.push_back(mat(tool_from_robot.RotationMatrix()));
-    tg.push_back(vec(tool_from_robot.translation));
-    Rt.push_back(mat(C[i].RotationMatrix()));
-    tt.push_back(vec(C[i].translation));
-  }
-  cv::Mat R, t;
-  cv::calibrateHandEye(Rg, tg, Rt, tt, R, t, method);
-  Eigen::Matrix3d Re;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) Re(i, j) = R.at<double>(i, j);
-  return B[0].Inverse() * Rigid3d(Re, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2))) * C[0];
-}
-
 std::string MatrixYaml(const Rigid3d& T) {
   std::ostringstream s;
   s.precision(17);
@@ -107,7 +81,7 @@ int RunHandEyeCommand(int argc, char** argv) {
           {"opencv_daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
       bool first = true;
       for (const auto& [name, method] : peers) {
-        const Rigid3d p = OpenCvPeer(B, C, method);
+        const Rigid3d p = HandEyeOpenCv(B, C, method);
         js << (first ? "" : ", ") << "\"" << name << "\": {\"translation_diff_mm\": "
            << 1000 * (p.translation - r.tool_from_fiducials.translation).norm() << ", \"rotation_diff_deg\": "
            << RotationAngleBetween(p.rotation, r.tool_from_fiducials.rotation) * 180 / M_PI << "}";
