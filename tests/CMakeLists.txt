@@ -10,6 +10,7 @@ if(TP_BUILD_TESTS)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
     ${CMAKE_CURRENT_BINARY_DIR}/rig_calibration_test_properties.cmake)
 endif()
+tp_test(NAME calib_report_test SRCS calib_report_test.cc DEPS tp_calib tp_datasets)
 if(TP_BUILD_TESTS)
   add_test(NAME tp_calibrate_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_calibrate_cli_test.sh $<TARGET_FILE:tp_calibrate> ${TP_DEFAULT_DATASETS_DIR})

@@ -7,5 +7,6 @@ int RunIntrinsicsCommand(int argc, char** argv);  // calib/tools/intrinsics_comm
 int RunStereoCommand(int argc, char** argv);      // calib/tools/intrinsics_command.cc
 int RunRigCommand(int argc, char** argv);         // calib/tools/rig_command.cc
 int RunHandEyeCommand(int argc, char** argv);     // calib/tools/hand_eye_command.cc
+int RunReportCommand(int argc, char** argv);      // calib/tools/report_command.cc
 
 }  // namespace tp
