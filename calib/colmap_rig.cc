@@ -343,6 +343,14 @@ struct ColmapRun {
 
 }  // namespace
 
+void RunColmapCommand(const std::string& colmap, const std::string& log, const std::string& args, const std::string& step) {
+  RigCalibrationOptions options;
+  options.colmap = colmap;
+  RunColmap(options, log, args, step);
+}
+
+std::string ShellQuote(const std::string& s) { return Quote(s); }
+
 ColmapModel ReadColmapTextModel(const std::string& dir) {
   ColmapModel m;
   m.cameras = ReadCamerasText(dir + "/cameras.txt");

@@ -81,4 +81,10 @@ struct ColmapModel {
 // line at fault.
 ColmapModel ReadColmapTextModel(const std::string& dir);
 
+// Runs `colmap ARGS`, appending its output to `log`; throws InputError when colmap cannot be run or
+// the step fails (naming the step and the log). Shell quoting of paths inside ARGS is the caller's
+// (use ShellQuote).
+void RunColmapCommand(const std::string& colmap, const std::string& log, const std::string& args, const std::string& step);
+std::string ShellQuote(const std::string& s);
+
 }  // namespace tp

@@ -8,5 +8,6 @@ int RunStereoCommand(int argc, char** argv);      // calib/tools/intrinsics_comm
 int RunRigCommand(int argc, char** argv);         // calib/tools/rig_command.cc
 int RunHandEyeCommand(int argc, char** argv);     // calib/tools/hand_eye_command.cc
 int RunReportCommand(int argc, char** argv);      // calib/tools/report_command.cc
+int RunEvalTempleCommand(int argc, char** argv);  // calib/tools/eval_temple_command.cc
 
 }  // namespace tp

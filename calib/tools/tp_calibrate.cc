@@ -20,7 +20,8 @@ int main(int argc, char** argv) {
       "  stereo      synchronized chessboard pairs -> extrinsics between two cameras\n"
       "  rig         images of every rig camera -> calibrated rig (COLMAP + Ceres)\n"
       "  hand-eye    arm and camera poses -> fiducials_from_tool (Ceres; OpenCV as a peer)\n"
-      "  report      rig + dataset -> calibration report: rectified and epipolar residuals, reprojection\n\n"
+      "  report      rig + dataset -> calibration report: rectified and epipolar residuals, reprojection\n"
+      "  eval-temple COLMAP on the real templeSparseRing views vs their published poses (an evaluation)\n\n"
       "`tp_calibrate SUBCOMMAND --help` for its options.\n"
       "exit codes: 0 ok, 1 failure, 2 usage error, 3 bad input data\n";
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   if (cmd == "rig") return tp::RunRigCommand(argc - 1, argv + 1);
   if (cmd == "hand-eye") return tp::RunHandEyeCommand(argc - 1, argv + 1);
   if (cmd == "report") return tp::RunReportCommand(argc - 1, argv + 1);
+  if (cmd == "eval-temple") return tp::RunEvalTempleCommand(argc - 1, argv + 1);
   std::fprintf(stderr, "tp_calibrate: unknown subcommand '%s'\n\n%s", cmd.c_str(), usage);
   return tp::kExitUsage;
 }
