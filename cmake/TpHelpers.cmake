@@ -5,8 +5,8 @@
 #   tp_test(NAME camera_test SRCS camera_test.cc DEPS tp_calib)
 #   tp_benchmark(NAME render_benchmark SRCS render_benchmark.cc DEPS tp_datasets)
 #
-# Tests are registered with ctest through gtest_discover_tests; they run with
-# TP_DATASETS (third-party data) and CYCLONEDDS_URI (loopback-only DDS) set.
+# Tests are registered with ctest through gtest_discover_tests; they run with CYCLONEDDS_URI set to
+# the loopback-only DDS configuration, and are compiled with TP_SOURCE_DIR (the repository root).
 
 set(TP_LOOPBACK_DDS_CONFIG "${CMAKE_SOURCE_DIR}/transport/config/loopback.xml")
 
@@ -34,8 +34,10 @@ function(tp_test)
   gtest_discover_tests(${A_NAME}
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
     DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT
-      "CYCLONEDDS_URI=file://${TP_LOOPBACK_DDS_CONFIG};TP_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+    # One variable only: gtest_discover_tests splits a list-valued ENVIRONMENT and keeps the first.
+    # The source folder reaches tests as the compile definition TP_SOURCE_DIR instead.
+    PROPERTIES ENVIRONMENT "CYCLONEDDS_URI=file://${TP_LOOPBACK_DDS_CONFIG}")
+  target_compile_definitions(${A_NAME} PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endfunction()
 
 function(tp_benchmark)
