@@ -1,0 +1,122 @@
+#include "haptic_ctrl/identification.h"
+
+#include <chrono>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "core/check.h"
+
+namespace tp::haptic {
+namespace {
+
+const WamModel& Nominal() {
+  static const WamModel m = WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
+  return m;
+}
+
+SimWamConfig TruthConfig() {
+  SimWamConfig c;
+  c.mass_rel = 0.1;
+  c.com_rel = 0.2;
+  c.seed = 3;
+  c.torque_noise_std = 0.005;
+  c.friction = {FrictionParams{0.20, 0.50, 0.05}, FrictionParams{0.15, 0.40, 0.05},
+                FrictionParams{0.08, 0.20, 0.05}, FrictionParams{0.03, 0.08, 0.05}};
+  return c;
+}
+
+const GravityBasis& Basis() {
+  static const GravityBasis b = StructuralGravityBasis(Nominal());
+  return b;
+}
+
+TEST(GravityRegressorTest, ReproducesModelGravity) {
+  const WamModel truth(PerturbParams(Nominal().params(), 0.1, 0.2, 3));
+  for (const WamVector& q : RandomPoses(Nominal(), 20, 11)) {
+    const WamVector g = GravityRegressor(Nominal(), q) * GravityParameters(truth.params());
+    EXPECT_LT((g - truth.Gravity(q)).cwiseAbs().maxCoeff(), 1e-12);
+  }
+}
+
+TEST(GravityRegressorTest, StructuralRankAndBase) {
+  const GravityBasis& b = Basis();
+  std::printf("regressor 4 x %d, structural rank %d\n", kGravityParams, b.rank);
+  for (const auto& s : b.combinations) std::printf("  base: %s\n", s.c_str());
+  for (int z : b.zero_columns) std::printf("  no effect: %s\n", GravityParameterNames()[z].c_str());
+  std::printf("  singular values:");
+  for (double s : b.singular_values) std::printf(" %.3g", s);
+  std::printf("\n");
+  // Base parameters reproduce gravity for the true arm.
+  const WamModel truth(PerturbParams(Nominal().params(), 0.1, 0.2, 3));
+  const GravityParamVector k = b.ToFull(b.BaseFromFull(GravityParameters(truth.params())));
+  for (const WamVector& q : RandomPoses(Nominal(), 20, 12))
+    EXPECT_LT((GravityRegressor(Nominal(), q) * k - truth.Gravity(q)).cwiseAbs().maxCoeff(), 1e-10);
+}
+
+TEST(IdentificationTest, GravityThenFriction) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SimWam sim(Nominal(), TruthConfig());
+  const GravityFunction nominal_g = [](const WamVector& q) { return Nominal().Gravity(q); };
+  const std::vector<StaticSample> samples =
+      CollectStaticTorques(&sim, Nominal(), nominal_g, RandomPoses(Nominal(), 30, 21), HoldOptions());
+  std::vector<WamVector> q, tau;
+  int settled = 0;
+  for (const auto& s : samples) {
+    q.push_back(s.q);
+    tau.push_back(s.tau);
+    settled += s.settled;
+  }
+  const GravityEstimate est = IdentifyGravity(Nominal(), Basis(), q, tau);
+  double se_id = 0, se_nom = 0, ss = 0;
+  int rows = 0;
+  for (const WamVector& qh : RandomPoses(Nominal(), 50, 99)) {
+    const WamVector gt = sim.TrueGravity(qh);
+    se_id += (est.Predict(Nominal(), qh) - gt).squaredNorm();
+    se_nom += (Nominal().Gravity(qh) - gt).squaredNorm();
+    ss += gt.squaredNorm();
+    rows += kWamDof;
+  }
+  const double rms_t = std::sqrt(ss / rows), rms_id = std::sqrt(se_id / rows), rms_nom = std::sqrt(se_nom / rows);
+  const double t1 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("gravity: %d/%zu poses settled, fit residual %.3e N m, cond %.3g\n", settled, samples.size(),
+              est.residual_rms, est.condition);
+  std::printf("held-out RMS: torque %.4f N m, identified err %.3e (%.4f %%), nominal err %.3e (%.3f %%), %.2f s\n",
+              rms_t, rms_id, 100 * rms_id / rms_t, rms_nom, 100 * rms_nom / rms_t, t1);
+  EXPECT_LT(rms_id, 0.01 * rms_t);
+  EXPECT_LT(rms_id, 0.1 * rms_nom);
+
+  const GravityFunction id_g = [&](const WamVector& qq) { return est.Predict(Nominal(), qq); };
+  const auto fr = IdentifyFriction(&sim, Nominal(), id_g, FrictionSweepOptions());
+  const double t2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (int i = 0; i < kWamDof; ++i) {
+    const FrictionParams& tr = sim.true_friction()[i];
+    std::printf("joint %d: V^ %.5f (true %.3f, %+.3f %%)  S^ %.5f (true %.3f, %+.3f %%)  resid %.2e\n", i + 1,
+                fr[i].fit.viscous, tr.viscous, 100 * (fr[i].fit.viscous / tr.viscous - 1), fr[i].fit.coulomb,
+                tr.coulomb, 100 * (fr[i].fit.coulomb / tr.coulomb - 1), fr[i].fit.residual_rms);
+    // Measured errors <= 0.9 % (V), 0.2 % (S) with 0.005 N m torque noise; 3 % leaves margin.
+    EXPECT_NEAR(fr[i].fit.viscous, tr.viscous, 0.03 * tr.viscous);
+    EXPECT_NEAR(fr[i].fit.coulomb, tr.coulomb, 0.03 * tr.coulomb);
+  }
+  std::printf("total %.2f s\n", t2);
+}
+
+TEST(IdentificationTest, BadInput) {
+  const auto poses = RandomPoses(Nominal(), 1, 5);  // 4 rows < rank 6
+  std::vector<WamVector> tau(1, WamVector::Zero());
+  EXPECT_THROW(IdentifyGravity(Nominal(), Basis(), poses, tau), InputError);  // too few
+  std::vector<WamVector> same(20, poses[0]), tau20(20, WamVector::Zero());
+  EXPECT_THROW(IdentifyGravity(Nominal(), Basis(), same, tau20), InputError);  // degenerate
+  EXPECT_THROW(IdentifyGravity(Nominal(), Basis(), same, tau), InputError);    // size mismatch
+  EXPECT_THROW(FitViscousCoulomb({0.1, 0.1}, {1.0, 1.0}), InputError);
+  EXPECT_THROW(FitViscousCoulomb({0.1}, {1.0}), InputError);
+  EXPECT_THROW(FitViscousCoulomb({0.0, 0.1}, {1.0, 1.0}), InputError);
+  FrictionSweepOptions o;
+  o.speeds = {0.01};
+  SimWam sim(Nominal(), TruthConfig());
+  EXPECT_THROW(IdentifyFriction(&sim, Nominal(), [](const WamVector&) { return WamVector::Zero(); }, o),
+               InputError);
+}
+
+}  // namespace
+}  // namespace tp::haptic
