@@ -1,5 +1,5 @@
-tp_library(NAME tp_haptic_ctrl SRCS wam_model.cc friction.cc sim_wam.cc identification.cc DEPS tp_calib Eigen3::Eigen)
-tp_test(NAME haptic_ctrl_tests SRCS wam_model_test.cc friction_test.cc sim_wam_test.cc identification_test.cc DEPS tp_haptic_ctrl)
+tp_library(NAME tp_haptic_ctrl SRCS wam_model.cc friction.cc sim_wam.cc identification.cc ripple.cc DEPS tp_calib Eigen3::Eigen)
+tp_test(NAME haptic_ctrl_tests SRCS wam_model_test.cc friction_test.cc sim_wam_test.cc identification_test.cc ripple_test.cc DEPS tp_haptic_ctrl)
 tp_benchmark(NAME wam_model_benchmark SRCS wam_model_benchmark.cc DEPS tp_haptic_ctrl)
 if(TARGET wam_model_benchmark)
   target_compile_definitions(wam_model_benchmark PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
