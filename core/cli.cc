@@ -1,10 +1,24 @@
 #include "core/cli.h"
 
+#include "core/check.h"
+
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
 
 namespace tp {
+
+int RunWithExitCodes(const std::string& program, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: failure: %s\n", program.c_str(), e.what());
+    return kExitFailure;
+  }
+}
 
 ArgParser::ArgParser(std::string program, std::string description)
     : program_(std::move(program)), description_(std::move(description)) {}

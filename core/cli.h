@@ -20,6 +20,11 @@ enum ExitCode : int {
   kExitBadInput = 3,  // bad input data (file, field, camera or frame named on stderr)
 };
 
+// Runs a binary's job and maps what it throws to the exit codes above, printing one line on stderr:
+// tp::InputError -> kExitBadInput ("PROGRAM: error: MESSAGE"), any other std::exception ->
+// kExitFailure ("PROGRAM: failure: MESSAGE"). Returns `body`'s own code otherwise.
+int RunWithExitCodes(const std::string& program, const std::function<int()>& body);
+
 class ArgParser {
  public:
   ArgParser(std::string program, std::string description);

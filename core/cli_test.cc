@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+
+#include "core/check.h"
+
 namespace tp {
 namespace {
 
@@ -53,6 +57,16 @@ TEST(ArgParserTest, UsageErrorsReturnExitCode2AndHelpReturns0) {
   EXPECT_EQ(parse({"prog", "stray"}), kExitUsage);
   EXPECT_EQ(parse({"prog", "--n", "3"}), -1);
   EXPECT_EQ(n, 3);
+}
+
+TEST(RunWithExitCodesTest, MapsExceptionsToExitCodes) {
+  EXPECT_EQ(RunWithExitCodes("prog", [] { return 7; }), 7);
+  ::testing::internal::CaptureStderr();
+  EXPECT_EQ(RunWithExitCodes("prog", []() -> int { throw InputError("data.yaml: missing field 'x'"); }), kExitBadInput);
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "prog: error: data.yaml: missing field 'x'\n");
+  ::testing::internal::CaptureStderr();
+  EXPECT_EQ(RunWithExitCodes("prog", []() -> int { throw std::runtime_error("disk full"); }), kExitFailure);
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "prog: failure: disk full\n");
 }
 
 }  // namespace

@@ -250,7 +250,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   if (scenes.empty()) scenes.assign(std::begin(kBuiltinScenes), std::end(kBuiltinScenes));
-  try {
+  return RunWithExitCodes("tp_synth", [&]() -> int {
     std::vector<Summary> summaries;
     for (const std::string& s : scenes)
       summaries.push_back(RenderScene(ResolveScene(s), out, frames, threads, !no_depth, !no_masks, overwrite, quiet));
@@ -267,12 +267,6 @@ int main(int argc, char** argv) {
     } else {
       std::fputs(text.c_str(), stdout);
     }
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_synth: error: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_synth: failure: %s\n", e.what());
-    return kExitFailure;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }

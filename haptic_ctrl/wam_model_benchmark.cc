@@ -32,35 +32,24 @@ std::vector<std::pair<WamVector, WamVector>> States() {
   return s;
 }
 
-void BM_MassCoriolisGravity_Rnea(benchmark::State& state) {
+// D, h and c together through one of the model's two paths (a member function pointer).
+template <void (WamModel::*kPath)(const WamVector&, const WamVector&, WamMatrix*, WamVector*, WamVector*) const>
+void BM_MassCoriolisGravity(benchmark::State& state) {
   const auto s = States();
   WamMatrix D;
   WamVector h, c;
   size_t i = 0;
   for (auto _ : state) {
     const auto& x = s[i++ & 255];
-    Model().MassCoriolisGravity(x.first, x.second, &D, &h, &c);
+    (Model().*kPath)(x.first, x.second, &D, &h, &c);
     benchmark::DoNotOptimize(D);
     benchmark::DoNotOptimize(h);
     benchmark::DoNotOptimize(c);
   }
 }
-BENCHMARK(BM_MassCoriolisGravity_Rnea);
-
-void BM_MassCoriolisGravity_Christoffel(benchmark::State& state) {
-  const auto s = States();
-  WamMatrix D;
-  WamVector h, c;
-  size_t i = 0;
-  for (auto _ : state) {
-    const auto& x = s[i++ & 255];
-    Model().MassCoriolisGravityChristoffel(x.first, x.second, &D, &h, &c);
-    benchmark::DoNotOptimize(D);
-    benchmark::DoNotOptimize(h);
-    benchmark::DoNotOptimize(c);
-  }
-}
-BENCHMARK(BM_MassCoriolisGravity_Christoffel);
+BENCHMARK_TEMPLATE(BM_MassCoriolisGravity, &WamModel::MassCoriolisGravity)->Name("BM_MassCoriolisGravity_Rnea");
+BENCHMARK_TEMPLATE(BM_MassCoriolisGravity, &WamModel::MassCoriolisGravityChristoffel)
+    ->Name("BM_MassCoriolisGravity_Christoffel");
 
 void BM_InverseDynamics(benchmark::State& state) {
   const auto s = States();

@@ -690,7 +690,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   auto wanted = [&](const std::string& s) { return only.empty() || ("," + only + ",").find("," + s + ",") != std::string::npos; };
-  try {
+  return RunWithExitCodes("tp_eval_pose", [&]() -> int {
     fs::create_directories(out);
     std::ostringstream js;
     js << "{";
@@ -714,12 +714,6 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "tp_eval_pose: warning: plotting failed (%s); the CSV and JSON are written\n", cmd.c_str());
     }
     if (json) std::fputs(js.str().c_str(), stdout);
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_eval_pose: error: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_eval_pose: failure: %s\n", e.what());
-    return kExitFailure;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }

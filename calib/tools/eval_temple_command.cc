@@ -66,7 +66,7 @@ int RunEvalTempleCommand(int argc, char** argv) {
   args.AddString("--colmap", &colmap, "EXE", "COLMAP executable");
   args.AddFlag("--json", &json, "print the summary as JSON on stdout");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
-  try {
+  return RunWithExitCodes("tp_calibrate eval-temple", [&]() -> int {
     const std::vector<PublishedView> views = ReadPar(dataset + "/templeSR_par.txt");
     fs::create_directories(work);
     const std::string db = work + "/database.db", sparse = work + "/sparse", txt = work + "/txt",
@@ -162,14 +162,8 @@ int RunEvalTempleCommand(int argc, char** argv) {
        << ", \"unregistered\": [" << unregistered << "], \"per_image\": [" << per.str() << "]}\n";
     WriteTextFile(work + "/eval_temple.json", js.str());
     if (json) std::fputs(js.str().c_str(), stdout);
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_calibrate eval-temple: error: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_calibrate eval-temple: failure: %s\n", e.what());
-    return kExitFailure;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }
 
 }  // namespace tp

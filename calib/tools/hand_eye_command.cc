@@ -45,7 +45,7 @@ int RunHandEyeCommand(int argc, char** argv) {
     std::fprintf(stderr, "tp_calibrate hand-eye: needs --robot-from-tool and --cam-from-fiducials (see --help)\n");
     return kExitUsage;
   }
-  try {
+  return RunWithExitCodes("tp_calibrate hand-eye", [&]() -> int {
     const PoseStream robot = ReadPoseStream(robot_file), cam = ReadPoseStream(cam_file);
     std::map<int64_t, Rigid3d> by_frame;
     for (const TimedPose& p : robot.poses) by_frame[p.frame_index] = p.pose;
@@ -90,14 +90,8 @@ int RunHandEyeCommand(int argc, char** argv) {
       js << "}}\n";
       std::fputs(js.str().c_str(), stdout);
     }
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_calibrate hand-eye: error: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_calibrate hand-eye: failure: %s\n", e.what());
-    return kExitFailure;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }
 
 }  // namespace tp

@@ -65,7 +65,7 @@ int RunIntrinsicsCommand(int argc, char** argv) {
   opts.max_view_rms_px = max_view_rms;
   opts.fix_aspect_ratio = fix_aspect;
   opts.fix_k3 = fix_k3;
-  try {
+  return RunWithExitCodes("tp_calibrate intrinsics", [&]() -> int {
     const IntrinsicsResult r = CalibrateIntrinsics(images, opts, name);
     Rig rig(name);
     rig.AddCamera({name, r.camera, Rigid3d()});
@@ -89,14 +89,8 @@ int RunIntrinsicsCommand(int argc, char** argv) {
       }
       std::printf("%s]}\n", js.c_str());
     }
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_calibrate intrinsics: error: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_calibrate intrinsics: failure: %s\n", e.what());
-    return kExitFailure;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }
 
 int RunStereoCommand(int argc, char** argv) {
@@ -122,7 +116,7 @@ int RunStereoCommand(int argc, char** argv) {
     return kExitUsage;
   }
   opts.square_m = square;
-  try {
+  return RunWithExitCodes("tp_calibrate stereo", [&]() -> int {
     const Rig l = ReadRig(left_file), r = ReadRig(right_file);
     TP_THROW_UNLESS(l.num_cameras() == 1, left_file << ": expected one camera");
     TP_THROW_UNLESS(r.num_cameras() == 1, right_file << ": expected one camera");
@@ -145,14 +139,8 @@ int RunStereoCommand(int argc, char** argv) {
       std::printf("{\"pairs_used\": %d, \"rms_px\": %.6g, \"right_from_left_t\": [%.9g, %.9g, %.9g], \"baseline_m\": %.9g, "
                   "\"rectified_epipolar_rms_px\": %.6g}\n",
                   s.pairs_used, s.rms_px, t.x(), t.y(), t.z(), t.norm(), s.rectified_epipolar_rms_px);
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_calibrate stereo: error: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_calibrate stereo: failure: %s\n", e.what());
-    return kExitFailure;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }
 
 }  // namespace tp

@@ -53,7 +53,7 @@ int RunReportCommand(int argc, char** argv) {
     std::fprintf(stderr, "tp_calibrate report: --frames must be >= 1 and --first >= 0 (see --help)\n");
     return kExitUsage;
   }
-  try {
+  return RunWithExitCodes("tp_calibrate report", [&]() -> int {
     const Rig rig = ReadRig(rig_path);
     const DatasetReader reader(dataset);
     TP_THROW_UNLESS(first < reader.num_frames(),
@@ -91,13 +91,7 @@ int RunReportCommand(int argc, char** argv) {
       std::printf("report: wrote %s/report.{txt,json,png}\n", out_dir.c_str());
     }
     return kExitOk;
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_calibrate report: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_calibrate report: failed: %s\n", e.what());
-    return kExitFailure;
-  }
+  });
 }
 
 }  // namespace tp

@@ -162,7 +162,7 @@ int RunRigCommand(int argc, char** argv) {
     options.distance_camera_a = distance[0];
     options.distance_camera_b = distance[1];
   }
-  try {
+  return RunWithExitCodes("tp_calibrate rig", [&]() -> int {
     const Rig initial = ReadRig(rig_path);
     if (known_centers)
       for (const RigCamera& c : initial.cameras()) options.known_centers.emplace_back(c.name, c.center_in_world());
@@ -206,13 +206,7 @@ int RunRigCommand(int argc, char** argv) {
       std::fputs(text.str().c_str(), stdout);
     }
     return kExitOk;
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "tp_calibrate rig: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tp_calibrate rig: failed: %s\n", e.what());
-    return kExitFailure;
-  }
+  });
 }
 
 }  // namespace tp
