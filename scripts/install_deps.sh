@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config
   libeigen3-dev libopencv-dev libopencv-contrib-dev libembree-dev
   libpcl-dev libceres-dev libfcl-dev colmap
-  cyclonedds-dev cyclonedds-tools
+  cyclonedds-dev cyclonedds-tools libzstd-dev liblz4-dev libdraco-dev iproute2
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-matplotlib python3-opencv
 )

@@ -1,0 +1,1 @@
+# Cyclone DDS transport (issue 4): filled in by the transport work.
