@@ -1,1 +1,13 @@
-# Cyclone DDS transport (issue 4): filled in by the transport work.
+# Cyclone DDS transport (issue 4): wire types, the region codec, QoS profiles, the loopback default,
+# publishers and subscribers, tp_listen, tp_publish_synthetic and tp_bench_transport.
+find_package(CycloneDDS 0.10 REQUIRED)
+find_package(draco REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TP_ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(TP_LZ4 REQUIRED IMPORTED_TARGET liblz4)
+
+idlc_generate(TARGET tp_transport_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/tp_transport.idl)
+
+tp_library(NAME tp_region_codec SRCS region_codec.cc synthetic_regions.cc
+  DEPS tp_point_region tp_core PkgConfig::TP_ZSTD PkgConfig::TP_LZ4)
+tp_test(NAME transport_codec_tests SRCS region_codec_test.cc DEPS tp_region_codec)
