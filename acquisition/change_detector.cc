@@ -1,0 +1,401 @@
+#include "acquisition/change_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <utility>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/check.h"
+
+namespace tp::acq {
+
+void ChangeDetectorOptions::Check() const {
+  TP_THROW_UNLESS(learn_frames >= 1, "change detector: learn_frames must be >= 1, got " << learn_frames);
+  TP_THROW_UNLESS(std::isfinite(k_sigma) && k_sigma > 0, "change detector: k_sigma must be > 0, got " << k_sigma);
+  TP_THROW_UNLESS(std::isfinite(min_abs) && min_abs >= 0, "change detector: min_abs must be >= 0, got " << min_abs);
+  TP_THROW_UNLESS(std::isfinite(sigma_floor) && sigma_floor > 0,
+                  "change detector: sigma_floor must be > 0, got " << sigma_floor);
+  TP_THROW_UNLESS(std::isfinite(max_gain) && max_gain >= 1, "change detector: max_gain must be >= 1, got " << max_gain);
+  TP_THROW_UNLESS(gain_grid_step >= 1, "change detector: gain_grid_step must be >= 1, got " << gain_grid_step);
+  TP_THROW_UNLESS(open_radius >= 0, "change detector: open_radius must be >= 0, got " << open_radius);
+  TP_THROW_UNLESS(close_radius >= 0, "change detector: close_radius must be >= 0, got " << close_radius);
+  TP_THROW_UNLESS(min_region_area >= 1, "change detector: min_region_area must be >= 1, got " << min_region_area);
+  TP_THROW_UNLESS(dilate_margin >= 0, "change detector: dilate_margin must be >= 0, got " << dilate_margin);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// BackgroundModel
+
+BackgroundModel::BackgroundModel(std::string camera, int width, int height)
+    : camera_(std::move(camera)), size_(width, height) {
+  TP_THROW_UNLESS(!camera_.empty(), "background model: empty camera name");
+  TP_THROW_UNLESS(width > 0 && height > 0,
+                  "background model for camera '" << camera_ << "': bad size " << width << "x" << height);
+  mean_.create(size_, CV_32FC3);
+  m2_.create(size_, CV_32FC3);
+  Reset();
+}
+
+void BackgroundModel::Reset() {
+  count_ = 0;
+  mean_.setTo(cv::Scalar::all(0));
+  m2_.setTo(cv::Scalar::all(0));
+}
+
+void BackgroundModel::Add(const cv::Mat& bgr) {
+  TP_THROW_UNLESS(!bgr.empty() && bgr.type() == CV_8UC3 && bgr.size() == size_,
+                  "background model for camera '" << camera_ << "': expected a " << size_.width << "x"
+                                                  << size_.height << " CV_8UC3 image, got " << bgr.cols << "x"
+                                                  << bgr.rows << " type " << bgr.type());
+  ++count_;
+  const float inv_n = 1.0f / static_cast<float>(count_);
+  const int n = size_.width * 3;
+  for (int y = 0; y < size_.height; ++y) {
+    const uint8_t* s = bgr.ptr<uint8_t>(y);
+    float* m = mean_.ptr<float>(y);
+    float* q = m2_.ptr<float>(y);
+    for (int i = 0; i < n; ++i) {
+      const float x = s[i];
+      const float delta = x - m[i];
+      m[i] += delta * inv_n;
+      q[i] += delta * (x - m[i]);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Morphology by separable running counts.
+
+namespace {
+
+// One 1-D pass along rows (horizontal) or columns (vertical). A "hit" is a non-zero source pixel
+// (dilate) or a zero one (erode); the window is clipped at the border, so outside counts as 0 for
+// dilation and as 1 for erosion.
+void MorphPass(const cv::Mat& src, int r, bool erode, bool horizontal, cv::Mat* dst) {
+  const int w = src.cols, h = src.rows;
+  const int len = horizontal ? w : h;
+  const int lines = horizontal ? h : w;
+  const size_t sstep = src.step[0], dstep = dst->step[0];
+  for (int l = 0; l < lines; ++l) {
+    const uint8_t* s = horizontal ? src.ptr<uint8_t>(l) : src.ptr<uint8_t>(0) + l;
+    uint8_t* d = horizontal ? dst->ptr<uint8_t>(l) : dst->ptr<uint8_t>(0) + l;
+    const size_t si = horizontal ? 1 : sstep;
+    const size_t di = horizontal ? 1 : dstep;
+    auto hit = [&](int i) -> int { return erode ? (s[i * si] == 0) : (s[i * si] != 0); };
+    int cnt = 0;
+    for (int i = 0; i <= std::min(r, len - 1); ++i) cnt += hit(i);
+    for (int i = 0; i < len; ++i) {
+      d[i * di] = erode ? (cnt == 0 ? 255 : 0) : (cnt > 0 ? 255 : 0);
+      if (i + r + 1 < len) cnt += hit(i + r + 1);
+      if (i - r >= 0) cnt -= hit(i - r);
+    }
+  }
+}
+
+void Morph(const cv::Mat& src, int radius, bool erode, cv::Mat* dst, cv::Mat* tmp) {
+  TP_CHECK(src.type() == CV_8UC1 && !src.empty());
+  TP_CHECK(tmp != &src && tmp != dst);
+  tmp->create(src.size(), CV_8UC1);
+  dst->create(src.size(), CV_8UC1);
+  if (radius <= 0) {
+    if (dst->data != src.data) src.copyTo(*dst);
+    return;
+  }
+  MorphPass(src, radius, erode, /*horizontal=*/true, tmp);
+  MorphPass(*tmp, radius, erode, /*horizontal=*/false, dst);
+}
+
+}  // namespace
+
+void DilateSquare(const cv::Mat& src, int radius, cv::Mat* dst, cv::Mat* tmp) {
+  Morph(src, radius, /*erode=*/false, dst, tmp);
+}
+void ErodeSquare(const cv::Mat& src, int radius, cv::Mat* dst, cv::Mat* tmp) {
+  Morph(src, radius, /*erode=*/true, dst, tmp);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// ChangeDetector
+
+ChangeDetector::ChangeDetector(std::string camera, int width, int height, ChangeDetectorOptions options)
+    : options_(options), model_(std::move(camera), width, height) {
+  options_.Check();
+  const cv::Size sz = model_.size();
+  inv_thresh_base_.create(sz, CV_32FC3);
+  tmp_a_.create(sz, CV_8UC1);
+  tmp_b_.create(sz, CV_8UC1);
+  cc_labels_.create(sz, CV_32SC1);
+  stack_.reserve(static_cast<size_t>(sz.area()));
+  // At most one 8-connected component per 2x2 cell.
+  cc_regions_.reserve(static_cast<size_t>(sz.area()) / 4 + 1);
+  gain_samples_.reserve(static_cast<size_t>(sz.area() / (options_.gain_grid_step * options_.gain_grid_step)) +
+                        static_cast<size_t>(sz.width + sz.height + 1));
+}
+
+void ChangeDetector::CheckImage(const cv::Mat& bgr, const char* what) const {
+  const cv::Size sz = model_.size();
+  TP_THROW_UNLESS(!bgr.empty() && bgr.type() == CV_8UC3 && bgr.size() == sz,
+                  "change detector for camera '" << camera() << "': " << what << ": expected a " << sz.width << "x"
+                                                 << sz.height << " CV_8UC3 (BGR) image, got " << bgr.cols << "x"
+                                                 << bgr.rows << " type " << bgr.type());
+}
+
+bool ChangeDetector::LearnBackground(const cv::Mat& bgr) {
+  CheckImage(bgr, "LearnBackground");
+  if (model_.frames() < options_.learn_frames) {
+    model_.Add(bgr);
+    thresholds_ready_ = false;
+  }
+  return ready();
+}
+
+void ChangeDetector::SetBackground(const std::vector<cv::Mat>& frames) {
+  TP_THROW_UNLESS(!frames.empty(), "change detector for camera '" << camera() << "': empty background frame set");
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const std::string what = "background frame " + std::to_string(i);
+    CheckImage(frames[i], what.c_str());
+  }
+  model_.Reset();
+  for (const cv::Mat& f : frames) model_.Add(f);
+  given_background_ = true;
+  thresholds_ready_ = false;
+}
+
+bool ChangeDetector::ready() const {
+  return model_.frames() >= 1 && (given_background_ || model_.frames() >= options_.learn_frames);
+}
+
+void ChangeDetector::PrepareThresholds() {
+  const int n = model_.frames();
+  const float inv_nm1 = n >= 2 ? 1.0f / static_cast<float>(n - 1) : 0.0f;
+  const float floor_var = static_cast<float>(options_.sigma_floor * options_.sigma_floor);
+  const float k = static_cast<float>(options_.k_sigma);
+  const cv::Size sz = model_.size();
+  for (int y = 0; y < sz.height; ++y) {
+    const float* q = model_.m2().ptr<float>(y);
+    float* t = inv_thresh_base_.ptr<float>(y);
+    for (int i = 0; i < sz.width * 3; ++i) t[i] = k * std::sqrt(std::max(q[i] * inv_nm1, floor_var));
+  }
+  thresholds_ready_ = true;
+}
+
+double ChangeDetector::EstimateGain(const cv::Mat& bgr) {
+  if (!options_.normalise_gain) return 1.0;
+  // Pixels whose background is this dark say little about a gain (ratio of small numbers).
+  constexpr float kMinBackgroundSum = 60.0f;  // sum of three channels, grey levels
+  gain_samples_.clear();
+  const int step = options_.gain_grid_step;
+  const cv::Size sz = model_.size();
+  for (int y = step / 2; y < sz.height; y += step) {
+    const uint8_t* s = bgr.ptr<uint8_t>(y);
+    const float* m = model_.mean().ptr<float>(y);
+    for (int x = step / 2; x < sz.width; x += step) {
+      const float mu = m[3 * x] + m[3 * x + 1] + m[3 * x + 2];
+      if (mu < kMinBackgroundSum) continue;
+      const float v = static_cast<float>(s[3 * x]) + s[3 * x + 1] + s[3 * x + 2];
+      gain_samples_.push_back(v / mu);
+    }
+  }
+  if (gain_samples_.empty()) return 1.0;
+  auto mid = gain_samples_.begin() + static_cast<std::ptrdiff_t>(gain_samples_.size() / 2);
+  std::nth_element(gain_samples_.begin(), mid, gain_samples_.end());
+  const double g = *mid;
+  return std::clamp(g, 1.0 / options_.max_gain, options_.max_gain);
+}
+
+void ChangeDetector::Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv::Mat* kept,
+                           std::vector<ChangeRegion>* regions) {
+  const int w = bin.cols, h = bin.rows;
+  labels->create(bin.size(), CV_32SC1);
+  for (int y = 0; y < h; ++y) std::memset(labels->ptr<int32_t>(y), 0, sizeof(int32_t) * static_cast<size_t>(w));
+  regions->clear();
+  const size_t need = static_cast<size_t>(w) * static_cast<size_t>(h) / 4 + 1;
+  if (regions->capacity() < need) regions->reserve(need);  // first frame only
+  if (stack_.capacity() < static_cast<size_t>(w) * h) stack_.reserve(static_cast<size_t>(w) * h);
+  for (int y0 = 0; y0 < h; ++y0) {
+    const uint8_t* b0 = bin.ptr<uint8_t>(y0);
+    int32_t* l0 = labels->ptr<int32_t>(y0);
+    for (int x0 = 0; x0 < w; ++x0) {
+      if (b0[x0] == 0 || l0[x0] != 0) continue;
+      const int label = static_cast<int>(regions->size()) + 1;
+      int xmin = x0, xmax = x0, ymin = y0, ymax = y0, area = 0;
+      stack_.clear();
+      stack_.push_back(y0 * w + x0);
+      l0[x0] = label;
+      while (!stack_.empty()) {
+        const int p = stack_.back();
+        stack_.pop_back();
+        const int x = p % w, y = p / w;
+        ++area;
+        xmin = std::min(xmin, x);
+        xmax = std::max(xmax, x);
+        ymin = std::min(ymin, y);
+        ymax = std::max(ymax, y);
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int yy = y + dy;
+          if (yy < 0 || yy >= h) continue;
+          const uint8_t* b = bin.ptr<uint8_t>(yy);
+          int32_t* l = labels->ptr<int32_t>(yy);
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = x + dx;
+            if (xx < 0 || xx >= w || b[xx] == 0 || l[xx] != 0) continue;
+            l[xx] = label;
+            stack_.push_back(yy * w + xx);
+          }
+        }
+      }
+      ChangeRegion r;
+      r.label = label;
+      r.box = cv::Rect(xmin, ymin, xmax - xmin + 1, ymax - ymin + 1);
+      r.area = area;
+      regions->push_back(r);
+    }
+  }
+  if (kept != nullptr) {
+    kept->create(bin.size(), CV_8UC1);
+    for (int y = 0; y < h; ++y) {
+      const int32_t* l = labels->ptr<int32_t>(y);
+      uint8_t* k = kept->ptr<uint8_t>(y);
+      for (int x = 0; x < w; ++x) k[x] = (l[x] > 0 && (*regions)[l[x] - 1].area >= min_area) ? 255 : 0;
+    }
+  }
+}
+
+void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
+  TP_CHECK(out != nullptr);
+  CheckImage(bgr, "Detect");
+  TP_THROW_UNLESS(ready(), "change detector for camera '"
+                               << camera() << "': Detect before the background is known (learned "
+                               << model_.frames() << " of " << options_.learn_frames
+                               << " frames; call LearnBackground or SetBackground first)");
+  if (!thresholds_ready_) PrepareThresholds();
+  const cv::Size sz = model_.size();
+  const int w = sz.width, h = sz.height;
+
+  // 1. Per-pixel test against the gain-scaled background.
+  const double gain = EstimateGain(bgr);
+  const float g = static_cast<float>(gain);
+  const float min_abs = static_cast<float>(options_.min_abs);
+  out->raw.create(sz, CV_8UC1);
+  int raw_pixels = 0;
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* s = bgr.ptr<uint8_t>(y);
+    const float* m = model_.mean().ptr<float>(y);
+    const float* t = inv_thresh_base_.ptr<float>(y);
+    uint8_t* r = out->raw.ptr<uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      bool changed = false;
+      for (int c = 0; c < 3; ++c) {
+        const int i = 3 * x + c;
+        const float d = std::fabs(static_cast<float>(s[i]) - g * m[i]);
+        changed |= d > std::max(g * t[i], min_abs);
+      }
+      r[x] = changed ? 255 : 0;
+      raw_pixels += changed;
+    }
+  }
+
+  // 2. Opening, closing, minimum area.
+  out->mask.create(sz, CV_8UC1);
+  ErodeSquare(out->raw, options_.open_radius, &tmp_b_, &tmp_a_);
+  DilateSquare(tmp_b_, options_.open_radius, &out->mask, &tmp_a_);
+  DilateSquare(out->mask, options_.close_radius, &tmp_b_, &tmp_a_);
+  ErodeSquare(tmp_b_, options_.close_radius, &out->mask, &tmp_a_);
+  Label(out->mask, &cc_labels_, options_.min_region_area, &out->mask, &cc_regions_);
+
+  // 3. Dilation and the regions of the dilated mask.
+  DilateSquare(out->mask, options_.dilate_margin, &out->dilated, &tmp_a_);
+  Label(out->dilated, &out->labels, 0, nullptr, &out->regions);
+  int changed_pixels = 0, dilated_pixels = 0;
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* m = out->mask.ptr<uint8_t>(y);
+    const int32_t* l = out->labels.ptr<int32_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (l[x] == 0) continue;
+      ++dilated_pixels;
+      if (m[x] != 0) {
+        ++changed_pixels;
+        ++out->regions[l[x] - 1].changed_area;
+      }
+    }
+  }
+  out->gain = gain;
+  out->raw_pixels = raw_pixels;
+  out->changed_pixels = changed_pixels;
+  out->dilated_pixels = dilated_pixels;
+}
+
+// ---------------------------------------------------------------------------------------------------
+
+void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv::Mat* out) {
+  TP_CHECK(out != nullptr);
+  TP_THROW_UNLESS(!mask.empty() && mask.type() == CV_8UC1,
+                  "RemapMask: expected a non-empty CV_8UC1 mask, got " << mask.cols << "x" << mask.rows << " type "
+                                                                       << mask.type());
+  TP_THROW_UNLESS(!map1.empty(), "RemapMask: empty map1");
+  TP_THROW_UNLESS(map2.empty() || map2.size() == map1.size(),
+                  "RemapMask: map1 is " << map1.cols << "x" << map1.rows << " but map2 is " << map2.cols << "x"
+                                        << map2.rows);
+  TP_THROW_UNLESS(out->data == nullptr || out->data != mask.data, "RemapMask: output must not be the input mask");
+  cv::remap(mask, *out, map1, map2, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+}
+
+// ---------------------------------------------------------------------------------------------------
+// RegionTracker
+
+void RegionTrackerOptions::Check() const {
+  TP_THROW_UNLESS(std::isfinite(min_iou) && min_iou > 0 && min_iou <= 1,
+                  "region tracker: min_iou must be in (0, 1], got " << min_iou);
+}
+
+RegionTracker::RegionTracker(RegionTrackerOptions options) : options_(options) { options_.Check(); }
+
+void RegionTracker::Reset() {
+  // Keep the previous tracks so the next Update reports them all removed.
+  for (Track& t : prev_) t.box = cv::Rect();
+}
+
+void RegionTracker::Update(std::vector<ChangeRegion>* regions, std::vector<uint32_t>* removed) {
+  TP_CHECK(regions != nullptr && removed != nullptr);
+  removed->clear();
+  const int np = static_cast<int>(prev_.size());
+  const int nc = static_cast<int>(regions->size());
+  candidates_.clear();
+  for (int p = 0; p < np; ++p) {
+    const cv::Rect& a = prev_[p].box;
+    if (a.area() <= 0) continue;
+    for (int c = 0; c < nc; ++c) {
+      const cv::Rect& b = (*regions)[c].box;
+      const double inter = (a & b).area();
+      if (inter <= 0) continue;
+      const double iou = inter / (static_cast<double>(a.area()) + b.area() - inter);
+      if (iou >= options_.min_iou) candidates_.push_back({iou, p, c});
+    }
+  }
+  std::sort(candidates_.begin(), candidates_.end(), [](const Candidate& x, const Candidate& y) {
+    if (x.iou != y.iou) return x.iou > y.iou;
+    if (x.prev != y.prev) return x.prev < y.prev;
+    return x.cur < y.cur;
+  });
+  prev_used_.assign(static_cast<size_t>(np), 0);
+  cur_used_.assign(static_cast<size_t>(nc), 0);
+  for (ChangeRegion& r : *regions) r.id = 0;
+  for (const Candidate& k : candidates_) {
+    if (prev_used_[k.prev] || cur_used_[k.cur]) continue;
+    prev_used_[k.prev] = 1;
+    cur_used_[k.cur] = 1;
+    (*regions)[k.cur].id = prev_[k.prev].id;
+  }
+  for (int p = 0; p < np; ++p)
+    if (!prev_used_[p]) removed->push_back(prev_[p].id);
+  next_.clear();
+  for (ChangeRegion& r : *regions) {
+    if (r.id == 0) r.id = next_id_++;
+    next_.push_back({r.id, r.box});
+  }
+  std::swap(prev_, next_);
+}
+
+}  // namespace tp::acq

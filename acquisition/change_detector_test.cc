@@ -1,0 +1,596 @@
+#include "acquisition/change_detector.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/check.h"
+#include "datasets/synthetic/renderer.h"
+#include "datasets/synthetic/scene.h"
+
+// Counts operator new calls while g_count_allocations is set (Drake's LimitMalloc idea, reduced to
+// what this binary needs). cv::Mat buffers come from cv::fastMalloc, not operator new: the tests
+// check that the Mats keep their data pointers instead.
+namespace {
+std::atomic<bool> g_count_allocations{false};
+std::atomic<int64_t> g_allocations{0};
+}  // namespace
+
+// The replacements pair malloc with free; GCC cannot see that through inlined std::allocator calls.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(size_t n) {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete[](void* p, size_t) noexcept { std::free(p); }
+
+namespace tp::acq {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr int kW = 320, kH = 240;
+// The docking scene's sensor model (datasets/synthetic/scenes/docking_remote.yaml `noise`).
+constexpr double kNoiseSigma = 1.5;
+constexpr double kBlurSigma = 0.5;
+
+// A textured static background in grey levels 20..120 per channel (well away from the objects'
+// colour below, so the ground-truth change set is exact), blurred like the renderer's sensor.
+cv::Mat MakeBackground(uint32_t seed) {
+  cv::Mat img(kH, kW, CV_8UC3);
+  cv::RNG rng(seed);
+  cv::Mat small(kH / 4, kW / 4, CV_8UC3);
+  rng.fill(small, cv::RNG::UNIFORM, cv::Scalar::all(20), cv::Scalar::all(121));
+  cv::resize(small, img, img.size(), 0, 0, cv::INTER_LINEAR);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), kBlurSigma);
+  return img;
+}
+
+// Adds the sensor noise (sigma kNoiseSigma, fixed seed) and quantises.
+cv::Mat AddNoise(const cv::Mat& clean, uint64_t seed) {
+  cv::Mat f;
+  clean.convertTo(f, CV_32FC3);
+  cv::Mat n(clean.size(), CV_32FC3);
+  cv::RNG rng(seed);
+  rng.fill(n, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(kNoiseSigma));
+  f += n;
+  cv::Mat out;
+  f.convertTo(out, CV_8UC3);  // saturating, rounding
+  return out;
+}
+
+const cv::Scalar kObjectColour(220, 200, 230);
+
+void DrawObject(cv::Mat* img, const cv::Rect& r) { (*img)(r).setTo(kObjectColour); }
+
+ChangeDetector LearnedDetector(const cv::Mat& background, ChangeDetectorOptions opt = {}) {
+  ChangeDetector det("cam0", kW, kH, opt);
+  for (int i = 0; i < opt.learn_frames; ++i) det.LearnBackground(AddNoise(background, 1000 + i));
+  EXPECT_TRUE(det.ready());
+  return det;
+}
+
+int Count(const cv::Mat& m) { return cv::countNonZero(m); }
+
+// Pixels of `a` not in `b`.
+int CountOutside(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat d;
+  cv::bitwise_and(a, ~b, d);
+  return cv::countNonZero(d);
+}
+
+cv::Mat Dilated(const cv::Mat& m, int r) {
+  cv::Mat out, tmp;
+  DilateSquare(m, r, &out, &tmp);
+  return out;
+}
+
+// ------------------------------------------------------------------------------------------------
+
+TEST(ChangeDetectorTest, StaticNoisyFramesEmitNothing) {
+  const cv::Mat bg = MakeBackground(1);
+  ChangeDetector det = LearnedDetector(bg);
+  ChangeResult res;
+  int raw_total = 0;
+  for (int i = 0; i < 30; ++i) {
+    det.Detect(AddNoise(bg, 5000 + i), &res);
+    EXPECT_EQ(res.changed_pixels, 0) << "frame " << i;
+    EXPECT_EQ(res.dilated_pixels, 0) << "frame " << i;
+    EXPECT_TRUE(res.regions.empty()) << "frame " << i;
+    EXPECT_NEAR(res.gain, 1.0, 0.01);
+    raw_total += res.raw_pixels;
+  }
+  // max(4 sigma, 8 grey levels) on N(0, 1.5^2 (1 + 1/10)) noise: a handful of raw speckles at most.
+  EXPECT_LT(raw_total, 30 * kW * kH / 1000);
+}
+
+TEST(ChangeDetectorTest, SingleBackgroundImageGiven) {
+  const cv::Mat bg = MakeBackground(2);
+  ChangeDetector det("cam3", kW, kH);
+  EXPECT_FALSE(det.ready());
+  det.SetBackground({AddNoise(bg, 77)});
+  EXPECT_TRUE(det.ready());
+  ChangeResult res;
+  for (int i = 0; i < 10; ++i) {
+    det.Detect(AddNoise(bg, 900 + i), &res);
+    EXPECT_TRUE(res.regions.empty()) << "frame " << i;
+  }
+  cv::Mat moved = bg.clone();
+  DrawObject(&moved, cv::Rect(100, 80, 40, 30));
+  det.Detect(AddNoise(moved, 5), &res);
+  ASSERT_EQ(res.regions.size(), 1u);
+  EXPECT_EQ(res.regions[0].changed_area, 40 * 30);
+}
+
+// An object present in the background moves by a known offset: the change is exactly the
+// symmetric difference of its old and new footprints (uniform colour, so the overlap is unchanged).
+TEST(ChangeDetectorTest, MovedObjectChangesOnlyWhereItMoved) {
+  const cv::Rect at(60, 50, 70, 50);
+  const cv::Point offset(45, 25);
+  const cv::Rect moved_to = at + offset;
+  cv::Mat bg = MakeBackground(3);
+  DrawObject(&bg, at);
+  cv::Mat frame = MakeBackground(3);
+  DrawObject(&frame, moved_to);
+
+  cv::Mat a = cv::Mat::zeros(kH, kW, CV_8UC1), b = a.clone();
+  a(at).setTo(255);
+  b(moved_to).setTo(255);
+  cv::Mat gt;
+  cv::bitwise_xor(a, b, gt);
+
+  ChangeDetectorOptions opt;
+  ChangeDetector det = LearnedDetector(bg, opt);
+  ChangeResult res;
+  det.Detect(AddNoise(frame, 42), &res);
+
+  // The closing may fill concave corners of the L-shaped change sets by up to close_radius pixels;
+  // nothing else may be reported outside the ground truth.
+  const int kShapeTolPx = opt.close_radius;
+  EXPECT_EQ(CountOutside(res.mask, Dilated(gt, kShapeTolPx)), 0);
+  EXPECT_EQ(CountOutside(gt, res.mask), 0);  // every moved pixel found (contrast >= 80 grey levels)
+  // The dilated mask covers the ground truth dilated by the margin, and no more than that plus the
+  // shape tolerance.
+  EXPECT_EQ(CountOutside(Dilated(gt, opt.dilate_margin), res.dilated), 0);
+  EXPECT_EQ(CountOutside(res.dilated, Dilated(gt, opt.dilate_margin + kShapeTolPx)), 0);
+  // The two L-shaped parts are joined by the dilation (they touch): one region covering both boxes.
+  ASSERT_EQ(res.regions.size(), 1u);
+  const cv::Rect all = (at | moved_to);
+  EXPECT_EQ(res.regions[0].box, (all + cv::Point(-opt.dilate_margin, -opt.dilate_margin)) +
+                                    cv::Size(2 * opt.dilate_margin, 2 * opt.dilate_margin));
+  EXPECT_EQ(res.regions[0].label, 1);
+  EXPECT_EQ(res.regions[0].area, Count(res.dilated));
+  EXPECT_EQ(res.regions[0].changed_area, Count(res.mask));
+  // Labels are exactly the dilated mask.
+  cv::Mat labelled = res.labels > 0;
+  EXPECT_EQ(CountOutside(labelled, res.dilated) + CountOutside(res.dilated, labelled), 0);
+}
+
+TEST(ChangeDetectorTest, SmallAndSeparateRegions) {
+  const cv::Mat bg = MakeBackground(4);
+  ChangeDetectorOptions opt;
+  opt.min_region_area = 60;
+  ChangeDetector det = LearnedDetector(bg, opt);
+  cv::Mat frame = bg.clone();
+  DrawObject(&frame, cv::Rect(20, 20, 30, 30));    // region A
+  DrawObject(&frame, cv::Rect(200, 150, 40, 20));  // region B
+  DrawObject(&frame, cv::Rect(150, 30, 6, 6));     // 36 px < min area: dropped
+  ChangeResult res;
+  det.Detect(AddNoise(frame, 8), &res);
+  ASSERT_EQ(res.regions.size(), 2u);
+  EXPECT_EQ(res.regions[0].changed_area, 900);
+  EXPECT_EQ(res.regions[1].changed_area, 800);
+  EXPECT_EQ(res.regions[0].box, cv::Rect(20 - 8, 20 - 8, 46, 46));
+  EXPECT_EQ(res.regions[1].box, cv::Rect(200 - 8, 150 - 8, 56, 36));
+  EXPECT_EQ(res.changed_pixels, 1700);
+}
+
+// A global 20 % brightening (exposure or light change) is absorbed by the gain term and reported
+// as change without it.
+TEST(ChangeDetectorTest, GlobalGainChange) {
+  const cv::Mat bg = MakeBackground(5);
+  cv::Mat brighter;
+  bg.convertTo(brighter, CV_8UC3, 1.2);
+  ChangeResult res;
+  {
+    ChangeDetector det = LearnedDetector(bg);
+    det.Detect(AddNoise(brighter, 3), &res);
+    EXPECT_NEAR(res.gain, 1.2, 0.02);
+    EXPECT_TRUE(res.regions.empty());
+    cv::Mat with_object = brighter.clone();
+    DrawObject(&with_object, cv::Rect(100, 100, 50, 40));
+    det.Detect(AddNoise(with_object, 4), &res);
+    EXPECT_NEAR(res.gain, 1.2, 0.02);
+    ASSERT_EQ(res.regions.size(), 1u);
+    EXPECT_EQ(res.regions[0].changed_area, 2000);
+  }
+  {
+    ChangeDetectorOptions opt;
+    opt.normalise_gain = false;
+    ChangeDetector det = LearnedDetector(bg, opt);
+    det.Detect(AddNoise(brighter, 3), &res);
+    EXPECT_EQ(res.gain, 1.0);
+    EXPECT_GT(res.changed_pixels, kW * kH / 4);
+  }
+}
+
+TEST(ChangeDetectorTest, BadInputNamesTheCamera) {
+  ChangeDetector det("cam5", kW, kH);
+  ChangeResult res;
+  const cv::Mat bg = MakeBackground(6);
+  try {
+    det.Detect(bg, &res);
+    FAIL() << "Detect before learning must throw";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("camera 'cam5'"));
+    EXPECT_THAT(e.what(), HasSubstr("before the background is known"));
+  }
+  det.LearnBackground(bg);
+  EXPECT_FALSE(det.ready());  // 1 of 10
+  EXPECT_THROW(det.Detect(bg, &res), InputError);
+
+  const cv::Mat wrong_size(kH + 1, kW, CV_8UC3, cv::Scalar::all(0));
+  const cv::Mat wrong_type(kH, kW, CV_8UC1, cv::Scalar::all(0));
+  try {
+    det.LearnBackground(wrong_size);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("camera 'cam5'"));
+    EXPECT_THAT(e.what(), HasSubstr("expected a 320x240 CV_8UC3"));
+    EXPECT_THAT(e.what(), HasSubstr("got 320x241"));
+  }
+  try {
+    det.SetBackground({bg, wrong_type});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("camera 'cam5'"));
+    EXPECT_THAT(e.what(), HasSubstr("background frame 1"));
+  }
+  EXPECT_THROW(det.SetBackground({}), InputError);
+  det.SetBackground({bg});
+  try {
+    det.Detect(wrong_type, &res);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("camera 'cam5'"));
+    EXPECT_THAT(e.what(), HasSubstr("Detect"));
+  }
+  EXPECT_THROW(det.Detect(cv::Mat(), &res), InputError);
+
+  ChangeDetectorOptions bad;
+  bad.k_sigma = -1;
+  try {
+    ChangeDetector d("cam0", kW, kH, bad);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("k_sigma"));
+  }
+  EXPECT_THROW(ChangeDetector("cam0", 0, kH), InputError);
+  EXPECT_THROW(ChangeDetector("", kW, kH), InputError);
+}
+
+// After the first frame, Detect and the tracker make no operator-new allocation and keep every
+// cv::Mat buffer.
+TEST(ChangeDetectorTest, NoAllocationAfterFirstFrame) {
+  const cv::Mat bg = MakeBackground(7);
+  ChangeDetector det = LearnedDetector(bg);
+  RegionTracker tracker;
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < 8; ++i) {
+    cv::Mat f = bg.clone();
+    DrawObject(&f, cv::Rect(10 + 20 * i, 40, 30, 30));
+    if (i % 2 == 0) DrawObject(&f, cv::Rect(200, 150 - 5 * i, 20, 50));
+    frames.push_back(AddNoise(f, 300 + i));
+  }
+  ChangeResult res;
+  std::vector<uint32_t> removed;
+  removed.reserve(64);
+  det.Detect(frames[0], &res);
+  tracker.Update(&res.regions, &removed);
+  const uint8_t* raw = res.raw.data;
+  const uint8_t* mask = res.mask.data;
+  const uint8_t* dil = res.dilated.data;
+  const uint8_t* lab = res.labels.data;
+  g_allocations = 0;
+  g_count_allocations = true;
+  int regions_seen = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    for (const cv::Mat& f : frames) {
+      det.Detect(f, &res);
+      tracker.Update(&res.regions, &removed);
+      regions_seen += static_cast<int>(res.regions.size());
+    }
+  }
+  g_count_allocations = false;
+  // The tracker's candidate list and bookkeeping grew in the first pass over these frames; the
+  // detector itself never allocates. Count only the last two passes.
+  g_allocations = 0;
+  g_count_allocations = true;
+  for (int rep = 0; rep < 2; ++rep) {
+    for (const cv::Mat& f : frames) {
+      det.Detect(f, &res);
+      tracker.Update(&res.regions, &removed);
+    }
+  }
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_GT(regions_seen, 0);
+  EXPECT_EQ(res.raw.data, raw);
+  EXPECT_EQ(res.mask.data, mask);
+  EXPECT_EQ(res.dilated.data, dil);
+  EXPECT_EQ(res.labels.data, lab);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Morphology and remap helpers.
+
+TEST(MorphologyTest, SquareKnownAnswers) {
+  cv::Mat m = cv::Mat::zeros(20, 30, CV_8UC1), out, tmp;
+  m.at<uint8_t>(10, 15) = 1;
+  DilateSquare(m, 2, &out, &tmp);
+  EXPECT_EQ(Count(out), 25);
+  EXPECT_EQ(Count(out(cv::Rect(13, 8, 5, 5))), 25);
+  EXPECT_EQ(out.at<uint8_t>(10, 15), 255);
+  cv::Mat back;
+  ErodeSquare(out, 2, &back, &tmp);
+  EXPECT_EQ(Count(back), 1);
+  EXPECT_EQ(back.at<uint8_t>(10, 15), 255);
+  // Border: a block touching the left edge is not eroded from that side (outside counts as set).
+  cv::Mat edge = cv::Mat::zeros(20, 30, CV_8UC1);
+  edge(cv::Rect(0, 5, 6, 10)).setTo(255);
+  ErodeSquare(edge, 1, &out, &tmp);
+  EXPECT_EQ(Count(out), 5 * 8);
+  EXPECT_EQ(out.at<uint8_t>(6, 0), 255);
+  // In place and radius 0.
+  DilateSquare(edge, 0, &edge, &tmp);
+  EXPECT_EQ(Count(edge), 60);
+  DilateSquare(edge, 1, &edge, &tmp);
+  EXPECT_EQ(Count(edge), 7 * 12);
+  // Against OpenCV's dilation with the same square (border value 0).
+  cv::Mat rnd(40, 50, CV_8UC1);
+  cv::RNG rng(9);
+  rng.fill(rnd, cv::RNG::UNIFORM, 0, 100);
+  rnd = rnd > 95;
+  cv::Mat ours, theirs;
+  DilateSquare(rnd, 3, &ours, &tmp);
+  cv::dilate(rnd, theirs, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)), cv::Point(-1, -1), 1,
+             cv::BORDER_CONSTANT, cv::Scalar(0));
+  EXPECT_EQ(cv::countNonZero(ours != theirs), 0);
+  ErodeSquare(theirs, 3, &ours, &tmp);
+  cv::Mat theirs_e;
+  cv::erode(theirs, theirs_e, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)), cv::Point(-1, -1), 1,
+            cv::BORDER_CONSTANT, cv::Scalar(255));
+  EXPECT_EQ(cv::countNonZero(ours != theirs_e), 0);
+}
+
+TEST(RemapMaskTest, ShiftMapsNearestNeighbour) {
+  cv::Mat mask = cv::Mat::zeros(30, 40, CV_8UC1);
+  mask(cv::Rect(10, 5, 8, 6)).setTo(255);
+  cv::Mat map1(30, 40, CV_32FC1), map2(30, 40, CV_32FC1);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      map1.at<float>(y, x) = x + 5.3f;  // out(x, y) = mask(x + 5, y - 2), nearest
+      map2.at<float>(y, x) = y - 2.2f;
+    }
+  cv::Mat out;
+  RemapMask(mask, map1, map2, &out);
+  ASSERT_EQ(out.size(), mask.size());
+  EXPECT_EQ(Count(out), 48);
+  EXPECT_EQ(Count(out(cv::Rect(5, 7, 8, 6))), 48);
+  // The packed fixed-point maps convertMaps makes give the same answer.
+  cv::Mat m1, m2;
+  cv::convertMaps(map1, map2, m1, m2, CV_16SC2, /*nninterpolation=*/true);
+  cv::Mat out2;
+  RemapMask(mask, m1, cv::Mat(), &out2);
+  EXPECT_EQ(cv::countNonZero(out != out2), 0);
+
+  EXPECT_THROW(RemapMask(cv::Mat(30, 40, CV_8UC3), map1, map2, &out2), InputError);
+  EXPECT_THROW(RemapMask(mask, map1, map2(cv::Rect(0, 0, 10, 10)), &out2), InputError);
+  EXPECT_THROW(RemapMask(mask, cv::Mat(), map2, &out2), InputError);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Tracking.
+
+TEST(RegionTrackerTest, PersistingRegionKeepsItsIdAndVanishedIsRemoved) {
+  const cv::Mat bg = MakeBackground(8);
+  ChangeDetector det = LearnedDetector(bg);
+  RegionTracker tracker;
+  ChangeResult res;
+  std::vector<uint32_t> removed;
+  uint32_t moving_id = 0, still_id = 0;
+  for (int i = 0; i < 6; ++i) {
+    cv::Mat f = bg.clone();
+    DrawObject(&f, cv::Rect(20 + 8 * i, 60, 40, 40));  // moving 8 px a frame
+    DrawObject(&f, cv::Rect(240, 160, 30, 30));        // staying
+    det.Detect(AddNoise(f, 60 + i), &res);
+    tracker.Update(&res.regions, &removed);
+    ASSERT_EQ(res.regions.size(), 2u) << "frame " << i;
+    EXPECT_TRUE(removed.empty()) << "frame " << i;
+    if (i == 0) {
+      moving_id = res.regions[0].id;
+      still_id = res.regions[1].id;
+      EXPECT_NE(moving_id, still_id);
+    }
+    EXPECT_EQ(res.regions[0].id, moving_id) << "frame " << i;
+    EXPECT_EQ(res.regions[1].id, still_id) << "frame " << i;
+  }
+  // The moving object leaves the view; the other stays.
+  cv::Mat f = bg.clone();
+  DrawObject(&f, cv::Rect(240, 160, 30, 30));
+  det.Detect(AddNoise(f, 99), &res);
+  tracker.Update(&res.regions, &removed);
+  ASSERT_EQ(res.regions.size(), 1u);
+  EXPECT_EQ(res.regions[0].id, still_id);
+  EXPECT_EQ(removed, std::vector<uint32_t>{moving_id});
+  // Everything gone.
+  det.Detect(AddNoise(bg, 100), &res);
+  tracker.Update(&res.regions, &removed);
+  EXPECT_TRUE(res.regions.empty());
+  EXPECT_EQ(removed, std::vector<uint32_t>{still_id});
+  det.Detect(AddNoise(bg, 101), &res);
+  tracker.Update(&res.regions, &removed);
+  EXPECT_TRUE(removed.empty());
+  // A new object gets a fresh id (never reused).
+  f = bg.clone();
+  DrawObject(&f, cv::Rect(20, 60, 40, 40));
+  det.Detect(AddNoise(f, 102), &res);
+  tracker.Update(&res.regions, &removed);
+  ASSERT_EQ(res.regions.size(), 1u);
+  EXPECT_GT(res.regions[0].id, std::max(moving_id, still_id));
+}
+
+TEST(RegionTrackerTest, SplitMergeAndReset) {
+  RegionTracker tracker;
+  std::vector<uint32_t> removed;
+  std::vector<ChangeRegion> r(1);
+  r[0].box = cv::Rect(0, 0, 100, 20);
+  tracker.Update(&r, &removed);
+  const uint32_t a = r[0].id;
+  // Split into a larger and a smaller part: the larger keeps the id.
+  r.resize(2);
+  r[0].box = cv::Rect(0, 0, 30, 20);
+  r[1].box = cv::Rect(40, 0, 60, 20);
+  tracker.Update(&r, &removed);
+  EXPECT_EQ(r[1].id, a);
+  EXPECT_NE(r[0].id, a);
+  const uint32_t b = r[0].id;
+  EXPECT_TRUE(removed.empty());
+  // Merge again: the best-overlapping id (a) survives, b is removed.
+  r.resize(1);
+  r[0].box = cv::Rect(0, 0, 100, 20);
+  tracker.Update(&r, &removed);
+  EXPECT_EQ(r[0].id, a);
+  EXPECT_EQ(removed, std::vector<uint32_t>{b});
+  tracker.Reset();
+  tracker.Update(&r, &removed);
+  EXPECT_EQ(removed, std::vector<uint32_t>{a});
+  EXPECT_NE(r[0].id, a);
+  RegionTrackerOptions bad;
+  bad.min_iou = 0;
+  EXPECT_THROW(RegionTracker{bad}, InputError);
+}
+
+// ------------------------------------------------------------------------------------------------
+// The synthetic docking scene: the background (the scene without its moving objects) is learned
+// from rendered frames with independent sensor noise; frames with the arm are compared with the
+// renderer's object-id mask (ground truth of what moved).
+
+struct RenderedScene {
+  std::unique_ptr<Scene> full, background;
+  std::unique_ptr<Renderer> full_renderer, background_renderer;
+};
+
+RenderedScene MakeRenderedScene() {
+  RenderedScene s;
+  s.full = std::make_unique<Scene>(LoadScene(std::string(TP_SCENES_DIR) + "/docking_remote.yaml"));
+  s.background = std::make_unique<Scene>(*s.full);
+  auto& objs = s.background->objects;
+  objs.erase(std::remove_if(objs.begin(), objs.end(),
+                            [&](const SceneObject& o) { return s.full->IsDynamic(o.frame); }),
+             objs.end());
+  s.full_renderer = std::make_unique<Renderer>(*s.full);
+  s.background_renderer = std::make_unique<Renderer>(*s.background);
+  return s;
+}
+
+struct GtScore {
+  double recall = 0;            // |mask & GT| / |GT|
+  double false_positive = 0;    // |mask \ dilate(GT, tol)| / |mask|
+  double dilated_miss = 0;      // |GT \ dilated| / |GT|
+  int gt_pixels = 0;
+};
+
+void RenderedSceneCheck(bool shadows, const char* camera, std::vector<GtScore>* scores) {
+  RenderedScene s = MakeRenderedScene();
+  RenderOptions ro;
+  ro.shadows = shadows;
+  RenderOutput out;
+  const SceneCamera& cam = s.full->camera(camera);
+  ChangeDetectorOptions opt;
+  opt.learn_frames = 5;
+  ChangeDetector det(camera, cam.camera.width(), cam.camera.height(), opt);
+  for (int i = 0; i < opt.learn_frames; ++i) {
+    s.background_renderer->RenderCamera(camera, 1000 + i, ro, &out);
+    det.LearnBackground(out.image);
+  }
+  ASSERT_TRUE(det.ready());
+  std::set<int> dynamic_ids;
+  for (const SceneObject& o : s.full->objects)
+    if (s.full->IsDynamic(o.frame)) dynamic_ids.insert(o.id);
+  ChangeResult res;
+  for (int frame : {9, 14, 20}) {
+    s.full_renderer->SetTime(s.full->TimeOfFrame(frame));
+    s.full_renderer->RenderCamera(camera, frame, ro, &out);
+    cv::Mat gt = cv::Mat::zeros(out.mask.size(), CV_8UC1);
+    for (int y = 0; y < gt.rows; ++y)
+      for (int x = 0; x < gt.cols; ++x)
+        if (dynamic_ids.count(out.mask.at<uint8_t>(y, x))) gt.at<uint8_t>(y, x) = 255;
+    det.Detect(out.image, &res);
+    // Edge pixels are antialiased and blurred; the closing may fill by close_radius.
+    const int kTolPx = opt.close_radius + 1;
+    GtScore sc;
+    sc.gt_pixels = Count(gt);
+    cv::Mat hit;
+    cv::bitwise_and(res.mask, gt, hit);
+    sc.recall = sc.gt_pixels ? static_cast<double>(Count(hit)) / sc.gt_pixels : 1.0;
+    const int n = Count(res.mask);
+    sc.false_positive = n ? static_cast<double>(CountOutside(res.mask, Dilated(gt, kTolPx))) / n : 0.0;
+    sc.dilated_miss = sc.gt_pixels ? static_cast<double>(CountOutside(gt, res.dilated)) / sc.gt_pixels : 0.0;
+    std::printf("[ rendered ] %s frame %d shadows %d: GT %d px, mask %d px, recall %.4f, false positive %.4f, "
+                "GT outside dilated %.5f, regions %zu, gain %.4f\n",
+                camera, frame, shadows ? 1 : 0, sc.gt_pixels, n, sc.recall, sc.false_positive, sc.dilated_miss,
+                res.regions.size(), res.gain);
+    scores->push_back(sc);
+  }
+}
+
+TEST(ChangeDetectorRenderedTest, DockingArmAgainstGroundTruthMask) {
+  std::vector<GtScore> scores;
+  RenderedSceneCheck(/*shadows=*/false, "cam0", &scores);
+  ASSERT_EQ(scores.size(), 3u);
+  // Measured (cam0, frames 9/14/20, 7k-13k GT pixels): recall 0.9994 / 1 / 1, false positives 0,
+  // no GT pixel outside the dilated mask. Bounds leave room for a changed renderer or noise model:
+  constexpr double kMinRecall = 0.99;          // a few antialiased/blurred edge pixels of low contrast
+  constexpr double kMaxFalsePositive = 0.005;  // outside the GT dilated by close_radius + 1
+  constexpr double kMaxDilatedMiss = 0.001;    // GT pixels where depth would not be computed
+  for (const GtScore& sc : scores) {
+    ASSERT_GT(sc.gt_pixels, 1000);  // the arm is in view in these frames
+    EXPECT_GE(sc.recall, kMinRecall);
+    EXPECT_LE(sc.false_positive, kMaxFalsePositive);
+    EXPECT_LE(sc.dilated_miss, kMaxDilatedMiss);
+  }
+}
+
+TEST(ChangeDetectorRenderedTest, DockingArmWithShadows) {
+  std::vector<GtScore> scores;
+  RenderedSceneCheck(/*shadows=*/true, "cam2", &scores);
+  ASSERT_EQ(scores.size(), 3u);
+  // Measured (cam2): recall 0.998-0.999. The arm's cast shadow on the table is a real image change
+  // outside the arm's own pixels (about as many pixels as the arm: "false positive" ~0.48-0.50 against
+  // the object mask); it is printed, not bounded.
+  constexpr double kMinRecall = 0.99;
+  for (const GtScore& sc : scores) {
+    ASSERT_GT(sc.gt_pixels, 1000);
+    EXPECT_GE(sc.recall, kMinRecall);
+    EXPECT_LE(sc.dilated_miss, 0.001);
+  }
+}
+
+}  // namespace
+}  // namespace tp::acq
