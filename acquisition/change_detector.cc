@@ -11,6 +11,12 @@
 
 namespace tp::acq {
 
+namespace {
+// Shadow test only where the background is bright enough for a ratio to mean something:
+// |g mu|^2 >= 3 * 20^2 (grey levels).
+constexpr float kMinShadowBackground2 = 3 * 20.0f * 20.0f;
+}  // namespace
+
 void ChangeDetectorOptions::Check() const {
   TP_THROW_UNLESS(learn_frames >= 1, "change detector: learn_frames must be >= 1, got " << learn_frames);
   TP_THROW_UNLESS(std::isfinite(k_sigma) && k_sigma > 0, "change detector: k_sigma must be > 0, got " << k_sigma);
@@ -19,6 +25,10 @@ void ChangeDetectorOptions::Check() const {
                   "change detector: sigma_floor must be > 0, got " << sigma_floor);
   TP_THROW_UNLESS(std::isfinite(max_gain) && max_gain >= 1, "change detector: max_gain must be >= 1, got " << max_gain);
   TP_THROW_UNLESS(gain_grid_step >= 1, "change detector: gain_grid_step must be >= 1, got " << gain_grid_step);
+  TP_THROW_UNLESS(std::isfinite(shadow_min_ratio) && std::isfinite(shadow_max_ratio) && shadow_min_ratio > 0 &&
+                      shadow_min_ratio <= shadow_max_ratio && shadow_max_ratio <= 1,
+                  "change detector: need 0 < shadow_min_ratio <= shadow_max_ratio <= 1, got "
+                      << shadow_min_ratio << ", " << shadow_max_ratio);
   TP_THROW_UNLESS(open_radius >= 0, "change detector: open_radius must be >= 0, got " << open_radius);
   TP_THROW_UNLESS(close_radius >= 0, "change detector: close_radius must be >= 0, got " << close_radius);
   TP_THROW_UNLESS(min_region_area >= 1, "change detector: min_region_area must be >= 1, got " << min_region_area);
@@ -278,8 +288,11 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
   const double gain = EstimateGain(bgr);
   const float g = static_cast<float>(gain);
   const float min_abs = static_cast<float>(options_.min_abs);
+  const bool shadows = options_.suppress_shadows;
+  const float a_min = static_cast<float>(options_.shadow_min_ratio);
+  const float a_max = static_cast<float>(options_.shadow_max_ratio);
   out->raw.create(sz, CV_8UC1);
-  int raw_pixels = 0;
+  int raw_pixels = 0, shadow_pixels = 0;
   for (int y = 0; y < h; ++y) {
     const uint8_t* s = bgr.ptr<uint8_t>(y);
     const float* m = model_.mean().ptr<float>(y);
@@ -291,6 +304,27 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
         const int i = 3 * x + c;
         const float d = std::fabs(static_cast<float>(s[i]) - g * m[i]);
         changed |= d > std::max(g * t[i], min_abs);
+      }
+      if (changed && shadows) {
+        float im = 0, mm = 0;
+        for (int c = 0; c < 3; ++c) {
+          const float mu = g * m[3 * x + c];
+          im += static_cast<float>(s[3 * x + c]) * mu;
+          mm += mu * mu;
+        }
+        const float alpha = mm > 0 ? im / mm : 0.0f;
+        if (mm >= kMinShadowBackground2 && alpha >= a_min && alpha <= a_max) {
+          bool explained = true;
+          for (int c = 0; c < 3; ++c) {
+            const int i = 3 * x + c;
+            const float d = std::fabs(static_cast<float>(s[i]) - alpha * g * m[i]);
+            explained &= d <= std::max(alpha * g * t[i], min_abs);
+          }
+          if (explained) {
+            changed = false;
+            ++shadow_pixels;
+          }
+        }
       }
       r[x] = changed ? 255 : 0;
       raw_pixels += changed;
@@ -323,6 +357,7 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
   }
   out->gain = gain;
   out->raw_pixels = raw_pixels;
+  out->shadow_pixels = shadow_pixels;
   out->changed_pixels = changed_pixels;
   out->dilated_pixels = dilated_pixels;
 }
@@ -348,9 +383,18 @@ void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv
 void RegionTrackerOptions::Check() const {
   TP_THROW_UNLESS(std::isfinite(min_iou) && min_iou > 0 && min_iou <= 1,
                   "region tracker: min_iou must be in (0, 1], got " << min_iou);
+  TP_THROW_UNLESS(reserve_regions >= 0, "region tracker: reserve_regions must be >= 0, got " << reserve_regions);
 }
 
-RegionTracker::RegionTracker(RegionTrackerOptions options) : options_(options) { options_.Check(); }
+RegionTracker::RegionTracker(RegionTrackerOptions options) : options_(options) {
+  options_.Check();
+  const size_t n = static_cast<size_t>(options_.reserve_regions);
+  prev_.reserve(n);
+  next_.reserve(n);
+  candidates_.reserve(n * n);
+  prev_used_.reserve(n);
+  cur_used_.reserve(n);
+}
 
 void RegionTracker::Reset() {
   // Keep the previous tracks so the next Update reports them all removed.

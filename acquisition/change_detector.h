@@ -11,6 +11,11 @@
 //     sum_c I_c / sum_c mu_c, clamped to [1/max_gain, max_gain] (g = 1 when normalise_gain is false).
 //     A global exposure or light-intensity change scales every pixel by about g and is absorbed; a
 //     real object changes a minority of the grid and leaves the median alone.
+//     Optional shadow suppression (a chromaticity test, after Horprasert et al., ICCV Frame-rate
+//     workshop 1999): a pixel that fails the test is reclassified as shadow when, with its own
+//     brightness ratio alpha = <I, g mu> / <g mu, g mu> in [shadow_min_ratio, shadow_max_ratio], it
+//     passes the same test against alpha * g * mu (same hue, darker). Off by default: a dark object of
+//     the background's hue is suppressed with it.
 //  3. Clean-up on the binary mask with square (Chebyshev) structuring elements: opening (radius
 //     open_radius) kills speckle, closing (close_radius) fills holes; components (8-connected) smaller
 //     than min_region_area pixels are dropped -> `mask`.
@@ -47,6 +52,9 @@ struct ChangeDetectorOptions {
   bool normalise_gain = true;  // estimate and remove a global gain (lighting/exposure change)
   double max_gain = 2.0;       // the gain estimate is clamped to [1/max_gain, max_gain]
   int gain_grid_step = 8;      // gain from every n-th pixel in x and y
+  bool suppress_shadows = false;   // a changed pixel explained by a local darkening is not change
+  double shadow_min_ratio = 0.3;   // ... of ratio alpha in [min, max] against the background
+  double shadow_max_ratio = 0.95;
   int open_radius = 1;         // opening: (2r+1)^2 square; 0 = none
   int close_radius = 2;        // closing: (2r+1)^2 square; 0 = none
   int min_region_area = 60;    // changed components below this many pixels are dropped
@@ -74,6 +82,7 @@ struct ChangeResult {
   std::vector<ChangeRegion> regions;  // regions[i].label == i + 1
   double gain = 1;  // the global gain that was removed
   int raw_pixels = 0;
+  int shadow_pixels = 0;   // failed the test but were explained as shadow (suppress_shadows)
   int changed_pixels = 0;  // in `mask`
   int dilated_pixels = 0;
 };
@@ -162,6 +171,7 @@ void ErodeSquare(const cv::Mat& src, int radius, cv::Mat* dst, cv::Mat* tmp);
 
 struct RegionTrackerOptions {
   double min_iou = 0.1;  // a current region continues a previous one if their boxes' IoU >= this
+  int reserve_regions = 64;  // bookkeeping preallocated for this many regions per frame (grows beyond)
   void Check() const;
 };
 
@@ -169,7 +179,8 @@ struct RegionTrackerOptions {
 // greedily by decreasing box IoU (>= min_iou, each used once): a matched current region keeps the
 // previous id, an unmatched one gets a new id (ids start at 1 and are never reused), an unmatched
 // previous region is reported removed. A split keeps the id on the best-overlapping part; a merge
-// keeps the best-overlapping id and removes the other. Allocation-free once the capacities grew.
+// keeps the best-overlapping id and removes the other. Allocation-free up to reserve_regions regions
+// per frame (the caller's `removed` needs its own capacity).
 class RegionTracker {
  public:
   explicit RegionTracker(RegionTrackerOptions options = {});

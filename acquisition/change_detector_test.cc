@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cstdlib>
 #include <memory>
-#include <new>
 #include <random>
 #include <set>
 #include <string>
@@ -18,26 +18,53 @@
 #include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
 
-// Counts operator new calls while g_count_allocations is set (Drake's LimitMalloc idea, reduced to
-// what this binary needs). cv::Mat buffers come from cv::fastMalloc, not operator new: the tests
-// check that the Mats keep their data pointers instead.
+// Counts heap allocations while g_count_allocations is set (Drake's LimitMalloc idea): the test
+// binary interposes glibc's malloc family, so operator new (libstdc++ calls malloc) and OpenCV's
+// cv::fastMalloc (posix_memalign) are both seen.
 namespace {
 std::atomic<bool> g_count_allocations{false};
 std::atomic<int64_t> g_allocations{0};
+inline void CountAllocation() {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
 }  // namespace
 
-// The replacements pair malloc with free; GCC cannot see that through inlined std::allocator calls.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(size_t n) {
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
+extern "C" {
+void* __libc_malloc(size_t n);
+void* __libc_calloc(size_t n, size_t size);
+void* __libc_realloc(void* p, size_t n);
+void* __libc_memalign(size_t alignment, size_t n);
+void __libc_free(void* p);
+
+void* malloc(size_t n) {
+  CountAllocation();
+  return __libc_malloc(n);
 }
-void* operator new[](size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, size_t) noexcept { std::free(p); }
-void operator delete[](void* p, size_t) noexcept { std::free(p); }
+void* calloc(size_t n, size_t size) {
+  CountAllocation();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, size_t n) {
+  CountAllocation();
+  return __libc_realloc(p, n);
+}
+void* memalign(size_t alignment, size_t n) {
+  CountAllocation();
+  return __libc_memalign(alignment, n);
+}
+void* aligned_alloc(size_t alignment, size_t n) {
+  CountAllocation();
+  return __libc_memalign(alignment, n);
+}
+int posix_memalign(void** out, size_t alignment, size_t n) {
+  CountAllocation();
+  void* p = __libc_memalign(alignment, n);
+  if (p == nullptr) return ENOMEM;
+  *out = p;
+  return 0;
+}
+void free(void* p) { __libc_free(p); }
+}  // extern "C"
 
 namespace tp::acq {
 namespace {
@@ -284,11 +311,25 @@ TEST(ChangeDetectorTest, BadInputNamesTheCamera) {
   EXPECT_THROW(ChangeDetector("", kW, kH), InputError);
 }
 
-// After the first frame, Detect and the tracker make no operator-new allocation and keep every
-// cv::Mat buffer.
+// After the first frame, Detect and the tracker make no heap allocation at all (malloc family,
+// so operator new and cv::Mat buffers included) and keep every cv::Mat buffer.
+TEST(ChangeDetectorTest, AllocationCounterSeesOpenCvAndNew) {
+  g_allocations = 0;
+  g_count_allocations = true;
+  {
+    cv::Mat m(10, 10, CV_8UC1);
+    std::vector<int> v(10);
+    auto p = std::make_unique<int>(3);
+  }
+  g_count_allocations = false;
+  EXPECT_GE(g_allocations.load(), 3);
+}
+
 TEST(ChangeDetectorTest, NoAllocationAfterFirstFrame) {
   const cv::Mat bg = MakeBackground(7);
-  ChangeDetector det = LearnedDetector(bg);
+  ChangeDetectorOptions opt;
+  opt.suppress_shadows = true;  // every branch of the per-pixel test
+  ChangeDetector det = LearnedDetector(bg, opt);
   RegionTracker tracker;
   std::vector<cv::Mat> frames;
   for (int i = 0; i < 8; ++i) {
@@ -306,6 +347,12 @@ TEST(ChangeDetectorTest, NoAllocationAfterFirstFrame) {
   const uint8_t* mask = res.mask.data;
   const uint8_t* dil = res.dilated.data;
   const uint8_t* lab = res.labels.data;
+  // The detector alone: nothing from the second frame on.
+  g_allocations = 0;
+  g_count_allocations = true;
+  for (const cv::Mat& f : frames) det.Detect(f, &res);
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations.load(), 0) << "Detect allocated";
   g_allocations = 0;
   g_count_allocations = true;
   int regions_seen = 0;
@@ -314,17 +361,6 @@ TEST(ChangeDetectorTest, NoAllocationAfterFirstFrame) {
       det.Detect(f, &res);
       tracker.Update(&res.regions, &removed);
       regions_seen += static_cast<int>(res.regions.size());
-    }
-  }
-  g_count_allocations = false;
-  // The tracker's candidate list and bookkeeping grew in the first pass over these frames; the
-  // detector itself never allocates. Count only the last two passes.
-  g_allocations = 0;
-  g_count_allocations = true;
-  for (int rep = 0; rep < 2; ++rep) {
-    for (const cv::Mat& f : frames) {
-      det.Detect(f, &res);
-      tracker.Update(&res.regions, &removed);
     }
   }
   g_count_allocations = false;
@@ -491,6 +527,12 @@ TEST(RegionTrackerTest, SplitMergeAndReset) {
 // from rendered frames with independent sensor noise; frames with the arm are compared with the
 // renderer's object-id mask (ground truth of what moved).
 
+// Measured (cam2, frames 9/14/20, shadows rendered): recall 0.985 / 0.980 / 0.942 (the suppressed
+// pixels are arm pixels whose colour is a darker version of the table's), false positives 0 (the
+// shadows, ~0.5 of the mask without suppression, are gone), no GT pixel outside the dilated mask.
+constexpr double kShadowSuppressedMinRecall = 0.92;
+constexpr double kShadowSuppressedMaxFalsePositive = 0.005;
+
 struct RenderedScene {
   std::unique_ptr<Scene> full, background;
   std::unique_ptr<Renderer> full_renderer, background_renderer;
@@ -516,14 +558,18 @@ struct GtScore {
   int gt_pixels = 0;
 };
 
-void RenderedSceneCheck(bool shadows, const char* camera, std::vector<GtScore>* scores) {
+// Learns cam's background from 5 renders of the static scene, then scores `frames`; with a tracker,
+// also tracks the regions and returns the id of the largest region per frame in *ids.
+void RenderedSceneCheck(bool shadows, const char* camera, ChangeDetectorOptions opt, const std::vector<int>& frames,
+                        std::vector<GtScore>* scores, std::vector<uint32_t>* ids = nullptr) {
   RenderedScene s = MakeRenderedScene();
   RenderOptions ro;
   ro.shadows = shadows;
   RenderOutput out;
   const SceneCamera& cam = s.full->camera(camera);
-  ChangeDetectorOptions opt;
   opt.learn_frames = 5;
+  RegionTracker tracker;
+  std::vector<uint32_t> removed;
   ChangeDetector det(camera, cam.camera.width(), cam.camera.height(), opt);
   for (int i = 0; i < opt.learn_frames; ++i) {
     s.background_renderer->RenderCamera(camera, 1000 + i, ro, &out);
@@ -534,7 +580,7 @@ void RenderedSceneCheck(bool shadows, const char* camera, std::vector<GtScore>* 
   for (const SceneObject& o : s.full->objects)
     if (s.full->IsDynamic(o.frame)) dynamic_ids.insert(o.id);
   ChangeResult res;
-  for (int frame : {9, 14, 20}) {
+  for (int frame : frames) {
     s.full_renderer->SetTime(s.full->TimeOfFrame(frame));
     s.full_renderer->RenderCamera(camera, frame, ro, &out);
     cv::Mat gt = cv::Mat::zeros(out.mask.size(), CV_8UC1);
@@ -552,17 +598,23 @@ void RenderedSceneCheck(bool shadows, const char* camera, std::vector<GtScore>* 
     const int n = Count(res.mask);
     sc.false_positive = n ? static_cast<double>(CountOutside(res.mask, Dilated(gt, kTolPx))) / n : 0.0;
     sc.dilated_miss = sc.gt_pixels ? static_cast<double>(CountOutside(gt, res.dilated)) / sc.gt_pixels : 0.0;
-    std::printf("[ rendered ] %s frame %d shadows %d: GT %d px, mask %d px, recall %.4f, false positive %.4f, "
-                "GT outside dilated %.5f, regions %zu, gain %.4f\n",
-                camera, frame, shadows ? 1 : 0, sc.gt_pixels, n, sc.recall, sc.false_positive, sc.dilated_miss,
-                res.regions.size(), res.gain);
+    std::printf("[ rendered ] %s frame %d shadows %d suppress %d: GT %d px, mask %d px, recall %.4f, false "
+                "positive %.4f, GT outside dilated %.5f, regions %zu, gain %.4f, shadow px %d\n",
+                camera, frame, shadows ? 1 : 0, opt.suppress_shadows ? 1 : 0, sc.gt_pixels, n, sc.recall,
+                sc.false_positive, sc.dilated_miss, res.regions.size(), res.gain, res.shadow_pixels);
+    if (ids != nullptr) {
+      tracker.Update(&res.regions, &removed);
+      const auto largest = std::max_element(res.regions.begin(), res.regions.end(),
+                                            [](const ChangeRegion& a, const ChangeRegion& b) { return a.area < b.area; });
+      ids->push_back(largest == res.regions.end() ? 0 : largest->id);
+    }
     scores->push_back(sc);
   }
 }
 
 TEST(ChangeDetectorRenderedTest, DockingArmAgainstGroundTruthMask) {
   std::vector<GtScore> scores;
-  RenderedSceneCheck(/*shadows=*/false, "cam0", &scores);
+  RenderedSceneCheck(/*shadows=*/false, "cam0", ChangeDetectorOptions{}, {9, 14, 20}, &scores);
   ASSERT_EQ(scores.size(), 3u);
   // Measured (cam0, frames 9/14/20, 7k-13k GT pixels): recall 0.9994 / 1 / 1, false positives 0,
   // no GT pixel outside the dilated mask. Bounds leave room for a changed renderer or noise model:
@@ -579,7 +631,7 @@ TEST(ChangeDetectorRenderedTest, DockingArmAgainstGroundTruthMask) {
 
 TEST(ChangeDetectorRenderedTest, DockingArmWithShadows) {
   std::vector<GtScore> scores;
-  RenderedSceneCheck(/*shadows=*/true, "cam2", &scores);
+  RenderedSceneCheck(/*shadows=*/true, "cam2", ChangeDetectorOptions{}, {9, 14, 20}, &scores);
   ASSERT_EQ(scores.size(), 3u);
   // Measured (cam2): recall 0.998-0.999. The arm's cast shadow on the table is a real image change
   // outside the arm's own pixels (about as many pixels as the arm: "false positive" ~0.48-0.50 against
@@ -590,6 +642,60 @@ TEST(ChangeDetectorRenderedTest, DockingArmWithShadows) {
     EXPECT_GE(sc.recall, kMinRecall);
     EXPECT_LE(sc.dilated_miss, 0.001);
   }
+}
+
+TEST(ChangeDetectorRenderedTest, DockingArmShadowsSuppressed) {
+  ChangeDetectorOptions opt;
+  opt.suppress_shadows = true;
+  std::vector<GtScore> scores;
+  RenderedSceneCheck(/*shadows=*/true, "cam2", opt, {9, 14, 20}, &scores);
+  ASSERT_EQ(scores.size(), 3u);
+  for (const GtScore& sc : scores) {
+    ASSERT_GT(sc.gt_pixels, 1000);
+    EXPECT_GE(sc.recall, kShadowSuppressedMinRecall);
+    EXPECT_LE(sc.false_positive, kShadowSuppressedMaxFalsePositive);
+    EXPECT_LE(sc.dilated_miss, 0.001);
+  }
+}
+
+// The arm over consecutive frames (0.1 s apart) keeps one region id.
+TEST(ChangeDetectorRenderedTest, DockingArmKeepsItsRegionId) {
+  std::vector<GtScore> scores;
+  std::vector<uint32_t> ids;
+  RenderedSceneCheck(/*shadows=*/false, "cam0", ChangeDetectorOptions{}, {10, 11, 12, 13}, &scores, &ids);
+  ASSERT_EQ(ids.size(), 4u);
+  EXPECT_NE(ids[0], 0u);
+  for (uint32_t id : ids) EXPECT_EQ(id, ids[0]);
+}
+
+// A synthetic cast shadow (the background darkened to 50 % over a patch) is change without
+// suppression and is explained as shadow with it; a real object next to it stays.
+TEST(ChangeDetectorTest, ShadowSuppression) {
+  const cv::Mat bg = MakeBackground(10) + cv::Scalar::all(60);  // bright enough for a ratio (80..180)
+  cv::Mat frame = bg.clone();
+  const cv::Rect shadow(30, 40, 80, 60), object(200, 100, 40, 40);
+  frame(shadow).convertTo(frame(shadow), CV_8UC3, 0.5);
+  DrawObject(&frame, object);
+  ChangeResult res;
+  {
+    ChangeDetector det = LearnedDetector(bg);
+    det.Detect(AddNoise(frame, 21), &res);
+    EXPECT_EQ(res.regions.size(), 2u);
+    EXPECT_EQ(res.changed_pixels, shadow.area() + object.area());
+  }
+  {
+    ChangeDetectorOptions opt;
+    opt.suppress_shadows = true;
+    ChangeDetector det = LearnedDetector(bg, opt);
+    det.Detect(AddNoise(frame, 21), &res);
+    ASSERT_EQ(res.regions.size(), 1u);
+    EXPECT_EQ(res.changed_pixels, object.area());
+    EXPECT_EQ(res.shadow_pixels, shadow.area());
+  }
+  ChangeDetectorOptions bad;
+  bad.shadow_min_ratio = 0.9;
+  bad.shadow_max_ratio = 0.5;
+  EXPECT_THROW(ChangeDetector("cam0", kW, kH, bad), InputError);
 }
 
 }  // namespace
