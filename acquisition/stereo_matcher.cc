@@ -1,0 +1,569 @@
+#include "acquisition/stereo_matcher.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "core/check.h"
+
+// The kernels are compiled for AVX2 as well as the baseline; the loader picks one (GCC ifunc).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define TP_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define TP_KERNEL
+#endif
+
+namespace tp::acq {
+namespace {
+
+constexpr int kPhases = 8;        // 1/8-pixel phases for partner 1
+constexpr float kCostScale = 256.f;  // cost units per unit of (1 - score)
+constexpr uint16_t kBigCost = 16000;
+
+int FloorDiv(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+// Window sums of an 8-bit image and of its square (w x w, centred), for every pixel at least w/2
+// from the border (others 0). Own implementation so that nothing is allocated per frame.
+TP_KERNEL void BoxSums(const uint8_t* img, int stride, int width, int height, int w, float* sum,
+                       float* sqsum, int out_stride, int32_t* col, int32_t* colsq) {
+  const int h = w / 2;
+  std::memset(col, 0, sizeof(int32_t) * width);
+  std::memset(colsq, 0, sizeof(int32_t) * width);
+  for (int y = 0; y < height; ++y) std::fill(sum + y * out_stride, sum + y * out_stride + width, 0.f);
+  for (int y = 0; y < height; ++y) std::fill(sqsum + y * out_stride, sqsum + y * out_stride + width, 0.f);
+  for (int j = 0; j < w && j < height; ++j) {
+    const uint8_t* r = img + j * stride;
+    for (int x = 0; x < width; ++x) {
+      col[x] += r[x];
+      colsq[x] += r[x] * r[x];
+    }
+  }
+  for (int y = h; y + h < height; ++y) {
+    if (y > h) {
+      const uint8_t* add = img + (y + h) * stride;
+      const uint8_t* sub = img + (y - h - 1) * stride;
+      for (int x = 0; x < width; ++x) {
+        col[x] += add[x] - sub[x];
+        colsq[x] += add[x] * add[x] - sub[x] * sub[x];
+      }
+    }
+    float* s = sum + y * out_stride;
+    float* q = sqsum + y * out_stride;
+    int32_t acc = 0, accq = 0;
+    for (int x = 0; x < w && x < width; ++x) {
+      acc += col[x];
+      accq += colsq[x];
+    }
+    for (int x = h; x + h < width; ++x) {
+      s[x] = static_cast<float>(acc);
+      q[x] = static_cast<float>(accq);
+      if (x + h + 1 < width) {
+        acc += col[x + h + 1] - col[x - h];
+        accq += colsq[x + h + 1] - colsq[x - h];
+      }
+    }
+  }
+}
+
+// dst(y, x) = src(y + fy/8, x + fx/8), bilinear in 1/64 fixed point.
+TP_KERNEL void PhaseShift(const uint8_t* src, int stride, int width, int height, int fx, int fy,
+                          uint8_t* dst, int dst_stride) {
+  const int w00 = (kPhases - fx) * (kPhases - fy), w01 = fx * (kPhases - fy);
+  const int w10 = (kPhases - fx) * fy, w11 = fx * fy;
+  for (int y = 0; y < height; ++y) {
+    const uint8_t* a = src + y * stride;
+    const uint8_t* b = src + std::min(y + 1, height - 1) * stride;
+    uint8_t* o = dst + y * dst_stride;
+    for (int x = 0; x + 1 < width; ++x)
+      o[x] = static_cast<uint8_t>((w00 * a[x] + w01 * a[x + 1] + w10 * b[x] + w11 * b[x + 1] + 32) >> 6);
+    o[width - 1] = a[width - 1];
+  }
+}
+
+// cs[x] += sign * r[x] * p[x] over n columns.
+TP_KERNEL void AccumulateProducts(const uint8_t* r, const uint8_t* p, int n, int sign, int32_t* cs) {
+  if (sign > 0) {
+    for (int x = 0; x < n; ++x) cs[x] += static_cast<int32_t>(r[x]) * p[x];
+  } else {
+    for (int x = 0; x < n; ++x) cs[x] -= static_cast<int32_t>(r[x]) * p[x];
+  }
+}
+
+TP_KERNEL void UpdateProducts(const uint8_t* r_add, const uint8_t* p_add, const uint8_t* r_sub,
+                              const uint8_t* p_sub, int n, int32_t* cs) {
+  for (int x = 0; x < n; ++x)
+    cs[x] += static_cast<int32_t>(r_add[x]) * p_add[x] - static_cast<int32_t>(r_sub[x]) * p_sub[x];
+}
+
+// score[x] (+)= NCC of one pair for n pixels: window product sums from column sums cs (w wide).
+TP_KERNEL void PairScore(const int32_t* cs, int w, const float* sr, const float* srr, const float* sp,
+                         const float* spp, int n, float weight, bool accumulate, float* score) {
+  const float nw = static_cast<float>(w * w);
+  for (int x = 0; x < n; ++x) {
+    int32_t box = 0;
+    for (int i = 0; i < w; ++i) box += cs[x + i];
+    const float cov = nw * static_cast<float>(box) - sr[x] * sp[x];
+    const float den = (nw * srr[x] - sr[x] * sr[x]) + (nw * spp[x] - sp[x] * sp[x]);
+    const float s = den > 1.f ? 2.f * cov / den : 0.f;
+    score[x] = accumulate ? score[x] + weight * s : weight * s;
+  }
+}
+
+// One step of a semi-global path: L = C + min(Lp, Lp[d+-1] + P1, min Lp + P2) - min Lp.
+// prev has one sentinel on each side (prev[-1], prev[D]); returns min over d of L.
+TP_KERNEL uint16_t PathStep(const uint16_t* cost, const uint16_t* prev, uint16_t prev_min, int D, int p1,
+                            int p2, uint16_t* out, uint16_t* agg) {
+  const int big = prev_min + p2;
+  uint16_t m = 0xFFFF;
+  for (int d = 0; d < D; ++d) {
+    int v = prev[d];
+    const int nb = std::min(prev[d - 1], prev[d + 1]) + p1;
+    v = std::min(v, nb);
+    v = std::min(v, big);
+    const uint16_t l = static_cast<uint16_t>(cost[d] + v - prev_min);
+    out[d] = l;
+    agg[d] = static_cast<uint16_t>(agg[d] + l);
+    m = std::min(m, l);
+  }
+  return m;
+}
+
+TP_KERNEL uint16_t PathStart(const uint16_t* cost, int D, uint16_t* out, uint16_t* agg) {
+  uint16_t m = 0xFFFF;
+  for (int d = 0; d < D; ++d) {
+    out[d] = cost[d];
+    agg[d] = static_cast<uint16_t>(agg[d] + cost[d]);
+    m = std::min(m, cost[d]);
+  }
+  return m;
+}
+
+// Median of the valid values in a 3x3 neighbourhood, for valid centre pixels.
+void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect) {
+  for (int y = rect.y; y < rect.y + rect.height; ++y) {
+    float* o = out->ptr<float>(y);
+    for (int x = rect.x; x < rect.x + rect.width; ++x) {
+      const float c = in.at<float>(y, x);
+      if (c < 0) {
+        o[x] = kInvalidDisparity;
+        continue;
+      }
+      float v[9];
+      int n = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int yy = y + dy;
+        if (yy < rect.y || yy >= rect.y + rect.height) continue;
+        const float* row = in.ptr<float>(yy);
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx;
+          if (xx < rect.x || xx >= rect.x + rect.width || row[xx] < 0) continue;
+          v[n++] = row[xx];
+        }
+      }
+      std::nth_element(v, v + n / 2, v + n);
+      o[x] = v[n / 2];
+    }
+  }
+}
+
+}  // namespace
+
+TrinocularMatcher::TrinocularMatcher(const StereoOptions& o) : options_(o) {
+  TP_THROW_UNLESS(o.window >= 3 && o.window <= 31 && o.window % 2 == 1,
+                  "stereo options: window must be odd in 3..31, got " << o.window);
+  TP_THROW_UNLESS(o.num_disparities >= 2 && o.num_disparities <= 512,
+                  "stereo options: num_disparities must be in 2..512, got " << o.num_disparities);
+  TP_THROW_UNLESS(o.min_disparity >= 0, "stereo options: min_disparity must be >= 0, got " << o.min_disparity);
+  TP_THROW_UNLESS(o.sgm_paths == 4 || o.sgm_paths == 8, "stereo options: sgm_paths must be 4 or 8, got "
+                                                            << o.sgm_paths);
+  TP_THROW_UNLESS(o.sgm_p1 >= 0 && o.sgm_p2 >= o.sgm_p1,
+                  "stereo options: need 0 <= sgm_p1 <= sgm_p2, got " << o.sgm_p1 << ", " << o.sgm_p2);
+  TP_THROW_UNLESS(o.min_texture >= 0 && o.uniqueness >= 0, "stereo options: min_texture and uniqueness must be >= 0");
+}
+
+size_t TrinocularMatcher::buffer_bytes() const {
+  size_t b = ref_pad_.total() + (ref_sum_.total() + ref_sqsum_.total()) * 4;
+  for (int k = 0; k < 2; ++k)
+    for (size_t i = 0; i < phase_img_[k].size(); ++i)
+      b += phase_img_[k][i].total() + (phase_sum_[k][i].total() + phase_sqsum_[k][i].total()) * 4;
+  b += colsum_.capacity() * 4 + score_row_.capacity() * 4 + right_best_.capacity() * 4 +
+       right_arg_.capacity() * 4 + cost_vol_.capacity() * 2 + agg_vol_.capacity() * 2 +
+       texture_ok_.capacity() + raw_disp_.total() * 4;
+  for (int k = 0; k < 4; ++k) b += (path_prev_[k].capacity() + path_cur_[k].capacity()) * 2;
+  return b;
+}
+
+void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv::Mat& p1,
+                                const Eigen::Vector2d& shift1) {
+  TP_THROW_UNLESS(!ref.empty() && ref.type() == CV_8UC1, "stereo: reference image must be CV_8UC1");
+  TP_THROW_UNLESS(p0.type() == CV_8UC1 && p0.size() == ref.size(),
+                  "stereo: partner 0 image must be CV_8UC1 of the reference's size " << ref.cols << "x"
+                                                                                     << ref.rows);
+  const bool use1 = options_.use_partner1 && !p1.empty();
+  if (use1)
+    TP_THROW_UNLESS(p1.type() == CV_8UC1 && p1.size() == ref.size(),
+                    "stereo: partner 1 image must be CV_8UC1 of the reference's size " << ref.cols << "x"
+                                                                                       << ref.rows);
+  if (use1)
+    TP_THROW_UNLESS(std::isfinite(shift1.x()) && std::isfinite(shift1.y()) && shift1.norm() > 1e-3 &&
+                        shift1.norm() < 20,
+                    "stereo: partner 1 shift (" << shift1.x() << ", " << shift1.y() << ") is degenerate");
+  num_pairs_ = use1 ? 2 : 1;
+  size_ = ref.size();
+  const int D = options_.num_disparities, dmin = options_.min_disparity, h = options_.window / 2;
+  // Per pair and disparity: phase and integer offset of the partner sample (p - d * shift).
+  int max_off = dmin + D;
+  for (int k = 0; k < num_pairs_; ++k) {
+    const Eigen::Vector2d s = k == 0 ? Eigen::Vector2d(1, 0) : shift1;
+    d_phase_[k].resize(D);
+    d_ox_[k].resize(D);
+    d_oy_[k].resize(D);
+    phase_key_[k].clear();
+    for (int d = 0; d < D; ++d) {
+      const int qx8 = static_cast<int>(std::lround(-(dmin + d) * s.x() * kPhases));
+      const int qy8 = static_cast<int>(std::lround(-(dmin + d) * s.y() * kPhases));
+      const int ix = FloorDiv(qx8, kPhases), iy = FloorDiv(qy8, kPhases);
+      const int key = (qx8 - ix * kPhases) * kPhases + (qy8 - iy * kPhases);
+      auto it = std::find(phase_key_[k].begin(), phase_key_[k].end(), key);
+      if (it == phase_key_[k].end()) {
+        phase_key_[k].push_back(key);
+        it = phase_key_[k].end() - 1;
+      }
+      d_phase_[k][d] = static_cast<int>(it - phase_key_[k].begin());
+      d_ox_[k][d] = ix;
+      d_oy_[k][d] = iy;
+      max_off = std::max({max_off, std::abs(ix) + 1, std::abs(iy) + 1});
+    }
+  }
+  pad_ = max_off + h + 2;
+  const int pw = size_.width + 2 * pad_, ph = size_.height + 2 * pad_;
+  std::vector<int32_t>& tmp = colsum_;  // reused as column scratch here
+  if (tmp.size() < static_cast<size_t>(2 * pw)) tmp.resize(2 * pw);
+  auto pad_into = [&](const cv::Mat& src, cv::Mat* dst) {
+    dst->create(ph, pw, CV_8UC1);
+    // Zero border, image in the middle (no allocation once sized).
+    for (int y = 0; y < ph; ++y) {
+      uint8_t* row = dst->ptr<uint8_t>(y);
+      if (y < pad_ || y >= pad_ + size_.height) {
+        std::memset(row, 0, pw);
+      } else {
+        std::memset(row, 0, pad_);
+        std::memcpy(row + pad_, src.ptr<uint8_t>(y - pad_), size_.width);
+        std::memset(row + pad_ + size_.width, 0, pw - pad_ - size_.width);
+      }
+    }
+  };
+  auto sums = [&](const cv::Mat& img, cv::Mat* s, cv::Mat* q) {
+    s->create(ph, pw, CV_32FC1);
+    q->create(ph, pw, CV_32FC1);
+    BoxSums(img.ptr<uint8_t>(), static_cast<int>(img.step), pw, ph, options_.window, s->ptr<float>(),
+            q->ptr<float>(), static_cast<int>(s->step / sizeof(float)), tmp.data(), tmp.data() + pw);
+  };
+  pad_into(ref, &ref_pad_);
+  sums(ref_pad_, &ref_sum_, &ref_sqsum_);
+  for (int k = 0; k < num_pairs_; ++k) {
+    const size_t np = phase_key_[k].size();
+    phase_img_[k].resize(std::max(phase_img_[k].size(), np));
+    phase_sum_[k].resize(std::max(phase_sum_[k].size(), np));
+    phase_sqsum_[k].resize(std::max(phase_sqsum_[k].size(), np));
+    pad_into(k == 0 ? p0 : p1, &shift_tmp_);
+    for (size_t i = 0; i < np; ++i) {
+      const int fx = phase_key_[k][i] / kPhases, fy = phase_key_[k][i] % kPhases;
+      cv::Mat& img = phase_img_[k][i];
+      if (fx == 0 && fy == 0) {
+        shift_tmp_.copyTo(img);
+      } else {
+        img.create(ph, pw, CV_8UC1);
+        PhaseShift(shift_tmp_.ptr<uint8_t>(), static_cast<int>(shift_tmp_.step), pw, ph, fx, fy,
+                   img.ptr<uint8_t>(), static_cast<int>(img.step));
+      }
+      sums(img, &phase_sum_[k][i], &phase_sqsum_[k][i]);
+    }
+  }
+}
+
+void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, const cv::Mat& partner1,
+                                const Eigen::Vector2d& shift1, const std::vector<cv::Rect>& rois,
+                                cv::Mat* disparity) {
+  Prepare(ref, partner0, partner1, shift1);
+  stats_ = StereoStats{};
+  disparity->create(size_, CV_32FC1);
+  disparity->setTo(kInvalidDisparity);
+  raw_disp_.create(size_, CV_32FC1);
+  const cv::Rect image(0, 0, size_.width, size_.height);
+  const int h = options_.window / 2;
+  const cv::Rect inner(h, h, size_.width - 2 * h, size_.height - 2 * h);
+  auto run = [&](const cv::Rect& r) {
+    const cv::Rect c = r & inner;
+    if (c.width <= 0 || c.height <= 0) return;
+    ComputeRect(c, &raw_disp_);
+    if (options_.median) {
+      MedianValid3x3(raw_disp_, disparity, c);
+    } else {
+      raw_disp_(c).copyTo((*disparity)(c));
+    }
+  };
+  if (rois.empty()) {
+    run(image);
+  } else {
+    for (const cv::Rect& r : rois) run(r);
+  }
+}
+
+void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
+  const StereoOptions& o = options_;
+  const int D = o.num_disparities, dmin = o.min_disparity, w = o.window, h = w / 2;
+  const int x0 = rect.x, y0 = rect.y, Wr = rect.width, Hr = rect.height;
+  const int Wc = Wr + 2 * h;  // column sums cover the window's reach left and right
+  const int P = pad_;
+  const bool quality = o.mode == StereoMode::kQuality;
+  const size_t cs_size = static_cast<size_t>(num_pairs_) * D * Wc;
+  if (colsum_.size() < cs_size) colsum_.resize(cs_size);
+  if (score_row_.size() < static_cast<size_t>(D) * Wr) score_row_.resize(static_cast<size_t>(D) * Wr);
+  if (pair1_row_.size() < static_cast<size_t>(Wr)) pair1_row_.resize(Wr);
+  if (right_best_.size() < static_cast<size_t>(Wr)) {
+    right_best_.resize(Wr);
+    right_arg_.resize(Wr);
+  }
+  if (texture_ok_.size() < static_cast<size_t>(Wr) * Hr) texture_ok_.resize(static_cast<size_t>(Wr) * Hr);
+  if (quality) {
+    const size_t vol = static_cast<size_t>(Wr) * Hr * D;
+    if (cost_vol_.size() < vol) cost_vol_.resize(vol);
+    if (agg_vol_.size() < vol) agg_vol_.resize(vol);
+  }
+  const float inv_n2 = 1.f / static_cast<float>(w * w) / static_cast<float>(w * w);
+  const float min_var = static_cast<float>(o.min_texture * o.min_texture);
+  auto ref_row = [&](int y) { return ref_pad_.ptr<uint8_t>(y + P) + P + x0 - h; };
+  auto partner_row = [&](int k, int d, int y) {
+    const cv::Mat& img = phase_img_[k][d_phase_[k][d]];
+    return img.ptr<uint8_t>(y + P + d_oy_[k][d]) + P + x0 - h + d_ox_[k][d];
+  };
+  // Column sums for the first row.
+  std::fill(colsum_.begin(), colsum_.begin() + cs_size, 0);
+  for (int k = 0; k < num_pairs_; ++k)
+    for (int d = 0; d < D; ++d) {
+      int32_t* cs = &colsum_[(static_cast<size_t>(k) * D + d) * Wc];
+      for (int j = y0 - h; j <= y0 + h; ++j) AccumulateProducts(ref_row(j), partner_row(k, d, j), Wc, 1, cs);
+    }
+  for (int y = y0; y < y0 + Hr; ++y) {
+    if (y > y0)
+      for (int k = 0; k < num_pairs_; ++k)
+        for (int d = 0; d < D; ++d)
+          UpdateProducts(ref_row(y + h), partner_row(k, d, y + h), ref_row(y - h - 1),
+                         partner_row(k, d, y - h - 1), Wc, &colsum_[(static_cast<size_t>(k) * D + d) * Wc]);
+    const float* sr = ref_sum_.ptr<float>(y + P) + P + x0;
+    const float* srr = ref_sqsum_.ptr<float>(y + P) + P + x0;
+    // Per pair, the pixels whose partner window is inside the partner image at every disparity
+    // [full_lo, full_hi): there the pair takes part in every hypothesis, so scores compare fairly.
+    int full_lo[2] = {0, 0}, full_hi[2] = {Wr, Wr};
+    for (int k = 0; k < num_pairs_; ++k)
+      for (int d = 0; d < D; ++d) {
+        const int ox = d_ox_[k][d], oy = d_oy_[k][d];
+        const bool row_ok = y + oy - h >= 0 && y + oy + h < size_.height;
+        full_lo[k] = std::max(full_lo[k], row_ok ? std::clamp(h - ox - x0, 0, Wr) : Wr);
+        full_hi[k] = std::min(full_hi[k], row_ok ? std::clamp(size_.width - h - ox - x0, 0, Wr) : 0);
+      }
+    for (int d = 0; d < D; ++d) {
+      float* sc = &score_row_[static_cast<size_t>(d) * Wr];
+      float* s1 = &pair1_row_[0];
+      int lo[2] = {0, 0}, hi[2] = {0, 0};
+      for (int k = 0; k < num_pairs_; ++k) {
+        const int ph = d_phase_[k][d], ox = d_ox_[k][d], oy = d_oy_[k][d];
+        const float* sp = phase_sum_[k][ph].ptr<float>(y + P + oy) + P + x0 + ox;
+        const float* spp = phase_sqsum_[k][ph].ptr<float>(y + P + oy) + P + x0 + ox;
+        PairScore(&colsum_[(static_cast<size_t>(k) * D + d) * Wc], w, sr, srr, sp, spp, Wr, 1.f, false,
+                  k == 0 ? sc : s1);
+        // Pixels whose partner window lies wholly inside the partner image: [lo, hi).
+        const bool row_ok = y + oy - h >= 0 && y + oy + h < size_.height;
+        lo[k] = row_ok ? std::clamp(h - ox - x0, 0, Wr) : Wr;
+        hi[k] = row_ok ? std::clamp(size_.width - h - ox - x0, lo[k], Wr) : Wr;
+      }
+      if (num_pairs_ == 1) {
+        for (int x = 0; x < lo[0]; ++x) sc[x] = -1.f;
+        for (int x = hi[0]; x < Wr; ++x) sc[x] = -1.f;
+        continue;
+      }
+      // The pairs that see the pixel at every disparity vote (mean); where none does, those that
+      // see it at this disparity; the worst score where none does.
+      for (int x = 0; x < Wr; ++x) {
+        bool v0 = x >= full_lo[0] && x < full_hi[0], v1 = x >= full_lo[1] && x < full_hi[1];
+        if (!v0 && !v1) {
+          v0 = x >= lo[0] && x < hi[0];
+          v1 = x >= lo[1] && x < hi[1];
+        }
+        sc[x] = v0 ? (v1 ? 0.5f * (sc[x] + s1[x]) : sc[x]) : (v1 ? s1[x] : -1.f);
+      }
+    }
+    uint8_t* tex = &texture_ok_[static_cast<size_t>(y - y0) * Wr];
+    for (int x = 0; x < Wr; ++x) tex[x] = (srr[x] * (w * w) - sr[x] * sr[x]) * inv_n2 >= min_var;
+    if (quality) {
+      uint16_t* cv = &cost_vol_[static_cast<size_t>(y - y0) * Wr * D];
+      for (int d = 0; d < D; ++d) {
+        const float* sc = &score_row_[static_cast<size_t>(d) * Wr];
+        for (int x = 0; x < Wr; ++x)
+          cv[static_cast<size_t>(x) * D + d] = static_cast<uint16_t>(std::lround((1.f - sc[x]) * kCostScale));
+      }
+      continue;
+    }
+    // Fast mode: winner-take-all on this row.
+    float* out = disp->ptr<float>(y) + x0;
+    std::fill(right_best_.begin(), right_best_.begin() + Wr, -2.f);
+    // Right view: for partner-0 pixel xr (relative x - dmin - d), the best score over d.
+    for (int d = 0; d < D; ++d) {
+      const float* sc = &score_row_[static_cast<size_t>(d) * Wr];
+      const int shift = dmin + d;  // left x = xr + shift
+      for (int xr = 0; xr + shift < Wr; ++xr) {
+        const float s = sc[xr + shift];
+        if (s > right_best_[xr]) {
+          right_best_[xr] = s;
+          right_arg_[xr] = d;
+        }
+      }
+    }
+    for (int x = 0; x < Wr; ++x) {
+      ++stats_.computed;
+      if (!tex[x]) {
+        ++stats_.rejected_texture;
+        out[x] = kInvalidDisparity;
+        continue;
+      }
+      float best = -3.f;
+      int bd = 0;
+      for (int d = 0; d < D; ++d) {
+        const float s = score_row_[static_cast<size_t>(d) * Wr + x];
+        if (s > best) {
+          best = s;
+          bd = d;
+        }
+      }
+      float second = -3.f;
+      for (int d = 0; d < D; ++d)
+        if (std::abs(d - bd) > 1) second = std::max(second, score_row_[static_cast<size_t>(d) * Wr + x]);
+      out[x] = kInvalidDisparity;
+      if (best <= -0.999f) {
+        ++stats_.rejected_border;
+      } else if (best < o.min_score) {
+        ++stats_.rejected_score;
+      } else if (best - second < o.uniqueness) {
+        ++stats_.rejected_ambiguous;
+      } else if (o.max_lr_diff >= 0 && x - dmin - bd >= 0 &&
+                 std::abs(right_arg_[x - dmin - bd] - bd) > o.max_lr_diff) {
+        ++stats_.rejected_consistency;
+      } else {
+        float delta = 0;
+        if (bd > 0 && bd + 1 < D) {
+          const float sm = score_row_[static_cast<size_t>(bd - 1) * Wr + x];
+          const float sp = score_row_[static_cast<size_t>(bd + 1) * Wr + x];
+          const float den = sm - 2 * best + sp;
+          if (den < 0) delta = std::clamp(0.5f * (sm - sp) / den, -0.5f, 0.5f);
+        }
+        out[x] = static_cast<float>(dmin + bd) + delta;
+        ++stats_.valid;
+      }
+    }
+  }
+  if (!quality) return;
+
+  // Semi-global aggregation over the rect's cost volume [y][x][d].
+  const int p1 = static_cast<int>(std::lround(o.sgm_p1 * kCostScale));
+  const int p2 = static_cast<int>(std::lround(o.sgm_p2 * kCostScale));
+  std::fill(agg_vol_.begin(), agg_vol_.begin() + static_cast<size_t>(Wr) * Hr * D, 0);
+  const int npaths = o.sgm_paths / 2;  // per pass
+  const size_t slot = static_cast<size_t>(D) + 3;  // [-1] sentinel, [0, D) values, [D] sentinel, [D+1] min
+  const size_t row_len = static_cast<size_t>(Wr + 2) * slot;
+  for (int k = 0; k < npaths; ++k) {
+    if (path_prev_[k].size() < row_len) {
+      path_prev_[k].resize(row_len);
+      path_cur_[k].resize(row_len);
+    }
+  }
+  // Path directions per pass (dx, dy) relative to the predecessor: forward uses x-1 / y-1 neighbours.
+  const int dirs[4][2] = {{-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
+  for (int pass = 0; pass < 2; ++pass) {
+    const int sgn = pass == 0 ? 1 : -1;
+    for (int k = 0; k < npaths; ++k) {
+      std::fill(path_prev_[k].begin(), path_prev_[k].begin() + row_len, kBigCost);
+      std::fill(path_cur_[k].begin(), path_cur_[k].begin() + row_len, kBigCost);
+    }
+    for (int yi = 0; yi < Hr; ++yi) {
+      const int y = pass == 0 ? yi : Hr - 1 - yi;
+      for (int xi = 0; xi < Wr; ++xi) {
+        const int x = pass == 0 ? xi : Wr - 1 - xi;
+        const uint16_t* c = &cost_vol_[(static_cast<size_t>(y) * Wr + x) * D];
+        uint16_t* a = &agg_vol_[(static_cast<size_t>(y) * Wr + x) * D];
+        for (int k = 0; k < npaths; ++k) {
+          // With 4 paths: horizontal and vertical only.
+          const int dk = o.sgm_paths == 8 ? k : (k == 0 ? 0 : 2);
+          const int px = x + sgn * dirs[dk][0], py = y + sgn * dirs[dk][1];
+          uint16_t* cur = &path_cur_[k][static_cast<size_t>(x + 1) * slot + 1];
+          const bool has_prev = px >= 0 && px < Wr && py >= 0 && py < Hr;
+          uint16_t m;
+          if (!has_prev) {
+            m = PathStart(c, D, cur, a);
+          } else {
+            const bool same_row = py == y;
+            const uint16_t* prev = same_row ? &path_cur_[k][static_cast<size_t>(px + 1) * slot + 1]
+                                            : &path_prev_[k][static_cast<size_t>(px + 1) * slot + 1];
+            m = PathStep(c, prev, prev[D + 1], D, p1, p2, cur, a);
+          }
+          cur[D + 1] = m;
+        }
+      }
+      for (int k = 0; k < npaths; ++k) std::swap(path_prev_[k], path_cur_[k]);
+    }
+  }
+  // Winner-take-all on the aggregated cost, with the same checks as the fast mode.
+  for (int yi = 0; yi < Hr; ++yi) {
+    const int y = y0 + yi;
+    float* out = disp->ptr<float>(y) + x0;
+    const uint16_t* arow = &agg_vol_[static_cast<size_t>(yi) * Wr * D];
+    const uint8_t* tex = &texture_ok_[static_cast<size_t>(yi) * Wr];
+    // Right view WTA.
+    std::fill(right_best_.begin(), right_best_.begin() + Wr, 1e9f);
+    for (int x = 0; x < Wr; ++x)
+      for (int d = 0; d < D; ++d) {
+        const int xr = x - dmin - d;
+        if (xr < 0) break;
+        const float v = arow[static_cast<size_t>(x) * D + d];
+        if (v < right_best_[xr]) {
+          right_best_[xr] = v;
+          right_arg_[xr] = d;
+        }
+      }
+    for (int x = 0; x < Wr; ++x) {
+      ++stats_.computed;
+      out[x] = kInvalidDisparity;
+      if (!tex[x]) {
+        ++stats_.rejected_texture;
+        continue;
+      }
+      const uint16_t* s = arow + static_cast<size_t>(x) * D;
+      int bd = 0;
+      for (int d = 1; d < D; ++d)
+        if (s[d] < s[bd]) bd = d;
+      int second = 0xFFFFF;
+      for (int d = 0; d < D; ++d)
+        if (std::abs(d - bd) > 1) second = std::min<int>(second, s[d]);
+      const uint16_t* craw = &cost_vol_[(static_cast<size_t>(yi) * Wr + x) * D];
+      if (craw[bd] >= static_cast<uint16_t>(1.999f * kCostScale)) {
+        ++stats_.rejected_border;
+      } else if (second - s[bd] < o.uniqueness * s[bd]) {
+        ++stats_.rejected_ambiguous;
+      } else if (o.max_lr_diff >= 0 && x - dmin - bd >= 0 &&
+                 std::abs(right_arg_[x - dmin - bd] - bd) > o.max_lr_diff) {
+        ++stats_.rejected_consistency;
+      } else {
+        float delta = 0;
+        if (bd > 0 && bd + 1 < D) {
+          const float sm = s[bd - 1], sp = s[bd + 1], s0 = s[bd];
+          const float den = sm - 2 * s0 + sp;
+          if (den > 0) delta = std::clamp(0.5f * (sm - sp) / den, -0.5f, 0.5f);
+        }
+        out[x] = static_cast<float>(dmin + bd) + delta;
+        ++stats_.valid;
+      }
+    }
+  }
+}
+
+}  // namespace tp::acq

@@ -1,0 +1,112 @@
+// Trinocular multi-baseline stereo on a rectified triple (see rectify.h), after Mulligan, Isler and
+// Daniilidis ("Trinocular stereo: a real-time algorithm and its evaluation", IJCV 2002) and
+// Okutomi and Kanade's multi-baseline stereo (PAMI 1993).
+//
+// One search runs over the reference's disparity d (pair 0: partner pixel x - d). Partner 1's pixel
+// follows from the same d through the calibrated geometry, p - d * shift1, so both pairs vote for
+// one depth. The score of a pair is the normalised cross-correlation 2 cov / (var_r + var_p) over
+// a square window (Moravec's form; 1 for a perfect match, robust to gain and offset); the scores of
+// the pairs are averaged. Window sums are incremental: column sums of the products are updated by
+// adding the entering row and removing the leaving one, so the cost per pixel and disparity does
+// not grow with the window. Partner 1's fractional offsets use bilinear images at 1/8-pixel phases
+// (an offset error of at most 1/16 px).
+//
+// Fast mode (the paper's): winner-take-all, sub-pixel parabola, rejection of low texture, low score
+// and ambiguous matches, a left-right consistency check and a 3x3 median over valid neighbours.
+// Quality mode (beyond the paper): semi-global aggregation (Hirschmuller, PAMI 2008) of the same
+// multi-baseline cost along 8 (or 4) paths, then the same sub-pixel, uniqueness and consistency
+// steps. A two-camera "triple" (no partner 1) is binocular matching with the same code.
+//
+// After the first frame of a given size, Compute() does not allocate.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+namespace tp::acq {
+
+constexpr float kInvalidDisparity = -1.0f;
+
+enum class StereoMode { kFast, kQuality };
+
+struct StereoOptions {
+  StereoMode mode = StereoMode::kFast;
+  int min_disparity = 0;
+  int num_disparities = 64;
+  int window = 9;               // odd, 3..31
+  double min_texture = 2.0;     // reference window standard deviation (grey levels) below which a
+                                // pixel is rejected as textureless
+  double min_score = 0.6;       // fast mode: best mean NCC below which the match is rejected
+  double uniqueness = 0.03;     // best must beat the best non-adjacent disparity by this (score
+                                // units; in quality mode relative to the aggregated cost)
+  int max_lr_diff = 1;          // consistency check tolerance (pixels); < 0 disables it
+  bool median = true;           // 3x3 median over valid neighbours
+  bool use_partner1 = true;     // false: ignore the third camera (binocular on pair 0)
+  // Semi-global aggregation, in units of the matching cost 1 - score (range 0..2).
+  int sgm_paths = 8;            // 4 or 8
+  double sgm_p1 = 0.08;
+  double sgm_p2 = 0.6;
+};
+
+struct StereoStats {
+  int64_t computed = 0;         // pixels evaluated
+  int64_t valid = 0;
+  int64_t rejected_texture = 0;
+  int64_t rejected_score = 0;
+  int64_t rejected_ambiguous = 0;
+  int64_t rejected_consistency = 0;
+  int64_t rejected_border = 0;  // no full window in a partner at the best disparity
+};
+
+class TrinocularMatcher {
+ public:
+  // Throws InputError on invalid options (named).
+  explicit TrinocularMatcher(const StereoOptions& options);
+
+  // ref, partner0 and partner1: rectified CV_8UC1 images of one size; partner1 empty = binocular.
+  // shift1: partner 1's offset per unit disparity (rectify.h). rois: the rectangles of the
+  // reference to compute (empty = the whole image). disparity: CV_32FC1, kInvalidDisparity where
+  // rejected or not computed; reused between calls. Throws InputError naming the image at fault.
+  void Compute(const cv::Mat& ref, const cv::Mat& partner0, const cv::Mat& partner1,
+               const Eigen::Vector2d& shift1, const std::vector<cv::Rect>& rois, cv::Mat* disparity);
+
+  const StereoOptions& options() const { return options_; }
+  const StereoStats& stats() const { return stats_; }
+  // Bytes held in the matcher's work buffers (for the memory report).
+  size_t buffer_bytes() const;
+
+ private:
+  struct PairImage;  // one partner at one 1/8-pixel phase, padded, with window sums
+  void Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv::Mat& p1, const Eigen::Vector2d& shift1);
+  void ComputeRect(const cv::Rect& rect, cv::Mat* disparity);
+
+  StereoOptions options_;
+  StereoStats stats_;
+  int num_pairs_ = 1;
+  int pad_ = 0;
+  cv::Size size_;
+  // Reference, padded, and its window sums.
+  cv::Mat ref_pad_, ref_sum_, ref_sqsum_;
+  // Partner images by (pair, phase); per pair and disparity: which image and integer offsets.
+  std::vector<cv::Mat> phase_img_[2], phase_sum_[2], phase_sqsum_[2];
+  std::vector<int> d_phase_[2], d_ox_[2], d_oy_[2];
+  std::vector<int> phase_key_[2];
+  cv::Mat shift_tmp_;
+  // Row work buffers.
+  std::vector<int32_t> colsum_;      // [pair][d][x]
+  std::vector<float> score_row_;     // [d][x] mean score
+  std::vector<float> pair1_row_;     // [x] partner 1's score at one d
+  std::vector<float> right_best_;    // per x, best score seen from partner 0's side
+  std::vector<int> right_arg_;
+  // Quality mode: cost volume and aggregated volume [y][x][d], and path buffers.
+  std::vector<uint16_t> cost_vol_;
+  std::vector<uint16_t> agg_vol_;
+  std::vector<uint16_t> path_prev_[4], path_cur_[4];
+  std::vector<uint8_t> texture_ok_;  // [y][x] over the current rect
+  cv::Mat raw_disp_;
+};
+
+}  // namespace tp::acq
