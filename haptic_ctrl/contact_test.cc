@@ -1,0 +1,243 @@
+#include "haptic_ctrl/contact.h"
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/check.h"
+#include "haptic_ctrl/docking_scenario.h"
+
+namespace tp::haptic {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+using ::testing::HasSubstr;
+
+// A cube of side `side` centred at `c` (one voxel).
+TriangleMesh Cube(const Vec3& c, double side) {
+  TriangleMesh m = VoxelBoxMesh({Vec3::Zero()}, side, "cube");
+  for (auto& v : m.vertices) v += c;
+  return m;
+}
+
+// The quad x = 0, |y|, |z| <= h: a wall of zero thickness.
+TriangleMesh Quad(double h) {
+  TriangleMesh m;
+  m.vertices = {Vec3(0, -h, -h), Vec3(0, h, -h), Vec3(0, h, h), Vec3(0, -h, h)};
+  m.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(0, 2, 3)};
+  return m;
+}
+
+// Gains: one level for everything so that known answers are simple.
+ContactConfig UniformConfig(double k, double b) {
+  ContactConfig c;
+  c.stiffness = {0, k, k, k};
+  c.damping = {0, b, b, b};
+  c.laptop_size = Vec3(0.02, 0.02, 0.02);
+  c.max_substep = 0.01;
+  // Every contact region renders K on all axes (isotropic wall).
+  for (int r = 1; r < kNumRegions; ++r)
+    c.table[r] = {GainLevel::kHigh, GainLevel::kHigh, GainLevel::kHigh,
+                  GainLevel::kHigh, GainLevel::kHigh, GainLevel::kHigh};
+  return c;
+}
+
+// The proxy stops within motion / 2^iterations of the surface (bisection) when approaching.
+constexpr double kBisectionTol = 0.01 / 1024 + 1e-9;
+
+TEST(CollisionModelTest, BoxProbeKnownAnswers) {
+  const auto model = CollisionModel::FromMesh(Cube(Vec3::Zero(), 0.1), "cube");
+  EXPECT_EQ(model->num_triangles(), 12);
+  BoxProbe probe(Vec3(0.02, 0.02, 0.02));
+  // Faces of the cube at +-0.05, probe half side 0.01: touching at 0.06.
+  EXPECT_TRUE(probe.Collides(*model, Vec3(0.0595, 0, 0)));
+  EXPECT_FALSE(probe.Collides(*model, Vec3(0.0605, 0, 0)));
+  EXPECT_TRUE(probe.Collides(*model, Vec3(0, 0, -0.0595)));
+  double d;
+  int tri;
+  Vec3 pb, pm;
+  ASSERT_TRUE(probe.Nearest(*model, Vec3(0.08, 0.01, 0.0), &d, &tri, &pb, &pm));
+  EXPECT_NEAR(d, 0.02, 1e-9);  // 0.08 - 0.01 - 0.05
+  EXPECT_NEAR(model->normal(tri).x(), 1.0, 1e-12);
+  EXPECT_NEAR(pm.x(), 0.05, 1e-9);
+}
+
+TEST(CollisionModelTest, FromPointsBlocksLikeTheSurface) {
+  // Points on the plane x = 0.2 (|y|, |z| <= 0.1, 5 mm apart), 1 cm voxels: a slab 1 cm thick.
+  std::vector<Vec3> pts;
+  for (double y = -0.1; y <= 0.1; y += 0.005)
+    for (double z = -0.1; z <= 0.1; z += 0.005) pts.emplace_back(0.2, y, z);
+  const auto model = CollisionModel::FromPoints(pts, 0.01, "points");
+  BoxProbe probe(Vec3(0.02, 0.02, 0.02));
+  EXPECT_FALSE(probe.Collides(*model, Vec3(0.18, 0, 0)));   // 0.18 + 0.01 < 0.195
+  EXPECT_TRUE(probe.Collides(*model, Vec3(0.186, 0, 0)));
+  EXPECT_TRUE(probe.Collides(*model, Vec3(0.2, 0.05, 0)));  // inside the slab
+  EXPECT_FALSE(probe.Collides(*model, Vec3(0.216, 0, 0)));  // behind it
+}
+
+TEST(CollisionModelTest, BadInput) {
+  TriangleMesh m = Cube(Vec3::Zero(), 0.1);
+  m.vertices[3].y() = std::nan("");
+  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("dock.ply: vertex 3 is not finite")));
+  m = Cube(Vec3::Zero(), 0.1);
+  m.triangles[5][1] = 99;
+  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("triangle 5 has a vertex index")));
+  m = Cube(Vec3::Zero(), 0.1);
+  m.triangles[0] = Eigen::Vector3i(0, 0, 1);
+  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("degenerate")));
+  EXPECT_THAT([&] { CollisionModel::FromMesh(TriangleMesh(), "empty"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("no triangles")));
+  EXPECT_THAT([&] { CollisionModel::FromPoints({Vec3(0, std::nan(""), 0)}, 0.01, "pts"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("pts: point 0 is not finite")));
+  EXPECT_THAT([&] { CollisionModel::FromPoints({Vec3(0, 0, 0)}, -1, "pts"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("voxel size")));
+}
+
+TEST(ContactRendererTest, SpringAgainstAFaceKnownAnswer) {
+  const double k = 2000, b = 0;
+  const auto model = CollisionModel::FromMesh(Cube(Vec3::Zero(), 0.1), "cube");
+  ContactRenderer r(UniformConfig(k, b));
+  r.Reset(Vec3(0.08, 0, 0));
+  // Move in 1 mm ticks until the device is 3 mm inside the +x face (surface at x = 0.06 for the probe).
+  ContactState s;
+  for (int i = 0; i <= 23; ++i) s = r.Step(*model, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
+  EXPECT_NEAR(s.proxy.x(), 0.06, kBisectionTol);
+  EXPECT_NEAR(s.depth, 0.003, kBisectionTol);
+  EXPECT_NEAR(s.normal.x(), 1.0, 1e-12);
+  EXPECT_NEAR(s.force.x(), k * 0.003, k * kBisectionTol);
+  EXPECT_NEAR(s.force.y(), 0.0, 1e-9);
+  EXPECT_EQ(s.num_constraints, 1);
+  // Damping: pushing in at 0.1 m/s adds b v; pulling out never makes the force pull inwards.
+  ContactRenderer rd(UniformConfig(k, 50));
+  rd.Reset(Vec3(0.08, 0, 0));
+  for (int i = 0; i <= 23; ++i) s = rd.Step(*model, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
+  s = rd.Step(*model, Vec3(0.057, 0, 0), Vec3(-0.1, 0, 0));
+  EXPECT_NEAR(s.force.x(), k * 0.003 + 50 * 0.1, k * kBisectionTol);
+  s = rd.Step(*model, Vec3(0.057, 0, 0), Vec3(1.0, 0, 0));  // 6 N spring, -50 N damper: clamped to 0
+  EXPECT_EQ(s.force.x(), 0.0);
+}
+
+TEST(ContactRendererTest, ThinWallNeverPopsThrough) {
+  const auto model = CollisionModel::FromMesh(Quad(0.2), "quad");
+  ContactRenderer r(UniformConfig(2000, 0));
+  r.Reset(Vec3(-0.05, 0, 0));
+  // One jump to 5 cm behind a wall of zero thickness.
+  const ContactState& s = r.Step(*model, Vec3(0.05, 0, 0), Vec3::Zero());
+  EXPECT_LE(s.proxy.x(), -0.01 + 1e-9);
+  EXPECT_NEAR(s.proxy.x(), -0.01, 0.01 / 1024 + 1e-9);
+  EXPECT_NEAR(s.force.x(), -2000 * 0.06, 2000 * 0.01 / 1024 + 1e-6);
+  // Staying behind it for many ticks keeps the proxy in front.
+  for (int i = 0; i < 100; ++i) r.Step(*model, Vec3(0.05 + 1e-4 * i, 0.001 * i, 0), Vec3::Zero());
+  EXPECT_LT(r.state().proxy.x(), -0.0099);
+  EXPECT_NEAR(r.state().proxy.y(), 0.099, 1e-6);  // slid along the wall with the device
+  // Without the proxy (naive penetration), the same device position would be free space behind it.
+  BoxProbe probe(Vec3(0.02, 0.02, 0.02));
+  EXPECT_FALSE(probe.Collides(*model, Vec3(0.05, 0, 0)));
+}
+
+TEST(ContactRendererTest, SlidesAlongAFaceAndIntoACorner) {
+  // Two cubes side by side make an L: floor (z < 0.05 around z = 0) and a wall at x = 0.15.
+  TriangleMesh floor = Cube(Vec3(0, 0, 0), 0.1), wall = Cube(Vec3(0.1, 0, 0.1), 0.1);
+  TriangleMesh both = floor;
+  for (const auto& t : wall.triangles) both.triangles.push_back(t + Eigen::Vector3i::Constant(static_cast<int>(floor.vertices.size())));
+  both.vertices.insert(both.vertices.end(), wall.vertices.begin(), wall.vertices.end());
+  const auto model = CollisionModel::FromMesh(both, "L");
+  ContactRenderer r(UniformConfig(1000, 0));
+  r.Reset(Vec3(-0.02, 0, 0.07));
+  // Press down 2 mm while moving along +x: slides on the floor's top (z = 0.06 for the probe).
+  for (int i = 0; i <= 20; ++i) r.Step(*model, Vec3(-0.02 + 0.002 * i, 0, 0.058), Vec3::Zero());
+  EXPECT_NEAR(r.state().proxy.z(), 0.06, 2e-5);
+  EXPECT_NEAR(r.state().proxy.x(), 0.02, 1e-9);
+  EXPECT_NEAR(r.state().force.z(), 2.0, 0.05);
+  EXPECT_EQ(r.state().num_constraints, 1);
+  // Further on the wall (probe surface x = 0.04) stops it: two constraints, corner force.
+  for (int i = 0; i <= 10; ++i) r.Step(*model, Vec3(0.02 + 0.0025 * i, 0, 0.058), Vec3::Zero());
+  EXPECT_NEAR(r.state().proxy.x(), 0.04, 2e-5);
+  EXPECT_NEAR(r.state().proxy.z(), 0.06, 2e-5);
+  EXPECT_NEAR(r.state().force.x(), -1000 * 0.005, 0.05);
+  EXPECT_NEAR(r.state().force.z(), 1000 * 0.002, 0.05);
+}
+
+class DockTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    config_ = LoadContactConfig(scenario::DefaultContactConfig());
+    model_ = CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock");
+  }
+  ContactConfig config_;
+  std::unique_ptr<CollisionModel> model_;
+};
+
+TEST_F(DockTest, TableTwoIsThePapers) {
+  const ContactConfig def;
+  for (int r = 0; r < kNumRegions; ++r)
+    for (int k = 0; k < 6; ++k) EXPECT_EQ(config_.table[r][k], def.table[r][k]) << RegionName(static_cast<Region>(r));
+  EXPECT_EQ(def.table[static_cast<int>(Region::kInside)][3], GainLevel::kLow);
+  EXPECT_GE(config_.stiffness[3], 2000.0);
+  // Every axis with K = H carries a damper > K_H T / 2 (the stability bound the header states).
+  const PassivityReport p = EvaluatePassivity(config_);
+  EXPECT_GT(config_.damping[1], p.k_t_half);
+  EXPECT_EQ(model_->num_triangles(), 60);  // five boxes
+}
+
+TEST_F(DockTest, RegionsAlongTheDockingPath) {
+  ContactRenderer r(config_);
+  const double kh = config_.stiffness[3];
+  // Front face of the top block at y = -0.10: laptop centre touches at -0.21.
+  r.Reset(Vec3(0.1, -0.25, 0.86));
+  ContactState s;
+  for (int i = 0; i <= 43; ++i) s = r.Step(*model_, Vec3(0.1, -0.25 + 0.001 * i, 0.86), Vec3::Zero());
+  EXPECT_EQ(s.region, Region::kFrontBack);
+  EXPECT_NEAR(s.normal.y(), -1.0, 1e-12);
+  EXPECT_NEAR(s.depth, 0.003, 2e-6);
+  EXPECT_NEAR(s.force.y(), -kh * 0.003, kh * 2e-6);
+  EXPECT_NEAR(s.k_task.x(), kh, 0);
+  // Aligned with the slot, slid in: inside, no force without contact; the back at y = 0.07.
+  r.Reset(Vec3(0.0, -0.25, 0.7875));
+  for (int i = 0; i <= 250; ++i) s = r.Step(*model_, Vec3(0.0, -0.25 + 0.001 * i, 0.7875), Vec3::Zero());
+  EXPECT_EQ(s.region, Region::kInside);
+  EXPECT_EQ(s.num_constraints, 0);
+  EXPECT_EQ(s.force.norm(), 0.0);
+  s = r.Step(*model_, Vec3(0.0, 0.0, 0.7875), Vec3(0, 0.1, 0));  // drag B_x = L while sliding in
+  EXPECT_NEAR(s.force.y(), -config_.damping[1] * 0.1, 1e-12);
+  for (int i = 0; i <= 74; ++i) s = r.Step(*model_, Vec3(0.0, 0.001 * i, 0.7875), Vec3::Zero());
+  EXPECT_EQ(s.region, Region::kInsideBottom);
+  EXPECT_NEAR(s.force.y(), -kh * 0.004, kh * 2e-6);
+  // Pressing up against the slot's ceiling (z = 0.805 - 0.0125 = 0.7925 for the centre).
+  s = r.Step(*model_, Vec3(0.0, 0.0, 0.7945), Vec3::Zero());
+  EXPECT_TRUE(s.active_regions & (1u << static_cast<int>(Region::kTopBottom)));
+  EXPECT_NEAR(s.force.z(), -kh * 0.002, kh * 2e-5);
+}
+
+std::string ConfigText(const std::string& high, const std::string& rot, const std::string& extra) {
+  return "levels:\n  low: {stiffness: 500, damping: 2}\n  medium: {stiffness: 1000, damping: 5}\n" + high +
+         "laptop_size: [0.3, 0.22, 0.025]\nstation_from_task: " + rot +
+         "\nslot_in_task: {min: [0, 0, 0], max: [1, 1, 1]}\n" + extra;
+}
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseContactConfig(text, "c.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(ContactConfigTest, BadConfigsNameTheField) {
+  const std::string high = "  high: {stiffness: 2500, damping: 8}\n", rot = "[0, -1, 0, 1, 0, 0, 0, 0, 1]";
+  EXPECT_EQ(ErrorOf(ConfigText(high, rot, "")), "no error");
+  EXPECT_THAT(ErrorOf(ConfigText("  high: {stiffness: -25, damping: 8}\n", rot, "")),
+              HasSubstr("c.yaml: stiffness level 3 = -25 must be >= 0"));
+  EXPECT_THAT(ErrorOf(ConfigText("", rot, "")), HasSubstr("high"));
+  EXPECT_THAT(ErrorOf(ConfigText(high, "[0, -2, 0, 1, 0, 0, 0, 0, 1]", "")),
+              HasSubstr("station_from_task is not a rotation"));
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "max_substep: 0.02\n")), HasSubstr("max_substep = 0.02"));
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"]\n")),
+              HasSubstr("top_bottom"));
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"X\"]\n")),
+              HasSubstr("gain level 'X'"));
+}
+
+}  // namespace
+}  // namespace tp::haptic

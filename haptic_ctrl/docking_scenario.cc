@@ -1,0 +1,96 @@
+#include "haptic_ctrl/docking_scenario.h"
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "core/check.h"
+#include "datasets/synthetic/scene.h"
+
+namespace tp::haptic::scenario {
+
+using Vec3 = Eigen::Vector3d;
+
+std::string DefaultScenePath() { return std::string(TP_SCENES_DIR) + "/docking_remote.yaml"; }
+std::string DefaultContactConfig() { return std::string(TP_HAPTIC_CONFIG_DIR) + "/contact.yaml"; }
+std::string DefaultWamConfig() { return std::string(TP_HAPTIC_CONFIG_DIR) + "/wam4.yaml"; }
+
+TriangleMesh DockMesh(const std::string& scene_path, const std::string& object) {
+  const Scene scene = LoadScene(scene_path);
+  for (const SceneObject& o : scene.objects) {
+    if (o.name != object) continue;
+    const Rigid3d world_from_frame = scene.WorldFrom(o.frame, 0.0);
+    TriangleMesh m;
+    for (const auto& v : o.mesh.vertices) m.vertices.push_back(world_from_frame * v.cast<double>());
+    m.triangles = o.mesh.triangles;
+    return m;
+  }
+  TP_THROW(scene_path << ": no object '" << object << "'");
+}
+
+Rigid3d RobotFromStation() {
+  // Rz(-90 deg): station (x, y, z) -> robot (y, -x, z). Station (0, -0.15, 0.82) (in front of the slot)
+  // lands at robot (0.55, 0, -0.05).
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Vec3::UnitZ()).toRotationMatrix();
+  return Rigid3d(R, Vec3(0.70, 0.0, -0.87));
+}
+
+SimulatedWamDeviceConfig TrueArm(unsigned seed) {
+  SimulatedWamDeviceConfig c;
+  c.wam.mass_rel = 0.1;
+  c.wam.com_rel = 0.2;
+  c.wam.seed = seed;
+  c.wam.torque_noise_std = 0.005;
+  c.wam.friction = {FrictionParams{0.20, 0.50, 0.05}, FrictionParams{0.15, 0.40, 0.05},
+                    FrictionParams{0.08, 0.20, 0.05}, FrictionParams{0.03, 0.08, 0.05}};
+  c.ripple = true;
+  c.sim_dt = 2e-4;
+  return c;
+}
+
+Compensation PerfectCompensation(const SimulatedWamDevice& device, const WamModel& nominal) {
+  Compensation c;
+  c.gravity_k = GravityParameters(device.sim().true_model().params());
+  c.friction = device.sim().true_friction();
+  c.ripple.j2mp = nominal.params().j2mp;
+  const int n = 4096;
+  for (int m = 0; m < kWamDof; ++m) {
+    std::vector<double> t(n);
+    for (int i = 0; i < n; ++i) t[i] = -device.ripple().MotorTorque(m, 2 * M_PI * i / n);
+    c.ripple.tables[m] = RippleTable(t);
+  }
+  return c;
+}
+
+Vec3 DockingStartInStation() { return Vec3(0.10, -0.40, 0.86); }
+
+std::vector<HandWaypoint> DockingPathInStation() {
+  // Dock (station frame): front face y = -0.10; slot x in [-0.17, 0.17], z in [0.77, 0.805]; back
+  // wall's inner face y = 0.18. Laptop half sizes 0.15, 0.11, 0.0125: contact with the front at
+  // centre y = -0.21, with the back at y = 0.07; aligned with the slot at x = 0, z = 0.7875.
+  return {
+      {Vec3(0.10, -0.235, 0.86), 2.0, "approach"},      // free space, 2.5 cm before the face
+      {Vec3(0.10, -0.195, 0.86), 1.0, "touch_front"},   // hand 1.5 cm beyond the top block's face
+      {Vec3(0.00, -0.195, 0.86), 2.0, "slide_face"},    // sideways along the face, pressing
+      {Vec3(0.00, -0.195, 0.7875), 2.0, "align_slot"},  // down the face until the laptop drops in
+      {Vec3(0.00, 0.09, 0.7875), 3.0, "slide_in"},      // into the slot
+      {Vec3(0.00, 0.09, 0.7875), 1.5, "touch_back"},    // hand 2 cm beyond the back wall
+  };
+}
+
+std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station, const Rigid3d& robot_from_station) {
+  std::vector<HandWaypoint> out = in_station;
+  for (auto& w : out) w.target_in_robot = robot_from_station * w.target_in_robot;
+  return out;
+}
+
+std::vector<HandWaypoint> FreeSpacePath(const Vec3& s, double scale) {
+  return {
+      {s + scale * Vec3(0.10, 0.15, 0.10), 2.0, "a"},
+      {s + scale * Vec3(0.00, 0.30, 0.00), 2.0, "b"},
+      {s + scale * Vec3(-0.05, 0.15, -0.10), 2.0, "c"},
+      {s, 2.0, "d"},
+  };
+}
+
+}  // namespace tp::haptic::scenario

@@ -1,0 +1,115 @@
+// Zero heap allocations in the 1 kHz loop (docs/STYLE.md habit 4; Drake's LimitMalloc idea): this
+// binary replaces the global operator new/delete with counting versions and runs 10,000 loop ticks
+// (device read, HapticController::Step with contact against the dock, write, and the simulated WAM's
+// 5 kHz integration) through the docking path, including a model swap and pose updates in the window.
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+#include "haptic_ctrl/docking_scenario.h"
+#include "haptic_ctrl/haptic_controller.h"
+#include "haptic_ctrl/rt_loop.h"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(n == 0 ? 1 : n);
+}
+void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace tp::haptic {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+
+class CountAllocations {
+ public:
+  CountAllocations() {
+    g_allocations = 0;
+    g_counting = true;
+  }
+  ~CountAllocations() { g_counting = false; }
+  long count() const { return g_allocations.load(); }
+};
+
+TEST(HapticAllocationTest, CounterWorks) {
+  CountAllocations c;
+  std::vector<int>* volatile p = new std::vector<int>(100);  // two allocations, not elided
+  delete p;
+  EXPECT_EQ(c.count(), 2);
+}
+
+TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
+  const WamModel nominal = WamModel::FromYaml(scenario::DefaultWamConfig());
+  SimulatedWamDevice device(nominal, scenario::TrueArm());
+  HapticControllerConfig cfg;
+  cfg.contact_config = LoadContactConfig(scenario::DefaultContactConfig());
+  cfg.max_pose_age = 1e9;
+  cfg.null_kd = 0.3;
+  HapticController controller(nominal, scenario::PerfectCompensation(device, nominal), cfg);
+  const Rigid3d rs = scenario::RobotFromStation();
+  controller.SetStationPose(rs, 0.0);
+  auto dock = [] { return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock"); };
+  controller.PublishModel(dock(), 0.0);
+  device.Reset(SolveToolPosition(nominal, rs * scenario::DockingStartInStation(), WamVector(0.0, 0.6, 0.0, 1.6)));
+  UserHand hand(UserHandConfig(), rs * scenario::DockingStartInStation(),
+                scenario::ToRobot(scenario::DockingPathInStation(), rs));
+  device.SetHand(&hand);
+  RtLoop loop(&controller, &device);
+  long contact_ticks = 0, queries = 0;
+  loop.SetObserver([&](const DeviceState&, const StepOutput& o) {
+    contact_ticks += o.contact.num_constraints > 0;
+    queries += o.contact.queries;
+  });
+  loop.RunSimulated(100);  // warm-up (first model acquisition)
+  auto next = dock();      // built outside the window; published inside it (the producer's side)
+  long count = 0;
+  {
+    // Diagnostics: which part allocates (the loop is read + Step + write + Advance).
+    const DeviceState st{0.2, device.sim().q(), device.sim().qd()};
+    long before = g_allocations;
+    g_counting = true;
+    controller.Step(st);
+    const long step_allocs = g_allocations - before;
+    before = g_allocations;
+    device.Advance(1e-3);
+    const long advance_allocs = g_allocations - before;
+    g_counting = false;
+    EXPECT_EQ(step_allocs, 0);
+    EXPECT_EQ(advance_allocs, 0);
+  }
+  {
+    CountAllocations c;
+    loop.RunSimulated(5000, 0.1);
+    g_counting = false;
+    controller.PublishModel(std::move(next), 5.0);  // allocates: producer side, not counted
+    g_counting = true;
+    for (int i = 0; i < 50; ++i) controller.SetStationPose(rs, 5.0);
+    loop.RunSimulated(5000, 5.1);
+    count = c.count();
+  }
+  EXPECT_EQ(count, 0);
+  EXPECT_EQ(controller.model_swaps(), 2);
+  EXPECT_EQ(controller.faults(), kFaultNone) << FaultNames(controller.faults());
+  EXPECT_GT(contact_ticks, 2000);  // the window covers touching, sliding and inserting
+  EXPECT_GT(queries, 10000);
+}
+
+}  // namespace
+}  // namespace tp::haptic
