@@ -41,7 +41,7 @@ void ChangeDetectorOptions::Check() const {
 BackgroundModel::BackgroundModel(std::string camera, int width, int height)
     : camera_(std::move(camera)), size_(width, height) {
   TP_THROW_UNLESS(!camera_.empty(), "background model: empty camera name");
-  TP_THROW_UNLESS(width > 0 && height > 0,
+  TP_THROW_UNLESS(width > 0 && height > 0 && width < 65536 && height < 65536,
                   "background model for camera '" << camera_ << "': bad size " << width << "x" << height);
   mean_.create(size_, CV_32FC3);
   m2_.create(size_, CV_32FC3);
@@ -76,45 +76,63 @@ void BackgroundModel::Add(const cv::Mat& bgr) {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Morphology by separable running counts.
+// Morphology: separable OR/AND over the square.
 
 namespace {
 
-// One 1-D pass along rows (horizontal) or columns (vertical). A "hit" is a non-zero source pixel
-// (dilate) or a zero one (erode); the window is clipped at the border, so outside counts as 0 for
-// dilation and as 1 for erosion.
-void MorphPass(const cv::Mat& src, int r, bool erode, bool horizontal, cv::Mat* dst) {
-  const int w = src.cols, h = src.rows;
-  const int len = horizontal ? w : h;
-  const int lines = horizontal ? h : w;
-  const size_t sstep = src.step[0], dstep = dst->step[0];
-  for (int l = 0; l < lines; ++l) {
-    const uint8_t* s = horizontal ? src.ptr<uint8_t>(l) : src.ptr<uint8_t>(0) + l;
-    uint8_t* d = horizontal ? dst->ptr<uint8_t>(l) : dst->ptr<uint8_t>(0) + l;
-    const size_t si = horizontal ? 1 : sstep;
-    const size_t di = horizontal ? 1 : dstep;
-    auto hit = [&](int i) -> int { return erode ? (s[i * si] == 0) : (s[i * si] != 0); };
-    int cnt = 0;
-    for (int i = 0; i <= std::min(r, len - 1); ++i) cnt += hit(i);
-    for (int i = 0; i < len; ++i) {
-      d[i * di] = erode ? (cnt == 0 ? 255 : 0) : (cnt > 0 ? 255 : 0);
-      if (i + r + 1 < len) cnt += hit(i + r + 1);
-      if (i - r >= 0) cnt -= hit(i - r);
-    }
-  }
-}
-
-void Morph(const cv::Mat& src, int radius, bool erode, cv::Mat* dst, cv::Mat* tmp) {
+// Separable square morphology: out = OR (dilate) or AND (erode) of the (2r+1) neighbours along a
+// row, then along a column. Out-of-image neighbours are skipped, which is "outside = 0" for the OR
+// and "outside = 1" for the AND. Loops are arranged so the compiler vectorises them (inner loop over
+// contiguous bytes). `tmp` holds the row-pass result (rows 0..h-1, columns 0..w-1) and, in row h, a
+// padded copy of the current source row; it only grows.
+void Morph(const cv::Mat& src, int r, bool erode, cv::Mat* dst, cv::Mat* tmp) {
   TP_CHECK(src.type() == CV_8UC1 && !src.empty());
   TP_CHECK(tmp != &src && tmp != dst);
-  tmp->create(src.size(), CV_8UC1);
+  const int w = src.cols, h = src.rows;
   dst->create(src.size(), CV_8UC1);
-  if (radius <= 0) {
+  if (r <= 0) {
     if (dst->data != src.data) src.copyTo(*dst);
     return;
   }
-  MorphPass(src, radius, erode, /*horizontal=*/true, tmp);
-  MorphPass(*tmp, radius, erode, /*horizontal=*/false, dst);
+  if (tmp->type() != CV_8UC1 || tmp->rows < h + 1 || tmp->cols < w + 2 * r)
+    tmp->create(h + 1, std::max(tmp->type() == CV_8UC1 ? tmp->cols : 0, w + 2 * r), CV_8UC1);
+  const uint8_t pad = erode ? 255 : 0;
+  uint8_t* line = tmp->ptr<uint8_t>(h);
+  std::memset(line, pad, static_cast<size_t>(r));
+  std::memset(line + r + w, pad, static_cast<size_t>(r));
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* s = src.ptr<uint8_t>(y);
+    for (int x = 0; x < w; ++x) line[r + x] = s[x] ? 255 : 0;
+    uint8_t* t = tmp->ptr<uint8_t>(y);
+    std::memcpy(t, line, static_cast<size_t>(w));
+    if (erode) {
+      for (int d = 1; d <= 2 * r; ++d) {
+        const uint8_t* l = line + d;
+        for (int x = 0; x < w; ++x) t[x] &= l[x];
+      }
+    } else {
+      for (int d = 1; d <= 2 * r; ++d) {
+        const uint8_t* l = line + d;
+        for (int x = 0; x < w; ++x) t[x] |= l[x];
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    const int y0 = std::max(0, y - r), y1 = std::min(h - 1, y + r);
+    uint8_t* o = dst->ptr<uint8_t>(y);
+    std::memcpy(o, tmp->ptr<uint8_t>(y0), static_cast<size_t>(w));
+    if (erode) {
+      for (int yy = y0 + 1; yy <= y1; ++yy) {
+        const uint8_t* t = tmp->ptr<uint8_t>(yy);
+        for (int x = 0; x < w; ++x) o[x] &= t[x];
+      }
+    } else {
+      for (int yy = y0 + 1; yy <= y1; ++yy) {
+        const uint8_t* t = tmp->ptr<uint8_t>(yy);
+        for (int x = 0; x < w; ++x) o[x] |= t[x];
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -138,6 +156,7 @@ ChangeDetector::ChangeDetector(std::string camera, int width, int height, Change
   tmp_b_.create(sz, CV_8UC1);
   cc_labels_.create(sz, CV_32SC1);
   stack_.reserve(static_cast<size_t>(sz.area()));
+  row_flags_.resize(static_cast<size_t>(sz.width) * 3);
   // At most one 8-connected component per 2x2 cell.
   cc_regions_.reserve(static_cast<size_t>(sz.area()) / 4 + 1);
   gain_samples_.reserve(static_cast<size_t>(sz.area() / (options_.gain_grid_step * options_.gain_grid_step)) +
@@ -232,12 +251,12 @@ void ChangeDetector::Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv
       const int label = static_cast<int>(regions->size()) + 1;
       int xmin = x0, xmax = x0, ymin = y0, ymax = y0, area = 0;
       stack_.clear();
-      stack_.push_back(y0 * w + x0);
+      stack_.push_back(static_cast<uint32_t>(y0) << 16 | static_cast<uint32_t>(x0));
       l0[x0] = label;
       while (!stack_.empty()) {
-        const int p = stack_.back();
+        const uint32_t p = stack_.back();
         stack_.pop_back();
-        const int x = p % w, y = p / w;
+        const int x = static_cast<int>(p & 0xffffu), y = static_cast<int>(p >> 16);
         ++area;
         xmin = std::min(xmin, x);
         xmax = std::max(xmax, x);
@@ -252,7 +271,7 @@ void ChangeDetector::Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv
             const int xx = x + dx;
             if (xx < 0 || xx >= w || b[xx] == 0 || l[xx] != 0) continue;
             l[xx] = label;
-            stack_.push_back(yy * w + xx);
+            stack_.push_back(static_cast<uint32_t>(yy) << 16 | static_cast<uint32_t>(xx));
           }
         }
       }
@@ -293,18 +312,19 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
   const float a_max = static_cast<float>(options_.shadow_max_ratio);
   out->raw.create(sz, CV_8UC1);
   int raw_pixels = 0, shadow_pixels = 0;
+  uint8_t* __restrict flags = row_flags_.data();
   for (int y = 0; y < h; ++y) {
-    const uint8_t* s = bgr.ptr<uint8_t>(y);
-    const float* m = model_.mean().ptr<float>(y);
-    const float* t = inv_thresh_base_.ptr<float>(y);
-    uint8_t* r = out->raw.ptr<uint8_t>(y);
+    const uint8_t* __restrict s = bgr.ptr<uint8_t>(y);
+    const float* __restrict m = model_.mean().ptr<float>(y);
+    const float* __restrict t = inv_thresh_base_.ptr<float>(y);
+    uint8_t* __restrict r = out->raw.ptr<uint8_t>(y);
+    // Per channel value (contiguous, vectorised), then per pixel.
+    for (int i = 0; i < 3 * w; ++i) {
+      const float d = std::fabs(static_cast<float>(s[i]) - g * m[i]);
+      flags[i] = d > std::max(g * t[i], min_abs) ? 1 : 0;
+    }
     for (int x = 0; x < w; ++x) {
-      bool changed = false;
-      for (int c = 0; c < 3; ++c) {
-        const int i = 3 * x + c;
-        const float d = std::fabs(static_cast<float>(s[i]) - g * m[i]);
-        changed |= d > std::max(g * t[i], min_abs);
-      }
+      bool changed = (flags[3 * x] | flags[3 * x + 1] | flags[3 * x + 2]) != 0;
       if (changed && shadows) {
         float im = 0, mm = 0;
         for (int c = 0; c < 3; ++c) {

@@ -28,7 +28,7 @@
 // std::vector) is owned by the detector or by the caller's ChangeResult and reused; the labelling is
 // our own flood fill (cv::connectedComponentsWithStats re-creates its stats/centroids outputs
 // whenever the number of components changes, i.e. almost every frame). Morphology is our own
-// separable running-count filter for the same reason (OpenCV's filter engine allocates per call).
+// separable filter for the same reason (OpenCV's filter engine allocates per call).
 //
 // Errors: an image of the wrong size or type throws tp::InputError naming the camera; Detect before
 // any background was learned or given throws tp::InputError naming the camera; bad options throw
@@ -117,7 +117,7 @@ class BackgroundModel {
 // Background learning plus change detection for one camera.
 class ChangeDetector {
  public:
-  // Throws InputError for bad options, a non-positive size or an empty camera name.
+  // Throws InputError for bad options, a size outside 1..65535 or an empty camera name.
   ChangeDetector(std::string camera, int width, int height, ChangeDetectorOptions options = {});
 
   // Learning from the stream: adds `bgr` to the model while fewer than options.learn_frames frames
@@ -151,8 +151,9 @@ class ChangeDetector {
   cv::Mat inv_thresh_base_;  // CV_32FC3: k_sigma * max(sigma, sigma_floor) per pixel and channel
   cv::Mat tmp_a_, tmp_b_;    // CV_8UC1 morphology scratch
   cv::Mat cc_labels_;        // CV_32SC1 labels of the cleaned mask (minimum-area pass)
-  std::vector<int> stack_;   // flood-fill stack (w*h)
+  std::vector<uint32_t> stack_;   // flood-fill stack (w*h), y << 16 | x
   std::vector<float> gain_samples_;
+  std::vector<uint8_t> row_flags_;  // per-channel test results of one row (3w)
   std::vector<ChangeRegion> cc_regions_;
 };
 
@@ -162,8 +163,9 @@ class ChangeDetector {
 // non-CV_8UC1 mask or maps of different sizes.
 void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv::Mat* out);
 
-// Binary morphology on CV_8UC1 masks (0 / non-zero) with a (2r+1)^2 square, by separable running
-// counts: O(1) per pixel whatever r, no allocation when `dst` and `tmp` already have the size.
+// Binary morphology on CV_8UC1 masks (0 / non-zero) with a (2r+1)^2 square, separable (a row pass,
+// then a column pass, each an OR/AND of 2r+1 neighbours over contiguous bytes: vectorised). `tmp` is
+// scratch that only grows (to (h+1) x (w+2r)); no allocation once it is large enough.
 // Outside the image counts as 0 for dilation and as 1 for erosion (a region touching the border is not
 // eroded from it). Outputs are 0/255. `dst` may be `src`.
 void DilateSquare(const cv::Mat& src, int radius, cv::Mat* dst, cv::Mat* tmp);
