@@ -15,3 +15,8 @@ tp_library(NAME tp_transport SRCS dds_participant.cc qos_profiles.cc dds_region_
   DEPS tp_region_codec tp_transport_idl tp_calib CycloneDDS::ddsc)
 tp_binary(NAME tp_publish_synthetic SRCS tools/tp_publish_synthetic.cc DEPS tp_transport)
 tp_binary(NAME tp_listen SRCS tools/tp_listen.cc DEPS tp_transport)
+tp_test(NAME transport_dds_tests SRCS dds_transport_test.cc DEPS tp_transport)
+if(TARGET transport_dds_tests)
+  add_dependencies(transport_dds_tests tp_publish_synthetic)
+  target_compile_definitions(transport_dds_tests PRIVATE TP_PUBLISH_SYNTHETIC="$<TARGET_FILE:tp_publish_synthetic>")
+endif()
