@@ -153,19 +153,7 @@ FusionReport FusePoints(const std::vector<Eigen::Vector3f>& points, const std::v
   }
   rep.after_voxel = static_cast<int64_t>(cloud->size());
 
-  // 2. Statistical outlier removal (needs neighbours to be meaningful).
-  if (options.statistical && cloud->size() > 2) {
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZRGB> sor;
-    sor.setInputCloud(cloud);
-    sor.setMeanK(std::min<int>(options.sor_k, static_cast<int>(cloud->size()) - 1));
-    sor.setStddevMulThresh(options.sor_stddev_mul);
-    Cloud::Ptr kept(new Cloud);
-    sor.filter(*kept);
-    rep.statistical_removed = static_cast<int64_t>(cloud->size() - kept->size());
-    cloud = kept;
-  }
-
-  // 3. Radius outlier removal.
+  // 2. Radius outlier removal.
   if (options.radius && !cloud->empty()) {
     pcl::RadiusOutlierRemoval<pcl::PointXYZRGB> ror;
     ror.setInputCloud(cloud);
@@ -174,6 +162,18 @@ FusionReport FusePoints(const std::vector<Eigen::Vector3f>& points, const std::v
     Cloud::Ptr kept(new Cloud);
     ror.filter(*kept);
     rep.radius_removed = static_cast<int64_t>(cloud->size() - kept->size());
+    cloud = kept;
+  }
+
+  // 3. Statistical outlier removal (needs neighbours to be meaningful).
+  if (options.statistical && cloud->size() > 2) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZRGB> sor;
+    sor.setInputCloud(cloud);
+    sor.setMeanK(std::min<int>(options.sor_k, static_cast<int>(cloud->size()) - 1));
+    sor.setStddevMulThresh(options.sor_stddev_mul);
+    Cloud::Ptr kept(new Cloud);
+    sor.filter(*kept);
+    rep.statistical_removed = static_cast<int64_t>(cloud->size() - kept->size());
     cloud = kept;
   }
 

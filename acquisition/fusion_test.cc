@@ -29,6 +29,14 @@ FusionOptions VoxelOnly(double leaf = 0.005) {
   return o;
 }
 
+FusionOptions StatisticalOnly(double mul) {
+  FusionOptions o;
+  o.voxel = false;
+  o.radius = false;
+  o.sor_stddev_mul = mul;
+  return o;
+}
+
 // Plane z = a x + b y + c.
 struct Plane {
   double a, b, c;
@@ -134,8 +142,8 @@ TEST(FusionTest, StatisticalOutlierRemovalKeepsInliers) {
   std::vector<Rgb8> cols, out_cols;
   constexpr int kInliers = 20000, kOutliers = 200;
   NoisyPlaneWithOutliers(kInliers, kOutliers, &pts, &cols);
-  FusionOptions opt;
-  opt.voxel = false;
+  // Alone, SOR needs 2 sigma here: 200 far outliers inflate the global statistics it thresholds.
+  const FusionOptions opt = StatisticalOnly(2.0);
   const FusionReport rep = FusePoints(pts, cols, opt, &out, &out_cols);
   int green = 0, red = 0;
   CountTags(out_cols, &green, &red);
@@ -148,22 +156,41 @@ TEST(FusionTest, StatisticalOutlierRemovalKeepsInliers) {
   EXPECT_EQ(rep.after_voxel, kInliers + kOutliers);
 }
 
-TEST(FusionTest, VoxelThenStatisticalRemovesOutliers) {
+TEST(FusionTest, DefaultsRemoveOutliersAfterVoxels) {
   std::vector<Eigen::Vector3f> pts, out;
   std::vector<Rgb8> cols, out_cols;
   NoisyPlaneWithOutliers(50000, 200, &pts, &cols);
-  FusionOptions opt;  // defaults: 5 mm voxels, SOR k = 16, 2 sigma
+  FusionOptions opt;  // defaults: 5 mm voxels, radius 15 mm / 4 neighbours, SOR k = 16, 3 sigma
   const FusionReport rep = FusePoints(pts, cols, opt, &out, &out_cols);
+  EXPECT_EQ(rep.radius_removed + rep.statistical_removed, rep.after_voxel - rep.output);
   // A far outlier is alone in its voxel, so it keeps its colour; mixed voxels cannot occur (>= 10 cm).
   int green = 0, red = 0;
   CountTags(out_cols, &green, &red);
   const int64_t inlier_voxels = rep.after_voxel - 200;
-  std::printf("[ fusion ] voxel+SOR: %lld points -> %lld voxels -> %lld (inlier voxels kept %d of %lld, "
-              "outliers kept %d)\n",
+  std::printf("[ fusion ] defaults: %lld points -> %lld voxels -> radius removed %lld, SOR removed %lld -> %lld "
+              "(inlier voxels kept %d of %lld, outliers kept %d)\n",
               static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel),
+              static_cast<long long>(rep.radius_removed), static_cast<long long>(rep.statistical_removed),
               static_cast<long long>(rep.output), green, static_cast<long long>(inlier_voxels), red);
   EXPECT_EQ(red, 0);
-  EXPECT_GE(green, 0.99 * inlier_voxels);
+  EXPECT_GE(green, 0.98 * inlier_voxels);  // the SOR tail on the clean part: see the next test
+}
+
+// SOR cuts the tail of the mean-distance distribution whatever it holds: on a clean surface it
+// removes its least-supported points (borders, stray voxels of the noise); the radius stage removes
+// nothing there. Measured on 50000 points (1 mm noise), 14427 voxels, at the defaults: radius 0,
+// SOR 154 (1.07 %); at 2 sigma SOR cuts 1.5-5 %, at 1 sigma ~18 %.
+TEST(FusionTest, StatisticalDefaultsKeepACleanSurface) {
+  std::vector<Eigen::Vector3f> pts, out;
+  std::vector<Rgb8> cols, out_cols;
+  NoisyPlaneWithOutliers(50000, 0, &pts, &cols);
+  const FusionReport rep = FusePoints(pts, cols, FusionOptions{}, &out, &out_cols);
+  constexpr double kMaxCleanLoss = 0.02;
+  EXPECT_EQ(rep.radius_removed, 0);
+  EXPECT_LE(rep.statistical_removed, kMaxCleanLoss * rep.after_voxel);
+  std::printf("[ fusion ] clean plane, defaults: %lld points -> %lld voxels -> %lld (SOR removed %lld)\n",
+              static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel),
+              static_cast<long long>(rep.output), static_cast<long long>(rep.statistical_removed));
 }
 
 TEST(FusionTest, RadiusOutlierRemoval) {
@@ -224,6 +251,7 @@ TEST(FusionTest, EmptyNonFiniteAndOutOfRange) {
   // With the statistical filter on, a cloud too small for neighbours passes through.
   FusionOptions opt;
   opt.voxel = false;
+  opt.radius = false;
   rep = FusePoints(pts, cols, opt, &out, &out_cols);
   EXPECT_EQ(rep.output, 2);
   // All invalid.
