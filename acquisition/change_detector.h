@@ -44,7 +44,8 @@
 namespace tp::acq {
 
 struct ChangeDetectorOptions {
-  int learn_frames = 10;       // frames LearnBackground accumulates before ready() (>= 1)
+  int learn_frames = 5;        // frames LearnBackground accumulates before ready() (>= 1); the docking
+                               // scene's arm enters the reference cameras' view at frame 5
   double k_sigma = 4.0;        // threshold in units of the per-pixel learned sigma
   double min_abs = 8.0;        // threshold floor, grey levels (0..255): quantisation, blur, flicker
   double sigma_floor = 1.0;    // learned sigma is never taken below this (grey levels); also the sigma

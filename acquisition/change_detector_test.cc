@@ -142,7 +142,7 @@ TEST(ChangeDetectorTest, StaticNoisyFramesEmitNothing) {
     EXPECT_NEAR(res.gain, 1.0, 0.01);
     raw_total += res.raw_pixels;
   }
-  // max(4 sigma, 8 grey levels) on N(0, 1.5^2 (1 + 1/10)) noise: a handful of raw speckles at most.
+  // max(4 sigma, 8 grey levels) on N(0, 1.5^2 (1 + 1/5)) noise: a handful of raw speckles at most.
   EXPECT_LT(raw_total, 30 * kW * kH / 1000);
 }
 
@@ -696,6 +696,81 @@ TEST(ChangeDetectorTest, ShadowSuppression) {
   bad.shadow_min_ratio = 0.9;
   bad.shadow_max_ratio = 0.5;
   EXPECT_THROW(ChangeDetector("cam0", kW, kH, bad), InputError);
+}
+
+// As tp_acquire uses it: the background learned from the stream's own first frames (the docking
+// scene as rendered, shadows and sensor noise on; the arm is out of every reference camera's view in
+// frames 0-4), then frames with the arm and frames after it left.
+TEST(ChangeDetectorRenderedTest, LearnsFromTheStreamsFirstFrames) {
+  RenderedScene s = MakeRenderedScene();
+  const RenderOptions ro;  // as the scene says
+  RenderOutput out;
+  const SceneCamera& cam = s.full->camera("cam0");
+  ChangeDetector det("cam0", cam.camera.width(), cam.camera.height());
+  std::set<int> dynamic_ids;
+  for (const SceneObject& o : s.full->objects)
+    if (s.full->IsDynamic(o.frame)) dynamic_ids.insert(o.id);
+  auto arm_pixels = [&](const cv::Mat& mask) {
+    int n = 0;
+    for (size_t i = 0; i < mask.total(); ++i) n += dynamic_ids.count(mask.data[i]) ? 1 : 0;
+    return n;
+  };
+  // Ground truth of what changed against what was learned: where the noise-free render differs from
+  // the mean of the noise-free renders of the learning frames by more than the detector's floor
+  // (8 grey levels), plus the arm's own pixels. (The arm is out of view in frames 0-4 but its cast
+  // shadow is not: it moves through the learned background and leaves it again.)
+  RenderOptions clean;
+  clean.sensor_effects = false;
+  RenderOutput lit;
+  cv::Mat learned_mean = cv::Mat::zeros(cam.camera.height(), cam.camera.width(), CV_32FC3);
+  int frame = 0;
+  for (; !det.ready(); ++frame) {
+    s.full_renderer->SetTime(s.full->TimeOfFrame(frame));
+    s.full_renderer->RenderCamera("cam0", frame, ro, &out);
+    ASSERT_EQ(arm_pixels(out.mask), 0) << "frame " << frame;
+    det.LearnBackground(out.image);
+    s.full_renderer->RenderCamera("cam0", frame, clean, &lit);
+    cv::accumulate(lit.image, learned_mean);
+  }
+  EXPECT_EQ(frame, det.options().learn_frames);
+  learned_mean /= frame;
+  ChangeResult res;
+  for (int f : {14, 27, 28, 29}) {
+    s.full_renderer->SetTime(s.full->TimeOfFrame(f));
+    s.full_renderer->RenderCamera("cam0", f, ro, &out);
+    s.full_renderer->RenderCamera("cam0", f, clean, &lit);
+    cv::Mat diff, shadow, lit_f;
+    lit.image.convertTo(lit_f, CV_32FC3);
+    cv::absdiff(lit_f, learned_mean, diff);
+    cv::Mat ch[3];
+    cv::split(diff, ch);
+    shadow = cv::max(cv::max(ch[0], ch[1]), ch[2]) > 8;
+    cv::Mat gt = shadow.clone();
+    for (size_t i = 0; i < gt.total(); ++i)
+      if (dynamic_ids.count(out.mask.data[i])) gt.data[i] = 255;
+    det.Detect(out.image, &res);
+    const int arm = arm_pixels(out.mask);
+    const int gt_pixels = Count(gt);
+    constexpr int kTolPx = 3;  // close_radius + 1, as above
+    const int outside = CountOutside(res.mask, Dilated(gt, kTolPx));
+    std::printf("[ rendered ] stream cam0 frame %d: arm %d px, arm+shadow %d px, changed %d px (%d outside "
+                "the dilated truth), regions %zu\n",
+                f, arm, gt_pixels, res.changed_pixels, outside, res.regions.size());
+    EXPECT_LE(outside, 0.005 * std::max(1, res.changed_pixels)) << "frame " << f;
+    cv::Mat arm_mask = cv::Mat::zeros(gt.size(), CV_8UC1);
+    for (size_t i = 0; i < gt.total(); ++i)
+      if (dynamic_ids.count(out.mask.data[i])) arm_mask.data[i] = 255;
+    cv::Mat hit;
+    cv::bitwise_and(res.mask, arm_mask, hit);
+    if (arm > 0) {
+      EXPECT_GE(Count(hit), 0.99 * arm) << "frame " << f;
+    }
+    // Not asserted: recall of the shadow part. The arm's shadow sweeps through the view during the
+    // learning frames, so the learned sigma there is large and the detector is (rightly, by its
+    // model) less sensitive in that strip; a background given with SetBackground has no such strip.
+  }
+  // After the arm and the part of its shadow that was not in the learning frames have left: nothing.
+  EXPECT_TRUE(res.regions.empty());
 }
 
 }  // namespace
