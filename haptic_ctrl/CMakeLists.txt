@@ -12,5 +12,5 @@ tp_benchmark(NAME wam_model_benchmark SRCS wam_model_benchmark.cc DEPS tp_haptic
 if(TARGET wam_model_benchmark)
   target_compile_definitions(wam_model_benchmark PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
-#tp_binary(NAME tp_eval_haptics SRCS tp_eval_haptics.cc docking_scenario.cc DEPS tp_haptic_ctrl tp_datasets)
-#target_compile_definitions(tp_eval_haptics PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+tp_binary(NAME tp_eval_haptics SRCS tp_eval_haptics.cc docking_scenario.cc DEPS tp_haptic_ctrl tp_datasets)
+target_compile_definitions(tp_eval_haptics PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

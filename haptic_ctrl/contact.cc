@@ -327,6 +327,7 @@ ContactRenderer::ContactRenderer(const ContactConfig& config) : config_(config),
 void ContactRenderer::Reset(const Vec3& x) noexcept {
   proxy_ = x;
   initialised_ = true;
+  last_model_ = nullptr;  // check the proxy against the model at the next Step
   state_ = ContactState();
   state_.device = state_.proxy = x;
 }
@@ -392,19 +393,52 @@ bool ContactRenderer::AddConstraint(const CollisionModel& model, const Vec3& p, 
 const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec3& x, const Vec3& xdot) noexcept {
   if (!initialised_) Reset(x);
   const ContactConfig& c = config_;
+  // Constraints of the previous tick, kept only if the device still pushes into them.
+  const int n_prev = state_.num_constraints;
+  std::array<Vec3, 3> prev = state_.normals;
   state_.num_constraints = 0;
   state_.queries = 0;
   state_.proxy_stuck = false;
   Vec3 p = proxy_;
 
-  // Proxy inside the model (e.g. a new model was swapped in around it): jump to x if x is free.
-  ++state_.queries;
-  if (probe_.Collides(model, p)) {
+  // A new model may have been swapped in around the proxy: jump to x if x is free.
+  if (&model != last_model_) {
+    last_model_ = &model;
     ++state_.queries;
-    if (!probe_.Collides(model, x)) p = x;
-    else state_.proxy_stuck = true;
+    if (probe_.Collides(model, p)) {
+      ++state_.queries;
+      if (!probe_.Collides(model, x)) p = x;
+      else state_.proxy_stuck = true;
+    }
   }
-  for (int iter = 0; iter < 4 && !state_.proxy_stuck; ++iter) {
+  bool done = state_.proxy_stuck;
+  const Vec3 m_full = x - p;
+  if (!done && m_full.norm() < 1e-12) {
+    // Not moving: the constraints of the last tick still hold.
+    for (int i = 0; i < n_prev; ++i) state_.normals[state_.num_constraints++] = prev[i];
+    done = true;
+  }
+  if (!done && n_prev > 0 && m_full.norm() <= c.max_substep) {
+    // Fast path while sliding: (1) the whole move is free -> contact released; (2) the move with its
+    // inward components along last tick's planes removed is free -> slide, same planes.
+    ++state_.queries;
+    if (!probe_.Collides(model, p + m_full)) {
+      p += m_full;
+      done = true;
+    } else {
+      for (int i = 0; i < n_prev; ++i)
+        if (m_full.dot(prev[i]) < 0) state_.normals[state_.num_constraints++] = prev[i];
+      const Vec3 m = Project(m_full);
+      if (state_.num_constraints > 0 && m.norm() <= c.max_substep) {
+        ++state_.queries;
+        if (m.norm() < 1e-12 || !probe_.Collides(model, p + m)) {
+          p += m;
+          done = true;
+        }
+      }
+    }
+  }
+  for (int iter = 0; iter < 4 && !done; ++iter) {
     const Vec3 m = Project(x - p);
     const double len = m.norm();
     if (len < 1e-12) break;

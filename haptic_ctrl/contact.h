@@ -24,6 +24,12 @@
 //   crossed); at the first colliding sub-step, bisect (bisection_iterations) for the last free
 //   position; of the triangles the box overlaps just beyond it, the one whose normal (oriented
 //   towards the box) opposes the motion most becomes a new constraint.
+// Fast path (what keeps sliding cheap: FCL's box-vs-mesh query costs ~1 us when it finds an overlap
+// early but ~6 us near a face without one): if the last tick had constraints and the move is at most
+// one sub-step, first try the whole move (free: contact released), then the move with the inward
+// components along last tick's planes removed (free: slide); otherwise the general procedure above.
+// After a model swap (a different model pointer) the proxy is checked and, if inside the new model,
+// moved to x when x is free (else `proxy_stuck`).
 // Penetration: depth = max_i n_i . (p - x) over the constraints, normal = the constraint of that max.
 //
 // FORCE (paper: F = K(X) dX + B(X) dXdot, gains constant per region, Table 2). In the task frame,
@@ -177,7 +183,8 @@ class ContactRenderer {
   explicit ContactRenderer(const ContactConfig& config);
   const ContactConfig& config() const { return config_; }
 
-  // Places the proxy at x (station frame). Call before the first Step and after a jump.
+  // Places the proxy at x (station frame) and forgets the constraints. Call before the first Step and
+  // after a jump.
   void Reset(const Eigen::Vector3d& x) noexcept;
   // One 1 kHz tick: moves the proxy, computes the force. x, xdot: device point and velocity (station
   // frame, finite: the caller checks). noexcept, no allocation.
@@ -196,6 +203,7 @@ class ContactRenderer {
   BoxProbe probe_;
   Eigen::Vector3d proxy_ = Eigen::Vector3d::Zero();
   bool initialised_ = false;
+  const CollisionModel* last_model_ = nullptr;
   ContactState state_;
 };
 
