@@ -145,7 +145,9 @@ void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options, E
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = region.points[i];
     for (int a = 0; a < 3; ++a) {
-      const double level = std::round((static_cast<double>(p[a]) - lo[a]) * inv);
+      // x + 0.5 truncated is round-half-up for x >= -0.5 (std::round is a libm call without SSE4.1).
+      const double x = (static_cast<double>(p[a]) - lo[a]) * inv + 0.5;
+      const double level = static_cast<double>(static_cast<int64_t>(x >= 0 && x < 1e9 ? x : -1.0));
       TP_THROW_UNLESS(level >= 0 && level <= static_cast<double>(max_level[a]),
                       "region " << region.source << "/" << region.region_id << ": point " << i << " (" << p.transpose()
                                 << ") is outside the box or not finite (call UpdateBox)");
