@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <utility>
-
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 #include "core/check.h"
 
@@ -18,21 +17,31 @@ constexpr float kMinShadowBackground2 = 3 * 20.0f * 20.0f;
 }  // namespace
 
 void ChangeDetectorOptions::Check() const {
-  TP_THROW_UNLESS(learn_frames >= 1, "change detector: learn_frames must be >= 1, got " << learn_frames);
-  TP_THROW_UNLESS(std::isfinite(k_sigma) && k_sigma > 0, "change detector: k_sigma must be > 0, got " << k_sigma);
-  TP_THROW_UNLESS(std::isfinite(min_abs) && min_abs >= 0, "change detector: min_abs must be >= 0, got " << min_abs);
+  TP_THROW_UNLESS(learn_frames >= 1,
+                  "change detector: learn_frames must be >= 1, got " << learn_frames);
+  TP_THROW_UNLESS(std::isfinite(k_sigma) && k_sigma > 0,
+                  "change detector: k_sigma must be > 0, got " << k_sigma);
+  TP_THROW_UNLESS(std::isfinite(min_abs) && min_abs >= 0,
+                  "change detector: min_abs must be >= 0, got " << min_abs);
   TP_THROW_UNLESS(std::isfinite(sigma_floor) && sigma_floor > 0,
                   "change detector: sigma_floor must be > 0, got " << sigma_floor);
-  TP_THROW_UNLESS(std::isfinite(max_gain) && max_gain >= 1, "change detector: max_gain must be >= 1, got " << max_gain);
-  TP_THROW_UNLESS(gain_grid_step >= 1, "change detector: gain_grid_step must be >= 1, got " << gain_grid_step);
-  TP_THROW_UNLESS(std::isfinite(shadow_min_ratio) && std::isfinite(shadow_max_ratio) && shadow_min_ratio > 0 &&
-                      shadow_min_ratio <= shadow_max_ratio && shadow_max_ratio <= 1,
+  TP_THROW_UNLESS(std::isfinite(max_gain) && max_gain >= 1,
+                  "change detector: max_gain must be >= 1, got " << max_gain);
+  TP_THROW_UNLESS(gain_grid_step >= 1,
+                  "change detector: gain_grid_step must be >= 1, got " << gain_grid_step);
+  TP_THROW_UNLESS(std::isfinite(shadow_min_ratio) && std::isfinite(shadow_max_ratio) &&
+                      shadow_min_ratio > 0 && shadow_min_ratio <= shadow_max_ratio &&
+                      shadow_max_ratio <= 1,
                   "change detector: need 0 < shadow_min_ratio <= shadow_max_ratio <= 1, got "
                       << shadow_min_ratio << ", " << shadow_max_ratio);
-  TP_THROW_UNLESS(open_radius >= 0, "change detector: open_radius must be >= 0, got " << open_radius);
-  TP_THROW_UNLESS(close_radius >= 0, "change detector: close_radius must be >= 0, got " << close_radius);
-  TP_THROW_UNLESS(min_region_area >= 1, "change detector: min_region_area must be >= 1, got " << min_region_area);
-  TP_THROW_UNLESS(dilate_margin >= 0, "change detector: dilate_margin must be >= 0, got " << dilate_margin);
+  TP_THROW_UNLESS(open_radius >= 0,
+                  "change detector: open_radius must be >= 0, got " << open_radius);
+  TP_THROW_UNLESS(close_radius >= 0,
+                  "change detector: close_radius must be >= 0, got " << close_radius);
+  TP_THROW_UNLESS(min_region_area >= 1,
+                  "change detector: min_region_area must be >= 1, got " << min_region_area);
+  TP_THROW_UNLESS(dilate_margin >= 0,
+                  "change detector: dilate_margin must be >= 0, got " << dilate_margin);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -41,8 +50,9 @@ void ChangeDetectorOptions::Check() const {
 BackgroundModel::BackgroundModel(std::string camera, int width, int height)
     : camera_(std::move(camera)), size_(width, height) {
   TP_THROW_UNLESS(!camera_.empty(), "background model: empty camera name");
-  TP_THROW_UNLESS(width > 0 && height > 0 && width < 65536 && height < 65536,
-                  "background model for camera '" << camera_ << "': bad size " << width << "x" << height);
+  TP_THROW_UNLESS(
+      width > 0 && height > 0 && width < 65536 && height < 65536,
+      "background model for camera '" << camera_ << "': bad size " << width << "x" << height);
   mean_.create(size_, CV_32FC3);
   m2_.create(size_, CV_32FC3);
   Reset();
@@ -56,9 +66,10 @@ void BackgroundModel::Reset() {
 
 void BackgroundModel::Add(const cv::Mat& bgr) {
   TP_THROW_UNLESS(!bgr.empty() && bgr.type() == CV_8UC3 && bgr.size() == size_,
-                  "background model for camera '" << camera_ << "': expected a " << size_.width << "x"
-                                                  << size_.height << " CV_8UC3 image, got " << bgr.cols << "x"
-                                                  << bgr.rows << " type " << bgr.type());
+                  "background model for camera '" << camera_ << "': expected a " << size_.width
+                                                  << "x" << size_.height << " CV_8UC3 image, got "
+                                                  << bgr.cols << "x" << bgr.rows << " type "
+                                                  << bgr.type());
   ++count_;
   const float inv_n = 1.0f / static_cast<float>(count_);
   const int n = size_.width * 3;
@@ -82,9 +93,9 @@ namespace {
 
 // Separable square morphology: out = OR (dilate) or AND (erode) of the (2r+1) neighbours along a
 // row, then along a column. Out-of-image neighbours are skipped, which is "outside = 0" for the OR
-// and "outside = 1" for the AND. Loops are arranged so the compiler vectorises them (inner loop over
-// contiguous bytes). `tmp` holds the row-pass result (rows 0..h-1, columns 0..w-1) and, in row h, a
-// padded copy of the current source row; it only grows.
+// and "outside = 1" for the AND. Loops are arranged so the compiler vectorises them (inner loop
+// over contiguous bytes). `tmp` holds the row-pass result (rows 0..h-1, columns 0..w-1) and, in row
+// h, a padded copy of the current source row; it only grows.
 void Morph(const cv::Mat& src, int r, bool erode, cv::Mat* dst, cv::Mat* tmp) {
   TP_CHECK(src.type() == CV_8UC1 && !src.empty());
   TP_CHECK(tmp != &src && tmp != dst);
@@ -147,7 +158,8 @@ void ErodeSquare(const cv::Mat& src, int radius, cv::Mat* dst, cv::Mat* tmp) {
 // ---------------------------------------------------------------------------------------------------
 // ChangeDetector
 
-ChangeDetector::ChangeDetector(std::string camera, int width, int height, ChangeDetectorOptions options)
+ChangeDetector::ChangeDetector(std::string camera, int width, int height,
+                               ChangeDetectorOptions options)
     : options_(options), model_(std::move(camera), width, height) {
   options_.Check();
   const cv::Size sz = model_.size();
@@ -159,16 +171,18 @@ ChangeDetector::ChangeDetector(std::string camera, int width, int height, Change
   row_flags_.resize(static_cast<size_t>(sz.width) * 3);
   // At most one 8-connected component per 2x2 cell.
   cc_regions_.reserve(static_cast<size_t>(sz.area()) / 4 + 1);
-  gain_samples_.reserve(static_cast<size_t>(sz.area() / (options_.gain_grid_step * options_.gain_grid_step)) +
-                        static_cast<size_t>(sz.width + sz.height + 1));
+  gain_samples_.reserve(
+      static_cast<size_t>(sz.area() / (options_.gain_grid_step * options_.gain_grid_step)) +
+      static_cast<size_t>(sz.width + sz.height + 1));
 }
 
 void ChangeDetector::CheckImage(const cv::Mat& bgr, const char* what) const {
   const cv::Size sz = model_.size();
   TP_THROW_UNLESS(!bgr.empty() && bgr.type() == CV_8UC3 && bgr.size() == sz,
-                  "change detector for camera '" << camera() << "': " << what << ": expected a " << sz.width << "x"
-                                                 << sz.height << " CV_8UC3 (BGR) image, got " << bgr.cols << "x"
-                                                 << bgr.rows << " type " << bgr.type());
+                  "change detector for camera '"
+                      << camera() << "': " << what << ": expected a " << sz.width << "x"
+                      << sz.height << " CV_8UC3 (BGR) image, got " << bgr.cols << "x" << bgr.rows
+                      << " type " << bgr.type());
 }
 
 bool ChangeDetector::LearnBackground(const cv::Mat& bgr) {
@@ -181,7 +195,8 @@ bool ChangeDetector::LearnBackground(const cv::Mat& bgr) {
 }
 
 void ChangeDetector::SetBackground(const std::vector<cv::Mat>& frames) {
-  TP_THROW_UNLESS(!frames.empty(), "change detector for camera '" << camera() << "': empty background frame set");
+  TP_THROW_UNLESS(!frames.empty(),
+                  "change detector for camera '" << camera() << "': empty background frame set");
   for (size_t i = 0; i < frames.size(); ++i) {
     const std::string what = "background frame " + std::to_string(i);
     CheckImage(frames[i], what.c_str());
@@ -205,7 +220,8 @@ void ChangeDetector::PrepareThresholds() {
   for (int y = 0; y < sz.height; ++y) {
     const float* q = model_.m2().ptr<float>(y);
     float* t = inv_thresh_base_.ptr<float>(y);
-    for (int i = 0; i < sz.width * 3; ++i) t[i] = k * std::sqrt(std::max(q[i] * inv_nm1, floor_var));
+    for (int i = 0; i < sz.width * 3; ++i)
+      t[i] = k * std::sqrt(std::max(q[i] * inv_nm1, floor_var));
   }
   thresholds_ready_ = true;
 }
@@ -238,7 +254,8 @@ void ChangeDetector::Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv
                            std::vector<ChangeRegion>* regions) {
   const int w = bin.cols, h = bin.rows;
   labels->create(bin.size(), CV_32SC1);
-  for (int y = 0; y < h; ++y) std::memset(labels->ptr<int32_t>(y), 0, sizeof(int32_t) * static_cast<size_t>(w));
+  for (int y = 0; y < h; ++y)
+    std::memset(labels->ptr<int32_t>(y), 0, sizeof(int32_t) * static_cast<size_t>(w));
   regions->clear();
   const size_t need = static_cast<size_t>(w) * static_cast<size_t>(h) / 4 + 1;
   if (regions->capacity() < need) regions->reserve(need);  // first frame only
@@ -287,7 +304,8 @@ void ChangeDetector::Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv
     for (int y = 0; y < h; ++y) {
       const int32_t* l = labels->ptr<int32_t>(y);
       uint8_t* k = kept->ptr<uint8_t>(y);
-      for (int x = 0; x < w; ++x) k[x] = (l[x] > 0 && (*regions)[l[x] - 1].area >= min_area) ? 255 : 0;
+      for (int x = 0; x < w; ++x)
+        k[x] = (l[x] > 0 && (*regions)[l[x] - 1].area >= min_area) ? 255 : 0;
     }
   }
 }
@@ -387,13 +405,14 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
 void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv::Mat* out) {
   TP_CHECK(out != nullptr);
   TP_THROW_UNLESS(!mask.empty() && mask.type() == CV_8UC1,
-                  "RemapMask: expected a non-empty CV_8UC1 mask, got " << mask.cols << "x" << mask.rows << " type "
-                                                                       << mask.type());
+                  "RemapMask: expected a non-empty CV_8UC1 mask, got "
+                      << mask.cols << "x" << mask.rows << " type " << mask.type());
   TP_THROW_UNLESS(!map1.empty(), "RemapMask: empty map1");
   TP_THROW_UNLESS(map2.empty() || map2.size() == map1.size(),
-                  "RemapMask: map1 is " << map1.cols << "x" << map1.rows << " but map2 is " << map2.cols << "x"
-                                        << map2.rows);
-  TP_THROW_UNLESS(out->data == nullptr || out->data != mask.data, "RemapMask: output must not be the input mask");
+                  "RemapMask: map1 is " << map1.cols << "x" << map1.rows << " but map2 is "
+                                        << map2.cols << "x" << map2.rows);
+  TP_THROW_UNLESS(out->data == nullptr || out->data != mask.data,
+                  "RemapMask: output must not be the input mask");
   cv::remap(mask, *out, map1, map2, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
 }
 
@@ -403,7 +422,8 @@ void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv
 void RegionTrackerOptions::Check() const {
   TP_THROW_UNLESS(std::isfinite(min_iou) && min_iou > 0 && min_iou <= 1,
                   "region tracker: min_iou must be in (0, 1], got " << min_iou);
-  TP_THROW_UNLESS(reserve_regions >= 0, "region tracker: reserve_regions must be >= 0, got " << reserve_regions);
+  TP_THROW_UNLESS(reserve_regions >= 0,
+                  "region tracker: reserve_regions must be >= 0, got " << reserve_regions);
 }
 
 RegionTracker::RegionTracker(RegionTrackerOptions options) : options_(options) {

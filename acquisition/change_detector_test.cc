@@ -1,18 +1,18 @@
 #include "acquisition/change_detector.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdlib>
 #include <memory>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
 #include "datasets/synthetic/renderer.h"
@@ -25,7 +25,8 @@ namespace {
 std::atomic<bool> g_count_allocations{false};
 std::atomic<int64_t> g_allocations{0};
 inline void CountAllocation() {
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_count_allocations.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace
 
@@ -404,13 +405,13 @@ TEST(MorphologyTest, SquareKnownAnswers) {
   rnd = rnd > 95;
   cv::Mat ours, theirs;
   DilateSquare(rnd, 3, &ours, &tmp);
-  cv::dilate(rnd, theirs, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)), cv::Point(-1, -1), 1,
-             cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::dilate(rnd, theirs, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)),
+             cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   EXPECT_EQ(cv::countNonZero(ours != theirs), 0);
   ErodeSquare(theirs, 3, &ours, &tmp);
   cv::Mat theirs_e;
-  cv::erode(theirs, theirs_e, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)), cv::Point(-1, -1), 1,
-            cv::BORDER_CONSTANT, cv::Scalar(255));
+  cv::erode(theirs, theirs_e, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)),
+            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(255));
   EXPECT_EQ(cv::countNonZero(ours != theirs_e), 0);
 }
 
@@ -552,16 +553,17 @@ RenderedScene MakeRenderedScene() {
 }
 
 struct GtScore {
-  double recall = 0;            // |mask & GT| / |GT|
-  double false_positive = 0;    // |mask \ dilate(GT, tol)| / |mask|
-  double dilated_miss = 0;      // |GT \ dilated| / |GT|
+  double recall = 0;          // |mask & GT| / |GT|
+  double false_positive = 0;  // |mask \ dilate(GT, tol)| / |mask|
+  double dilated_miss = 0;    // |GT \ dilated| / |GT|
   int gt_pixels = 0;
 };
 
 // Learns cam's background from 5 renders of the static scene, then scores `frames`; with a tracker,
 // also tracks the regions and returns the id of the largest region per frame in *ids.
-void RenderedSceneCheck(bool shadows, const char* camera, ChangeDetectorOptions opt, const std::vector<int>& frames,
-                        std::vector<GtScore>* scores, std::vector<uint32_t>* ids = nullptr) {
+void RenderedSceneCheck(bool shadows, const char* camera, ChangeDetectorOptions opt,
+                        const std::vector<int>& frames, std::vector<GtScore>* scores,
+                        std::vector<uint32_t>* ids = nullptr) {
   RenderedScene s = MakeRenderedScene();
   RenderOptions ro;
   ro.shadows = shadows;
@@ -596,16 +598,20 @@ void RenderedSceneCheck(bool shadows, const char* camera, ChangeDetectorOptions 
     cv::bitwise_and(res.mask, gt, hit);
     sc.recall = sc.gt_pixels ? static_cast<double>(Count(hit)) / sc.gt_pixels : 1.0;
     const int n = Count(res.mask);
-    sc.false_positive = n ? static_cast<double>(CountOutside(res.mask, Dilated(gt, kTolPx))) / n : 0.0;
-    sc.dilated_miss = sc.gt_pixels ? static_cast<double>(CountOutside(gt, res.dilated)) / sc.gt_pixels : 0.0;
-    std::printf("[ rendered ] %s frame %d shadows %d suppress %d: GT %d px, mask %d px, recall %.4f, false "
-                "positive %.4f, GT outside dilated %.5f, regions %zu, gain %.4f, shadow px %d\n",
-                camera, frame, shadows ? 1 : 0, opt.suppress_shadows ? 1 : 0, sc.gt_pixels, n, sc.recall,
-                sc.false_positive, sc.dilated_miss, res.regions.size(), res.gain, res.shadow_pixels);
+    sc.false_positive =
+        n ? static_cast<double>(CountOutside(res.mask, Dilated(gt, kTolPx))) / n : 0.0;
+    sc.dilated_miss =
+        sc.gt_pixels ? static_cast<double>(CountOutside(gt, res.dilated)) / sc.gt_pixels : 0.0;
+    std::printf(
+        "[ rendered ] %s frame %d shadows %d suppress %d: GT %d px, mask %d px, recall %.4f, false "
+        "positive %.4f, GT outside dilated %.5f, regions %zu, gain %.4f, shadow px %d\n",
+        camera, frame, shadows ? 1 : 0, opt.suppress_shadows ? 1 : 0, sc.gt_pixels, n, sc.recall,
+        sc.false_positive, sc.dilated_miss, res.regions.size(), res.gain, res.shadow_pixels);
     if (ids != nullptr) {
       tracker.Update(&res.regions, &removed);
-      const auto largest = std::max_element(res.regions.begin(), res.regions.end(),
-                                            [](const ChangeRegion& a, const ChangeRegion& b) { return a.area < b.area; });
+      const auto largest = std::max_element(
+          res.regions.begin(), res.regions.end(),
+          [](const ChangeRegion& a, const ChangeRegion& b) { return a.area < b.area; });
       ids->push_back(largest == res.regions.end() ? 0 : largest->id);
     }
     scores->push_back(sc);
@@ -618,7 +624,7 @@ TEST(ChangeDetectorRenderedTest, DockingArmAgainstGroundTruthMask) {
   ASSERT_EQ(scores.size(), 3u);
   // Measured (cam0, frames 9/14/20, 7k-13k GT pixels): recall 0.9994 / 1 / 1, false positives 0,
   // no GT pixel outside the dilated mask. Bounds leave room for a changed renderer or noise model:
-  constexpr double kMinRecall = 0.99;          // a few antialiased/blurred edge pixels of low contrast
+  constexpr double kMinRecall = 0.99;  // a few antialiased/blurred edge pixels of low contrast
   constexpr double kMaxFalsePositive = 0.005;  // outside the GT dilated by close_radius + 1
   constexpr double kMaxDilatedMiss = 0.001;    // GT pixels where depth would not be computed
   for (const GtScore& sc : scores) {
@@ -634,8 +640,8 @@ TEST(ChangeDetectorRenderedTest, DockingArmWithShadows) {
   RenderedSceneCheck(/*shadows=*/true, "cam2", ChangeDetectorOptions{}, {9, 14, 20}, &scores);
   ASSERT_EQ(scores.size(), 3u);
   // Measured (cam2): recall 0.998-0.999. The arm's cast shadow on the table is a real image change
-  // outside the arm's own pixels (about as many pixels as the arm: "false positive" ~0.48-0.50 against
-  // the object mask); it is printed, not bounded.
+  // outside the arm's own pixels (about as many pixels as the arm: "false positive" ~0.48-0.50
+  // against the object mask); it is printed, not bounded.
   constexpr double kMinRecall = 0.99;
   for (const GtScore& sc : scores) {
     ASSERT_GT(sc.gt_pixels, 1000);
@@ -662,7 +668,8 @@ TEST(ChangeDetectorRenderedTest, DockingArmShadowsSuppressed) {
 TEST(ChangeDetectorRenderedTest, DockingArmKeepsItsRegionId) {
   std::vector<GtScore> scores;
   std::vector<uint32_t> ids;
-  RenderedSceneCheck(/*shadows=*/false, "cam0", ChangeDetectorOptions{}, {10, 11, 12, 13}, &scores, &ids);
+  RenderedSceneCheck(/*shadows=*/false, "cam0", ChangeDetectorOptions{}, {10, 11, 12, 13}, &scores,
+                     &ids);
   ASSERT_EQ(ids.size(), 4u);
   EXPECT_NE(ids[0], 0u);
   for (uint32_t id : ids) EXPECT_EQ(id, ids[0]);
@@ -671,7 +678,8 @@ TEST(ChangeDetectorRenderedTest, DockingArmKeepsItsRegionId) {
 // A synthetic cast shadow (the background darkened to 50 % over a patch) is change without
 // suppression and is explained as shadow with it; a real object next to it stays.
 TEST(ChangeDetectorTest, ShadowSuppression) {
-  const cv::Mat bg = MakeBackground(10) + cv::Scalar::all(60);  // bright enough for a ratio (80..180)
+  const cv::Mat bg =
+      MakeBackground(10) + cv::Scalar::all(60);  // bright enough for a ratio (80..180)
   cv::Mat frame = bg.clone();
   const cv::Rect shadow(30, 40, 80, 60), object(200, 100, 40, 40);
   frame(shadow).convertTo(frame(shadow), CV_8UC3, 0.5);
@@ -699,8 +707,8 @@ TEST(ChangeDetectorTest, ShadowSuppression) {
 }
 
 // As tp_acquire uses it: the background learned from the stream's own first frames (the docking
-// scene as rendered, shadows and sensor noise on; the arm is out of every reference camera's view in
-// frames 0-4), then frames with the arm and frames after it left.
+// scene as rendered, shadows and sensor noise on; the arm is out of every reference camera's view
+// in frames 0-4), then frames with the arm and frames after it left.
 TEST(ChangeDetectorRenderedTest, LearnsFromTheStreamsFirstFrames) {
   RenderedScene s = MakeRenderedScene();
   const RenderOptions ro;  // as the scene says
@@ -753,9 +761,10 @@ TEST(ChangeDetectorRenderedTest, LearnsFromTheStreamsFirstFrames) {
     const int gt_pixels = Count(gt);
     constexpr int kTolPx = 3;  // close_radius + 1, as above
     const int outside = CountOutside(res.mask, Dilated(gt, kTolPx));
-    std::printf("[ rendered ] stream cam0 frame %d: arm %d px, arm+shadow %d px, changed %d px (%d outside "
-                "the dilated truth), regions %zu\n",
-                f, arm, gt_pixels, res.changed_pixels, outside, res.regions.size());
+    std::printf(
+        "[ rendered ] stream cam0 frame %d: arm %d px, arm+shadow %d px, changed %d px (%d outside "
+        "the dilated truth), regions %zu\n",
+        f, arm, gt_pixels, res.changed_pixels, outside, res.regions.size());
     EXPECT_LE(outside, 0.005 * std::max(1, res.changed_pixels)) << "frame " << f;
     cv::Mat arm_mask = cv::Mat::zeros(gt.size(), CV_8UC1);
     for (size_t i = 0; i < gt.total(); ++i)
@@ -769,7 +778,8 @@ TEST(ChangeDetectorRenderedTest, LearnsFromTheStreamsFirstFrames) {
     // learning frames, so the learned sigma there is large and the detector is (rightly, by its
     // model) less sensitive in that strip; a background given with SetBackground has no such strip.
   }
-  // After the arm and the part of its shadow that was not in the learning frames have left: nothing.
+  // After the arm and the part of its shadow that was not in the learning frames have left:
+  // nothing.
   EXPECT_TRUE(res.regions.empty());
 }
 

@@ -1,17 +1,17 @@
 #include "acquisition/fusion.h"
 
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <utility>
-
-#include <pcl/filters/radius_outlier_removal.h>
-#include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/filters/voxel_grid.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 
 #include "core/check.h"
 
@@ -57,12 +57,14 @@ void FusionOptions::Check() const {
                   "fusion: max_abs_coordinate_m must be > 0, got " << max_abs_coordinate_m);
   TP_THROW_UNLESS(!voxel || max_abs_coordinate_m / leaf_size_m < kMaxVoxelIndex,
                   "fusion: leaf_size_m " << leaf_size_m << " is too small for max_abs_coordinate_m "
-                                         << max_abs_coordinate_m << " (voxel indices would overflow 32 bits; "
+                                         << max_abs_coordinate_m
+                                         << " (voxel indices would overflow 32 bits; "
                                          << "their ratio must stay below 2^30)");
   TP_THROW_UNLESS(sor_k >= 1, "fusion: sor_k must be >= 1, got " << sor_k);
   TP_THROW_UNLESS(std::isfinite(sor_stddev_mul) && sor_stddev_mul > 0,
                   "fusion: sor_stddev_mul must be > 0, got " << sor_stddev_mul);
-  TP_THROW_UNLESS(std::isfinite(radius_m) && radius_m > 0, "fusion: radius_m must be > 0, got " << radius_m);
+  TP_THROW_UNLESS(std::isfinite(radius_m) && radius_m > 0,
+                  "fusion: radius_m must be > 0, got " << radius_m);
   TP_THROW_UNLESS(radius_min_neighbors >= 1,
                   "fusion: radius_min_neighbors must be >= 1, got " << radius_min_neighbors);
 }
@@ -142,7 +144,8 @@ FusionReport FusePoints(const std::vector<Eigen::Vector3f>& points, const std::v
       for (size_t s = 0; s < keyed.size();) {
         size_t e = s;
         part->clear();
-        while (e < keyed.size() && keyed[e].first == keyed[s].first) part->push_back((*cloud)[keyed[e++].second]);
+        while (e < keyed.size() && keyed[e].first == keyed[s].first)
+          part->push_back((*cloud)[keyed[e++].second]);
         VoxelFilter(part, leaf, &filtered);
         *voxelised += filtered;
         ++rep.voxel_blocks;
@@ -201,13 +204,14 @@ FusionReport FuseRegions(const std::vector<PointRegion>& regions, const FusionOp
   int64_t frame_index = -1;
   double timestamp_s = 0;
   for (const PointRegion& r : regions) {
-    TP_THROW_UNLESS(r.frame_id == frame_id, "fusion: region " << r.region_id << " of '" << r.source << "' is in frame '"
-                                                              << r.frame_id << "', the first region's is '"
+    TP_THROW_UNLESS(r.frame_id == frame_id, "fusion: region " << r.region_id << " of '" << r.source
+                                                              << "' is in frame '" << r.frame_id
+                                                              << "', the first region's is '"
                                                               << frame_id << "'");
-    TP_THROW_UNLESS(r.colors.size() == r.points.size(), "fusion: region " << r.region_id << " of '" << r.source
-                                                                          << "' has " << r.points.size()
-                                                                          << " points but " << r.colors.size()
-                                                                          << " colours");
+    TP_THROW_UNLESS(r.colors.size() == r.points.size(),
+                    "fusion: region " << r.region_id << " of '" << r.source << "' has "
+                                      << r.points.size() << " points but " << r.colors.size()
+                                      << " colours");
     points.insert(points.end(), r.points.begin(), r.points.end());
     colors.insert(colors.end(), r.colors.begin(), r.colors.end());
     frame_index = std::max(frame_index, r.frame_index);

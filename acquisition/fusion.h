@@ -7,26 +7,28 @@
 //  0. Input hygiene: points with a non-finite coordinate, or farther than max_abs_coordinate_m from
 //     the origin on any axis, are dropped and counted (never an exception: a stream goes on).
 //  1. Voxel grid (leaf_size_m cube, voxels aligned to multiples of the leaf from the world origin):
-//     one output point per occupied voxel, at the centroid of its points, colour the per-channel mean
-//     (rounded). pcl::VoxelGrid refuses extents whose voxel count overflows a 32-bit int (it warns and
-//     returns the input unfiltered); we split the bounding box into blocks that each fit, aligned to
-//     the voxel grid (a voxel is never cut), and filter the non-empty blocks one by one, so any extent
-//     works and the answer is the same as one grid.
-//  2. Radius outlier removal: a point with fewer than radius_min_neighbors others within radius_m is
+//     one output point per occupied voxel, at the centroid of its points, colour the per-channel
+//     mean (rounded). pcl::VoxelGrid refuses extents whose voxel count overflows a 32-bit int (it
+//     warns and returns the input unfiltered); we split the bounding box into blocks that each fit,
+//     aligned to the voxel grid (a voxel is never cut), and filter the non-empty blocks one by one,
+//     so any extent works and the answer is the same as one grid.
+//  2. Radius outlier removal: a point with fewer than radius_min_neighbors others within radius_m
+//  is
 //     removed. An absolute test, so it removes isolated far outliers however many there are (and is
 //     run first: they would inflate the statistics of the next stage).
-//  3. Statistical outlier removal: a point whose mean distance to its sor_k nearest neighbours exceeds
+//  3. Statistical outlier removal: a point whose mean distance to its sor_k nearest neighbours
+//  exceeds
 //     the global mean of that quantity by more than sor_stddev_mul standard deviations is removed
-//     (near-surface floaters, e.g. stereo mismatches). It always cuts the tail of that distribution:
-//     on a clean voxelised surface about 1 % at 3 sigma, 1.5-5 % at 2 sigma, ~18 % at 1 sigma.
+//     (near-surface floaters, e.g. stereo mismatches). It always cuts the tail of that
+//     distribution: on a clean voxelised surface about 1 % at 3 sigma, 1.5-5 % at 2 sigma, ~18 % at
+//     1 sigma.
 // Output order follows PCL (voxel order, then filter order): not the input order.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "acquisition/point_region.h"
 
@@ -34,14 +36,14 @@ namespace tp::acq {
 
 struct FusionOptions {
   bool voxel = true;
-  double leaf_size_m = 0.005;           // voxel edge, metres
+  double leaf_size_m = 0.005;  // voxel edge, metres
   bool radius = true;
-  double radius_m = 0.015;               // radius outlier removal: search radius, metres (3 leaves)
-  int radius_min_neighbors = 4;          // ... and neighbours required within it
+  double radius_m = 0.015;       // radius outlier removal: search radius, metres (3 leaves)
+  int radius_min_neighbors = 4;  // ... and neighbours required within it
   bool statistical = true;
-  int sor_k = 16;                        // neighbours for the mean distance
-  double sor_stddev_mul = 3.0;           // threshold: mean + mul * stddev
-  double max_abs_coordinate_m = 1.0e4;   // farther points are dropped as invalid (metres)
+  int sor_k = 16;                       // neighbours for the mean distance
+  double sor_stddev_mul = 3.0;          // threshold: mean + mul * stddev
+  double max_abs_coordinate_m = 1.0e4;  // farther points are dropped as invalid (metres)
 
   // Throws tp::InputError naming the first bad field.
   void Check() const;
@@ -49,18 +51,19 @@ struct FusionOptions {
 
 // What happened, in point counts.
 struct FusionReport {
-  int64_t input = 0;          // points given
-  int64_t non_finite = 0;     // dropped: NaN/inf coordinate
-  int64_t out_of_range = 0;   // dropped: beyond max_abs_coordinate_m
-  int64_t after_voxel = 0;    // after the voxel grid (= valid input when voxel is off)
-  int64_t voxel_blocks = 0;   // grid blocks filtered (1 unless the extent needed splitting)
+  int64_t input = 0;         // points given
+  int64_t non_finite = 0;    // dropped: NaN/inf coordinate
+  int64_t out_of_range = 0;  // dropped: beyond max_abs_coordinate_m
+  int64_t after_voxel = 0;   // after the voxel grid (= valid input when voxel is off)
+  int64_t voxel_blocks = 0;  // grid blocks filtered (1 unless the extent needed splitting)
   int64_t radius_removed = 0;
   int64_t statistical_removed = 0;
   int64_t output = 0;
 };
 
-// Fuses points with colours (one per point). Writes *out_points / *out_colors (cleared first; they may
-// not alias the inputs). Throws InputError for bad options or if colors.size() != points.size().
+// Fuses points with colours (one per point). Writes *out_points / *out_colors (cleared first; they
+// may not alias the inputs). Throws InputError for bad options or if colors.size() !=
+// points.size().
 FusionReport FusePoints(const std::vector<Eigen::Vector3f>& points, const std::vector<Rgb8>& colors,
                         const FusionOptions& options, std::vector<Eigen::Vector3f>* out_points,
                         std::vector<Rgb8>* out_colors);

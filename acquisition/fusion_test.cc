@@ -1,14 +1,14 @@
 #include "acquisition/fusion.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
 #include <tuple>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "core/check.h"
 
@@ -59,7 +59,8 @@ void SamplePlaneGrid(const Plane& pl, double side, double step, std::vector<Eige
 
 TEST(FusionTest, HorizontalPlaneVoxelCountIsExact) {
   // 1 mm samples at 0.5, 1.5, ... mm: 5 x 5 samples in each 5 mm voxel of a 300 mm square, at a
-  // height in the middle of a voxel layer: exactly 60 x 60 voxels, each centroid at the voxel centre.
+  // height in the middle of a voxel layer: exactly 60 x 60 voxels, each centroid at the voxel
+  // centre.
   std::vector<Eigen::Vector3f> pts, out;
   std::vector<Rgb8> cols, out_cols;
   SamplePlaneGrid({0, 0, 1.0025}, 0.3, 0.001, &pts, &cols);
@@ -86,7 +87,8 @@ TEST(FusionTest, TiltedPlaneVoxelCountAndDistance) {
   // Over one leaf x leaf column, the plane z = a x + b y spans (|a| + |b|) leaf in z, so it crosses
   // 1 + |a| + |b| voxels on average. The 1 mm samples of a column reach only (leaf - step) of its
   // width, so the sampled span is (|a| + |b|)(leaf - step): 1 + 0.5 * 0.8 = 1.4 voxels per column,
-  // 60 x 60 columns: 5040 occupied voxels (the average is exact for a random height; ours is fixed).
+  // 60 x 60 columns: 5040 occupied voxels (the average is exact for a random height; ours is
+  // fixed).
   constexpr double kExpected = 3600 * (1 + 0.5 * (0.005 - 0.001) / 0.005);
   const Plane pl{0.3, 0.2, 1.0};
   std::vector<Eigen::Vector3f> pts, out;
@@ -105,12 +107,16 @@ TEST(FusionTest, TiltedPlaneVoxelCountAndDistance) {
   for (const Eigen::Vector3f& p : out) worst = std::max(worst, pl.Distance(p));
   EXPECT_LT(worst, kOnPlaneTol);
   EXPECT_LT(worst, kHalfDiagonal);
-  std::printf("[ fusion ] tilted plane: %lld points -> %lld voxels (expected ~%.0f), worst distance %.2e m\n",
-              static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel), kExpected, worst);
+  std::printf(
+      "[ fusion ] tilted plane: %lld points -> %lld voxels (expected ~%.0f), worst distance %.2e "
+      "m\n",
+      static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel), kExpected, worst);
 }
 
-// A noisy plane (random samples, 1 mm normal noise) with far outliers injected: colour tags which is which.
-void NoisyPlaneWithOutliers(int n_in, int n_out, std::vector<Eigen::Vector3f>* pts, std::vector<Rgb8>* cols) {
+// A noisy plane (random samples, 1 mm normal noise) with far outliers injected: colour tags which
+// is which.
+void NoisyPlaneWithOutliers(int n_in, int n_out, std::vector<Eigen::Vector3f>* pts,
+                            std::vector<Rgb8>* cols) {
   std::mt19937 rng(12345);
   std::uniform_real_distribution<double> u(0, 0.5);
   std::normal_distribution<double> noise(0, 0.001);
@@ -147,8 +153,9 @@ TEST(FusionTest, StatisticalOutlierRemovalKeepsInliers) {
   const FusionReport rep = FusePoints(pts, cols, opt, &out, &out_cols);
   int green = 0, red = 0;
   CountTags(out_cols, &green, &red);
-  std::printf("[ fusion ] SOR k=%d mul=%.1f: %d inliers + %d outliers -> kept %d inliers, %d outliers\n", opt.sor_k,
-              opt.sor_stddev_mul, kInliers, kOutliers, green, red);
+  std::printf(
+      "[ fusion ] SOR k=%d mul=%.1f: %d inliers + %d outliers -> kept %d inliers, %d outliers\n",
+      opt.sor_k, opt.sor_stddev_mul, kInliers, kOutliers, green, red);
   EXPECT_EQ(red, 0);
   constexpr double kMinInlierFraction = 0.99;
   EXPECT_GE(green, kMinInlierFraction * kInliers);
@@ -163,15 +170,18 @@ TEST(FusionTest, DefaultsRemoveOutliersAfterVoxels) {
   FusionOptions opt;  // defaults: 5 mm voxels, radius 15 mm / 4 neighbours, SOR k = 16, 3 sigma
   const FusionReport rep = FusePoints(pts, cols, opt, &out, &out_cols);
   EXPECT_EQ(rep.radius_removed + rep.statistical_removed, rep.after_voxel - rep.output);
-  // A far outlier is alone in its voxel, so it keeps its colour; mixed voxels cannot occur (>= 10 cm).
+  // A far outlier is alone in its voxel, so it keeps its colour; mixed voxels cannot occur (>= 10
+  // cm).
   int green = 0, red = 0;
   CountTags(out_cols, &green, &red);
   const int64_t inlier_voxels = rep.after_voxel - 200;
-  std::printf("[ fusion ] defaults: %lld points -> %lld voxels -> radius removed %lld, SOR removed %lld -> %lld "
-              "(inlier voxels kept %d of %lld, outliers kept %d)\n",
-              static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel),
-              static_cast<long long>(rep.radius_removed), static_cast<long long>(rep.statistical_removed),
-              static_cast<long long>(rep.output), green, static_cast<long long>(inlier_voxels), red);
+  std::printf(
+      "[ fusion ] defaults: %lld points -> %lld voxels -> radius removed %lld, SOR removed %lld -> "
+      "%lld "
+      "(inlier voxels kept %d of %lld, outliers kept %d)\n",
+      static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel),
+      static_cast<long long>(rep.radius_removed), static_cast<long long>(rep.statistical_removed),
+      static_cast<long long>(rep.output), green, static_cast<long long>(inlier_voxels), red);
   EXPECT_EQ(red, 0);
   EXPECT_GE(green, 0.98 * inlier_voxels);  // the SOR tail on the clean part: see the next test
 }
@@ -188,9 +198,10 @@ TEST(FusionTest, StatisticalDefaultsKeepACleanSurface) {
   constexpr double kMaxCleanLoss = 0.02;
   EXPECT_EQ(rep.radius_removed, 0);
   EXPECT_LE(rep.statistical_removed, kMaxCleanLoss * rep.after_voxel);
-  std::printf("[ fusion ] clean plane, defaults: %lld points -> %lld voxels -> %lld (SOR removed %lld)\n",
-              static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel),
-              static_cast<long long>(rep.output), static_cast<long long>(rep.statistical_removed));
+  std::printf(
+      "[ fusion ] clean plane, defaults: %lld points -> %lld voxels -> %lld (SOR removed %lld)\n",
+      static_cast<long long>(rep.input), static_cast<long long>(rep.after_voxel),
+      static_cast<long long>(rep.output), static_cast<long long>(rep.statistical_removed));
 }
 
 TEST(FusionTest, RadiusOutlierRemoval) {
@@ -213,7 +224,8 @@ TEST(FusionTest, RadiusOutlierRemoval) {
 }
 
 TEST(FusionTest, ColourAveragingInOneVoxel) {
-  const std::vector<Eigen::Vector3f> pts = {{0.001f, 0.001f, 0.001f}, {0.002f, 0.003f, 0.004f}, {0.012f, 0.0f, 0.0f}};
+  const std::vector<Eigen::Vector3f> pts = {
+      {0.001f, 0.001f, 0.001f}, {0.002f, 0.003f, 0.004f}, {0.012f, 0.0f, 0.0f}};
   const std::vector<Rgb8> cols = {kRed, kBlue, {10, 20, 30}};
   std::vector<Eigen::Vector3f> out;
   std::vector<Rgb8> out_cols;
@@ -238,8 +250,8 @@ TEST(FusionTest, EmptyNonFiniteAndOutOfRange) {
   EXPECT_EQ(rep.input, 0);
   EXPECT_EQ(rep.output, 0);
 
-  const std::vector<Eigen::Vector3f> pts = {
-      {kNaN, 0, 0}, {0, kInf, 0}, {0, 0, -kInf}, {0.1f, 0.1f, 0.1f}, {2e4f, 0, 0}, {0.1f, 0.101f, 0.1f}};
+  const std::vector<Eigen::Vector3f> pts = {{kNaN, 0, 0},       {0, kInf, 0}, {0, 0, -kInf},
+                                            {0.1f, 0.1f, 0.1f}, {2e4f, 0, 0}, {0.1f, 0.101f, 0.1f}};
   const std::vector<Rgb8> cols(pts.size(), kGreen);
   rep = FusePoints(pts, cols, VoxelOnly(), &out, &out_cols);
   EXPECT_EQ(rep.input, 6);
@@ -266,7 +278,8 @@ TEST(FusionTest, EmptyNonFiniteAndOutOfRange) {
 TEST(FusionTest, LargeExtentIsSplitIntoBlocks) {
   std::vector<Eigen::Vector3f> pts;
   std::vector<Rgb8> cols;
-  const std::vector<Eigen::Vector3f> centres = {{0, 0, 0}, {300, 0, 0}, {0, 300, 0}, {0, 0, 300}, {300, 300, 300}};
+  const std::vector<Eigen::Vector3f> centres = {
+      {0, 0, 0}, {300, 0, 0}, {0, 300, 0}, {0, 0, 300}, {300, 300, 300}};
   std::vector<std::vector<Eigen::Vector3f>> clusters;
   for (const Eigen::Vector3f& c : centres) {
     clusters.emplace_back();
@@ -289,7 +302,8 @@ TEST(FusionTest, LargeExtentIsSplitIntoBlocks) {
   for (const auto& cl : clusters) {
     std::vector<Eigen::Vector3f> o;
     std::vector<Rgb8> oc;
-    const FusionReport r = FusePoints(cl, std::vector<Rgb8>(cl.size(), kGreen), VoxelOnly(0.001), &o, &oc);
+    const FusionReport r =
+        FusePoints(cl, std::vector<Rgb8>(cl.size(), kGreen), VoxelOnly(0.001), &o, &oc);
     EXPECT_EQ(r.voxel_blocks, 1);
     EXPECT_EQ(r.output, 125);
     expected.insert(expected.end(), o.begin(), o.end());
@@ -344,7 +358,8 @@ TEST(FusionTest, FuseRegionsOfTwoTriples) {
   b.region_id = 1;
   b.frame_index = 7;
   b.timestamp_s = 0.7;
-  // The same 1 mm grid square seen by both triples (b shifted by 0.2 mm): their points share voxels.
+  // The same 1 mm grid square seen by both triples (b shifted by 0.2 mm): their points share
+  // voxels.
   for (int i = 0; i < 50; ++i)
     for (int j = 0; j < 50; ++j) {
       a.points.emplace_back(0.0005f + 0.001f * i, 0.0005f + 0.001f * j, 1.0025f);
