@@ -404,8 +404,8 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
 
 void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv::Mat* out) {
   TP_CHECK(out != nullptr);
-  TP_THROW_UNLESS(!mask.empty() && mask.type() == CV_8UC1,
-                  "RemapMask: expected a non-empty CV_8UC1 mask, got "
+  TP_THROW_UNLESS(!mask.empty() && (mask.type() == CV_8UC1 || mask.type() == CV_32SC1),
+                  "RemapMask: expected a non-empty CV_8UC1 mask or CV_32SC1 label image, got "
                       << mask.cols << "x" << mask.rows << " type " << mask.type());
   TP_THROW_UNLESS(!map1.empty(), "RemapMask: empty map1");
   TP_THROW_UNLESS(map2.empty() || map2.size() == map1.size(),

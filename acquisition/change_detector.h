@@ -48,8 +48,8 @@ struct ChangeDetectorOptions {
                          // scene's arm enters the reference cameras' view at frame 5
   double k_sigma = 4.0;  // threshold in units of the per-pixel learned sigma
   double min_abs = 8.0;  // threshold floor, grey levels (0..255): quantisation, blur, flicker
-  double sigma_floor = 1.0;  // learned sigma is never taken below this (grey levels); also the
-                             // sigma of a background given as a single image
+  double sigma_floor = 1.0;       // learned sigma is never taken below this (grey levels); also the
+                                  // sigma of a background given as a single image
   bool normalise_gain = true;     // estimate and remove a global gain (lighting/exposure change)
   double max_gain = 2.0;          // the gain estimate is clamped to [1/max_gain, max_gain]
   int gain_grid_step = 8;         // gain from every n-th pixel in x and y
@@ -160,12 +160,13 @@ class ChangeDetector {
   std::vector<ChangeRegion> cc_regions_;
 };
 
-// Maps a CV_8UC1 mask into another image with the same maps cv::remap takes, nearest neighbour, 0
-// outside the source image: out(u, v) = mask(map(u, v)). With the rectification maps of
-// cv::initUndistortRectifyMap (which map each rectified pixel to its original pixel; CV_32FC1
-// map1/map2, CV_32FC2 map1 alone, or CV_16SC2 map1 + CV_16UC1 map2 from convertMaps) this takes a
-// change mask of the original camera image to the rectified image the matcher works in. `out` gets
-// the maps' size and must not be `mask`. Throws InputError for an empty or non-CV_8UC1 mask, an
+// Maps a CV_8UC1 mask, or a CV_32SC1 label image (ChangeResult::labels), into another image with
+// the same maps cv::remap takes, nearest neighbour, 0 outside the source image: out(u, v) =
+// mask(map(u, v)). With the rectification maps of cv::initUndistortRectifyMap (which map each
+// rectified pixel to its original pixel; CV_32FC1 map1/map2, CV_32FC2 map1 alone, or CV_16SC2 map1
+// + CV_16UC1 map2 from convertMaps) this takes a change mask or the region labels of the original
+// camera image to the rectified image the matcher works in. `out` gets the maps' size and the
+// input's type and must not be `mask`. Throws InputError for an empty mask of another type, an
 // empty map1 or maps of different sizes.
 void RemapMask(const cv::Mat& mask, const cv::Mat& map1, const cv::Mat& map2, cv::Mat* out);
 

@@ -436,7 +436,17 @@ TEST(RemapMaskTest, ShiftMapsNearestNeighbour) {
   RemapMask(mask, m1, cv::Mat(), &out2);
   EXPECT_EQ(cv::countNonZero(out != out2), 0);
 
+  // Label images keep their labels.
+  cv::Mat labels = cv::Mat::zeros(30, 40, CV_32SC1);
+  labels(cv::Rect(10, 5, 8, 6)).setTo(70001);
+  cv::Mat out_labels;
+  RemapMask(labels, map1, map2, &out_labels);
+  ASSERT_EQ(out_labels.type(), CV_32SC1);
+  EXPECT_EQ(cv::countNonZero(out_labels == 70001), 48);
+  EXPECT_EQ(cv::countNonZero((out_labels == 70001) != out), 0);
+
   EXPECT_THROW(RemapMask(cv::Mat(30, 40, CV_8UC3), map1, map2, &out2), InputError);
+  EXPECT_THROW(RemapMask(cv::Mat(30, 40, CV_32FC1), map1, map2, &out2), InputError);
   EXPECT_THROW(RemapMask(mask, map1, map2(cv::Rect(0, 0, 10, 10)), &out2), InputError);
   EXPECT_THROW(RemapMask(mask, cv::Mat(), map2, &out2), InputError);
 }
