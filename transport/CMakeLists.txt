@@ -25,3 +25,10 @@ if(TP_BUILD_BENCHMARKS)
   tp_binary(NAME tp_bench_transport SRCS tools/tp_bench_transport.cc DEPS tp_transport draco::draco)
   add_dependencies(tp_bench_transport tp_publish_synthetic)
 endif()
+# Three network namespaces (root; skipped otherwise), ~10 s.
+tp_test(NAME transport_multi_host_test SRCS multi_host_test.cc DEPS tp_core)
+if(TARGET transport_multi_host_test)
+  add_dependencies(transport_multi_host_test tp_publish_synthetic tp_listen)
+  target_compile_definitions(transport_multi_host_test PRIVATE
+    TP_PUBLISH_SYNTHETIC="$<TARGET_FILE:tp_publish_synthetic>" TP_LISTEN="$<TARGET_FILE:tp_listen>")
+endif()
