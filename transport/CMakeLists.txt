@@ -32,3 +32,9 @@ if(TARGET transport_multi_host_test)
   target_compile_definitions(transport_multi_host_test PRIVATE
     TP_PUBLISH_SYNTHETIC="$<TARGET_FILE:tp_publish_synthetic>" TP_LISTEN="$<TARGET_FILE:tp_listen>")
 endif()
+tp_test(NAME transport_tools_test SRCS tools_test.cc DEPS tp_point_region)
+if(TARGET transport_tools_test)
+  add_dependencies(transport_tools_test tp_publish_synthetic tp_listen)
+  target_compile_definitions(transport_tools_test PRIVATE
+    TP_PUBLISH_SYNTHETIC="$<TARGET_FILE:tp_publish_synthetic>" TP_LISTEN="$<TARGET_FILE:tp_listen>")
+endif()
