@@ -7,7 +7,10 @@ tp_test(NAME change_detector_tests SRCS change_detector_test.cc DEPS tp_change t
 
 # Rectification and the trinocular matcher.
 tp_library(NAME tp_stereo SRCS rectify.cc stereo_matcher.cc DEPS tp_calib opencv_core opencv_imgproc)
-set_source_files_properties(stereo_matcher.cc PROPERTIES COMPILE_OPTIONS "-O3")
+# -O3 and IEEE relaxations that let the compare-and-select loops vectorise (the kernels see only
+# finite values: 8-bit images, scores with a clamped denominator).
+set_source_files_properties(stereo_matcher.cc PROPERTIES COMPILE_OPTIONS
+  "-O3;-fno-trapping-math;-fno-math-errno;-ffinite-math-only;-fno-signed-zeros")
 tp_test(NAME stereo_tests SRCS stereo_test.cc DEPS tp_stereo tp_datasets)
 
 # Fusion of all triples' points (issue 3 part 5): PCL stays inside fusion.cc. Only the components
@@ -17,3 +20,4 @@ tp_library(NAME tp_fusion SRCS fusion.cc DEPS tp_point_region pcl_common pcl_fil
 target_include_directories(tp_fusion SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(tp_fusion PRIVATE ${PCL_DEFINITIONS})
 tp_test(NAME fusion_tests SRCS fusion_test.cc DEPS tp_fusion)
+tp_binary(NAME tp_eval_stereo SRCS tools/tp_eval_stereo.cc DEPS tp_stereo tp_datasets opencv_calib3d)

@@ -89,23 +89,103 @@ TP_KERNEL void AccumulateProducts(const uint8_t* r, const uint8_t* p, int n, int
   }
 }
 
-TP_KERNEL void UpdateProducts(const uint8_t* r_add, const uint8_t* p_add, const uint8_t* r_sub,
-                              const uint8_t* p_sub, int n, int32_t* cs) {
+TP_KERNEL void UpdateProducts(const uint8_t* __restrict r_add, const uint8_t* __restrict p_add,
+                              const uint8_t* __restrict r_sub, const uint8_t* __restrict p_sub, int n,
+                              int32_t* __restrict cs) {
   for (int x = 0; x < n; ++x)
     cs[x] += static_cast<int32_t>(r_add[x]) * p_add[x] - static_cast<int32_t>(r_sub[x]) * p_sub[x];
 }
 
-// score[x] (+)= NCC of one pair for n pixels: window product sums from column sums cs (w wide).
-TP_KERNEL void PairScore(const int32_t* cs, int w, const float* sr, const float* srr, const float* sp,
-                         const float* spp, int n, float weight, bool accumulate, float* score) {
+// Horizontal window sums box[x] = cs[x] + ... + cs[x + w - 1] for n outputs, by doubling (each
+// pass is a vectorised add): tmp and tmp2 need n + w entries.
+TP_KERNEL void WindowSums(const int32_t* cs, int w, int n, int32_t* box, int32_t* tmp, int32_t* tmp2) {
+  // s holds sums of 2^k consecutive entries, valid for x < n + w - 2^k.
+  const int32_t* src = cs;
+  int span = 1, offset = 0, len = n + w - 1;
+  bool started = false;
+  int32_t* bufs[2] = {tmp, tmp2};
+  int which = 0;
+  for (int bits = w; bits; bits >>= 1) {
+    if (bits & 1) {
+      if (!started) {
+        for (int x = 0; x < n; ++x) box[x] = src[x + offset];
+        started = true;
+      } else {
+        for (int x = 0; x < n; ++x) box[x] += src[x + offset];
+      }
+      offset += span;
+    }
+    if (bits >> 1) {
+      int32_t* dst = bufs[which];
+      which ^= 1;
+      len -= span;
+      for (int x = 0; x < len; ++x) dst[x] = src[x] + src[x + span];
+      src = dst;
+      span *= 2;
+    }
+  }
+}
+
+// score[x] = NCC of one pair for n pixels from its window product sums.
+TP_KERNEL void PairScore(const int32_t* __restrict box, int w, const float* __restrict sr,
+                         const float* __restrict srr, const float* __restrict sp, const float* __restrict spp,
+                         int n, float* __restrict score) {
   const float nw = static_cast<float>(w * w);
   for (int x = 0; x < n; ++x) {
-    int32_t box = 0;
-    for (int i = 0; i < w; ++i) box += cs[x + i];
-    const float cov = nw * static_cast<float>(box) - sr[x] * sp[x];
+    const float cov = nw * static_cast<float>(box[x]) - sr[x] * sp[x];
     const float den = (nw * srr[x] - sr[x] * sr[x]) + (nw * spp[x] - sp[x] * sp[x]);
-    const float s = den > 1.f ? 2.f * cov / den : 0.f;
-    score[x] = accumulate ? score[x] + weight * s : weight * s;
+    // No division under a condition (it would keep the loop scalar): divide by a safe value.
+    const float s = 2.f * cov / std::max(den, 1.f);
+    score[x] = den > 1.f ? s : 0.f;
+  }
+}
+
+// Mean of the scores of the pairs that see the pixel at every disparity [full_lo, full_hi), so
+// that every hypothesis is scored by the same cameras; the worst score (-1) where no pair does.
+TP_KERNEL void CombineScores(float* __restrict sc, const float* __restrict s1, int n, const int* full_lo,
+                             const int* full_hi) {
+  const int fl0 = full_lo[0], fh0 = full_hi[0], fl1 = full_lo[1], fh1 = full_hi[1];
+  for (int x = 0; x < n; ++x) {
+    // Branch-free so that the loop vectorises.
+    const int f0 = (x >= fl0) & (x < fh0), f1 = (x >= fl1) & (x < fh1);
+    const int v0 = f0, v1 = f1;
+    const float w0 = static_cast<float>(v0), w1 = static_cast<float>(v1);
+    const float cnt = w0 + w1;
+    const float mean = (w0 * sc[x] + w1 * s1[x]) / std::max(cnt, 1.f);
+    sc[x] = cnt > 0.f ? mean : -1.f;
+  }
+}
+
+// Best score per partner-0 pixel xr over disparities, from the left view's row: d at offset shift.
+TP_KERNEL void UpdateRightBest(const float* __restrict sc, int shift, int d, int n, float* __restrict best,
+                                int32_t* __restrict arg) {
+  for (int xr = 0; xr + shift < n; ++xr) {
+    const float v = sc[xr + shift];
+    const bool better = v > best[xr];
+    best[xr] = better ? v : best[xr];
+    arg[xr] = better ? d : arg[xr];
+  }
+}
+
+// Running best over disparities, vectorised over x.
+TP_KERNEL void UpdateBest(const float* __restrict sc, int d, int n, float* __restrict best, int32_t* __restrict arg) {
+  for (int x = 0; x < n; ++x) {
+    const bool better = sc[x] > best[x];
+    best[x] = better ? sc[x] : best[x];
+    arg[x] = better ? d : arg[x];
+  }
+}
+
+// Best score of another peak: local maxima over d more than one step from the best (a second
+// peak, not the best's own shoulder). prev/next: the rows of d - 1 and d + 1 (nullptr at the ends).
+TP_KERNEL void UpdateSecond(const float* __restrict sc, const float* __restrict prev, const float* __restrict next,
+                            int d, int n, const int32_t* __restrict arg, float* __restrict second) {
+  for (int x = 0; x < n; ++x) {
+    const int diff = d - arg[x];
+    const float p = prev ? prev[x] : -3.f, q = next ? next[x] : -3.f;
+    const float ok = static_cast<float>(((diff > 1) | (diff < -1)) & (sc[x] >= p) & (sc[x] >= q));
+    const float candidate = ok * (sc[x] + 3.f) - 3.f;
+    second[x] = std::max(second[x], candidate);
   }
 }
 
@@ -138,6 +218,60 @@ TP_KERNEL uint16_t PathStart(const uint16_t* cost, int D, uint16_t* out, uint16_
   return m;
 }
 
+// Invalidates 4-connected blobs of similar disparity (neighbours within max_diff) smaller than
+// max_size pixels inside rect: isolated wrong matches (as cv::filterSpeckles does for OpenCV's
+// matchers). label and stack are caller-owned scratch (rect-sized), so nothing is allocated.
+void RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max_diff, std::vector<int32_t>* label,
+                    std::vector<int32_t>* stack) {
+  const int W = rect.width, H = rect.height;
+  const size_t n = static_cast<size_t>(W) * H;
+  if (label->size() < n) label->resize(n);
+  if (stack->size() < n) stack->resize(n);
+  std::fill(label->begin(), label->begin() + n, 0);
+  auto at = [&](int i) -> float& { return disp->at<float>(rect.y + i / W, rect.x + i % W); };
+  int32_t next = 0;
+  for (int start = 0; start < static_cast<int>(n); ++start) {
+    if ((*label)[start] != 0 || at(start) < 0) continue;
+    ++next;
+    int top = 0, count = 0;
+    (*stack)[top++] = start;
+    (*label)[start] = next;
+    // The stack doubles as the blob's member list: entries [0, count) are visited members.
+    while (count < top) {
+      const int i = (*stack)[count++];
+      const int x = i % W, y = i / W;
+      const float v = at(i);
+      const int nb[4] = {x > 0 ? i - 1 : -1, x + 1 < W ? i + 1 : -1, y > 0 ? i - W : -1, y + 1 < H ? i + W : -1};
+      for (int j : nb) {
+        if (j < 0 || (*label)[j] != 0) continue;
+        const float u = at(j);
+        if (u < 0 || std::abs(u - v) > max_diff) continue;
+        (*label)[j] = next;
+        (*stack)[top++] = j;
+      }
+    }
+    if (count < max_size)
+      for (int k = 0; k < count; ++k) at((*stack)[k]) = kInvalidDisparity;
+  }
+}
+
+// Median of 9 by the classic 19-exchange network (Paeth, Graphics Gems).
+inline float Median9(float* p) {
+  auto sort2 = [](float& a, float& b) {
+    const float lo = std::min(a, b), hi = std::max(a, b);
+    a = lo;
+    b = hi;
+  };
+  sort2(p[1], p[2]); sort2(p[4], p[5]); sort2(p[7], p[8]);
+  sort2(p[0], p[1]); sort2(p[3], p[4]); sort2(p[6], p[7]);
+  sort2(p[1], p[2]); sort2(p[4], p[5]); sort2(p[7], p[8]);
+  sort2(p[0], p[3]); sort2(p[5], p[8]); sort2(p[4], p[7]);
+  sort2(p[3], p[6]); sort2(p[1], p[4]); sort2(p[2], p[5]);
+  sort2(p[4], p[7]); sort2(p[4], p[2]); sort2(p[6], p[4]);
+  sort2(p[4], p[2]);
+  return p[4];
+}
+
 // Median of the valid values in a 3x3 neighbourhood, for valid centre pixels.
 void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect) {
   for (int y = rect.y; y < rect.y + rect.height; ++y) {
@@ -150,6 +284,16 @@ void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect) {
       }
       float v[9];
       int n = 0;
+      if (y > rect.y && y + 1 < rect.y + rect.height && x > rect.x && x + 1 < rect.x + rect.width) {
+        const float* a = in.ptr<float>(y - 1) + x - 1;
+        const float* b = in.ptr<float>(y) + x - 1;
+        const float* c2 = in.ptr<float>(y + 1) + x - 1;
+        float t[9] = {a[0], a[1], a[2], b[0], b[1], b[2], c2[0], c2[1], c2[2]};
+        if (std::min({t[0], t[1], t[2], t[3], t[5], t[6], t[7], t[8]}) >= 0) {
+          o[x] = Median9(t);
+          continue;
+        }
+      }
       for (int dy = -1; dy <= 1; ++dy) {
         const int yy = y + dy;
         if (yy < rect.y || yy >= rect.y + rect.height) continue;
@@ -168,6 +312,29 @@ void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect) {
 
 }  // namespace
 
+double EstimateNoiseSigma(const cv::Mat& grey) {
+  TP_THROW_UNLESS(grey.type() == CV_8UC1, "noise estimate: image must be CV_8UC1");
+  // Immerkaer's Laplacian-difference operator N (its response to i.i.d. noise has std 6 sigma),
+  // with the median absolute response (robust to texture and edges) instead of the mean.
+  int64_t hist[4 * 255 * 4 + 1] = {0};
+  int64_t count = 0;
+  for (int y = 1; y + 1 < grey.rows; ++y) {
+    const uint8_t* a = grey.ptr<uint8_t>(y - 1);
+    const uint8_t* b = grey.ptr<uint8_t>(y);
+    const uint8_t* c = grey.ptr<uint8_t>(y + 1);
+    for (int x = 1; x + 1 < grey.cols; ++x) {
+      const int r = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + c[x - 1] - 2 * c[x] + c[x + 1];
+      ++hist[std::min(std::abs(r), 4 * 255 * 4)];
+      ++count;
+    }
+  }
+  if (count == 0) return 0;
+  int64_t acc = 0;
+  int med = 0;
+  while (acc + hist[med] <= count / 2) acc += hist[med++];
+  return 1.4826 * med / 6.0;
+}
+
 TrinocularMatcher::TrinocularMatcher(const StereoOptions& o) : options_(o) {
   TP_THROW_UNLESS(o.window >= 3 && o.window <= 31 && o.window % 2 == 1,
                   "stereo options: window must be odd in 3..31, got " << o.window);
@@ -178,6 +345,8 @@ TrinocularMatcher::TrinocularMatcher(const StereoOptions& o) : options_(o) {
                                                             << o.sgm_paths);
   TP_THROW_UNLESS(o.sgm_p1 >= 0 && o.sgm_p2 >= o.sgm_p1,
                   "stereo options: need 0 <= sgm_p1 <= sgm_p2, got " << o.sgm_p1 << ", " << o.sgm_p2);
+  TP_THROW_UNLESS(o.texture_window == 0 || (o.texture_window >= 3 && o.texture_window <= 31 && o.texture_window % 2 == 1),
+                  "stereo options: texture_window must be 0 or odd in 3..31, got " << o.texture_window);
   TP_THROW_UNLESS(o.min_texture >= 0 && o.uniqueness >= 0, "stereo options: min_texture and uniqueness must be >= 0");
 }
 
@@ -261,6 +430,11 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
   };
   pad_into(ref, &ref_pad_);
   sums(ref_pad_, &ref_sum_, &ref_sqsum_);
+  const int tw = options_.texture_window > 0 ? options_.texture_window : options_.window;
+  tex_sum_.create(ph, pw, CV_32FC1);
+  tex_sqsum_.create(ph, pw, CV_32FC1);
+  BoxSums(ref_pad_.ptr<uint8_t>(), static_cast<int>(ref_pad_.step), pw, ph, tw, tex_sum_.ptr<float>(),
+          tex_sqsum_.ptr<float>(), static_cast<int>(tex_sum_.step / sizeof(float)), tmp.data(), tmp.data() + pw);
   for (int k = 0; k < num_pairs_; ++k) {
     const size_t np = phase_key_[k].size();
     phase_img_[k].resize(std::max(phase_img_[k].size(), np));
@@ -287,6 +461,8 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, con
                                 cv::Mat* disparity) {
   Prepare(ref, partner0, partner1, shift1);
   stats_ = StereoStats{};
+  noise_sigma_ = options_.texture_noise_factor > 0 ? EstimateNoiseSigma(ref) : 0.0;
+  stats_.noise_sigma = noise_sigma_;
   disparity->create(size_, CV_32FC1);
   disparity->setTo(kInvalidDisparity);
   raw_disp_.create(size_, CV_32FC1);
@@ -301,6 +477,17 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, con
       MedianValid3x3(raw_disp_, disparity, c);
     } else {
       raw_disp_(c).copyTo((*disparity)(c));
+    }
+    if (options_.speckle_size > 0) {
+      int64_t before = 0, after = 0;
+      for (int y = c.y; y < c.y + c.height; ++y)
+        for (int x = c.x; x < c.x + c.width; ++x) before += disparity->at<float>(y, x) >= 0;
+      RemoveSpeckles(disparity, c, options_.speckle_size, static_cast<float>(options_.speckle_range), &speckle_label_,
+                     &speckle_stack_);
+      for (int y = c.y; y < c.y + c.height; ++y)
+        for (int x = c.x; x < c.x + c.width; ++x) after += disparity->at<float>(y, x) >= 0;
+      stats_.rejected_speckle += before - after;
+      stats_.valid -= before - after;
     }
   };
   if (rois.empty()) {
@@ -321,6 +508,12 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
   if (colsum_.size() < cs_size) colsum_.resize(cs_size);
   if (score_row_.size() < static_cast<size_t>(D) * Wr) score_row_.resize(static_cast<size_t>(D) * Wr);
   if (pair1_row_.size() < static_cast<size_t>(Wr)) pair1_row_.resize(Wr);
+  if (box_.size() < static_cast<size_t>(3 * Wc)) box_.resize(3 * Wc);
+  if (best_.size() < static_cast<size_t>(Wr)) {
+    best_.resize(Wr);
+    second_.resize(Wr);
+    best_arg_.resize(Wr);
+  }
   if (right_best_.size() < static_cast<size_t>(Wr)) {
     right_best_.resize(Wr);
     right_arg_.resize(Wr);
@@ -331,8 +524,10 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
     if (cost_vol_.size() < vol) cost_vol_.resize(vol);
     if (agg_vol_.size() < vol) agg_vol_.resize(vol);
   }
-  const float inv_n2 = 1.f / static_cast<float>(w * w) / static_cast<float>(w * w);
-  const float min_var = static_cast<float>(o.min_texture * o.min_texture);
+  const int tw = o.texture_window > 0 ? o.texture_window : w;
+  const float inv_n2 = 1.f / static_cast<float>(tw * tw) / static_cast<float>(tw * tw);
+  const double min_std = std::max(o.min_texture, o.texture_noise_factor * noise_sigma_);
+  const float min_var = static_cast<float>(min_std * min_std);
   auto ref_row = [&](int y) { return ref_pad_.ptr<uint8_t>(y + P) + P + x0 - h; };
   auto partner_row = [&](int k, int d, int y) {
     const cv::Mat& img = phase_img_[k][d_phase_[k][d]];
@@ -366,42 +561,34 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
     for (int d = 0; d < D; ++d) {
       float* sc = &score_row_[static_cast<size_t>(d) * Wr];
       float* s1 = &pair1_row_[0];
-      int lo[2] = {0, 0}, hi[2] = {0, 0};
       for (int k = 0; k < num_pairs_; ++k) {
         const int ph = d_phase_[k][d], ox = d_ox_[k][d], oy = d_oy_[k][d];
         const float* sp = phase_sum_[k][ph].ptr<float>(y + P + oy) + P + x0 + ox;
         const float* spp = phase_sqsum_[k][ph].ptr<float>(y + P + oy) + P + x0 + ox;
-        PairScore(&colsum_[(static_cast<size_t>(k) * D + d) * Wc], w, sr, srr, sp, spp, Wr, 1.f, false,
-                  k == 0 ? sc : s1);
-        // Pixels whose partner window lies wholly inside the partner image: [lo, hi).
-        const bool row_ok = y + oy - h >= 0 && y + oy + h < size_.height;
-        lo[k] = row_ok ? std::clamp(h - ox - x0, 0, Wr) : Wr;
-        hi[k] = row_ok ? std::clamp(size_.width - h - ox - x0, lo[k], Wr) : Wr;
+        WindowSums(&colsum_[(static_cast<size_t>(k) * D + d) * Wc], w, Wr, box_.data(), box_.data() + Wc,
+                   box_.data() + 2 * Wc);
+        PairScore(box_.data(), w, sr, srr, sp, spp, Wr, k == 0 ? sc : s1);
       }
       if (num_pairs_ == 1) {
-        for (int x = 0; x < lo[0]; ++x) sc[x] = -1.f;
-        for (int x = hi[0]; x < Wr; ++x) sc[x] = -1.f;
+        // Binocular: only pixels whose whole disparity range is inside partner 0 are matched.
+        for (int x = 0; x < full_lo[0]; ++x) sc[x] = -1.f;
+        for (int x = std::max(full_hi[0], full_lo[0]); x < Wr; ++x) sc[x] = -1.f;
         continue;
       }
       // The pairs that see the pixel at every disparity vote (mean); where none does, those that
       // see it at this disparity; the worst score where none does.
-      for (int x = 0; x < Wr; ++x) {
-        bool v0 = x >= full_lo[0] && x < full_hi[0], v1 = x >= full_lo[1] && x < full_hi[1];
-        if (!v0 && !v1) {
-          v0 = x >= lo[0] && x < hi[0];
-          v1 = x >= lo[1] && x < hi[1];
-        }
-        sc[x] = v0 ? (v1 ? 0.5f * (sc[x] + s1[x]) : sc[x]) : (v1 ? s1[x] : -1.f);
-      }
+      CombineScores(sc, s1, Wr, full_lo, full_hi);
     }
     uint8_t* tex = &texture_ok_[static_cast<size_t>(y - y0) * Wr];
-    for (int x = 0; x < Wr; ++x) tex[x] = (srr[x] * (w * w) - sr[x] * sr[x]) * inv_n2 >= min_var;
+    const float* ts = tex_sum_.ptr<float>(y + P) + P + x0;
+    const float* tss = tex_sqsum_.ptr<float>(y + P) + P + x0;
+    for (int x = 0; x < Wr; ++x) tex[x] = (tss[x] * (tw * tw) - ts[x] * ts[x]) * inv_n2 >= min_var;
     if (quality) {
       uint16_t* cv = &cost_vol_[static_cast<size_t>(y - y0) * Wr * D];
       for (int d = 0; d < D; ++d) {
         const float* sc = &score_row_[static_cast<size_t>(d) * Wr];
         for (int x = 0; x < Wr; ++x)
-          cv[static_cast<size_t>(x) * D + d] = static_cast<uint16_t>(std::lround((1.f - sc[x]) * kCostScale));
+          cv[static_cast<size_t>(x) * D + d] = static_cast<uint16_t>((1.f - sc[x]) * kCostScale + 0.5f);
       }
       continue;
     }
@@ -409,42 +596,31 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
     float* out = disp->ptr<float>(y) + x0;
     std::fill(right_best_.begin(), right_best_.begin() + Wr, -2.f);
     // Right view: for partner-0 pixel xr (relative x - dmin - d), the best score over d.
+    for (int d = 0; d < D; ++d)
+      UpdateRightBest(&score_row_[static_cast<size_t>(d) * Wr], dmin + d, d, Wr, right_best_.data(), right_arg_.data());
+    std::fill(best_.begin(), best_.begin() + Wr, -3.f);
+    std::fill(second_.begin(), second_.begin() + Wr, -3.f);
+    std::fill(best_arg_.begin(), best_arg_.begin() + Wr, 0);
+    for (int d = 0; d < D; ++d) UpdateBest(&score_row_[static_cast<size_t>(d) * Wr], d, Wr, best_.data(), best_arg_.data());
     for (int d = 0; d < D; ++d) {
-      const float* sc = &score_row_[static_cast<size_t>(d) * Wr];
-      const int shift = dmin + d;  // left x = xr + shift
-      for (int xr = 0; xr + shift < Wr; ++xr) {
-        const float s = sc[xr + shift];
-        if (s > right_best_[xr]) {
-          right_best_[xr] = s;
-          right_arg_[xr] = d;
-        }
-      }
+      const float* row = &score_row_[static_cast<size_t>(d) * Wr];
+      UpdateSecond(row, d > 0 ? row - Wr : nullptr, d + 1 < D ? row + Wr : nullptr, d, Wr, best_arg_.data(),
+                   second_.data());
     }
     for (int x = 0; x < Wr; ++x) {
       ++stats_.computed;
+      out[x] = kInvalidDisparity;
       if (!tex[x]) {
         ++stats_.rejected_texture;
-        out[x] = kInvalidDisparity;
         continue;
       }
-      float best = -3.f;
-      int bd = 0;
-      for (int d = 0; d < D; ++d) {
-        const float s = score_row_[static_cast<size_t>(d) * Wr + x];
-        if (s > best) {
-          best = s;
-          bd = d;
-        }
-      }
-      float second = -3.f;
-      for (int d = 0; d < D; ++d)
-        if (std::abs(d - bd) > 1) second = std::max(second, score_row_[static_cast<size_t>(d) * Wr + x]);
-      out[x] = kInvalidDisparity;
+      const float best = best_[x];
+      const int bd = best_arg_[x];
       if (best <= -0.999f) {
         ++stats_.rejected_border;
       } else if (best < o.min_score) {
         ++stats_.rejected_score;
-      } else if (best - second < o.uniqueness) {
+      } else if (best - second_[x] < o.uniqueness) {
         ++stats_.rejected_ambiguous;
       } else if (o.max_lr_diff >= 0 && x - dmin - bd >= 0 &&
                  std::abs(right_arg_[x - dmin - bd] - bd) > o.max_lr_diff) {
@@ -504,7 +680,15 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
             const bool same_row = py == y;
             const uint16_t* prev = same_row ? &path_cur_[k][static_cast<size_t>(px + 1) * slot + 1]
                                             : &path_prev_[k][static_cast<size_t>(px + 1) * slot + 1];
-            m = PathStep(c, prev, prev[D + 1], D, p1, p2, cur, a);
+            // Intensity-adaptive large-jump penalty (Hirschmuller 2008): jumps are cheaper across
+            // an intensity edge, where depth discontinuities are.
+            int p2_here = p2;
+            if (o.sgm_edge_grey > 0) {
+              const int g = std::abs(static_cast<int>(ref_pad_.at<uint8_t>(y0 + y + P, x0 + x + P)) -
+                                     static_cast<int>(ref_pad_.at<uint8_t>(y0 + py + P, x0 + px + P)));
+              p2_here = std::max(p1 + 1, p2 * o.sgm_edge_grey / (o.sgm_edge_grey + g));
+            }
+            m = PathStep(c, prev, prev[D + 1], D, p1, p2_here, cur, a);
           }
           cur[D + 1] = m;
         }

@@ -36,19 +36,40 @@ struct StereoOptions {
   StereoMode mode = StereoMode::kFast;
   int min_disparity = 0;
   int num_disparities = 64;
-  int window = 9;               // odd, 3..31
-  double min_texture = 2.0;     // reference window standard deviation (grey levels) below which a
+  // Defaults are the fast mode's; Defaults(kQuality) gives the quality mode's. Both were chosen by
+  // sweeps on Middlebury Tsukuba and Venus (tp_eval_stereo's options; README, stereo results).
+  int window = 7;               // odd, 3..31
+  double min_texture = 1.0;     // reference window standard deviation (grey levels) below which a
                                 // pixel is rejected as textureless
-  double min_score = 0.6;       // fast mode: best mean NCC below which the match is rejected
-  double uniqueness = 0.03;     // best must beat the best non-adjacent disparity by this (score
-                                // units; in quality mode relative to the aggregated cost)
+  int texture_window = 0;           // window of the texture test (odd; 0 = the matching window)
+  double texture_noise_factor = 0;  // > 0: also reject windows whose std is under this many times
+                                    // the image's noise sigma (EstimateNoiseSigma), i.e. texture
+                                    // that cannot be told from sensor noise
+  double min_score = 0.5;       // fast mode: best mean NCC below which the match is rejected
+  double uniqueness = 0.03;     // fast: the best must beat the best other peak by this (score units);
+                                // quality: relative margin on the aggregated cost
   int max_lr_diff = 1;          // consistency check tolerance (pixels); < 0 disables it
   bool median = true;           // 3x3 median over valid neighbours
+  int speckle_size = 60;        // blobs of similar disparity smaller than this are removed (0 = off)
+  double speckle_range = 1.0;   // neighbours within this disparity belong to one blob
   bool use_partner1 = true;     // false: ignore the third camera (binocular on pair 0)
   // Semi-global aggregation, in units of the matching cost 1 - score (range 0..2).
   int sgm_paths = 8;            // 4 or 8
-  double sgm_p1 = 0.08;
-  double sgm_p2 = 0.6;
+  double sgm_p1 = 0.8;
+  double sgm_p2 = 12;
+  int sgm_edge_grey = 4;        // > 0: P2 scaled by T / (T + |grey step|) with T this many levels
+
+  // The tuned defaults of a mode.
+  static StereoOptions Defaults(StereoMode mode) {
+    StereoOptions o;
+    o.mode = mode;
+    if (mode == StereoMode::kQuality) {
+      o.window = 5;
+      o.texture_window = 13;  // textureless = a 13x13 window's std under min_texture
+      o.uniqueness = 0.02;
+    }
+    return o;
+  }
 };
 
 struct StereoStats {
@@ -58,8 +79,14 @@ struct StereoStats {
   int64_t rejected_score = 0;
   int64_t rejected_ambiguous = 0;
   int64_t rejected_consistency = 0;
-  int64_t rejected_border = 0;  // no full window in a partner at the best disparity
+  int64_t rejected_border = 0;
+  int64_t rejected_speckle = 0;
+  double noise_sigma = 0;       // the reference's estimated noise (grey levels), when used  // no full window in a partner at the best disparity
 };
+
+// Sensor noise standard deviation (grey levels) of an 8-bit image, after Immerkaer ("Fast noise
+// variance estimation", CVIU 1996) with a median in place of the mean. Allocation-free.
+double EstimateNoiseSigma(const cv::Mat& grey);
 
 class TrinocularMatcher {
  public:
@@ -89,7 +116,7 @@ class TrinocularMatcher {
   int pad_ = 0;
   cv::Size size_;
   // Reference, padded, and its window sums.
-  cv::Mat ref_pad_, ref_sum_, ref_sqsum_;
+  cv::Mat ref_pad_, ref_sum_, ref_sqsum_, tex_sum_, tex_sqsum_;
   // Partner images by (pair, phase); per pair and disparity: which image and integer offsets.
   std::vector<cv::Mat> phase_img_[2], phase_sum_[2], phase_sqsum_[2];
   std::vector<int> d_phase_[2], d_ox_[2], d_oy_[2];
@@ -99,14 +126,19 @@ class TrinocularMatcher {
   std::vector<int32_t> colsum_;      // [pair][d][x]
   std::vector<float> score_row_;     // [d][x] mean score
   std::vector<float> pair1_row_;     // [x] partner 1's score at one d
+  std::vector<int32_t> box_;         // window sums and their doubling scratch
+  std::vector<float> best_, second_;
+  std::vector<int32_t> best_arg_;
   std::vector<float> right_best_;    // per x, best score seen from partner 0's side
-  std::vector<int> right_arg_;
+  std::vector<int32_t> right_arg_;
   // Quality mode: cost volume and aggregated volume [y][x][d], and path buffers.
   std::vector<uint16_t> cost_vol_;
   std::vector<uint16_t> agg_vol_;
   std::vector<uint16_t> path_prev_[4], path_cur_[4];
   std::vector<uint8_t> texture_ok_;  // [y][x] over the current rect
   cv::Mat raw_disp_;
+  double noise_sigma_ = 0;
+  std::vector<int32_t> speckle_label_, speckle_stack_;
 };
 
 }  // namespace tp::acq

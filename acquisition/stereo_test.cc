@@ -83,8 +83,7 @@ Rendered RenderTriple(const std::string& yaml) {
 }
 
 StereoOptions PlaneOptions(StereoMode mode) {
-  StereoOptions o;
-  o.mode = mode;
+  StereoOptions o = StereoOptions::Defaults(mode);
   o.min_disparity = 80;  // the wall at 1 m: f b / z = 620 * 0.18 = 112 px
   o.num_disparities = 64;
   return o;
