@@ -10,6 +10,12 @@
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
 #include <fcl/narrowphase/distance.h>
+#include <fcl/geometry/shape/triangle_p.h>
+#include <fcl/geometry/shape/utility.h>
+#include <fcl/narrowphase/detail/convexity_based_algorithm/gjk.h>
+#include <fcl/narrowphase/detail/gjk_solver_indep.h>
+#include <fcl/narrowphase/detail/traversal/collision/mesh_shape_collision_traversal_node.h>
+#include <fcl/narrowphase/detail/traversal/collision_node.h>
 
 #include "core/check.h"
 #include "core/yaml.h"
@@ -25,8 +31,41 @@ struct CollisionModel::Impl {
   std::unique_ptr<fcl::CollisionObjectd> object;
 };
 
+// FCL's GJKSolver_indep runs EPA (which allocates) on every overlapping box-triangle pair even when
+// no contact information is asked for. The traversal calls the solver's shapeTriangleIntersect by
+// name (a template, not virtual), so this solver hides it with a boolean GJK-only test.
+struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
+  template <typename Shape>
+  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf1, const Vec3& P1, const Vec3& P2,
+                              const Vec3& P3, const fcl::Transform3d& tf2, Vec3* /*contact_points*/,
+                              double* /*penetration_depth*/, Vec3* /*normal*/) const {
+    fcl::TriangleP<double> tri(P1, P2, P3);
+    fcl::detail::MinkowskiDiff<double> shape;
+    shape.shapes[0] = &s;
+    shape.shapes[1] = &tri;
+    shape.toshape1.noalias() = tf2.linear().transpose() * tf1.linear();
+    shape.toshape0 = tf1.inverse(Eigen::Isometry) * tf2;
+    fcl::detail::GJK<double> gjk(gjk_max_iterations, gjk_tolerance);
+    return gjk.evaluate(shape, -Vec3(1, 0, 0)) == fcl::detail::GJK<double>::Inside;
+  }
+  template <typename Shape>
+  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf, const Vec3& P1, const Vec3& P2,
+                              const Vec3& P3, Vec3* cp, double* depth, Vec3* normal) const {
+    return shapeTriangleIntersect(s, tf, P1, P2, P3, fcl::Transform3d::Identity(), cp, depth, normal);
+  }
+};
+using Solver = BooleanGjkSolver;
+using BoxNode = fcl::detail::MeshShapeCollisionTraversalNodeOBBRSS<fcl::Boxd, Solver>;
+
 struct BoxProbe::Impl {
-  std::shared_ptr<Bvh> box;
+  // Collision: FCL's mesh-vs-box traversal (OBBRSS nodes vs the box's BV, box-triangle GJK at the
+  // leaves), set up here instead of through fcl::collide, whose set-up computes the box's BV from
+  // Box::getBoundVertices (a std::vector per call). The box's BV is computed once at the origin and
+  // translated per query (a pure translation moves OBB and RSS origins only).
+  fcl::Boxd box_shape{1, 1, 1};
+  fcl::OBBRSSd bv0;
+  Solver solver;
+  std::shared_ptr<Bvh> box;  // the box as 12 triangles, for distance queries
   std::unique_ptr<fcl::CollisionObjectd> object;
   fcl::CollisionRequestd creq;
   fcl::CollisionResultd cres;
@@ -125,7 +164,9 @@ Vec3 CollisionModel::centroid(int i) const {
 BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
   TP_THROW_UNLESS(size.allFinite() && size.minCoeff() > 0, "BoxProbe: box size must be positive");
   impl_ = std::make_unique<Impl>();
-  // The box as a 12-triangle BVH: FCL's mesh-vs-primitive path allocates (Box::getBoundVertices
+  impl_->box_shape = fcl::Boxd(size.x(), size.y(), size.z());
+  fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->bv0);
+  // The box as a 12-triangle BVH (distance queries): FCL's mesh-vs-primitive path allocates (Box::getBoundVertices
   // returns a std::vector on every query), mesh-vs-mesh (OBBRSS) does not. Triangle-triangle tests
   // miss only a model triangle lying wholly inside the box, which the proxy's sub-steps (shorter than
   // the box's smallest side) never let happen from a free start for any surface larger than a sub-step.
@@ -163,19 +204,39 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
 
 BoxProbe::~BoxProbe() = default;
 
+namespace {
+void BoxQuery(BoxProbe::Impl* im, const CollisionModel& model, const Vec3& c, const fcl::CollisionRequestd& req,
+              fcl::CollisionResultd* res) noexcept {
+  res->clear();
+  const Bvh& m1 = *model.impl().bvh;
+  BoxNode node;
+  node.model1 = &m1;
+  node.tf1.setIdentity();
+  node.model2 = &im->box_shape;
+  node.tf2.setIdentity();
+  node.tf2.translation() = c;
+  node.nsolver = &im->solver;
+  node.model2_bv = im->bv0;
+  node.model2_bv.obb.To += c;
+  node.model2_bv.rss.To += c;
+  node.vertices = m1.vertices;
+  node.tri_indices = m1.tri_indices;
+  node.request = req;
+  node.result = res;
+  node.cost_density = 1;
+  fcl::detail::collide(&node);
+}
+}  // namespace
+
 bool BoxProbe::Collides(const CollisionModel& model, const Vec3& center) noexcept {
   ++queries_;
-  impl_->object->setTranslation(center);
-  impl_->cres.clear();
-  fcl::collide(impl_->object.get(), model.impl().object.get(), impl_->creq, impl_->cres);
+  BoxQuery(impl_.get(), model, center, impl_->creq, &impl_->cres);
   return impl_->cres.isCollision();
 }
 
 int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int* tris, int max) noexcept {
   ++queries_;
-  impl_->object->setTranslation(center);
-  impl_->hres.clear();
-  fcl::collide(impl_->object.get(), model.impl().object.get(), impl_->hreq, impl_->hres);
+  BoxQuery(impl_.get(), model, center, impl_->hreq, &impl_->hres);
   const int n = std::min<int>(std::min(max, 8), static_cast<int>(impl_->hres.numContacts()));
   int k = 0;
   for (int i = 0; i < n; ++i) {
@@ -365,6 +426,37 @@ Vec3 ContactRenderer::Project(const Vec3& m_in) const noexcept {
   return m_in.dot(u) * u;
 }
 
+bool ContactRenderer::AddNormal(const Vec3& n) noexcept {
+  if (state_.num_constraints >= 3) return false;
+  for (int c = 0; c < state_.num_constraints; ++c)
+    if (state_.normals[c].dot(n) > 0.999) return false;
+  state_.normals[state_.num_constraints++] = n;
+  return true;
+}
+
+double ContactRenderer::PlaneTimeOfImpact(const CollisionModel& model, const Vec3& p, const Vec3& step,
+                                          Vec3* normal) noexcept {
+  int tris[8];
+  ++state_.queries;
+  const int n = probe_.HitTriangles(model, p + step, tris, 8);
+  const Vec3 h = 0.5 * config_.laptop_size;
+  double best = -1;
+  for (int i = 0; i < n; ++i) {
+    Vec3 nt = model.normal(tris[i]);
+    const Vec3& v0 = model.mesh().vertices[model.mesh().triangles[tris[i]][0]];
+    if (nt.dot(p - v0) < 0) nt = -nt;
+    const double gap = nt.dot(p - v0) - nt.cwiseAbs().dot(h);  // box's support plane to the triangle's plane
+    const double closing = -nt.dot(step);
+    if (gap < -1e-12 || closing <= 1e-15) continue;
+    const double t = gap / closing;
+    if (t <= 1.0 && (best < 0 || t < best)) {
+      best = t;
+      *normal = nt;
+    }
+  }
+  return best;
+}
+
 bool ContactRenderer::AddConstraint(const CollisionModel& model, const Vec3& p, const Vec3& p_hit,
                                     const Vec3& m) noexcept {
   int tris[8];
@@ -445,7 +537,7 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
     const int nsub = std::max(1, static_cast<int>(std::ceil(len / c.max_substep)));
     const Vec3 step = m / nsub;
     Vec3 p_hit = p;
-    bool hit = false;
+    bool hit = false, by_toi = false;
     for (int s = 0; s < nsub; ++s) {
       ++state_.queries;
       if (!probe_.Collides(model, p + step)) {
@@ -453,6 +545,23 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
         continue;
       }
       double lo = 0, hi = 1;
+      // Time of impact against the planes of the triangles the box overlaps at the end of the
+      // sub-step: exact for a face contact; verified (free just before, overlapping just after),
+      // else bisection.
+      Vec3 toi_normal;
+      const double t_toi = PlaneTimeOfImpact(model, p, step, &toi_normal);
+      if (t_toi >= 0) {
+        const double eps = 1e-9 / step.norm();
+        const double t_free = std::max(0.0, t_toi - eps), t_hit = std::min(1.0, t_toi + eps);
+        state_.queries += 2;
+        if (!probe_.Collides(model, p + t_free * step) && probe_.Collides(model, p + t_hit * step)) {
+          p += t_free * step;
+          hit = true;
+          by_toi = true;
+          if (!AddNormal(toi_normal)) iter = 4;  // nothing new to slide along: stay here
+          break;
+        }
+      }
       for (int k = 0; k < c.bisection_iterations; ++k) {
         const double mid = 0.5 * (lo + hi);
         ++state_.queries;
@@ -464,7 +573,8 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
       hit = true;
       break;
     }
-    if (!hit) break;
+    if (!hit || iter >= 4) break;
+    if (by_toi) continue;  // the constraint came with the time of impact
     if (!AddConstraint(model, p, p_hit, m)) break;  // nothing new to slide along: stay here
   }
   proxy_ = p;

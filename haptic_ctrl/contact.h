@@ -21,8 +21,10 @@
 //   far removed (1 plane: tangent plane; 2: their intersection line; 3: no motion); advance p along m
 //   in sub-steps no longer than max_substep (<= half the laptop's smallest side, so consecutive boxes
 //   overlap and the swept volume is covered: a wall of ANY thickness, even one triangle, is never
-//   crossed); at the first colliding sub-step, bisect (bisection_iterations) for the last free
-//   position; of the triangles the box overlaps just beyond it, the one whose normal (oriented
+//   crossed); at the first colliding sub-step, find the time of impact: against the planes of the
+//   triangles the box overlaps at the sub-step's end (exact for a face contact; accepted when the box
+//   is free just before it and overlapping just after, the plane's normal becoming the constraint),
+//   else by bisection (bisection_iterations) for the last free position; of the triangles the box overlaps just beyond it, the one whose normal (oriented
 //   towards the box) opposes the motion most becomes a new constraint.
 // Fast path (what keeps sliding cheap: FCL's box-vs-mesh query costs ~1 us when it finds an overlap
 // early but ~6 us near a face without one): if the last tick had constraints and the move is at most
@@ -119,9 +121,9 @@ class BoxProbe {
   // their number (0 when free).
   int HitTriangles(const CollisionModel& model, const Eigen::Vector3d& center, int* tris, int max) noexcept;
   long queries() const { return queries_; }
+  struct Impl;
 
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
   Eigen::Vector3d size_;
   long queries_ = 0;
@@ -198,6 +200,11 @@ class ContactRenderer {
   bool AddConstraint(const CollisionModel& model, const Eigen::Vector3d& p, const Eigen::Vector3d& p_hit,
                      const Eigen::Vector3d& m) noexcept;
   Eigen::Vector3d Project(const Eigen::Vector3d& m) const noexcept;
+  bool AddNormal(const Eigen::Vector3d& n) noexcept;
+  // Earliest t in [0, 1] at which the box moving by t * step from p reaches the plane of a triangle it
+  // overlaps at p + step (normal towards the box in *normal); -1 if none.
+  double PlaneTimeOfImpact(const CollisionModel& model, const Eigen::Vector3d& p, const Eigen::Vector3d& step,
+                           Eigen::Vector3d* normal) noexcept;
 
   ContactConfig config_;
   BoxProbe probe_;

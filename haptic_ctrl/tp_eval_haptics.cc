@@ -288,10 +288,14 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, 
   const auto dock = S.Dock();
   r.Reset(ticks.front().x_station);
   Vec3 prev = ticks.front().x_station;
+  std::ofstream ct(out / "contact_timing.csv");
+  ct << "t,us,queries,constraints,region\n";
   for (const Tick& k : ticks) {
     const auto a = Clock::now();
-    r.Step(*dock, k.x_station, (k.x_station - prev) / T);
-    contact_us->push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+    const ContactState& cs = r.Step(*dock, k.x_station, (k.x_station - prev) / T);
+    const double us = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
+    contact_us->push_back(us);
+    ct << k.t << "," << us << "," << cs.queries << "," << cs.num_constraints << "," << RegionName(cs.region) << "\n";
     prev = k.x_station;
   }
   *p99_contact = Percentile(*contact_us, 0.99);
