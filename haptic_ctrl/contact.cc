@@ -498,9 +498,32 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
     last_model_ = &model;
     ++state_.queries;
     if (probe_.Collides(model, p)) {
+      // The usual case with models from received points: the surface moved a little under a proxy in
+      // contact. Push the proxy out along last tick's normals (up to 2 sub-steps), then back towards
+      // the surface by bisection; else jump to x if x is free; else stuck.
+      bool fixed = false;
+      for (int i = 0; i < n_prev && !fixed; ++i) {
+        for (int k = 1; k <= 8 && !fixed; ++k) {
+          const Vec3 out = p + (0.25 * k * c.max_substep) * prev[i];
+          ++state_.queries;
+          if (probe_.Collides(model, out)) continue;
+          double lo = 0, hi = 1;  // lo: colliding (p), hi: free (out)
+          for (int b = 0; b < c.bisection_iterations; ++b) {
+            const double mid = 0.5 * (lo + hi);
+            ++state_.queries;
+            if (probe_.Collides(model, p + mid * (out - p))) lo = mid;
+            else hi = mid;
+          }
+          p += hi * (out - p);
+          fixed = true;
+        }
+      }
       ++state_.queries;
-      if (!probe_.Collides(model, x)) p = x;
-      else state_.proxy_stuck = true;
+      if (!fixed && !probe_.Collides(model, x)) {
+        p = x;
+        fixed = true;
+      }
+      state_.proxy_stuck = !fixed;
     }
   }
   bool done = state_.proxy_stuck;

@@ -30,8 +30,13 @@
 // early but ~6 us near a face without one): if the last tick had constraints and the move is at most
 // one sub-step, first try the whole move (free: contact released), then the move with the inward
 // components along last tick's planes removed (free: slide); otherwise the general procedure above.
-// After a model swap (a different model pointer) the proxy is checked and, if inside the new model,
-// moved to x when x is free (else `proxy_stuck`).
+// After a model swap (a different model pointer) the proxy is checked: if the box overlaps the new
+// model (a surface from received points moved a little under a proxy in contact), it is pushed out
+// along last tick's constraint normals (up to 2 sub-steps, then bisected back to the surface); else
+// moved to x when x is free; else `proxy_stuck` (no force while stuck).
+// LIMITATION: the models are triangle surfaces, so a box lying wholly inside a closed solid without
+// touching its faces is "free". The proxy never gets there by moving (sub-steps), but a model swapped
+// in so that the proxy ends up deep inside a solid is not detected (a voxel inside test would be).
 // Penetration: depth = max_i n_i . (p - x) over the constraints, normal = the constraint of that max.
 //
 // FORCE (paper: F = K(X) dX + B(X) dXdot, gains constant per region, Table 2). In the task frame,

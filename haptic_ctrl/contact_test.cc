@@ -158,6 +158,28 @@ TEST(ContactRendererTest, SlidesAlongAFaceAndIntoACorner) {
   EXPECT_NEAR(r.state().force.z(), 1000 * 0.002, 0.05);
 }
 
+TEST(ContactRendererTest, ModelSwappedInAroundTheProxy) {
+  const auto a = CollisionModel::FromMesh(Cube(Vec3::Zero(), 0.1), "a");
+  // The next model's surface moved 2 mm towards the proxy (a new scan of the same object).
+  const auto b = CollisionModel::FromMesh(Cube(Vec3(0.002, 0, 0), 0.1), "b");
+  ContactRenderer r(UniformConfig(1000, 0));
+  r.Reset(Vec3(0.08, 0, 0));
+  for (int i = 0; i <= 23; ++i) r.Step(*a, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
+  EXPECT_NEAR(r.state().proxy.x(), 0.06, kBisectionTol);  // pressing 3 mm into a
+  // The proxy (box edge at 0.05) overlaps b (face at 0.052): pushed out to b's surface, force K * 5 mm.
+  const ContactState& s = r.Step(*b, Vec3(0.057, 0, 0), Vec3::Zero());
+  EXPECT_FALSE(s.proxy_stuck);
+  EXPECT_NEAR(s.proxy.x(), 0.062, 2e-5);
+  EXPECT_NEAR(s.force.x(), 1000 * 0.005, 0.05);
+  // No previous contact and the device inside too: stuck, and no force from a proxy inside a model.
+  const auto c = CollisionModel::FromMesh(Cube(Vec3(0.1, 0, 0), 0.1), "c");
+  ContactRenderer r2(UniformConfig(1000, 0));
+  r2.Reset(Vec3(0.05, 0, 0));
+  const ContactState& s2 = r2.Step(*c, Vec3(0.05, 0, 0), Vec3::Zero());
+  EXPECT_TRUE(s2.proxy_stuck);
+  EXPECT_EQ(s2.force.norm(), 0.0);
+}
+
 class DockTest : public ::testing::Test {
  protected:
   void SetUp() override {

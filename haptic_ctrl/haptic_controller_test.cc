@@ -311,6 +311,47 @@ TEST(HapticControllerTest, ContactIsStableAtHighStiffnessUnderAPureForce) {
   EXPECT_EQ(rig.controller.faults(), kFaultNone);
 }
 
+// The local station's pattern: the loop runs in real time while another thread publishes new models
+// (here rebuilt from the dock mesh, and once from points) and pose updates; nothing faults, models
+// are swapped in, and the retired ones are freed by the producer.
+TEST(RtLoopTest, ModelsAndPosesArriveWhileTheLoopRuns) {
+  HapticControllerConfig cfg = Config();
+  cfg.max_pose_age = 0.2;
+  cfg.max_model_age = 0.5;
+  Rig rig(cfg);
+  rig.StartAt(scenario::DockingStartInStation());
+  const double t0 = RtLoop::MonotonicSeconds();
+  rig.controller.SetStationPose(scenario::RobotFromStation(), t0);
+  rig.controller.PublishModel(Dock(), t0);
+  RtLoop loop(&rig.controller, &rig.device);
+  std::atomic<bool> stop{false};
+  std::thread producer([&] {
+    int i = 0;
+    while (!stop) {
+      const double now = RtLoop::MonotonicSeconds();
+      rig.controller.SetStationPose(scenario::RobotFromStation(), now);
+      if (i % 5 == 0) {
+        if (i % 15 == 0) {
+          std::vector<Vec3> pts;  // a coarse wall far from the laptop: a model "from received points"
+          for (int k = 0; k < 100; ++k) pts.emplace_back(0.02 * (k % 10), 1.0, 0.8 + 0.02 * (k / 10));
+          rig.controller.PublishModel(CollisionModel::FromPoints(pts, 0.02, "points"), now);
+        } else {
+          rig.controller.PublishModel(Dock(), now);
+        }
+      }
+      ++i;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  const LoopStats s = loop.Run(400);
+  stop = true;
+  producer.join();
+  rig.controller.CollectRetiredModels();
+  EXPECT_EQ(s.ticks, 400);
+  EXPECT_EQ(rig.controller.faults(), kFaultNone) << FaultNames(rig.controller.faults());
+  EXPECT_GE(rig.controller.model_swaps(), 3);
+}
+
 TEST(RtLoopTest, RealTimeRunCountsTicks) {
   Rig rig;
   rig.StartAt(scenario::DockingStartInStation());
