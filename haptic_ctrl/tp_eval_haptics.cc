@@ -21,6 +21,11 @@
 #include <random>
 #include <sstream>
 
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision.h>
+
 #include "core/check.h"
 #include "core/cli.h"
 #include "haptic_ctrl/docking_scenario.h"
@@ -60,6 +65,7 @@ std::string Vec(const Eigen::VectorXd& v) {
   for (int i = 0; i < v.size(); ++i) s += (i ? ", " : "") + Num(v[i]);
   return s + "]";
 }
+std::string peer_json_ = "null";  // filled by Fig9
 void Log(const std::string& s) { std::fprintf(stderr, "tp_eval_haptics: %s\n", s.c_str()); }
 
 struct Setup {
@@ -299,6 +305,45 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, 
     prev = k.x_station;
   }
   *p99_contact = Percentile(*contact_us, 0.99);
+  // Peer: one stock fcl::collide (box shape vs the same OBBRSS mesh, GST_INDEP, boolean) at the same
+  // device positions. One query, where the renderer makes 1-4 per tick; it allocates (Box bound
+  // vertices), which the renderer's own set-up avoids.
+  {
+    const TriangleMesh mesh = scenario::DockMesh(scenario::DefaultScenePath());
+    auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+    std::vector<fcl::Triangle> tris;
+    for (const auto& t : mesh.triangles) tris.emplace_back(t[0], t[1], t[2]);
+    bvh->beginModel();
+    bvh->addSubModel(mesh.vertices, tris);
+    bvh->endModel();
+    fcl::CollisionObjectd mo(bvh, fcl::Transform3d::Identity());
+    const Vec3 sz = S.contact.laptop_size;
+    fcl::CollisionObjectd bo(std::make_shared<fcl::Boxd>(sz.x(), sz.y(), sz.z()), fcl::Transform3d::Identity());
+    fcl::CollisionRequestd req;
+    req.gjk_solver_type = fcl::GST_INDEP;
+    std::vector<double> peer;
+    int hits = 0, ours = 0, mismatch = 0;
+    BoxProbe probe(sz);
+    std::vector<double> ours_us;
+    for (const Tick& k : ticks) {
+      auto a = Clock::now();
+      bo.setTranslation(k.x_station);
+      fcl::CollisionResultd res;
+      fcl::collide(&bo, &mo, req, res);
+      hits += res.isCollision();
+      peer.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+      a = Clock::now();
+      const bool o = probe.Collides(*dock, k.x_station);
+      ours += o;
+      mismatch += o != res.isCollision();
+      ours_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+    }
+    peer_json_ = "{\"fcl_collide_box_shape_us\": {\"p50\": " + Num(Percentile(peer, 0.5)) + ", \"p99\": " +
+                 Num(Percentile(peer, 0.99)) + "}, \"ours_BoxProbe_Collides_us\": {\"p50\": " +
+                 Num(Percentile(ours_us, 0.5)) + ", \"p99\": " + Num(Percentile(ours_us, 0.99)) +
+                 "}, \"positions\": " + std::to_string(ticks.size()) + ", \"overlapping_fcl\": " + std::to_string(hits) +
+                 ", \"overlapping_ours\": " + std::to_string(ours) + ", \"disagreements\": " + std::to_string(mismatch) + "}";
+  }
   std::ofstream ph(out / "fig9_phases.csv");
   ph << "name,t\n";
   ph << "t1_touch_front," << t_events[0] << "\nt2_inside," << t_events[1] << "\nt3_touch_back," << t_events[2] << "\n";
@@ -455,6 +500,7 @@ int Main(int argc, char** argv) {
     << ",\n\"stability\": " << stab << ",\n\"timing\": {\"dynamics\": " << dyn
     << ", \"contact_query_us\": {\"p50\": " << Num(Percentile(contact_us, 0.5)) << ", \"p99\": " << Num(p99_contact)
     << ", \"max\": " << Num(Percentile(contact_us, 1.0)) << ", \"target_p99\": 20}"
+    << ", \"single_query_vs_fcl_collide\": " << peer_json_
     << ", \"step_us\": {\"p50\": " << Num(Percentile(step_us, 0.5)) << ", \"p99\": " << Num(p99_step)
     << ", \"max\": " << Num(Percentile(step_us, 1.0)) << ", \"target_p99\": 50}},\n\"loop\": " << loop
     << ",\n\"targets\": {\"dynamics_le_2us\": " << (dyn_us <= 2 ? "true" : "false")

@@ -31,7 +31,15 @@ def main(out):
             ax.axvline(v, color="k", ls="--", lw=0.8)
             ax.text(v, ax.get_ylim()[1] * 0.92, " " + names.get(k, k), fontsize=8)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("force at the tip, task frame (N)")
+    # Scripted hand-path segments (grey, bottom) besides the contact events (black, top).
+    prev = None
+    for r in rows:
+        if r["phase"] != prev:
+            ax.axvline(float(r["t"]), color="0.6", ls=":", lw=0.8)
+            ax.text(float(r["t"]), ax.get_ylim()[0] + 0.05, " " + r["phase"], fontsize=7, color="0.4", rotation=90,
+                    va="bottom")
+            prev = r["phase"]
+    ax.set_ylabel("hand force on the tip (force sensor), task frame (N)")
     ax.set_title("Forces during the docking procedure (cf. paper Fig 9; simulated WAM, force sensor)")
     ax.legend(loc="lower left", fontsize=8)
     ax.grid(alpha=0.3)
