@@ -21,3 +21,8 @@ target_include_directories(tp_fusion SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(tp_fusion PRIVATE ${PCL_DEFINITIONS})
 tp_test(NAME fusion_tests SRCS fusion_test.cc DEPS tp_fusion)
 tp_binary(NAME tp_eval_stereo SRCS tools/tp_eval_stereo.cc DEPS tp_stereo tp_datasets opencv_calib3d)
+
+# One triple's chain: rectify, change, depth in changed regions, textured point regions.
+tp_library(NAME tp_acquisition SRCS triple_pipeline.cc acquisition_node.cc DEPS tp_stereo tp_change tp_point_region tp_datasets)
+tp_binary(NAME tp_acquire SRCS tools/tp_acquire.cc DEPS tp_acquisition tp_transport)
+tp_test(NAME acquisition_tests SRCS triple_pipeline_test.cc DEPS tp_acquisition)

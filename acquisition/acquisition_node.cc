@@ -1,0 +1,279 @@
+#include "acquisition/acquisition_node.h"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "core/check.h"
+#include "core/progress.h"
+#include "datasets/dataset_io.h"
+
+namespace tp::acq {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+TimingSummary Summarise(std::vector<double> v) {
+  TimingSummary s;
+  s.count = static_cast<int64_t>(v.size());
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / v.size();
+  s.p50 = v[v.size() / 2];
+  s.p95 = v[std::min(v.size() - 1, static_cast<size_t>(0.95 * v.size()))];
+  s.max = v.back();
+  return s;
+}
+
+std::string Json(const TimingSummary& t) {
+  char b[160];
+  std::snprintf(b, sizeof(b), "{\"mean\": %.3f, \"p50\": %.3f, \"p95\": %.3f, \"max\": %.3f, \"n\": %lld}", t.mean,
+                t.p50, t.p95, t.max, static_cast<long long>(t.count));
+  return b;
+}
+
+std::string Escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    o += c;
+  }
+  return o;
+}
+
+}  // namespace
+
+size_t PeakRssBytes() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return static_cast<size_t>(std::stoll(line.substr(6))) * 1024;
+  return 0;
+}
+
+std::string NodeReport::ToJson() const {
+  std::ostringstream js;
+  js << "{\"source\": \"" << Escape(source) << "\", \"frames_read\": " << frames_read
+     << ", \"source_skipped\": " << source_skipped << ", \"source_last_error\": \"" << Escape(source_last_error)
+     << "\", \"frames_recorded\": " << frames_recorded << ", \"sink_drops\": " << sink_drops
+     << ", \"wall_s\": " << wall_s << ", \"rig_frames_per_s\": " << rig_frames_per_s
+     << ", \"peak_rss_mb\": " << peak_rss_bytes / 1048576.0 << ", \"triples\": [";
+  for (size_t i = 0; i < triples.size(); ++i) {
+    const TripleReport& t = triples[i];
+    js << (i ? ", " : "") << "{\"name\": \"" << t.name << "\", \"processed\": " << t.processed
+       << ", \"skipped\": " << t.skipped << ", \"learning\": " << t.learning << ", \"dropped\": " << t.dropped
+       << ", \"regions\": " << t.regions << ", \"points\": " << t.points
+       << ", \"background_points\": " << t.background_points << ", \"buffer_mb\": " << t.buffer_bytes / 1048576.0
+       << ", \"last_skip_reason\": \"" << Escape(t.last_skip_reason) << "\", \"ms\": {\"rectify\": " << Json(t.rectify)
+       << ", \"change\": " << Json(t.change) << ", \"stereo\": " << Json(t.stereo)
+       << ", \"points\": " << Json(t.points_stage) << ", \"total\": " << Json(t.total)
+       << ", \"latency\": " << Json(t.latency) << "}}";
+  }
+  js << "]}";
+  return js.str();
+}
+
+struct AcquisitionNode::TripleWorker {
+  struct Item {
+    std::shared_ptr<const FrameSet> frames;
+    Clock::time_point read_at;
+  };
+  std::unique_ptr<TriplePipeline> pipeline;
+  std::mutex mu;
+  std::condition_variable cv, space;
+  std::deque<Item> queue;
+  bool done = false;
+  int64_t dropped = 0;
+  std::vector<double> t_rectify, t_change, t_stereo, t_points, t_total, t_latency;
+  std::thread thread;
+  std::atomic<int64_t> processed{0};
+};
+
+AcquisitionNode::AcquisitionNode(FrameSource* source, RegionSink* sink, NodeOptions options)
+    : source_(source), sink_(sink), options_(std::move(options)) {
+  TP_THROW_UNLESS(source_ && sink_, "acquisition node: needs a source and a sink");
+  TP_THROW_UNLESS(options_.queue_depth >= 1, "acquisition node: queue_depth must be >= 1");
+  const Rig& rig = source_->rig();
+  std::vector<const Triple*> chosen;
+  if (options_.triples.empty()) {
+    for (const Triple& t : rig.triples()) chosen.push_back(&t);
+  } else {
+    for (const std::string& name : options_.triples) {
+      const Triple* found = nullptr;
+      for (const Triple& t : rig.triples())
+        if (t.name == name) found = &t;
+      std::string names;
+      for (const Triple& t : rig.triples()) names += (names.empty() ? "" : ", ") + t.name;
+      TP_THROW_UNLESS(found, "triple '" << name << "' is not in rig " << rig.name() << " (it has: " << names << ")");
+      chosen.push_back(found);
+    }
+  }
+  TP_THROW_UNLESS(!chosen.empty(), "rig " << rig.name() << " has no triples");
+  for (const Triple* t : chosen) {
+    auto w = std::make_unique<TripleWorker>();
+    w->pipeline = std::make_unique<TriplePipeline>(rig, *t, options_.pipeline);
+    workers_.push_back(std::move(w));
+  }
+}
+
+AcquisitionNode::~AcquisitionNode() {
+  for (auto& w : workers_) {
+    {
+      std::lock_guard<std::mutex> lock(w->mu);
+      w->done = true;
+    }
+    w->cv.notify_all();
+    if (w->thread.joinable()) w->thread.join();
+  }
+}
+
+NodeReport AcquisitionNode::Run() {
+  const auto start = Clock::now();
+  sink_->PublishRig(source_->rig());
+  std::atomic<int64_t> regions_total{0};
+  for (auto& wp : workers_) {
+    TripleWorker* w = wp.get();
+    w->thread = std::thread([this, w, &regions_total] {
+      RegionFrame out;
+      for (;;) {
+        TripleWorker::Item item;
+        {
+          std::unique_lock<std::mutex> lock(w->mu);
+          w->cv.wait(lock, [&] { return w->done || !w->queue.empty(); });
+          if (w->queue.empty()) return;
+          item = std::move(w->queue.front());
+          w->queue.pop_front();
+        }
+        w->space.notify_one();
+        const bool emitted = w->pipeline->Process(*item.frames, &out);
+        if (w->pipeline->TakeBackgroundUpdate()) sink_->PublishBackground(w->pipeline->background());
+        if (!emitted) continue;
+        sink_->PublishRegions(out);
+        regions_total += static_cast<int64_t>(out.regions.size());
+        const StageTimes& t = w->pipeline->times();
+        w->t_rectify.push_back(t.rectify_ms);
+        w->t_change.push_back(t.change_ms);
+        w->t_stereo.push_back(t.stereo_ms);
+        w->t_points.push_back(t.points_ms);
+        w->t_total.push_back(t.total_ms);
+        w->t_latency.push_back(std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count());
+        ++w->processed;
+      }
+    });
+  }
+  std::unique_ptr<DatasetWriter> recorder;
+  if (!options_.record_dir.empty()) {
+    DatasetInfo info;
+    info.name = source_->rig().name();
+    info.fps = source_->fps() > 0 ? source_->fps() : 30;
+    for (const RigCamera& c : source_->rig().cameras()) info.cameras.push_back(c.name);
+    info.description = "recorded by tp_acquire from " + source_->Describe();
+    recorder = std::make_unique<DatasetWriter>(options_.record_dir, source_->rig(), info);
+  }
+  NodeReport report;
+  report.source = source_->Describe();
+  Progress progress("tp_acquire", options_.max_frames, options_.progress);
+  auto last_status = Clock::now();
+  auto publish_status = [&](bool final_one) {
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+    for (auto& w : workers_) {
+      NodeStatus s;
+      s.source = w->pipeline->name();
+      const TriplePipelineStats& ps = w->pipeline->stats();
+      s.frames_processed = ps.frames_processed;
+      s.frames_skipped = ps.frames_skipped + source_->stats().skipped;
+      {
+        std::lock_guard<std::mutex> lock(w->mu);
+        s.frames_dropped = w->dropped;
+      }
+      s.frames_per_s = elapsed > 0 ? ps.frames_processed / elapsed : 0;
+      s.regions_emitted = ps.regions_emitted;
+      s.sink_drops = sink_->drops();
+      s.healthy = !final_one;
+      s.message = final_one ? "stopping" : ps.last_skip_reason;
+      sink_->PublishStatus(s);
+    }
+  };
+  while (!stop_ && (options_.max_frames < 0 || report.frames_read < options_.max_frames)) {
+    auto frames = std::make_shared<FrameSet>();
+    if (!source_->Next(frames.get())) break;
+    const auto read_at = Clock::now();
+    ++report.frames_read;
+    if (recorder) {
+      recorder->Write(*frames);
+      ++report.frames_recorded;
+    }
+    for (auto& w : workers_) {
+      {
+        std::unique_lock<std::mutex> lock(w->mu);
+        if (!options_.drop_when_full)
+          w->space.wait(lock, [&] { return static_cast<int>(w->queue.size()) < options_.queue_depth || stop_; });
+        if (static_cast<int>(w->queue.size()) >= options_.queue_depth) {
+          w->queue.pop_front();  // never block on a slow triple: drop the oldest
+          ++w->dropped;
+        }
+        w->queue.push_back({frames, read_at});
+      }
+      w->cv.notify_one();
+    }
+    progress.Update(report.frames_read);
+    if (std::chrono::duration<double>(Clock::now() - last_status).count() >= options_.status_period_s) {
+      publish_status(false);
+      last_status = Clock::now();
+    }
+  }
+  for (auto& w : workers_) {
+    {
+      std::lock_guard<std::mutex> lock(w->mu);
+      w->done = true;
+    }
+    w->cv.notify_all();
+  }
+  for (auto& w : workers_)
+    if (w->thread.joinable()) w->thread.join();
+  progress.Finish();
+  publish_status(true);
+  if (recorder) recorder->Close();
+  report.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  const FrameSourceStats ss = source_->stats();
+  report.source_skipped = ss.skipped;
+  report.source_last_error = ss.last_error;
+  report.sink_drops = sink_->drops();
+  int64_t min_processed = -1;
+  for (auto& w : workers_) {
+    TripleReport t;
+    const TriplePipelineStats& ps = w->pipeline->stats();
+    t.name = w->pipeline->name();
+    t.processed = ps.frames_processed;
+    t.skipped = ps.frames_skipped;
+    t.learning = ps.learning_frames;
+    t.dropped = w->dropped;
+    t.regions = ps.regions_emitted;
+    t.points = ps.points_emitted;
+    t.last_skip_reason = ps.last_skip_reason;
+    t.buffer_bytes = w->pipeline->buffer_bytes();
+    t.background_points = w->pipeline->background().num_points();
+    t.rectify = Summarise(w->t_rectify);
+    t.change = Summarise(w->t_change);
+    t.stereo = Summarise(w->t_stereo);
+    t.points_stage = Summarise(w->t_points);
+    t.total = Summarise(w->t_total);
+    t.latency = Summarise(w->t_latency);
+    min_processed = min_processed < 0 ? t.processed : std::min(min_processed, t.processed);
+    report.triples.push_back(t);
+  }
+  report.rig_frames_per_s = report.wall_s > 0 ? std::max<int64_t>(min_processed, 0) / report.wall_s : 0;
+  report.peak_rss_bytes = PeakRssBytes();
+  return report;
+}
+
+}  // namespace tp::acq

@@ -1,0 +1,82 @@
+// The acquisition node: runs one or several triples (a thread each) from any FrameSource, at the
+// source's pace or as fast as possible, and hands every triple's output to a RegionSink (DDS, PLY
+// files, or a test's recorder). It never blocks on a slow triple or consumer: each triple has a
+// bounded queue that drops its oldest frame set when full (counted), and sinks drop rather than
+// wait. It can record what it sees to the dataset format, and reports per-stage timings, rates and
+// drops.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "acquisition/point_region.h"
+#include "acquisition/triple_pipeline.h"
+#include "datasets/frame_source.h"
+
+namespace tp::acq {
+
+struct NodeOptions {
+  std::vector<std::string> triples;  // names; empty = every triple of the rig
+  TriplePipelineOptions pipeline;
+  int queue_depth = 2;               // frame sets waiting per triple; beyond it the oldest is dropped
+  bool drop_when_full = true;        // false: the reader waits instead (offline replay, every frame)
+  int64_t max_frames = -1;           // stop after this many frame sets from the source (-1 = all)
+  std::string record_dir;            // non-empty: record the frame sets seen (dataset format)
+  double status_period_s = 1.0;      // NodeStatus to the sink this often
+  bool progress = true;              // progress lines on stderr
+};
+
+// Distribution of one stage's time (ms) over the processed frames.
+struct TimingSummary {
+  double mean = 0, p50 = 0, p95 = 0, max = 0;
+  int64_t count = 0;
+};
+
+struct TripleReport {
+  std::string name;
+  int64_t processed = 0, skipped = 0, learning = 0, dropped = 0, regions = 0, points = 0;
+  TimingSummary rectify, change, stereo, points_stage, total, latency;  // latency: read -> published
+  std::string last_skip_reason;
+  size_t buffer_bytes = 0;
+  int64_t background_points = 0;
+};
+
+struct NodeReport {
+  std::string source;
+  int64_t frames_read = 0;
+  int64_t source_skipped = 0;     // unreadable frame sets (the source's count)
+  std::string source_last_error;
+  int64_t frames_recorded = 0;
+  int64_t sink_drops = 0;
+  double wall_s = 0;
+  double rig_frames_per_s = 0;    // frame sets fully processed by every triple, per second
+  size_t peak_rss_bytes = 0;
+  std::vector<TripleReport> triples;
+  std::string ToJson() const;
+};
+
+class AcquisitionNode {
+ public:
+  // Builds the triples' pipelines (throws InputError naming a triple not in the rig).
+  AcquisitionNode(FrameSource* source, RegionSink* sink, NodeOptions options);
+  ~AcquisitionNode();
+  // Runs until the source ends, max_frames is reached, or Stop() is called (from any thread).
+  NodeReport Run();
+  void Stop() { stop_ = true; }
+
+ private:
+  struct TripleWorker;
+  FrameSource* source_;
+  RegionSink* sink_;
+  NodeOptions options_;
+  std::vector<std::unique_ptr<TripleWorker>> workers_;
+  std::atomic<bool> stop_{false};
+};
+
+// Peak resident memory of this process (bytes; from /proc/self/status VmHWM), 0 if unknown.
+size_t PeakRssBytes();
+
+}  // namespace tp::acq
