@@ -1,21 +1,21 @@
 #include "haptic_ctrl/contact.h"
 
-#include <algorithm>
-#include <cmath>
-#include <unordered_set>
-
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/triangle_p.h>
+#include <fcl/geometry/shape/utility.h>
 #include <fcl/math/bv/OBBRSS.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
-#include <fcl/narrowphase/distance.h>
-#include <fcl/geometry/shape/triangle_p.h>
-#include <fcl/geometry/shape/utility.h>
 #include <fcl/narrowphase/detail/convexity_based_algorithm/gjk.h>
 #include <fcl/narrowphase/detail/gjk_solver_indep.h>
 #include <fcl/narrowphase/detail/traversal/collision/mesh_shape_collision_traversal_node.h>
 #include <fcl/narrowphase/detail/traversal/collision_node.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_set>
 
 #include "core/check.h"
 #include "core/yaml.h"
@@ -36,9 +36,10 @@ struct CollisionModel::Impl {
 // name (a template, not virtual), so this solver hides it with a boolean GJK-only test.
 struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
   template <typename Shape>
-  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf1, const Vec3& P1, const Vec3& P2,
-                              const Vec3& P3, const fcl::Transform3d& tf2, Vec3* /*contact_points*/,
-                              double* /*penetration_depth*/, Vec3* /*normal*/) const {
+  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf1, const Vec3& P1,
+                              const Vec3& P2, const Vec3& P3, const fcl::Transform3d& tf2,
+                              Vec3* /*contact_points*/, double* /*penetration_depth*/,
+                              Vec3* /*normal*/) const {
     fcl::TriangleP<double> tri(P1, P2, P3);
     fcl::detail::MinkowskiDiff<double> shape;
     shape.shapes[0] = &s;
@@ -49,9 +50,11 @@ struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
     return gjk.evaluate(shape, -Vec3(1, 0, 0)) == fcl::detail::GJK<double>::Inside;
   }
   template <typename Shape>
-  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf, const Vec3& P1, const Vec3& P2,
-                              const Vec3& P3, Vec3* cp, double* depth, Vec3* normal) const {
-    return shapeTriangleIntersect(s, tf, P1, P2, P3, fcl::Transform3d::Identity(), cp, depth, normal);
+  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf, const Vec3& P1,
+                              const Vec3& P2, const Vec3& P3, Vec3* cp, double* depth,
+                              Vec3* normal) const {
+    return shapeTriangleIntersect(s, tf, P1, P2, P3, fcl::Transform3d::Identity(), cp, depth,
+                                  normal);
   }
 };
 using Solver = BooleanGjkSolver;
@@ -77,20 +80,26 @@ struct BoxProbe::Impl {
 
 // ---------------------------------------------------------------- meshes and models
 
-TriangleMesh VoxelBoxMesh(const std::vector<Vec3>& points, double voxel, const std::string& context) {
+TriangleMesh VoxelBoxMesh(const std::vector<Vec3>& points, double voxel,
+                          const std::string& context) {
   TP_THROW_UNLESS(!points.empty(), context << ": no points");
-  TP_THROW_UNLESS(std::isfinite(voxel) && voxel > 0, context << ": voxel size " << voxel << " must be > 0");
-  auto key = [](long x, long y, long z) { return (x & 0x1FFFFF) | ((y & 0x1FFFFF) << 21) | ((z & 0x1FFFFF) << 42); };
+  TP_THROW_UNLESS(std::isfinite(voxel) && voxel > 0,
+                  context << ": voxel size " << voxel << " must be > 0");
+  auto key = [](long x, long y, long z) {
+    return (x & 0x1FFFFF) | ((y & 0x1FFFFF) << 21) | ((z & 0x1FFFFF) << 42);
+  };
   std::unordered_set<long> occ;
   std::vector<Vector3l> cells;
   for (size_t i = 0; i < points.size(); ++i) {
     TP_THROW_UNLESS(points[i].allFinite(), context << ": point " << i << " is not finite");
     const Vector3l c(std::lround(points[i].x() / voxel), std::lround(points[i].y() / voxel),
-                            std::lround(points[i].z() / voxel));
-    TP_THROW_UNLESS(c.cwiseAbs().maxCoeff() < (1L << 20), context << ": point " << i << " too far for voxel " << voxel);
+                     std::lround(points[i].z() / voxel));
+    TP_THROW_UNLESS(c.cwiseAbs().maxCoeff() < (1L << 20),
+                    context << ": point " << i << " too far for voxel " << voxel);
     if (occ.insert(key(c.x(), c.y(), c.z())).second) cells.push_back(c);
   }
-  TP_THROW_UNLESS(cells.size() <= (1u << 20), context << ": " << cells.size() << " voxels (more than 2^20)");
+  TP_THROW_UNLESS(cells.size() <= (1u << 20),
+                  context << ": " << cells.size() << " voxels (more than 2^20)");
   TriangleMesh m;
   const double h = 0.5 * voxel;
   for (const auto& c : cells) {
@@ -120,7 +129,8 @@ TriangleMesh VoxelBoxMesh(const std::vector<Vec3>& points, double voxel, const s
   return m;
 }
 
-std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mesh, const std::string& context) {
+std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mesh,
+                                                         const std::string& context) {
   TP_THROW_UNLESS(!mesh.triangles.empty(), context << ": mesh has no triangles");
   const int nv = static_cast<int>(mesh.vertices.size());
   for (int i = 0; i < nv; ++i)
@@ -133,8 +143,10 @@ std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mes
     const Eigen::Vector3i& f = mesh.triangles[t];
     TP_THROW_UNLESS(f.minCoeff() >= 0 && f.maxCoeff() < nv,
                     context << ": triangle " << t << " has a vertex index outside 0.." << nv - 1);
-    const Vec3 n = (mesh.vertices[f[1]] - mesh.vertices[f[0]]).cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
-    TP_THROW_UNLESS(n.norm() > 1e-14, context << ": triangle " << t << " is degenerate (zero area)");
+    const Vec3 n = (mesh.vertices[f[1]] - mesh.vertices[f[0]])
+                       .cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
+    TP_THROW_UNLESS(n.norm() > 1e-14,
+                    context << ": triangle " << t << " is degenerate (zero area)");
     m->normals_.push_back(n.normalized());
     tris.emplace_back(f[0], f[1], f[2]);
   }
@@ -143,11 +155,13 @@ std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mes
   m->impl_->bvh->beginModel(static_cast<int>(tris.size()), nv);
   m->impl_->bvh->addSubModel(mesh.vertices, tris);
   m->impl_->bvh->endModel();
-  m->impl_->object = std::make_unique<fcl::CollisionObjectd>(m->impl_->bvh, fcl::Transform3d::Identity());
+  m->impl_->object =
+      std::make_unique<fcl::CollisionObjectd>(m->impl_->bvh, fcl::Transform3d::Identity());
   return m;
 }
 
-std::unique_ptr<CollisionModel> CollisionModel::FromPoints(const std::vector<Vec3>& points, double voxel,
+std::unique_ptr<CollisionModel> CollisionModel::FromPoints(const std::vector<Vec3>& points,
+                                                           double voxel,
                                                            const std::string& context) {
   return FromMesh(VoxelBoxMesh(points, voxel, context), context);
 }
@@ -166,14 +180,17 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
   impl_ = std::make_unique<Impl>();
   impl_->box_shape = fcl::Boxd(size.x(), size.y(), size.z());
   fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->bv0);
-  // The box as a 12-triangle BVH (distance queries): FCL's mesh-vs-primitive path allocates (Box::getBoundVertices
-  // returns a std::vector on every query), mesh-vs-mesh (OBBRSS) does not. Triangle-triangle tests
-  // miss only a model triangle lying wholly inside the box, which the proxy's sub-steps (shorter than
-  // the box's smallest side) never let happen from a free start for any surface larger than a sub-step.
+  // The box as a 12-triangle BVH (distance queries): FCL's mesh-vs-primitive path allocates
+  // (Box::getBoundVertices returns a std::vector on every query), mesh-vs-mesh (OBBRSS) does not.
+  // Triangle-triangle tests miss only a model triangle lying wholly inside the box, which the
+  // proxy's sub-steps (shorter than the box's smallest side) never let happen from a free start for
+  // any surface larger than a sub-step.
   const TriangleMesh bm = [&] {
     TriangleMesh m;
     const Vec3 h = 0.5 * size;
-    for (int i = 0; i < 8; ++i) m.vertices.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(), i & 4 ? h.z() : -h.z());
+    for (int i = 0; i < 8; ++i)
+      m.vertices.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(),
+                              i & 4 ? h.z() : -h.z());
     const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
                           {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
     for (const auto& t : f) m.triangles.emplace_back(t[0], t[1], t[2]);
@@ -188,9 +205,10 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
   impl_->object = std::make_unique<fcl::CollisionObjectd>(impl_->box, fcl::Transform3d::Identity());
   impl_->creq.num_max_contacts = 1;
   impl_->creq.enable_contact = false;
-  impl_->creq.gjk_solver_type = fcl::GST_INDEP;  // FCL's own GJK: no heap allocation (libccd's allocates)
-  // CollisionResult keeps its contacts' capacity across clear(): grow it here, once, so that queries
-  // never allocate.
+  impl_->creq.gjk_solver_type =
+      fcl::GST_INDEP;  // FCL's own GJK: no heap allocation (libccd's allocates)
+  // CollisionResult keeps its contacts' capacity across clear(): grow it here, once, so that
+  // queries never allocate.
   for (int i = 0; i < 16; ++i) impl_->cres.addContact(fcl::Contactd());
   impl_->cres.clear();
   impl_->hreq.num_max_contacts = 8;
@@ -205,8 +223,8 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
 BoxProbe::~BoxProbe() = default;
 
 namespace {
-void BoxQuery(BoxProbe::Impl* im, const CollisionModel& model, const Vec3& c, const fcl::CollisionRequestd& req,
-              fcl::CollisionResultd* res) noexcept {
+void BoxQuery(BoxProbe::Impl* im, const CollisionModel& model, const Vec3& c,
+              const fcl::CollisionRequestd& req, fcl::CollisionResultd* res) noexcept {
   res->clear();
   const Bvh& m1 = *model.impl().bvh;
   BoxNode node;
@@ -234,7 +252,8 @@ bool BoxProbe::Collides(const CollisionModel& model, const Vec3& center) noexcep
   return impl_->cres.isCollision();
 }
 
-int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int* tris, int max) noexcept {
+int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int* tris,
+                           int max) noexcept {
   ++queries_;
   BoxQuery(impl_.get(), model, center, impl_->hreq, &impl_->hres);
   const int n = std::min<int>(std::min(max, 8), static_cast<int>(impl_->hres.numContacts()));
@@ -248,8 +267,8 @@ int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int*
   return k;
 }
 
-bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* distance, int* triangle, Vec3* p_box,
-                       Vec3* p_model) noexcept {
+bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* distance,
+                       int* triangle, Vec3* p_box, Vec3* p_model) noexcept {
   ++queries_;
   impl_->object->setTranslation(center);
   impl_->dres.clear();
@@ -266,18 +285,25 @@ bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* 
 
 const char* RegionName(Region r) {
   switch (r) {
-    case Region::kFree: return "free_space";
-    case Region::kTopBottom: return "top_bottom";
-    case Region::kLeftRight: return "left_right";
-    case Region::kFrontBack: return "front_back";
-    case Region::kInside: return "inside";
-    case Region::kInsideBottom: return "inside_bottom";
+    case Region::kFree:
+      return "free_space";
+    case Region::kTopBottom:
+      return "top_bottom";
+    case Region::kLeftRight:
+      return "left_right";
+    case Region::kFrontBack:
+      return "front_back";
+    case Region::kInside:
+      return "inside";
+    case Region::kInsideBottom:
+      return "inside_bottom";
   }
   return "?";
 }
 
 namespace {
-constexpr GainLevel Z = GainLevel::kZero, L = GainLevel::kLow, M = GainLevel::kMedium, H = GainLevel::kHigh;
+constexpr GainLevel Z = GainLevel::kZero, L = GainLevel::kLow, M = GainLevel::kMedium,
+                    H = GainLevel::kHigh;
 
 GainLevel ParseLevel(const std::string& s, const std::string& where) {
   if (s == "0") return Z;
@@ -300,26 +326,32 @@ ContactConfig::ContactConfig() {
 
 void ContactConfig::Check(const std::string& context) const {
   for (int i = 0; i < 4; ++i) {
-    TP_THROW_UNLESS(std::isfinite(stiffness[i]) && stiffness[i] >= 0,
-                    context << ": stiffness level " << i << " = " << stiffness[i] << " must be >= 0");
+    TP_THROW_UNLESS(
+        std::isfinite(stiffness[i]) && stiffness[i] >= 0,
+        context << ": stiffness level " << i << " = " << stiffness[i] << " must be >= 0");
     TP_THROW_UNLESS(std::isfinite(damping[i]) && damping[i] >= 0,
                     context << ": damping level " << i << " = " << damping[i] << " must be >= 0");
   }
   TP_THROW_UNLESS(stiffness[0] == 0 && damping[0] == 0, context << ": level 0 must be zero");
-  TP_THROW_UNLESS(laptop_size.allFinite() && laptop_size.minCoeff() > 0, context << ": laptop_size must be positive");
+  TP_THROW_UNLESS(laptop_size.allFinite() && laptop_size.minCoeff() > 0,
+                  context << ": laptop_size must be positive");
   const Eigen::Matrix3d& R = station_from_task;
-  TP_THROW_UNLESS(R.allFinite() && (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9 &&
-                      std::abs(R.determinant() - 1) < 1e-9,
-                  context << ": station_from_task is not a rotation");
+  TP_THROW_UNLESS(
+      R.allFinite() &&
+          (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9 &&
+          std::abs(R.determinant() - 1) < 1e-9,
+      context << ": station_from_task is not a rotation");
   TP_THROW_UNLESS(slot_min_in_task.allFinite() && slot_max_in_task.allFinite() &&
                       (slot_max_in_task - slot_min_in_task).minCoeff() >= 0,
                   context << ": slot_min must be <= slot_max");
-  TP_THROW_UNLESS(std::isfinite(max_substep) && max_substep > 0 && max_substep <= 0.5 * laptop_size.minCoeff(),
-                  context << ": max_substep = " << max_substep << " must be in (0, " << 0.5 * laptop_size.minCoeff()
-                          << "] (half the laptop's smallest side)");
+  TP_THROW_UNLESS(
+      std::isfinite(max_substep) && max_substep > 0 && max_substep <= 0.5 * laptop_size.minCoeff(),
+      context << ": max_substep = " << max_substep << " must be in (0, "
+              << 0.5 * laptop_size.minCoeff() << "] (half the laptop's smallest side)");
   TP_THROW_UNLESS(bisection_iterations >= 1 && bisection_iterations <= 30,
                   context << ": bisection_iterations must be in 1..30");
-  TP_THROW_UNLESS(std::isfinite(sample_period) && sample_period > 0, context << ": sample_period must be > 0");
+  TP_THROW_UNLESS(std::isfinite(sample_period) && sample_period > 0,
+                  context << ": sample_period must be > 0");
 }
 
 namespace {
@@ -364,15 +396,19 @@ ContactConfig ParseContactConfig(const std::string& text, const std::string& nam
   return FromReader(YamlReader::FromString(text, name), name);
 }
 
-ContactConfig LoadContactConfig(const std::string& path) { return FromReader(YamlReader(path), path); }
+ContactConfig LoadContactConfig(const std::string& path) {
+  return FromReader(YamlReader(path), path);
+}
 
 PassivityReport EvaluatePassivity(const ContactConfig& c) {
   PassivityReport p;
   p.k_high = c.stiffness[3];
-  // The damper used on the axis of a high-stiffness spring: largest over the table's rows with K = H.
+  // The damper used on the axis of a high-stiffness spring: largest over the table's rows with K =
+  // H.
   for (const auto& row : c.table)
     for (int a = 0; a < 3; ++a)
-      if (row[a] == GainLevel::kHigh) p.b_high_axis = std::max(p.b_high_axis, c.damping[static_cast<int>(row[3 + a])]);
+      if (row[a] == GainLevel::kHigh)
+        p.b_high_axis = std::max(p.b_high_axis, c.damping[static_cast<int>(row[3 + a])]);
   p.k_t_half = 0.5 * p.k_high * c.sample_period;
   p.b_required_passive = p.k_t_half + p.b_high_axis;
   p.b_required_stable = p.k_t_half - p.b_high_axis;
@@ -381,7 +417,8 @@ PassivityReport EvaluatePassivity(const ContactConfig& c) {
 
 // ---------------------------------------------------------------- renderer
 
-ContactRenderer::ContactRenderer(const ContactConfig& config) : config_(config), probe_(config.laptop_size) {
+ContactRenderer::ContactRenderer(const ContactConfig& config)
+    : config_(config), probe_(config.laptop_size) {
   config_.Check("ContactConfig");
 }
 
@@ -434,8 +471,8 @@ bool ContactRenderer::AddNormal(const Vec3& n) noexcept {
   return true;
 }
 
-double ContactRenderer::PlaneTimeOfImpact(const CollisionModel& model, const Vec3& p, const Vec3& step,
-                                          Vec3* normal) noexcept {
+double ContactRenderer::PlaneTimeOfImpact(const CollisionModel& model, const Vec3& p,
+                                          const Vec3& step, Vec3* normal) noexcept {
   int tris[8];
   ++state_.queries;
   const int n = probe_.HitTriangles(model, p + step, tris, 8);
@@ -445,7 +482,8 @@ double ContactRenderer::PlaneTimeOfImpact(const CollisionModel& model, const Vec
     Vec3 nt = model.normal(tris[i]);
     const Vec3& v0 = model.mesh().vertices[model.mesh().triangles[tris[i]][0]];
     if (nt.dot(p - v0) < 0) nt = -nt;
-    const double gap = nt.dot(p - v0) - nt.cwiseAbs().dot(h);  // box's support plane to the triangle's plane
+    const double gap =
+        nt.dot(p - v0) - nt.cwiseAbs().dot(h);  // box's support plane to the triangle's plane
     const double closing = -nt.dot(step);
     if (gap < -1e-12 || closing <= 1e-15) continue;
     const double t = gap / closing;
@@ -482,7 +520,8 @@ bool ContactRenderer::AddConstraint(const CollisionModel& model, const Vec3& p, 
   return true;
 }
 
-const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec3& x, const Vec3& xdot) noexcept {
+const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec3& x,
+                                          const Vec3& xdot) noexcept {
   if (!initialised_) Reset(x);
   const ContactConfig& c = config_;
   // Constraints of the previous tick, kept only if the device still pushes into them.
@@ -498,9 +537,9 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
     last_model_ = &model;
     ++state_.queries;
     if (probe_.Collides(model, p)) {
-      // The usual case with models from received points: the surface moved a little under a proxy in
-      // contact. Push the proxy out along last tick's normals (up to 2 sub-steps), then back towards
-      // the surface by bisection; else jump to x if x is free; else stuck.
+      // The usual case with models from received points: the surface moved a little under a proxy
+      // in contact. Push the proxy out along last tick's normals (up to 2 sub-steps), then back
+      // towards the surface by bisection; else jump to x if x is free; else stuck.
       bool fixed = false;
       for (int i = 0; i < n_prev && !fixed; ++i) {
         for (int k = 1; k <= 8 && !fixed; ++k) {
@@ -511,8 +550,10 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
           for (int b = 0; b < c.bisection_iterations; ++b) {
             const double mid = 0.5 * (lo + hi);
             ++state_.queries;
-            if (probe_.Collides(model, p + mid * (out - p))) lo = mid;
-            else hi = mid;
+            if (probe_.Collides(model, p + mid * (out - p)))
+              lo = mid;
+            else
+              hi = mid;
           }
           p += hi * (out - p);
           fixed = true;
@@ -534,8 +575,8 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
     done = true;
   }
   if (!done && n_prev > 0 && m_full.norm() <= c.max_substep) {
-    // Fast path while sliding: (1) the whole move is free -> contact released; (2) the move with its
-    // inward components along last tick's planes removed is free -> slide, same planes.
+    // Fast path while sliding: (1) the whole move is free -> contact released; (2) the move with
+    // its inward components along last tick's planes removed is free -> slide, same planes.
     ++state_.queries;
     if (!probe_.Collides(model, p + m_full)) {
       p += m_full;
@@ -577,7 +618,8 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
         const double eps = 1e-9 / step.norm();
         const double t_free = std::max(0.0, t_toi - eps), t_hit = std::min(1.0, t_toi + eps);
         state_.queries += 2;
-        if (!probe_.Collides(model, p + t_free * step) && probe_.Collides(model, p + t_hit * step)) {
+        if (!probe_.Collides(model, p + t_free * step) &&
+            probe_.Collides(model, p + t_hit * step)) {
           p += t_free * step;
           hit = true;
           by_toi = true;
@@ -588,8 +630,10 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
       for (int k = 0; k < c.bisection_iterations; ++k) {
         const double mid = 0.5 * (lo + hi);
         ++state_.queries;
-        if (probe_.Collides(model, p + mid * step)) hi = mid;
-        else lo = mid;
+        if (probe_.Collides(model, p + mid * step))
+          hi = mid;
+        else
+          lo = mid;
       }
       p_hit = p + hi * step;
       p += lo * step;
@@ -597,14 +641,15 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
       break;
     }
     if (!hit || iter >= 4) break;
-    if (by_toi) continue;  // the constraint came with the time of impact
+    if (by_toi) continue;                           // the constraint came with the time of impact
     if (!AddConstraint(model, p, p_hit, m)) break;  // nothing new to slide along: stay here
   }
   proxy_ = p;
 
   // Regions.
   const Eigen::Matrix3d& Rst = c.station_from_task;
-  const Vec3 x_task = Rst.transpose() * x, dx_task = Rst.transpose() * (p - x), v_task = Rst.transpose() * xdot;
+  const Vec3 x_task = Rst.transpose() * x, dx_task = Rst.transpose() * (p - x),
+             v_task = Rst.transpose() * xdot;
   unsigned active = 0;
   const bool inside = (x_task.array() >= c.slot_min_in_task.array()).all() &&
                       (x_task.array() <= c.slot_max_in_task.array()).all();
@@ -614,7 +659,8 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
     const Vec3 nt = Rst.transpose() * state_.normals[i];
     int axis;
     nt.cwiseAbs().maxCoeff(&axis);
-    if (axis == 0) active |= 1u << static_cast<int>(inside ? Region::kInsideBottom : Region::kFrontBack);
+    if (axis == 0)
+      active |= 1u << static_cast<int>(inside ? Region::kInsideBottom : Region::kFrontBack);
     if (axis == 1) active |= 1u << static_cast<int>(Region::kLeftRight);
     if (axis == 2) active |= 1u << static_cast<int>(Region::kTopBottom);
     const double d = state_.normals[i].dot(p - x);
@@ -635,8 +681,9 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
       b[a] = std::max(b[a], c.damping[static_cast<int>(c.table[r][3 + a])]);
     }
   }
-  // Inside-bottom outranks left/right etc. in the report even though it is earlier... keep enum order:
-  // the enum is ordered free < top/bottom < left/right < front/back < inside < inside-bottom.
+  // Inside-bottom outranks left/right etc. in the report even though it is earlier... keep enum
+  // order: the enum is ordered free < top/bottom < left/right < front/back < inside <
+  // inside-bottom.
   Vec3 f_task = Vec3::Zero();
   for (int a = 0; a < 3; ++a) {
     if (k[a] > 0) {

@@ -1,9 +1,9 @@
 #include "haptic_ctrl/contact.h"
 
-#include <cmath>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "core/check.h"
 #include "haptic_ctrl/docking_scenario.h"
@@ -70,7 +70,7 @@ TEST(CollisionModelTest, FromPointsBlocksLikeTheSurface) {
     for (double z = -0.1; z <= 0.1; z += 0.005) pts.emplace_back(0.2, y, z);
   const auto model = CollisionModel::FromPoints(pts, 0.01, "points");
   BoxProbe probe(Vec3(0.02, 0.02, 0.02));
-  EXPECT_FALSE(probe.Collides(*model, Vec3(0.18, 0, 0)));   // 0.18 + 0.01 < 0.195
+  EXPECT_FALSE(probe.Collides(*model, Vec3(0.18, 0, 0)));  // 0.18 + 0.01 < 0.195
   EXPECT_TRUE(probe.Collides(*model, Vec3(0.186, 0, 0)));
   EXPECT_TRUE(probe.Collides(*model, Vec3(0.2, 0.05, 0)));  // inside the slab
   EXPECT_FALSE(probe.Collides(*model, Vec3(0.216, 0, 0)));  // behind it
@@ -79,14 +79,18 @@ TEST(CollisionModelTest, FromPointsBlocksLikeTheSurface) {
 TEST(CollisionModelTest, BadInput) {
   TriangleMesh m = Cube(Vec3::Zero(), 0.1);
   m.vertices[3].y() = std::nan("");
-  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("dock.ply: vertex 3 is not finite")));
+  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("dock.ply: vertex 3 is not finite")));
   m = Cube(Vec3::Zero(), 0.1);
   m.triangles[5][1] = 99;
-  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("triangle 5 has a vertex index")));
+  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("triangle 5 has a vertex index")));
   m = Cube(Vec3::Zero(), 0.1);
   m.triangles[0] = Eigen::Vector3i(0, 0, 1);
-  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("degenerate")));
-  EXPECT_THAT([&] { CollisionModel::FromMesh(TriangleMesh(), "empty"); }, ::testing::ThrowsMessage<InputError>(HasSubstr("no triangles")));
+  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("degenerate")));
+  EXPECT_THAT([&] { CollisionModel::FromMesh(TriangleMesh(), "empty"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("no triangles")));
   EXPECT_THAT([&] { CollisionModel::FromPoints({Vec3(0, std::nan(""), 0)}, 0.01, "pts"); },
               ::testing::ThrowsMessage<InputError>(HasSubstr("pts: point 0 is not finite")));
   EXPECT_THAT([&] { CollisionModel::FromPoints({Vec3(0, 0, 0)}, -1, "pts"); },
@@ -98,7 +102,8 @@ TEST(ContactRendererTest, SpringAgainstAFaceKnownAnswer) {
   const auto model = CollisionModel::FromMesh(Cube(Vec3::Zero(), 0.1), "cube");
   ContactRenderer r(UniformConfig(k, b));
   r.Reset(Vec3(0.08, 0, 0));
-  // Move in 1 mm ticks until the device is 3 mm inside the +x face (surface at x = 0.06 for the probe).
+  // Move in 1 mm ticks until the device is 3 mm inside the +x face (surface at x = 0.06 for the
+  // probe).
   ContactState s;
   for (int i = 0; i <= 23; ++i) s = r.Step(*model, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
   EXPECT_NEAR(s.proxy.x(), 0.06, kBisectionTol);
@@ -113,7 +118,8 @@ TEST(ContactRendererTest, SpringAgainstAFaceKnownAnswer) {
   for (int i = 0; i <= 23; ++i) s = rd.Step(*model, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
   s = rd.Step(*model, Vec3(0.057, 0, 0), Vec3(-0.1, 0, 0));
   EXPECT_NEAR(s.force.x(), k * 0.003 + 50 * 0.1, k * kBisectionTol);
-  s = rd.Step(*model, Vec3(0.057, 0, 0), Vec3(1.0, 0, 0));  // 6 N spring, -50 N damper: clamped to 0
+  s = rd.Step(*model, Vec3(0.057, 0, 0),
+              Vec3(1.0, 0, 0));  // 6 N spring, -50 N damper: clamped to 0
   EXPECT_EQ(s.force.x(), 0.0);
 }
 
@@ -139,7 +145,9 @@ TEST(ContactRendererTest, SlidesAlongAFaceAndIntoACorner) {
   // Two cubes side by side make an L: floor (z < 0.05 around z = 0) and a wall at x = 0.15.
   TriangleMesh floor = Cube(Vec3(0, 0, 0), 0.1), wall = Cube(Vec3(0.1, 0, 0.1), 0.1);
   TriangleMesh both = floor;
-  for (const auto& t : wall.triangles) both.triangles.push_back(t + Eigen::Vector3i::Constant(static_cast<int>(floor.vertices.size())));
+  for (const auto& t : wall.triangles)
+    both.triangles.push_back(t +
+                             Eigen::Vector3i::Constant(static_cast<int>(floor.vertices.size())));
   both.vertices.insert(both.vertices.end(), wall.vertices.begin(), wall.vertices.end());
   const auto model = CollisionModel::FromMesh(both, "L");
   ContactRenderer r(UniformConfig(1000, 0));
@@ -166,7 +174,8 @@ TEST(ContactRendererTest, ModelSwappedInAroundTheProxy) {
   r.Reset(Vec3(0.08, 0, 0));
   for (int i = 0; i <= 23; ++i) r.Step(*a, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
   EXPECT_NEAR(r.state().proxy.x(), 0.06, kBisectionTol);  // pressing 3 mm into a
-  // The proxy (box edge at 0.05) overlaps b (face at 0.052): pushed out to b's surface, force K * 5 mm.
+  // The proxy (box edge at 0.05) overlaps b (face at 0.052): pushed out to b's surface, force K * 5
+  // mm.
   const ContactState& s = r.Step(*b, Vec3(0.057, 0, 0), Vec3::Zero());
   EXPECT_FALSE(s.proxy_stuck);
   EXPECT_NEAR(s.proxy.x(), 0.062, 2e-5);
@@ -193,7 +202,8 @@ class DockTest : public ::testing::Test {
 TEST_F(DockTest, TableTwoIsThePapers) {
   const ContactConfig def;
   for (int r = 0; r < kNumRegions; ++r)
-    for (int k = 0; k < 6; ++k) EXPECT_EQ(config_.table[r][k], def.table[r][k]) << RegionName(static_cast<Region>(r));
+    for (int k = 0; k < 6; ++k)
+      EXPECT_EQ(config_.table[r][k], def.table[r][k]) << RegionName(static_cast<Region>(r));
   EXPECT_EQ(def.table[static_cast<int>(Region::kInside)][3], GainLevel::kLow);
   EXPECT_GE(config_.stiffness[3], 2000.0);
   // Every axis with K = H carries a damper > K_H T / 2 (the stability bound the header states).
@@ -208,7 +218,8 @@ TEST_F(DockTest, RegionsAlongTheDockingPath) {
   // Front face of the top block at y = -0.10: laptop centre touches at -0.21.
   r.Reset(Vec3(0.1, -0.25, 0.86));
   ContactState s;
-  for (int i = 0; i <= 43; ++i) s = r.Step(*model_, Vec3(0.1, -0.25 + 0.001 * i, 0.86), Vec3::Zero());
+  for (int i = 0; i <= 43; ++i)
+    s = r.Step(*model_, Vec3(0.1, -0.25 + 0.001 * i, 0.86), Vec3::Zero());
   EXPECT_EQ(s.region, Region::kFrontBack);
   EXPECT_NEAR(s.normal.y(), -1.0, 1e-12);
   EXPECT_NEAR(s.depth, 0.003, 2e-6);
@@ -216,7 +227,8 @@ TEST_F(DockTest, RegionsAlongTheDockingPath) {
   EXPECT_NEAR(s.k_task.x(), kh, 0);
   // Aligned with the slot, slid in: inside, no force without contact; the back at y = 0.07.
   r.Reset(Vec3(0.0, -0.25, 0.7875));
-  for (int i = 0; i <= 250; ++i) s = r.Step(*model_, Vec3(0.0, -0.25 + 0.001 * i, 0.7875), Vec3::Zero());
+  for (int i = 0; i <= 250; ++i)
+    s = r.Step(*model_, Vec3(0.0, -0.25 + 0.001 * i, 0.7875), Vec3::Zero());
   EXPECT_EQ(s.region, Region::kInside);
   EXPECT_EQ(s.num_constraints, 0);
   EXPECT_EQ(s.force.norm(), 0.0);
@@ -232,8 +244,8 @@ TEST_F(DockTest, RegionsAlongTheDockingPath) {
 }
 
 std::string ConfigText(const std::string& high, const std::string& rot, const std::string& extra) {
-  return "levels:\n  low: {stiffness: 500, damping: 2}\n  medium: {stiffness: 1000, damping: 5}\n" + high +
-         "laptop_size: [0.3, 0.22, 0.025]\nstation_from_task: " + rot +
+  return "levels:\n  low: {stiffness: 500, damping: 2}\n  medium: {stiffness: 1000, damping: 5}\n" +
+         high + "laptop_size: [0.3, 0.22, 0.025]\nstation_from_task: " + rot +
          "\nslot_in_task: {min: [0, 0, 0], max: [1, 1, 1]}\n" + extra;
 }
 
@@ -247,17 +259,21 @@ std::string ErrorOf(const std::string& text) {
 }
 
 TEST(ContactConfigTest, BadConfigsNameTheField) {
-  const std::string high = "  high: {stiffness: 2500, damping: 8}\n", rot = "[0, -1, 0, 1, 0, 0, 0, 0, 1]";
+  const std::string high = "  high: {stiffness: 2500, damping: 8}\n",
+                    rot = "[0, -1, 0, 1, 0, 0, 0, 0, 1]";
   EXPECT_EQ(ErrorOf(ConfigText(high, rot, "")), "no error");
   EXPECT_THAT(ErrorOf(ConfigText("  high: {stiffness: -25, damping: 8}\n", rot, "")),
               HasSubstr("c.yaml: stiffness level 3 = -25 must be >= 0"));
   EXPECT_THAT(ErrorOf(ConfigText("", rot, "")), HasSubstr("high"));
   EXPECT_THAT(ErrorOf(ConfigText(high, "[0, -2, 0, 1, 0, 0, 0, 0, 1]", "")),
               HasSubstr("station_from_task is not a rotation"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "max_substep: 0.02\n")), HasSubstr("max_substep = 0.02"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"]\n")),
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "max_substep: 0.02\n")),
+              HasSubstr("max_substep = 0.02"));
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot,
+                                 "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"]\n")),
               HasSubstr("top_bottom"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"X\"]\n")),
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot,
+                                 "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"X\"]\n")),
               HasSubstr("gain level 'X'"));
 }
 

@@ -1,8 +1,7 @@
 #include "haptic_ctrl/docking_scenario.h"
 
-#include <cmath>
-
 #include <Eigen/Geometry>
+#include <cmath>
 
 #include "core/check.h"
 #include "datasets/synthetic/scene.h"
@@ -29,8 +28,8 @@ TriangleMesh DockMesh(const std::string& scene_path, const std::string& object) 
 }
 
 Rigid3d RobotFromStation() {
-  // Rz(-90 deg): station (x, y, z) -> robot (y, -x, z). Station (0, -0.15, 0.82) (in front of the slot)
-  // lands at robot (0.55, 0, -0.05).
+  // Rz(-90 deg): station (x, y, z) -> robot (y, -x, z). Station (0, -0.15, 0.82) (in front of the
+  // slot) lands at robot (0.55, 0, -0.05).
   const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Vec3::UnitZ()).toRotationMatrix();
   return Rigid3d(R, Vec3(0.70, 0.0, -0.87));
 }
@@ -78,7 +77,8 @@ std::vector<HandWaypoint> DockingPathInStation() {
   };
 }
 
-std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station, const Rigid3d& robot_from_station) {
+std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station,
+                                  const Rigid3d& robot_from_station) {
   std::vector<HandWaypoint> out = in_station;
   for (auto& w : out) w.target_in_robot = robot_from_station * w.target_in_robot;
   return out;

@@ -2,9 +2,9 @@
 // synthetic scene through tp_datasets, which the tp_haptic_ctrl library itself does not depend on).
 //
 // Station frame = the world frame of datasets/synthetic/scenes/docking_remote.yaml (dock at
-// (0, 0.05, 0.75), outer 0.40 x 0.30 x 0.12 m, slot 0.34 x 0.035 m opening towards -y, wall 0.02 m).
-// The station is placed in front of the WAM: robot_from_station = Rz(-90 deg) with the dock's front
-// face 0.60 m ahead of the shoulder, so insertion (station +y) is robot +x.
+// (0, 0.05, 0.75), outer 0.40 x 0.30 x 0.12 m, slot 0.34 x 0.035 m opening towards -y, wall 0.02
+// m). The station is placed in front of the WAM: robot_from_station = Rz(-90 deg) with the dock's
+// front face 0.60 m ahead of the shoulder, so insertion (station +y) is robot +x.
 #pragma once
 
 #include <string>
@@ -33,12 +33,13 @@ SimulatedWamDeviceConfig TrueArm(unsigned seed = 3);
 Compensation PerfectCompensation(const SimulatedWamDevice& device, const WamModel& nominal);
 
 // Laptop-centre waypoints (station frame) of the docking path with their phases:
-// approach (free space), touch the front (top block's face), slide along the face, align with the slot,
-// slide in, touch the back.
+// approach (free space), touch the front (top block's face), slide along the face, align with the
+// slot, slide in, touch the back.
 std::vector<HandWaypoint> DockingPathInStation();
 Eigen::Vector3d DockingStartInStation();
 // Same in the robot frame.
-std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station, const Rigid3d& robot_from_station);
+std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station,
+                                  const Rigid3d& robot_from_station);
 
 // A free-space loop in front of the dock (robot frame), `duration` s, for the transparency test.
 std::vector<HandWaypoint> FreeSpacePath(const Eigen::Vector3d& start_in_robot, double scale = 1.0);

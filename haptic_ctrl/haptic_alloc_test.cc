@@ -1,12 +1,13 @@
 // Zero heap allocations in the 1 kHz loop (docs/STYLE.md habit 4; Drake's LimitMalloc idea): this
 // binary replaces the global operator new/delete with counting versions and runs 10,000 loop ticks
-// (device read, HapticController::Step with contact against the dock, write, and the simulated WAM's
-// 5 kHz integration) through the docking path, including a model swap and pose updates in the window.
+// (device read, HapticController::Step with contact against the dock, write, and the simulated
+// WAM's 5 kHz integration) through the docking path, including a model swap and pose updates in the
+// window.
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cstdlib>
 #include <new>
-
-#include <gtest/gtest.h>
 
 #include "haptic_ctrl/docking_scenario.h"
 #include "haptic_ctrl/haptic_controller.h"
@@ -18,13 +19,15 @@ std::atomic<bool> g_counting{false};
 }  // namespace
 
 void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) { return operator new(n); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
   return std::malloc(n == 0 ? 1 : n);
 }
 void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
@@ -65,9 +68,12 @@ TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
   HapticController controller(nominal, scenario::PerfectCompensation(device, nominal), cfg);
   const Rigid3d rs = scenario::RobotFromStation();
   controller.SetStationPose(rs, 0.0);
-  auto dock = [] { return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock"); };
+  auto dock = [] {
+    return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock");
+  };
   controller.PublishModel(dock(), 0.0);
-  device.Reset(SolveToolPosition(nominal, rs * scenario::DockingStartInStation(), WamVector(0.0, 0.6, 0.0, 1.6)));
+  device.Reset(SolveToolPosition(nominal, rs * scenario::DockingStartInStation(),
+                                 WamVector(0.0, 0.6, 0.0, 1.6)));
   UserHand hand(UserHandConfig(), rs * scenario::DockingStartInStation(),
                 scenario::ToRobot(scenario::DockingPathInStation(), rs));
   device.SetHand(&hand);

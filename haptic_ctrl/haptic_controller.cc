@@ -1,8 +1,7 @@
 #include "haptic_ctrl/haptic_controller.h"
 
-#include <cmath>
-
 #include <Eigen/LU>
+#include <cmath>
 
 #include "core/check.h"
 
@@ -77,7 +76,7 @@ bool PoseMailbox::Read(Eigen::Matrix3d* R, Eigen::Vector3d* t, double* stamp) co
 
 std::string FaultNames(std::uint32_t f) {
   if (f == 0) return "none";
-  static const char* names[] = {"state_nan", "pose_nan", "pose_stale", "model_stale",
+  static const char* names[] = {"state_nan",  "pose_nan",       "pose_stale",  "model_stale",
                                 "torque_nan", "velocity_limit", "torque_limit"};
   std::string s;
   for (int i = 0; i < 7; ++i)
@@ -89,13 +88,17 @@ void HapticControllerConfig::Check(const std::string& ctx) const {
   TP_THROW_UNLESS(std::isfinite(rate_hz) && rate_hz >= 100 && rate_hz <= 10000,
                   ctx << ": rate_hz = " << rate_hz << " must be in [100, 10000]");
   for (int i = 0; i < kWamDof; ++i) {
-    TP_THROW_UNLESS(std::isfinite(tau_max[i]) && tau_max[i] > 0, ctx << ": tau_max[" << i << "] must be > 0");
+    TP_THROW_UNLESS(std::isfinite(tau_max[i]) && tau_max[i] > 0,
+                    ctx << ": tau_max[" << i << "] must be > 0");
     TP_THROW_UNLESS(std::isfinite(tau_fault[i]) && tau_fault[i] >= tau_max[i],
                     ctx << ": tau_fault[" << i << "] must be >= tau_max");
-    TP_THROW_UNLESS(std::isfinite(qd_max[i]) && qd_max[i] > 0, ctx << ": qd_max[" << i << "] must be > 0");
+    TP_THROW_UNLESS(std::isfinite(qd_max[i]) && qd_max[i] > 0,
+                    ctx << ": qd_max[" << i << "] must be > 0");
   }
-  TP_THROW_UNLESS(std::isfinite(max_pose_age) && max_pose_age > 0, ctx << ": max_pose_age must be > 0");
-  TP_THROW_UNLESS(std::isfinite(max_model_age) && max_model_age >= 0, ctx << ": max_model_age must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(max_pose_age) && max_pose_age > 0,
+                  ctx << ": max_pose_age must be > 0");
+  TP_THROW_UNLESS(std::isfinite(max_model_age) && max_model_age >= 0,
+                  ctx << ": max_model_age must be >= 0");
   TP_THROW_UNLESS(std::isfinite(null_kp) && null_kp >= 0 && std::isfinite(null_kd) && null_kd >= 0,
                   ctx << ": null_kp, null_kd must be >= 0");
   TP_THROW_UNLESS(q_rest.allFinite(), ctx << ": q_rest must be finite");
@@ -119,7 +122,10 @@ const Compensation& Checked(const Compensation& c) {
 
 HapticController::HapticController(const WamModel& model, const Compensation& comp,
                                    const HapticControllerConfig& config)
-    : model_(model), comp_(Checked(comp)), config_(Checked(config)), renderer_(config.contact_config) {}
+    : model_(model),
+      comp_(Checked(comp)),
+      config_(Checked(config)),
+      renderer_(config.contact_config) {}
 
 WamVector HapticController::GravityEstimate(const WamVector& q) const noexcept {
   return GravityRegressor(model_, q) * comp_.gravity_k;
@@ -187,7 +193,8 @@ const StepOutput& HapticController::Step(const DeviceState& s) noexcept {
   for (int i = 0; i < kWamDof; ++i)
     if (std::abs(s.qd[i]) > config_.qd_max[i]) Latch(kFaultVelocityLimit);
   if (!pose_seen_ || s.t - pose_stamp_ > config_.max_pose_age) Latch(kFaultPoseStale);
-  if (config_.max_model_age > 0 && model_now_ != nullptr && s.t - model_stamp_ > config_.max_model_age)
+  if (config_.max_model_age > 0 && model_now_ != nullptr &&
+      s.t - model_stamp_ > config_.max_model_age)
     Latch(kFaultModelStale);
   if (faults_.load(std::memory_order_acquire) != kFaultNone) {
     FallBack(s.q, q_finite);
@@ -218,8 +225,10 @@ const StepOutput& HapticController::Step(const DeviceState& s) noexcept {
   out_.force_in_robot = f_r;
   out_.tau_contact = Jv.transpose() * f_r;
   out_.tau_gravity = config_.gravity_compensation ? GravityEstimate(s.q) : WamVector::Zero();
-  out_.tau_friction = config_.friction_compensation ? FrictionTorques(comp_.friction, s.qd) : WamVector::Zero();
-  out_.tau_ripple = config_.ripple_compensation ? comp_.ripple.JointTorques(s.q) : WamVector::Zero();
+  out_.tau_friction =
+      config_.friction_compensation ? FrictionTorques(comp_.friction, s.qd) : WamVector::Zero();
+  out_.tau_ripple =
+      config_.ripple_compensation ? comp_.ripple.JointTorques(s.q) : WamVector::Zero();
   WamVector tau = out_.tau_contact + out_.tau_gravity + out_.tau_friction + out_.tau_ripple;
   if (config_.null_kp > 0 || config_.null_kd > 0) {
     const Eigen::Matrix3d JJt = Jv * Jv.transpose();

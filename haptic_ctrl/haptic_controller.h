@@ -1,5 +1,5 @@
-// The 1 kHz haptic controller of the local station (paper Sec. 2.1-2.4, 3.2): contact force at the tool
-// mapped to joint torques with gravity, friction and ripple compensation, a watchdog, and the
+// The 1 kHz haptic controller of the local station (paper Sec. 2.1-2.4, 3.2): contact force at the
+// tool mapped to joint torques with gravity, friction and ripple compensation, a watchdog, and the
 // lock-free inputs another thread feeds it (the station's pose from the vision loop, the collision
 // model built from received points).
 //
@@ -7,30 +7,30 @@
 //   x = station_from_robot * p_tool(q),  xdot = R_station_from_robot Jv(q) qd
 //   F = ContactRenderer::Step(model, x, xdot)            (station frame, contact.h)
 //   tau = Jv^T R_robot_from_station F + g^(q) + f^(qd) + r^(q) + tau_null
-// g^ = psi(q) K^ (identified gravity, identification.h), f^ the friction model (friction.h) with the
-// identified V, S, r^ the ripple tables (ripple.h), tau_null = (I - Jv^T Jv^+T)(-Kn (q - q_rest) - Bn qd)
-// a posture term that produces no static force at the tool (Jv^+ = Jv^T (Jv Jv^T)^-1; it keeps the
-// 4th DOF of the 4-DOF arm, redundant for a 3-D point, from drifting; 0 by default).
-// SATURATION: if any |tau_i| > tau_max_i the whole vector is scaled by min_i tau_max_i / |tau_i| (the
-// direction is kept). FAULT LIMITS: |qd_i| > qd_max_i or an unsaturated |tau_i| > tau_fault_i latches.
+// g^ = psi(q) K^ (identified gravity, identification.h), f^ the friction model (friction.h) with
+// the identified V, S, r^ the ripple tables (ripple.h), tau_null = (I - Jv^T Jv^+T)(-Kn (q -
+// q_rest) - Bn qd) a posture term that produces no static force at the tool (Jv^+ = Jv^T (Jv
+// Jv^T)^-1; it keeps the 4th DOF of the 4-DOF arm, redundant for a 3-D point, from drifting; 0 by
+// default). SATURATION: if any |tau_i| > tau_max_i the whole vector is scaled by min_i tau_max_i /
+// |tau_i| (the direction is kept). FAULT LIMITS: |qd_i| > qd_max_i or an unsaturated |tau_i| >
+// tau_fault_i latches.
 //
-// WATCHDOG. Latches a fault (kept until ClearFault) when: q or qd is not finite; the station pose is
-// older than max_pose_age or contains NaN; the model is older than max_model_age (when > 0); the
+// WATCHDOG. Latches a fault (kept until ClearFault) when: q or qd is not finite; the station pose
+// is older than max_pose_age or contains NaN; the model is older than max_model_age (when > 0); the
 // torque is not finite; a limit above is exceeded. Faulted output: gravity compensation only,
 // tau = g^(q) (saturated), or zero when q itself is not finite. A fault is never cleared by Step.
 //
 // REAL TIME. Configure (the constructor) validates and allocates; Step is noexcept, allocation-free
 // (tested by counting operator new over 10,000 Steps), lock-free. SetStationPose (seqlock) and
-// PublishModel (single-slot hand-off with a retired slot, ModelExchange) may be called from one other
-// thread while Step runs; Step never waits on them.
+// PublishModel (single-slot hand-off with a retired slot, ModelExchange) may be called from one
+// other thread while Step runs; Step never waits on them.
 #pragma once
 
+#include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
-
-#include <Eigen/Core>
 
 #include "calib/rigid_transform.h"
 #include "haptic_ctrl/contact.h"
@@ -42,9 +42,9 @@
 namespace tp::haptic {
 
 // Single-producer (any non-RT thread), single-consumer (the RT loop) hand-off of immutable models.
-// Publish may allocate and delete; Acquire never does: it takes a pending model only when the retired
-// slot is empty, and leaves the previous model there for the producer to delete (next Publish or
-// Collect). So the loop never blocks, allocates or frees.
+// Publish may allocate and delete; Acquire never does: it takes a pending model only when the
+// retired slot is empty, and leaves the previous model there for the producer to delete (next
+// Publish or Collect). So the loop never blocks, allocates or frees.
 class ModelExchange {
  public:
   ModelExchange() = default;
@@ -86,28 +86,28 @@ class PoseMailbox {
 
 enum Fault : std::uint32_t {
   kFaultNone = 0,
-  kFaultStateNaN = 1u << 0,      // q or qd not finite
-  kFaultPoseNaN = 1u << 1,       // station pose not finite
-  kFaultPoseStale = 1u << 2,     // no pose, or older than max_pose_age
-  kFaultModelStale = 1u << 3,    // model older than max_model_age
-  kFaultTorqueNaN = 1u << 4,     // computed torque not finite
+  kFaultStateNaN = 1u << 0,    // q or qd not finite
+  kFaultPoseNaN = 1u << 1,     // station pose not finite
+  kFaultPoseStale = 1u << 2,   // no pose, or older than max_pose_age
+  kFaultModelStale = 1u << 3,  // model older than max_model_age
+  kFaultTorqueNaN = 1u << 4,   // computed torque not finite
   kFaultVelocityLimit = 1u << 5,
   kFaultTorqueLimit = 1u << 6,
 };
 std::string FaultNames(std::uint32_t faults);  // "pose_stale|velocity_limit", "none"
 
 struct HapticControllerConfig {
-  double rate_hz = 1000.0;            // loop rate (500 for a real WAM on its CAN bus), in [100, 10000]
+  double rate_hz = 1000.0;  // loop rate (500 for a real WAM on its CAN bus), in [100, 10000]
   bool gravity_compensation = true;
   bool friction_compensation = true;
   bool ripple_compensation = true;
-  bool contact = true;                 // render contact forces
-  WamVector tau_max{30.0, 30.0, 15.0, 15.0};     // N m, saturation (scale the vector)
-  WamVector tau_fault{60.0, 60.0, 30.0, 30.0};   // N m, unsaturated demand that latches a fault
-  WamVector qd_max{3.0, 3.0, 4.0, 4.0};          // rad/s, latches a fault
-  double max_pose_age = 0.5;           // s; the station pose must be newer
-  double max_model_age = 0.0;          // s; 0 disables (a static mesh)
-  double null_kp = 0.0, null_kd = 0.0; // posture term gains (N m/rad, N m s/rad)
+  bool contact = true;                          // render contact forces
+  WamVector tau_max{30.0, 30.0, 15.0, 15.0};    // N m, saturation (scale the vector)
+  WamVector tau_fault{60.0, 60.0, 30.0, 30.0};  // N m, unsaturated demand that latches a fault
+  WamVector qd_max{3.0, 3.0, 4.0, 4.0};         // rad/s, latches a fault
+  double max_pose_age = 0.5;                    // s; the station pose must be newer
+  double max_model_age = 0.0;                   // s; 0 disables (a static mesh)
+  double null_kp = 0.0, null_kd = 0.0;          // posture term gains (N m/rad, N m s/rad)
   WamVector q_rest{0.0, 0.0, 0.0, 1.5};
   ContactConfig contact_config;
   // Throws tp::InputError naming `context` and the field.
@@ -127,29 +127,34 @@ struct DeviceState {
 };
 
 struct StepOutput {
-  WamVector tau = WamVector::Zero();   // command, N m
-  std::uint32_t faults = kFaultNone;   // latched faults
+  WamVector tau = WamVector::Zero();  // command, N m
+  std::uint32_t faults = kFaultNone;  // latched faults
   bool saturated = false;
   double saturation_scale = 1.0;
   bool have_model = false;
-  ContactState contact;                // station frame
+  ContactState contact;  // station frame
   Eigen::Vector3d x_in_robot = Eigen::Vector3d::Zero();
   Eigen::Vector3d force_in_robot = Eigen::Vector3d::Zero();  // contact force on the user
-  WamVector tau_contact = WamVector::Zero(), tau_gravity = WamVector::Zero(), tau_friction = WamVector::Zero(),
-            tau_ripple = WamVector::Zero();
+  WamVector tau_contact = WamVector::Zero(), tau_gravity = WamVector::Zero(),
+            tau_friction = WamVector::Zero(), tau_ripple = WamVector::Zero();
 };
 
 class HapticController {
  public:
   // Configure: validates (tp::InputError) and allocates everything Step needs.
-  HapticController(const WamModel& model, const Compensation& comp, const HapticControllerConfig& config);
+  HapticController(const WamModel& model, const Compensation& comp,
+                   const HapticControllerConfig& config);
 
   // One tick. noexcept, no allocation, no locks.
   const StepOutput& Step(const DeviceState& s) noexcept;
 
   // Inputs from other threads (see the header comment).
-  void SetStationPose(const Rigid3d& robot_from_station, double stamp) noexcept { pose_.Write(robot_from_station, stamp); }
-  void PublishModel(std::unique_ptr<CollisionModel> model, double stamp) { models_.Publish(std::move(model), stamp); }
+  void SetStationPose(const Rigid3d& robot_from_station, double stamp) noexcept {
+    pose_.Write(robot_from_station, stamp);
+  }
+  void PublishModel(std::unique_ptr<CollisionModel> model, double stamp) {
+    models_.Publish(std::move(model), stamp);
+  }
   void CollectRetiredModels() { models_.Collect(); }
 
   // Clears latched faults (non-RT; takes effect at the next Step) and re-places the proxy.

@@ -1,10 +1,10 @@
 #include "haptic_ctrl/haptic_controller.h"
 
-#include <cmath>
-#include <thread>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
 
 #include "core/check.h"
 #include "haptic_ctrl/docking_scenario.h"
@@ -88,7 +88,8 @@ TEST(ModelExchangeTest, ConcurrentPublishWhileAcquiring) {
   ModelExchange ex;
   std::atomic<bool> done{false};
   std::thread producer([&] {
-    for (int i = 1; i <= 200; ++i) ex.Publish(CollisionModel::FromPoints({Vec3(0, 0, 0.01 * i)}, 0.01, "p"), i);
+    for (int i = 1; i <= 200; ++i)
+      ex.Publish(CollisionModel::FromPoints({Vec3(0, 0, 0.01 * i)}, 0.01, "p"), i);
     done = true;
   });
   const CollisionModel* m = nullptr;
@@ -164,7 +165,7 @@ TEST(HapticControllerTest, WatchdogLatchesAndFallsBackToGravity) {
     bad[2] = std::nan("");
     EXPECT_EQ(rig.controller.Step(At(0.001, bad)).faults, kFaultStateNaN);
     EXPECT_EQ(rig.controller.last().tau, WamVector::Zero());  // no gravity from a NaN pose
-    const StepOutput& o = rig.controller.Step(At(0.002, q));   // latched
+    const StepOutput& o = rig.controller.Step(At(0.002, q));  // latched
     EXPECT_EQ(o.faults, kFaultStateNaN);
     EXPECT_LT((o.tau - rig.controller.GravityEstimate(q)).cwiseAbs().maxCoeff(), 1e-15);
     rig.controller.ClearFault();
@@ -194,7 +195,8 @@ TEST(HapticControllerTest, WatchdogLatchesAndFallsBackToGravity) {
   }
   {
     Rig rig;
-    EXPECT_EQ(rig.controller.Step(At(0.001, q, WamVector(0, 0, 5.0, 0))).faults, kFaultVelocityLimit);
+    EXPECT_EQ(rig.controller.Step(At(0.001, q, WamVector(0, 0, 5.0, 0))).faults,
+              kFaultVelocityLimit);
   }
   {
     HapticControllerConfig cfg = Config();
@@ -218,16 +220,20 @@ TEST(HapticControllerTest, BadConfigAndCompensationAreRejected) {
   const Compensation comp = scenario::PerfectCompensation(dev, Nominal());
   HapticControllerConfig cfg = Config();
   cfg.rate_hz = 20;
-  EXPECT_THAT([&] { HapticController(Nominal(), comp, cfg); }, ::testing::ThrowsMessage<InputError>(HasSubstr("rate_hz = 20")));
+  EXPECT_THAT([&] { HapticController(Nominal(), comp, cfg); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("rate_hz = 20")));
   cfg = Config();
   cfg.tau_fault[1] = 0.5 * cfg.tau_max[1];
-  EXPECT_THAT([&] { HapticController(Nominal(), comp, cfg); }, ::testing::ThrowsMessage<InputError>(HasSubstr("tau_fault[1]")));
+  EXPECT_THAT([&] { HapticController(Nominal(), comp, cfg); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("tau_fault[1]")));
   Compensation bad = comp;
   bad.gravity_k[5] = std::nan("");
-  EXPECT_THAT([&] { HapticController(Nominal(), bad, Config()); }, ::testing::ThrowsMessage<InputError>(HasSubstr("gravity_k")));
+  EXPECT_THAT([&] { HapticController(Nominal(), bad, Config()); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("gravity_k")));
   bad = comp;
   bad.friction[0].coulomb = -1;
-  EXPECT_THAT([&] { HapticController(Nominal(), bad, Config()); }, ::testing::ThrowsMessage<InputError>(HasSubstr("Compensation.friction")));
+  EXPECT_THAT([&] { HapticController(Nominal(), bad, Config()); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("Compensation.friction")));
 }
 
 // Closed loop: the simulated hand docks the laptop; every phase of the paper shows up in order and
@@ -268,9 +274,9 @@ TEST(HapticControllerTest, SimulatedDockingGoesThroughThePhases) {
 }
 
 // Stability at the chosen high stiffness, worst case: the hand is a pure force (6 N into the front
-// face, no stiffness, no damping of its own), so only the controller's damper and the compensated arm
-// remain. The laptop must settle on the wall at depth F / K_H with the oscillation dying out; then the
-// hand lets go and the arm leaves the wall without a fault.
+// face, no stiffness, no damping of its own), so only the controller's damper and the compensated
+// arm remain. The laptop must settle on the wall at depth F / K_H with the oscillation dying out;
+// then the hand lets go and the arm leaves the wall without a fault.
 TEST(HapticControllerTest, ContactIsStableAtHighStiffnessUnderAPureForce) {
   Rig rig;
   const Rigid3d rs = scenario::RobotFromStation();
@@ -294,14 +300,16 @@ TEST(HapticControllerTest, ContactIsStableAtHighStiffnessUnderAPureForce) {
       if (k - t_contact < 300) dev_early = std::max(dev_early, dev);
       if (k > 2500) dev_late = std::max(dev_late, dev);
     }
-    if (k > 2500) speed_late = std::max(speed_late, (Nominal().Jacobian(s.q).topRows<3>() * s.qd).norm());
+    if (k > 2500)
+      speed_late = std::max(speed_late, (Nominal().Jacobian(s.q).topRows<3>() * s.qd).norm());
     max_proxy_y = std::max(max_proxy_y, o.contact.proxy.y());
     ++k;
   });
   loop.RunSimulated(3000);
   ASSERT_GT(t_contact, 0);
   EXPECT_EQ(rig.controller.faults(), kFaultNone);
-  // Settled: within 0.1 mm of F / K (residual torque noise 0.005 N m), 10x smaller than the first bounce.
+  // Settled: within 0.1 mm of F / K (residual torque noise 0.005 N m), 10x smaller than the first
+  // bounce.
   EXPECT_LT(dev_late, 1e-4) << "early " << dev_early;
   EXPECT_LT(dev_late, 0.1 * dev_early);
   EXPECT_LT(speed_late, 2e-3);
@@ -332,8 +340,10 @@ TEST(RtLoopTest, ModelsAndPosesArriveWhileTheLoopRuns) {
       rig.controller.SetStationPose(scenario::RobotFromStation(), now);
       if (i % 5 == 0) {
         if (i % 15 == 0) {
-          std::vector<Vec3> pts;  // a coarse wall far from the laptop: a model "from received points"
-          for (int k = 0; k < 100; ++k) pts.emplace_back(0.02 * (k % 10), 1.0, 0.8 + 0.02 * (k / 10));
+          std::vector<Vec3>
+              pts;  // a coarse wall far from the laptop: a model "from received points"
+          for (int k = 0; k < 100; ++k)
+            pts.emplace_back(0.02 * (k % 10), 1.0, 0.8 + 0.02 * (k / 10));
           rig.controller.PublishModel(CollisionModel::FromPoints(pts, 0.02, "points"), now);
         } else {
           rig.controller.PublishModel(Dock(), now);

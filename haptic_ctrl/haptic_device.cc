@@ -1,9 +1,8 @@
 #include "haptic_ctrl/haptic_device.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Cholesky>
 
 #include "core/check.h"
 
@@ -15,8 +14,8 @@ using Vec3 = Eigen::Vector3d;
 
 UserHand::UserHand(const UserHandConfig& config, const Vec3& start, std::vector<HandWaypoint> path)
     : config_(config), start_(start), path_(std::move(path)) {
-  TP_THROW_UNLESS(std::isfinite(config.stiffness) && config.stiffness >= 0 && std::isfinite(config.damping) &&
-                      config.damping >= 0,
+  TP_THROW_UNLESS(std::isfinite(config.stiffness) && config.stiffness >= 0 &&
+                      std::isfinite(config.damping) && config.damping >= 0,
                   "UserHandConfig: stiffness and damping must be >= 0");
   TP_THROW_UNLESS(config.sensor_noise_force >= 0 && config.sensor_noise_torque >= 0,
                   "UserHandConfig: sensor noise must be >= 0");
@@ -24,7 +23,8 @@ UserHand::UserHand(const UserHandConfig& config, const Vec3& start, std::vector<
   TP_THROW_UNLESS(!path_.empty(), "UserHand: empty path");
   double t = 0;
   for (size_t i = 0; i < path_.size(); ++i) {
-    TP_THROW_UNLESS(path_[i].target_in_robot.allFinite(), "UserHand: waypoint " << i << " is not finite");
+    TP_THROW_UNLESS(path_[i].target_in_robot.allFinite(),
+                    "UserHand: waypoint " << i << " is not finite");
     TP_THROW_UNLESS(std::isfinite(path_[i].duration) && path_[i].duration > 0,
                     "UserHand: waypoint " << i << " duration must be > 0");
     t += path_[i].duration;
@@ -78,12 +78,14 @@ const SimulatedWamDeviceConfig& Checked(const SimulatedWamDeviceConfig& c) {
 }
 }  // namespace
 
-SimulatedWamDevice::SimulatedWamDevice(const WamModel& nominal, const SimulatedWamDeviceConfig& config)
+SimulatedWamDevice::SimulatedWamDevice(const WamModel& nominal,
+                                       const SimulatedWamDeviceConfig& config)
     : config_(Checked(config)),
       sim_(nominal, config.wam),
       ripple_(nominal.params().j2mp, config.ripple_config),
       rng_(config.wam.seed * 7919u + 17u) {
-  sim_.SetExternalTorque([this](double t, const WamVector& q, const WamVector& qd) { return External(t, q, qd); });
+  sim_.SetExternalTorque(
+      [this](double t, const WamVector& q, const WamVector& qd) { return External(t, q, qd); });
 }
 
 WamVector SimulatedWamDevice::External(double t, const WamVector& q, const WamVector& qd) {
@@ -102,9 +104,11 @@ WamVector SimulatedWamDevice::External(double t, const WamVector& q, const WamVe
     sensor_.force_in_sensor = R.transpose() * F;
     sensor_.torque_in_sensor = hc.handle_in_tool.cross(sensor_.force_in_sensor);
     if (hc.sensor_noise_force > 0)
-      for (int i = 0; i < 3; ++i) sensor_.force_in_sensor[i] += hc.sensor_noise_force * noise_(rng_);
+      for (int i = 0; i < 3; ++i)
+        sensor_.force_in_sensor[i] += hc.sensor_noise_force * noise_(rng_);
     if (hc.sensor_noise_torque > 0)
-      for (int i = 0; i < 3; ++i) sensor_.torque_in_sensor[i] += hc.sensor_noise_torque * noise_(rng_);
+      for (int i = 0; i < 3; ++i)
+        sensor_.torque_in_sensor[i] += hc.sensor_noise_torque * noise_(rng_);
   }
   return tau;
 }
@@ -153,10 +157,12 @@ WamVector SolveToolPosition(const WamModel& model, const Vec3& target, const Wam
     const Eigen::Matrix<double, 3, kWamDof> J = model.Jacobian(q).topRows<3>();
     const Eigen::Matrix3d A = J * J.transpose() + 1e-6 * Eigen::Matrix3d::Identity();
     q += J.transpose() * A.ldlt().solve(e);
-    for (int i = 0; i < kWamDof; ++i) q[i] = std::clamp(q[i], jp[i].q_min + 1e-3, jp[i].q_max - 1e-3);
+    for (int i = 0; i < kWamDof; ++i)
+      q[i] = std::clamp(q[i], jp[i].q_min + 1e-3, jp[i].q_max - 1e-3);
   }
-  TP_THROW_UNLESS(err < 1e-6, "SolveToolPosition: target (" << target.transpose() << ") not reached (residual "
-                                                            << err << " m)");
+  TP_THROW_UNLESS(err < 1e-6, "SolveToolPosition: target (" << target.transpose()
+                                                            << ") not reached (residual " << err
+                                                            << " m)");
   return q;
 }
 

@@ -34,7 +34,9 @@ void AddNs(timespec* ts, long ns) {
     ++ts->tv_sec;
   }
 }
-double Sec(const timespec& ts) { return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec); }
+double Sec(const timespec& ts) {
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 }  // namespace
 
 LoopStats RtLoop::Run(long ticks, double clock_offset) {
@@ -55,7 +57,8 @@ LoopStats RtLoop::Run(long ticks, double clock_offset) {
     const double compute = MonotonicSeconds() - start;  // read + Step + write
     stats.compute.Add(compute);
     if (compute > period_) ++stats.overruns;
-    device_->Advance(period_);  // simulated device: the period passes in simulation (hardware: no-op)
+    device_->Advance(
+        period_);  // simulated device: the period passes in simulation (hardware: no-op)
     AddNs(&deadline, period_ns);
     timespec now;
     clock_gettime(CLOCK_MONOTONIC, &now);

@@ -5,13 +5,13 @@
 //
 // Statistics (LoopStats, Welford running mean/variance, no allocation): period (time between the
 // starts of consecutive ticks) and compute time (read + Step + write), min/mean/max/std in
-// seconds, overruns (compute longer than the period, or a tick starting later than its deadline plus
-// one period), ticks.
+// seconds, overruns (compute longer than the period, or a tick starting later than its deadline
+// plus one period), ticks.
 //
 // Threading: Run() blocks the calling thread until `ticks` ticks have run or Stop() is called from
 // another thread (the local station runs it in its own thread). RunSimulated() runs the same tick
-// without sleeping and advances the simulated device by the period (simulated time = ticks * period):
-// what the tests and the evaluation use.
+// without sleeping and advances the simulated device by the period (simulated time = ticks *
+// period): what the tests and the evaluation use.
 #pragma once
 
 #include <atomic>
@@ -26,7 +26,8 @@ namespace tp::haptic {
 
 struct RunningStats {
   long n = 0;
-  double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
+  double min = std::numeric_limits<double>::infinity(),
+         max = -std::numeric_limits<double>::infinity();
   double mean = 0.0, m2 = 0.0;
   void Add(double x) noexcept {
     ++n;

@@ -1,17 +1,26 @@
 // tp_eval_haptics: evaluation of the haptic controller (issue 6; paper Sec. 2.1-2.4, 3.2, Fig 9).
 //
-// All on the simulated WAM (true parameters perturbed from the nominal ones, friction, motor ripple,
-// torque noise, RK4 at 5 kHz) with the docking station of the synthetic scene:
-//   identification  gravity by least squares (Sec. 2.3), friction sweeps (Sec. 2.2), ripple tables at
+// All on the simulated WAM (true parameters perturbed from the nominal ones, friction, motor
+// ripple, torque noise, RK4 at 5 kHz) with the docking station of the synthetic scene:
+//   identification  gravity by least squares (Sec. 2.3), friction sweeps (Sec. 2.2), ripple tables
+//   at
 //                   0.25 rpm (Sec. 2.4): K^ vs truth, V^/S^ vs truth, ripple reduction.
-//   transparency    the force the simulated hand needs to move the arm along a free-space loop with no
+//   transparency    the force the simulated hand needs to move the arm along a free-space loop with
+//   no
 //                   compensation / gravity / gravity + friction / all three (RMS, peak).
-//   fig9            the paper's Fig 9: forces at the tip (force sensor) during docking, phases marked.
-//   stability       a pure 6 N push into the front face at K = 1, 2, 4, 8, 16 x K_H: settles or grows.
-//   timing          dynamics D, h, c per call; contact query and whole Step per call (p50/p99/max).
-//   loop            the real-time loop (clock_nanosleep TIMER_ABSTIME) at the configured rate.
-// Writes OUT/eval_haptics.json, OUT/*.csv, OUT/*.png (haptic_ctrl/scripts/plot_haptics.py, matplotlib).
+//   fig9            the paper's Fig 9: forces at the tip (force sensor) during docking, phases
+//   marked. stability       a pure 6 N push into the front face at K = 1, 2, 4, 8, 16 x K_H:
+//   settles or grows. timing          dynamics D, h, c per call; contact query and whole Step per
+//   call (p50/p99/max). loop            the real-time loop (clock_nanosleep TIMER_ABSTIME) at the
+//   configured rate.
+// Writes OUT/eval_haptics.json, OUT/*.csv, OUT/*.png (haptic_ctrl/scripts/plot_haptics.py,
+// matplotlib).
 // --json prints the summary on stdout.
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,11 +29,6 @@
 #include <fstream>
 #include <random>
 #include <sstream>
-
-#include <fcl/geometry/bvh/BVH_model.h>
-#include <fcl/geometry/shape/box.h>
-#include <fcl/math/bv/OBBRSS.h>
-#include <fcl/narrowphase/collision.h>
 
 #include "core/check.h"
 #include "core/cli.h"
@@ -80,7 +84,8 @@ struct Setup {
     return c;
   }
   std::unique_ptr<CollisionModel> Dock() const {
-    return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "docking_station");
+    return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()),
+                                    "docking_station");
   }
   WamVector StartQ(const Vec3& p_in_station) const {
     return SolveToolPosition(nominal, rs * p_in_station, WamVector(0.0, 0.6, 0.0, 1.6));
@@ -99,24 +104,30 @@ IdResult Identify(const Setup& S) {
   IdResult r;
   std::ostringstream j;
   const auto t0 = Clock::now();
-  // Order: the motor ripple (0.44 N m at joint 1 through the 42:1 drive) would bias the static gravity
-  // torques and the friction sweeps, so (1) ripple tables with the nominal gravity feed-forward, (2)
-  // gravity from static poses with the ripple feed-forward added, (3) tables again with the identified gravity, (4) friction sweeps with identified gravity + ripple
+  // Order: the motor ripple (0.44 N m at joint 1 through the 42:1 drive) would bias the static
+  // gravity torques and the friction sweeps, so (1) ripple tables with the nominal gravity
+  // feed-forward, (2) gravity from static poses with the ripple feed-forward added, (3) tables
+  // again with the identified gravity, (4) friction sweeps with identified gravity + ripple
   // feed-forward.
   const GravityBasis basis = StructuralGravityBasis(S.nominal);
   const GravityFunction nominal_g = [&](const WamVector& q) { return S.nominal.Gravity(q); };
   r.comp.ripple.j2mp = S.nominal.params().j2mp;
-  for (int m = 0; m < kWamDof; ++m) r.comp.ripple.tables[m] = IdentifyMotorRipple(sim, S.nominal, nominal_g, m).table;
+  for (int m = 0; m < kWamDof; ++m)
+    r.comp.ripple.tables[m] = IdentifyMotorRipple(sim, S.nominal, nominal_g, m).table;
   const RippleFeedForward ff1 = r.comp.ripple;
-  const GravityFunction nominal_g_ff = [&](const WamVector& q) { return S.nominal.Gravity(q) + ff1.JointTorques(q); };
-  const auto samples = CollectStaticTorques(sim, S.nominal, nominal_g_ff, RandomPoses(S.nominal, 40, 21), HoldOptions());
+  const GravityFunction nominal_g_ff = [&](const WamVector& q) {
+    return S.nominal.Gravity(q) + ff1.JointTorques(q);
+  };
+  const auto samples = CollectStaticTorques(sim, S.nominal, nominal_g_ff,
+                                            RandomPoses(S.nominal, 40, 21), HoldOptions());
   std::vector<WamVector> q, tau;
   for (const auto& s : samples) {
     q.push_back(s.q);
     tau.push_back(s.tau - ff1.JointTorques(s.q));  // the gravity part of the holding torque
   }
   const GravityEstimate est = IdentifyGravity(S.nominal, basis, q, tau);
-  const Eigen::VectorXd beta_true = basis.BaseFromFull(GravityParameters(sim->true_model().params()));
+  const Eigen::VectorXd beta_true =
+      basis.BaseFromFull(GravityParameters(sim->true_model().params()));
   const Eigen::VectorXd beta_nom = basis.BaseFromFull(GravityParameters(S.nominal.params()));
   double se_id = 0, se_nom = 0, ss = 0;
   int rows = 0;
@@ -127,22 +138,29 @@ IdResult Identify(const Setup& S) {
     ss += gt.squaredNorm();
     rows += kWamDof;
   }
-  j << "\"gravity\": {\"poses\": " << samples.size() << ", \"rank\": " << basis.rank << ", \"combinations\": [";
-  for (size_t i = 0; i < basis.combinations.size(); ++i) j << (i ? ", " : "") << "\"" << basis.combinations[i] << "\"";
+  j << "\"gravity\": {\"poses\": " << samples.size() << ", \"rank\": " << basis.rank
+    << ", \"combinations\": [";
+  for (size_t i = 0; i < basis.combinations.size(); ++i)
+    j << (i ? ", " : "") << "\"" << basis.combinations[i] << "\"";
   j << "], \"beta_identified\": " << Vec(est.beta) << ", \"beta_true\": " << Vec(beta_true)
-    << ", \"beta_nominal\": " << Vec(beta_nom) << ", \"fit_residual_rms_Nm\": " << Num(est.residual_rms)
+    << ", \"beta_nominal\": " << Vec(beta_nom)
+    << ", \"fit_residual_rms_Nm\": " << Num(est.residual_rms)
     << ", \"condition\": " << Num(est.condition)
     << ", \"heldout_torque_rms_Nm\": " << Num(std::sqrt(ss / rows))
     << ", \"heldout_error_identified_rms_Nm\": " << Num(std::sqrt(se_id / rows))
     << ", \"heldout_error_nominal_rms_Nm\": " << Num(std::sqrt(se_nom / rows)) << "}";
-  Log("gravity: rank " + std::to_string(basis.rank) + ", held-out error " + Num(std::sqrt(se_id / rows)) +
-      " N m (nominal model " + Num(std::sqrt(se_nom / rows)) + ", torque rms " + Num(std::sqrt(ss / rows)) + ")");
+  Log("gravity: rank " + std::to_string(basis.rank) + ", held-out error " +
+      Num(std::sqrt(se_id / rows)) + " N m (nominal model " + Num(std::sqrt(se_nom / rows)) +
+      ", torque rms " + Num(std::sqrt(ss / rows)) + ")");
   r.comp.gravity_k = est.k_full;
   const GravityFunction id_g = [&](const WamVector& qq) { return est.Predict(S.nominal, qq); };
   // Ripple (Sec. 2.4) again, with the identified gravity.
-  for (int m = 0; m < kWamDof; ++m) r.comp.ripple.tables[m] = IdentifyMotorRipple(sim, S.nominal, id_g, m).table;
+  for (int m = 0; m < kWamDof; ++m)
+    r.comp.ripple.tables[m] = IdentifyMotorRipple(sim, S.nominal, id_g, m).table;
   const RippleFeedForward ff2 = r.comp.ripple;
-  const GravityFunction id_g_ff = [&](const WamVector& qq) { return est.Predict(S.nominal, qq) + ff2.JointTorques(qq); };
+  const GravityFunction id_g_ff = [&](const WamVector& qq) {
+    return est.Predict(S.nominal, qq) + ff2.JointTorques(qq);
+  };
 
   // Friction (Sec. 2.2).
   const auto fr = IdentifyFriction(sim, S.nominal, id_g_ff, FrictionSweepOptions());
@@ -150,11 +168,12 @@ IdResult Identify(const Setup& S) {
   for (int i = 0; i < kWamDof; ++i) {
     const FrictionParams& t = sim->true_friction()[i];
     r.comp.friction[i] = FrictionParams{fr[i].fit.viscous, fr[i].fit.coulomb, t.band};
-    j << (i ? ", " : "") << "{\"joint\": " << i + 1 << ", \"V\": " << Num(fr[i].fit.viscous) << ", \"V_true\": "
-      << Num(t.viscous) << ", \"S\": " << Num(fr[i].fit.coulomb) << ", \"S_true\": " << Num(t.coulomb)
-      << ", \"residual_rms\": " << Num(fr[i].fit.residual_rms) << "}";
-    Log("friction joint " + std::to_string(i + 1) + ": V " + Num(fr[i].fit.viscous) + " (true " + Num(t.viscous) +
-        "), S " + Num(fr[i].fit.coulomb) + " (true " + Num(t.coulomb) + ")");
+    j << (i ? ", " : "") << "{\"joint\": " << i + 1 << ", \"V\": " << Num(fr[i].fit.viscous)
+      << ", \"V_true\": " << Num(t.viscous) << ", \"S\": " << Num(fr[i].fit.coulomb)
+      << ", \"S_true\": " << Num(t.coulomb) << ", \"residual_rms\": " << Num(fr[i].fit.residual_rms)
+      << "}";
+    Log("friction joint " + std::to_string(i + 1) + ": V " + Num(fr[i].fit.viscous) + " (true " +
+        Num(t.viscous) + "), S " + Num(fr[i].fit.coulomb) + " (true " + Num(t.coulomb) + ")");
   }
   j << "]";
 
@@ -167,8 +186,9 @@ IdResult Identify(const Setup& S) {
     }
   }
   const double reduction = 100.0 * (1.0 - Rms(with) / Rms(without));
-  j << ", \"ripple\": {\"joint_rms_without_Nm\": " << Num(Rms(without)) << ", \"joint_rms_with_Nm\": "
-    << Num(Rms(with)) << ", \"reduction_percent\": " << Num(reduction) << ", \"target_percent\": 70}";
+  j << ", \"ripple\": {\"joint_rms_without_Nm\": " << Num(Rms(without))
+    << ", \"joint_rms_with_Nm\": " << Num(Rms(with))
+    << ", \"reduction_percent\": " << Num(reduction) << ", \"target_percent\": 70}";
   j << ", \"seconds\": " << Num(std::chrono::duration<double>(Clock::now() - t0).count());
   Log("ripple reduction " + Num(reduction) + " %");
   r.json = j.str();
@@ -185,8 +205,8 @@ struct Tick {
 };
 
 // Runs `ticks` ticks of controller + device with the hand; times each Step.
-std::vector<Tick> RunClosedLoop(HapticController* c, SimulatedWamDevice* dev, UserHand* hand, long ticks,
-                                double period) {
+std::vector<Tick> RunClosedLoop(HapticController* c, SimulatedWamDevice* dev, UserHand* hand,
+                                long ticks, double period) {
   std::vector<Tick> out;
   out.reserve(ticks);
   DeviceState s;
@@ -198,13 +218,14 @@ std::vector<Tick> RunClosedLoop(HapticController* c, SimulatedWamDevice* dev, Us
     const double us = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
     dev->Write(o.tau);
     dev->Advance(period);
-    out.push_back({s.t, dev->sensor().force_in_robot, o.force_in_robot, o.contact.device, o.contact.proxy,
-                   o.contact.region, hand ? hand->Phase(s.t) : "", us});
+    out.push_back({s.t, dev->sensor().force_in_robot, o.force_in_robot, o.contact.device,
+                   o.contact.proxy, o.contact.region, hand ? hand->Phase(s.t) : "", us});
   }
   return out;
 }
 
-std::string Transparency(const Setup& S, const Compensation& comp, const fs::path& out, double* ratio) {
+std::string Transparency(const Setup& S, const Compensation& comp, const fs::path& out,
+                         double* ratio) {
   const char* names[4] = {"none", "gravity", "gravity_friction", "all"};
   std::ofstream csv(out / "transparency.csv");
   csv << "condition,t,fx,fy,fz,norm\n";
@@ -217,8 +238,9 @@ std::string Transparency(const Setup& S, const Compensation& comp, const fs::pat
     cfg.friction_compensation = c >= 2;
     cfg.ripple_compensation = c >= 3;
     // The 4-DOF arm is redundant for a 3-D hand: a null-space posture term (no static force at the
-    // tool) holds the 4th DOF in all four conditions, so that every condition follows the same joint
-    // path (without it, the uncompensated arm sags into the null space and the comparison is moot).
+    // tool) holds the 4th DOF in all four conditions, so that every condition follows the same
+    // joint path (without it, the uncompensated arm sags into the null space and the comparison is
+    // moot).
     cfg.null_kp = 20.0;
     cfg.null_kd = 1.0;
     SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
@@ -245,23 +267,25 @@ std::string Transparency(const Setup& S, const Compensation& comp, const fs::pat
       n.push_back(f);
       peak = std::max(peak, f);
       if (k % 10 == 0)
-        csv << names[c] << "," << ticks[k].t << "," << ticks[k].sensor_robot.x() << "," << ticks[k].sensor_robot.y()
-            << "," << ticks[k].sensor_robot.z() << "," << f << "\n";
+        csv << names[c] << "," << ticks[k].t << "," << ticks[k].sensor_robot.x() << ","
+            << ticks[k].sensor_robot.y() << "," << ticks[k].sensor_robot.z() << "," << f << "\n";
     }
     const double rms = Rms(n);
     if (c == 0) rms0 = rms;
-    j << (c ? ", " : "") << "{\"condition\": \"" << names[c] << "\", \"rms_N\": " << Num(rms) << ", \"peak_N\": "
-      << Num(peak) << ", \"rms_percent_of_none\": " << Num(100 * rms / rms0)
+    j << (c ? ", " : "") << "{\"condition\": \"" << names[c] << "\", \"rms_N\": " << Num(rms)
+      << ", \"peak_N\": " << Num(peak) << ", \"rms_percent_of_none\": " << Num(100 * rms / rms0)
       << ", \"faults\": \"" << FaultNames(ctl.faults()) << "\"}";
-    Log(std::string("transparency ") + names[c] + ": rms " + Num(rms) + " N, peak " + Num(peak) + " N");
+    Log(std::string("transparency ") + names[c] + ": rms " + Num(rms) + " N, peak " + Num(peak) +
+        " N");
     if (c == 3) *ratio = rms / rms0;
   }
   j << "]";
   return j.str();
 }
 
-std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, std::vector<double>* step_us,
-                 std::vector<double>* contact_us, double* p99_contact) {
+std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
+                 std::vector<double>* step_us, std::vector<double>* contact_us,
+                 double* p99_contact) {
   SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
   HapticController ctl(S.nominal, comp, S.Controller());
   ctl.SetStationPose(S.rs, 0.0);
@@ -270,19 +294,21 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, 
   UserHandConfig hc;
   hc.sensor_noise_force = 0.05;
   hc.sensor_noise_torque = 0.005;
-  UserHand hand(hc, S.rs * scenario::DockingStartInStation(), scenario::ToRobot(scenario::DockingPathInStation(), S.rs));
+  UserHand hand(hc, S.rs * scenario::DockingStartInStation(),
+                scenario::ToRobot(scenario::DockingPathInStation(), S.rs));
   dev.SetHand(&hand);
   const double T = 1.0 / ctl.config().rate_hz;
   const auto ticks = RunClosedLoop(&ctl, &dev, &hand, static_cast<long>(hand.duration() / T), T);
-  const Eigen::Matrix3d Rrt = S.rs.RotationMatrix() * S.contact.station_from_task;  // robot_from_task
+  const Eigen::Matrix3d Rrt =
+      S.rs.RotationMatrix() * S.contact.station_from_task;  // robot_from_task
   std::ofstream csv(out / "fig9.csv");
   csv << "t,fx_task,fy_task,fz_task,contact_fx_task,contact_fy_task,contact_fz_task,region,phase\n";
   double t_events[3] = {-1, -1, -1};
   double peak = 0;
   for (const Tick& k : ticks) {
     const Vec3 f = Rrt.transpose() * k.sensor_robot, fc = Rrt.transpose() * k.contact_robot;
-    csv << k.t << "," << f.x() << "," << f.y() << "," << f.z() << "," << fc.x() << "," << fc.y() << "," << fc.z()
-        << "," << RegionName(k.region) << "," << k.phase << "\n";
+    csv << k.t << "," << f.x() << "," << f.y() << "," << f.z() << "," << fc.x() << "," << fc.y()
+        << "," << fc.z() << "," << RegionName(k.region) << "," << k.phase << "\n";
     if (k.region == Region::kFrontBack && t_events[0] < 0) t_events[0] = k.t;
     if (k.region == Region::kInside && t_events[1] < 0) t_events[1] = k.t;
     if (k.region == Region::kInsideBottom && t_events[2] < 0) t_events[2] = k.t;
@@ -301,13 +327,14 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, 
     const ContactState& cs = r.Step(*dock, k.x_station, (k.x_station - prev) / T);
     const double us = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
     contact_us->push_back(us);
-    ct << k.t << "," << us << "," << cs.queries << "," << cs.num_constraints << "," << RegionName(cs.region) << "\n";
+    ct << k.t << "," << us << "," << cs.queries << "," << cs.num_constraints << ","
+       << RegionName(cs.region) << "\n";
     prev = k.x_station;
   }
   *p99_contact = Percentile(*contact_us, 0.99);
-  // Peer: one stock fcl::collide (box shape vs the same OBBRSS mesh, GST_INDEP, boolean) at the same
-  // device positions. One query, where the renderer makes 1-4 per tick; it allocates (Box bound
-  // vertices), which the renderer's own set-up avoids.
+  // Peer: one stock fcl::collide (box shape vs the same OBBRSS mesh, GST_INDEP, boolean) at the
+  // same device positions. One query, where the renderer makes 1-4 per tick; it allocates (Box
+  // bound vertices), which the renderer's own set-up avoids.
   {
     const TriangleMesh mesh = scenario::DockMesh(scenario::DefaultScenePath());
     auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
@@ -318,7 +345,8 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, 
     bvh->endModel();
     fcl::CollisionObjectd mo(bvh, fcl::Transform3d::Identity());
     const Vec3 sz = S.contact.laptop_size;
-    fcl::CollisionObjectd bo(std::make_shared<fcl::Boxd>(sz.x(), sz.y(), sz.z()), fcl::Transform3d::Identity());
+    fcl::CollisionObjectd bo(std::make_shared<fcl::Boxd>(sz.x(), sz.y(), sz.z()),
+                             fcl::Transform3d::Identity());
     fcl::CollisionRequestd req;
     req.gjk_solver_type = fcl::GST_INDEP;
     std::vector<double> peer;
@@ -338,36 +366,43 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out, 
       mismatch += o != res.isCollision();
       ours_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
     }
-    peer_json_ = "{\"fcl_collide_box_shape_us\": {\"p50\": " + Num(Percentile(peer, 0.5)) + ", \"p99\": " +
-                 Num(Percentile(peer, 0.99)) + "}, \"ours_BoxProbe_Collides_us\": {\"p50\": " +
-                 Num(Percentile(ours_us, 0.5)) + ", \"p99\": " + Num(Percentile(ours_us, 0.99)) +
-                 "}, \"positions\": " + std::to_string(ticks.size()) + ", \"overlapping_fcl\": " + std::to_string(hits) +
-                 ", \"overlapping_ours\": " + std::to_string(ours) + ", \"disagreements\": " + std::to_string(mismatch) + "}";
+    peer_json_ = "{\"fcl_collide_box_shape_us\": {\"p50\": " + Num(Percentile(peer, 0.5)) +
+                 ", \"p99\": " + Num(Percentile(peer, 0.99)) +
+                 "}, \"ours_BoxProbe_Collides_us\": {\"p50\": " + Num(Percentile(ours_us, 0.5)) +
+                 ", \"p99\": " + Num(Percentile(ours_us, 0.99)) +
+                 "}, \"positions\": " + std::to_string(ticks.size()) +
+                 ", \"overlapping_fcl\": " + std::to_string(hits) +
+                 ", \"overlapping_ours\": " + std::to_string(ours) +
+                 ", \"disagreements\": " + std::to_string(mismatch) + "}";
   }
   std::ofstream ph(out / "fig9_phases.csv");
   ph << "name,t\n";
-  ph << "t1_touch_front," << t_events[0] << "\nt2_inside," << t_events[1] << "\nt3_touch_back," << t_events[2] << "\n";
+  ph << "t1_touch_front," << t_events[0] << "\nt2_inside," << t_events[1] << "\nt3_touch_back,"
+     << t_events[2] << "\n";
   const Tick& last = ticks.back();
   std::ostringstream j;
   j << "{\"duration_s\": " << Num(hand.duration()) << ", \"t1_touch_front\": " << Num(t_events[0])
     << ", \"t2_inside\": " << Num(t_events[1]) << ", \"t3_touch_back\": " << Num(t_events[2])
-    << ", \"peak_sensor_force_N\": " << Num(peak) << ", \"final_region\": \"" << RegionName(last.region)
-    << "\", \"final_proxy_station\": " << Vec(last.proxy_station) << ", \"faults\": \"" << FaultNames(ctl.faults())
-    << "\"}";
-  Log("fig9: t1 " + Num(t_events[0]) + " s, t2 " + Num(t_events[1]) + " s, t3 " + Num(t_events[2]) + " s");
+    << ", \"peak_sensor_force_N\": " << Num(peak) << ", \"final_region\": \""
+    << RegionName(last.region) << "\", \"final_proxy_station\": " << Vec(last.proxy_station)
+    << ", \"faults\": \"" << FaultNames(ctl.faults()) << "\"}";
+  Log("fig9: t1 " + Num(t_events[0]) + " s, t2 " + Num(t_events[1]) + " s, t3 " + Num(t_events[2]) +
+      " s");
   return j.str();
 }
 
-std::string Stability(const Setup& S, const Compensation& comp, const fs::path& out, bool* stable_at_h) {
+std::string Stability(const Setup& S, const Compensation& comp, const fs::path& out,
+                      bool* stable_at_h) {
   std::ofstream csv(out / "stability.csv");
   csv << "k_scale,k,t,depth\n";
   const PassivityReport p = EvaluatePassivity(S.contact);
   std::ostringstream j;
   j << "{\"sample_period_s\": " << Num(S.contact.sample_period) << ", \"k_high\": " << Num(p.k_high)
-    << ", \"k_t_half\": " << Num(p.k_t_half) << ", \"damper_on_high_axes_max\": " << Num(p.b_high_axis)
+    << ", \"k_t_half\": " << Num(p.k_t_half)
+    << ", \"damper_on_high_axes_max\": " << Num(p.b_high_axis)
     << ", \"b_required_passive_colgate\": " << Num(p.b_required_passive)
-    << ", \"front_face_gillespie_k_max\": " << Num(2 * S.contact.damping[2] / S.contact.sample_period)
-    << ", \"runs\": [";
+    << ", \"front_face_gillespie_k_max\": "
+    << Num(2 * S.contact.damping[2] / S.contact.sample_period) << ", \"runs\": [";
   const double scales[5] = {1, 2, 4, 8, 16};
   for (int i = 0; i < 5; ++i) {
     HapticControllerConfig cfg = S.Controller();
@@ -393,17 +428,20 @@ std::string Stability(const Setup& S, const Compensation& comp, const fs::path& 
     for (size_t n = 0; n < ticks.size(); ++n) {
       const double depth = std::max(0.0, (ticks[n].x_station - ticks[n].proxy_station).y());
       if (tc < 0 && depth > 0) tc = static_cast<long>(n);
-      if (tc >= 0 && static_cast<long>(n) - tc < 300) dev_early = std::max(dev_early, std::abs(depth - d_eq));
+      if (tc >= 0 && static_cast<long>(n) - tc < 300)
+        dev_early = std::max(dev_early, std::abs(depth - d_eq));
       if (n > 2500) dev_late = std::max(dev_late, std::abs(depth - d_eq));
       if (n % 2 == 0) csv << scales[i] << "," << k << "," << ticks[n].t << "," << depth << "\n";
     }
     const bool stable = ctl.faults() == kFaultNone && dev_late < 0.1 * dev_early && dev_late < 2e-4;
     if (i == 0) *stable_at_h = stable;
     j << (i ? ", " : "") << "{\"k\": " << Num(k) << ", \"equilibrium_depth_m\": " << Num(d_eq)
-      << ", \"max_deviation_first_300ms_m\": " << Num(dev_early) << ", \"max_deviation_last_500ms_m\": "
-      << Num(dev_late) << ", \"stable\": " << (stable ? "true" : "false") << ", \"faults\": \""
+      << ", \"max_deviation_first_300ms_m\": " << Num(dev_early)
+      << ", \"max_deviation_last_500ms_m\": " << Num(dev_late)
+      << ", \"stable\": " << (stable ? "true" : "false") << ", \"faults\": \""
       << FaultNames(ctl.faults()) << "\"}";
-    Log("stability K = " + Num(k) + ": " + (stable ? "stable" : "NOT stable") + " (late deviation " + Num(dev_late) + " m)");
+    Log("stability K = " + Num(k) + ": " + (stable ? "stable" : "NOT stable") +
+        " (late deviation " + Num(dev_late) + " m)");
   }
   j << "]}";
   return j.str();
@@ -434,8 +472,9 @@ std::string DynamicsTiming(const Setup& S, double* us_per_call) {
   }
   *us_per_call = Percentile(per_rep, 0.5);
   std::ostringstream j;
-  j << "{\"dynamics_D_h_c_us_per_call_median\": " << Num(*us_per_call) << ", \"min\": "
-    << Num(*std::min_element(per_rep.begin(), per_rep.end())) << ", \"target_us\": 2, \"checksum\": " << Num(sink) << "}";
+  j << "{\"dynamics_D_h_c_us_per_call_median\": " << Num(*us_per_call)
+    << ", \"min\": " << Num(*std::min_element(per_rep.begin(), per_rep.end()))
+    << ", \"target_us\": 2, \"checksum\": " << Num(sink) << "}";
   return j.str();
 }
 
@@ -452,20 +491,24 @@ std::string LoopRun(const Setup& S, const Compensation& comp, double seconds, Lo
   // The hand's clock is the device's simulated time; the controller's is the monotonic clock.
   *st = loop.Run(static_cast<long>(seconds * ctl.config().rate_hz));
   auto stats = [](const RunningStats& r) {
-    return "{\"min_us\": " + Num(1e6 * r.min) + ", \"mean_us\": " + Num(1e6 * r.mean) + ", \"max_us\": " +
-           Num(1e6 * r.max) + ", \"std_us\": " + Num(1e6 * r.stddev()) + ", \"n\": " + std::to_string(r.n) + "}";
+    return "{\"min_us\": " + Num(1e6 * r.min) + ", \"mean_us\": " + Num(1e6 * r.mean) +
+           ", \"max_us\": " + Num(1e6 * r.max) + ", \"std_us\": " + Num(1e6 * r.stddev()) +
+           ", \"n\": " + std::to_string(r.n) + "}";
   };
   std::ostringstream j;
-  j << "{\"rate_hz\": " << Num(ctl.config().rate_hz) << ", \"ticks\": " << st->ticks << ", \"overruns\": "
-    << st->overruns << ", \"period\": " << stats(st->period) << ", \"compute\": " << stats(st->compute)
-    << ", \"note\": \"compute = device read + Step + write; the simulated WAM's 5 kHz integration runs after it "
+  j << "{\"rate_hz\": " << Num(ctl.config().rate_hz) << ", \"ticks\": " << st->ticks
+    << ", \"overruns\": " << st->overruns << ", \"period\": " << stats(st->period)
+    << ", \"compute\": " << stats(st->compute)
+    << ", \"note\": \"compute = device read + Step + write; the simulated WAM's 5 kHz integration "
+       "runs after it "
        "inside the same period\", \"faults\": \""
     << FaultNames(ctl.faults()) << "\"}";
   return j.str();
 }
 
 int Main(int argc, char** argv) {
-  ArgParser args("tp_eval_haptics", "Evaluates the haptic controller on the simulated WAM and the docking station.");
+  ArgParser args("tp_eval_haptics",
+                 "Evaluates the haptic controller on the simulated WAM and the docking station.");
   std::string out_dir = "out/eval_haptics";
   bool json = false, no_plots = false;
   double rt_seconds = 3.0;
@@ -496,24 +539,29 @@ int Main(int argc, char** argv) {
   const double p99_step = Percentile(step_us, 0.99);
 
   std::ostringstream j;
-  j << "{\n\"identification\": {" << id.json << "},\n\"transparency\": " << tr << ",\n\"fig9\": " << f9
-    << ",\n\"stability\": " << stab << ",\n\"timing\": {\"dynamics\": " << dyn
-    << ", \"contact_query_us\": {\"p50\": " << Num(Percentile(contact_us, 0.5)) << ", \"p99\": " << Num(p99_contact)
-    << ", \"max\": " << Num(Percentile(contact_us, 1.0)) << ", \"target_p99\": 20}"
+  j << "{\n\"identification\": {" << id.json << "},\n\"transparency\": " << tr
+    << ",\n\"fig9\": " << f9 << ",\n\"stability\": " << stab
+    << ",\n\"timing\": {\"dynamics\": " << dyn
+    << ", \"contact_query_us\": {\"p50\": " << Num(Percentile(contact_us, 0.5))
+    << ", \"p99\": " << Num(p99_contact) << ", \"max\": " << Num(Percentile(contact_us, 1.0))
+    << ", \"target_p99\": 20}"
     << ", \"single_query_vs_fcl_collide\": " << peer_json_
-    << ", \"step_us\": {\"p50\": " << Num(Percentile(step_us, 0.5)) << ", \"p99\": " << Num(p99_step)
-    << ", \"max\": " << Num(Percentile(step_us, 1.0)) << ", \"target_p99\": 50}},\n\"loop\": " << loop
+    << ", \"step_us\": {\"p50\": " << Num(Percentile(step_us, 0.5))
+    << ", \"p99\": " << Num(p99_step) << ", \"max\": " << Num(Percentile(step_us, 1.0))
+    << ", \"target_p99\": 50}},\n\"loop\": " << loop
     << ",\n\"targets\": {\"dynamics_le_2us\": " << (dyn_us <= 2 ? "true" : "false")
     << ", \"contact_p99_le_20us\": " << (p99_contact <= 20 ? "true" : "false")
     << ", \"step_p99_le_50us\": " << (p99_step <= 50 ? "true" : "false")
-    << ", \"free_space_residual_le_10_percent\": " << (transparency_ratio <= 0.10 ? "true" : "false")
+    << ", \"free_space_residual_le_10_percent\": "
+    << (transparency_ratio <= 0.10 ? "true" : "false")
     << ", \"free_space_residual_percent\": " << Num(100 * transparency_ratio)
     << ", \"contact_stable_at_k_high\": " << (stable ? "true" : "false") << "}\n}\n";
   std::ofstream(out / "eval_haptics.json") << j.str();
   if (!no_plots) {
     const std::string script = std::string(TP_SOURCE_DIR) + "/haptic_ctrl/scripts/plot_haptics.py";
     const std::string cmd = "/usr/bin/python3 '" + script + "' '" + out.string() + "' 1>&2";
-    if (std::system(cmd.c_str()) != 0) Log("plots failed (python3 + matplotlib needed); CSVs are written");
+    if (std::system(cmd.c_str()) != 0)
+      Log("plots failed (python3 + matplotlib needed); CSVs are written");
   }
   if (json) std::printf("%s", j.str().c_str());
   Log("wrote " + (out / "eval_haptics.json").string());
