@@ -15,7 +15,8 @@
 //   configured rate.
 // Writes OUT/eval_haptics.json, OUT/*.csv, OUT/*.png (haptic_ctrl/scripts/plot_haptics.py,
 // matplotlib).
-// --json prints the summary on stdout.
+// --json prints the summary on stdout. Exit code 1 when a target is missed (dynamics <= 2 us, contact
+// query p99 <= 20 us, Step p99 <= 50 us, free-space residual <= 10 %, stable at K_H).
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/math/bv/OBBRSS.h>
@@ -565,7 +566,9 @@ int Main(int argc, char** argv) {
   }
   if (json) std::printf("%s", j.str().c_str());
   Log("wrote " + (out / "eval_haptics.json").string());
-  return kExitOk;
+  const bool all_met = dyn_us <= 2 && p99_contact <= 20 && p99_step <= 50 && transparency_ratio <= 0.10 && stable;
+  if (!all_met) Log("a target was missed (see \"targets\" in the JSON)");
+  return all_met ? kExitOk : kExitFailure;
 }
 
 }  // namespace
