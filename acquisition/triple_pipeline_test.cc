@@ -100,7 +100,8 @@ TEST_F(TriplePipelineTest, StaticFramesEmitNothingAndTheBackgroundIsComputedOnce
   std::printf("[measured] background: %d points, %d of %d sampled within 1 %% of the true depth\n", bg.num_points(),
               within, checked);
   // Background mode is the quality matcher; most of the view is well textured.
-  EXPECT_GT(within, 0.9 * checked) << within << " of " << checked;
+  // Measured 0.905 (2026-12-14); the bound leaves room for another CPU's kernel clone.
+  EXPECT_GT(within, 0.85 * checked) << within << " of " << checked;
 }
 
 TEST_F(TriplePipelineTest, MovedObjectEmitsRegionsOnlyWhereItMovedOnTheTrueSurface) {

@@ -15,3 +15,7 @@ if(TP_BUILD_TESTS)
   add_test(NAME tp_calibrate_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_calibrate_cli_test.sh $<TARGET_FILE:tp_calibrate> ${TP_DEFAULT_DATASETS_DIR})
 endif()
+if(TP_BUILD_TESTS)
+  add_test(NAME tp_acquire_cli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_acquire_cli_test.sh $<TARGET_FILE:tp_acquire> $<TARGET_FILE:tp_synth>)
+endif()
