@@ -25,7 +25,7 @@ void BuildMaps(const RectifiedTriple& r, const RigCamera& cam, cv::Mat* map_x, c
     float* my = map_y->ptr<float>(v);
     uint8_t* ok = valid->ptr<uint8_t>(v);
     for (int u = 0; u < r.width; ++u) {
-      const Eigen::Vector3d ray = cam_from_rect * Eigen::Vector3d((u - r.cx) / r.f, (v - r.cy) / r.f, 1);
+      const Eigen::Vector3d ray = cam_from_rect * r.RayOf(u, v);
       Eigen::Vector2d px;
       if (cam.camera.ProjectChecked(ray, &px, 1e-6) && cam.camera.InImage(px)) {
         mx[u] = static_cast<float>(px.x());
@@ -100,10 +100,22 @@ RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId 
     r.shift[k] = Eigen::Vector2d(bk.x(), bk.y()) / r.baseline0;
   }
   r.shift[0] = Eigen::Vector2d(1, 0);  // exact by construction
+  r.fx = 0.5 * (ref.camera.fx() + ref.camera.fy()) * o.focal_scale *
+         (static_cast<double>(o.width > 0 ? o.width : ref.camera.width()) / ref.camera.width());
+  r.fy = r.fx;
+  r.skew = 0;
+  if (o.integer_shift && num_partners == 2 && !collinear) {
+    const Eigen::Vector3d b1 = r.world_from_rect.transpose() * b[1];
+    const double aspect = r.baseline0 / std::abs(b1.y());
+    if (std::abs(b1.y()) > 1e-9 && aspect <= o.max_aspect && aspect >= 1.0 / o.max_aspect) {
+      r.fy = r.fx * aspect;
+      r.skew = -r.fx * b1.x() / b1.y();
+      r.shift[1] = Eigen::Vector2d(0, b1.y() > 0 ? 1.0 : -1.0);
+    }
+  }
   r.width = o.width > 0 ? o.width : ref.camera.width();
-  r.height = o.height > 0 ? o.height : ref.camera.height();
-  r.f = 0.5 * (ref.camera.fx() + ref.camera.fy()) * o.focal_scale *
-        (static_cast<double>(r.width) / ref.camera.width());
+  r.height = o.height > 0 ? o.height
+                          : static_cast<int>(std::lround(ref.camera.height() * r.fy / r.fx));
   // Principal point: centre the reference image's undistorted footprint in the rectified image.
   const Eigen::Matrix3d rect_from_cam = r.world_from_rect.transpose() * ref.world_from_cam.RotationMatrix();
   Eigen::Vector2d lo(1e30, 1e30), hi(-1e30, -1e30);
@@ -115,7 +127,7 @@ RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId 
       const Eigen::Vector3d ray = rect_from_cam * ref.camera.Unproject(px);
       TP_THROW_UNLESS(ray.z() > 1e-3, "triple " << name << ": camera " << ref.name
                                                 << " sees behind the rectified plane");
-      const Eigen::Vector2d q = ray.head<2>() / ray.z() * r.f;
+      const Eigen::Vector2d q((r.fx * ray.x() + r.skew * ray.y()) / ray.z(), r.fy * ray.y() / ray.z());
       lo = lo.cwiseMin(q);
       hi = hi.cwiseMax(q);
     }
@@ -137,15 +149,14 @@ RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId 
 }  // namespace
 
 Eigen::Vector3d RectifiedTriple::WorldPoint(double u, double v, double d) const {
-  const double z = DepthFromDisparity(d);
-  return ref_center + world_from_rect * Eigen::Vector3d((u - cx) * z / f, (v - cy) * z / f, z);
+  return ref_center + world_from_rect * (RayOf(u, v) * DepthFromDisparity(d));
 }
 
 bool RectifiedTriple::ProjectWorld(const Eigen::Vector3d& p_world, Eigen::Vector2d* pixel,
                                    double* disparity) const {
   const Eigen::Vector3d p = world_from_rect.transpose() * (p_world - ref_center);
   if (p.z() <= 1e-9) return false;
-  *pixel = Eigen::Vector2d(f * p.x() / p.z() + cx, f * p.y() / p.z() + cy);
+  *pixel = PixelOf(p);
   *disparity = DisparityFromDepth(p.z());
   return true;
 }

@@ -14,6 +14,12 @@
 // shift_1 is constant over the image (e.g. (0, -0.83) for an L whose second baseline points up and is
 // 0.83 times the first). L-shaped, collinear and general non-parallel (verging) triples all reduce
 // to this; the maps are computed once per rig.
+//
+// With integer_shift (the default) and three non-collinear centres, the rectified pinhole is
+// made affine so that shift_1 is exactly (0, +-1): a vertical focal length fy = fx |B_0| / |B_1y|
+// and a skew -fx B_1x / B_1y. Both pairs then step one whole pixel per unit of disparity, so the
+// matcher needs no sub-pixel resampling of partner 1; the rectified height grows by fy / fx to keep
+// the reference's field of view.
 #pragma once
 
 #include <string>
@@ -36,6 +42,10 @@ struct RectifyOptions {
   double max_tilt_deg = 50.0;
   // A baseline shorter than this (metres) is degenerate.
   double min_baseline_m = 1e-3;
+  // Affine rectified pinhole that makes partner 1 step one pixel per disparity (see above), when
+  // fy / fx stays within [1/max_aspect, max_aspect].
+  bool integer_shift = true;
+  double max_aspect = 2.0;
 };
 
 // The rectification of one triple: maps and the geometry that turns a disparity into a point.
@@ -46,7 +56,9 @@ struct RectifiedTriple {
   cv::Size source_size[3];          // each camera's image size
   int num_partners = 2;             // 1 for a binocular "triple"
   int width = 0, height = 0;        // rectified image size
-  double f = 0, cx = 0, cy = 0;     // rectified pinhole
+  // Rectified pinhole: u = fx x/z + skew y/z + cx, v = fy y/z + cy (fy = fx, skew = 0 unless
+  // integer_shift made it affine).
+  double fx = 0, fy = 0, skew = 0, cx = 0, cy = 0;
   Eigen::Matrix3d world_from_rect = Eigen::Matrix3d::Identity();  // rotation
   Eigen::Vector3d ref_center = Eigen::Vector3d::Zero();           // reference centre in world (m)
   double baseline0 = 0;             // |B_0| (m)
@@ -58,8 +70,17 @@ struct RectifiedTriple {
   cv::Mat ref_map_x, ref_map_y;
 
   // Depth (rectified z, metres) of disparity d > 0.
-  double DepthFromDisparity(double d) const { return f * baseline0 / d; }
-  double DisparityFromDepth(double z) const { return f * baseline0 / z; }
+  double DepthFromDisparity(double d) const { return fx * baseline0 / d; }
+  double DisparityFromDepth(double z) const { return fx * baseline0 / z; }
+  // Pixel of a point in the rectified frame (z > 0), and the ray (z = 1) through a pixel.
+  Eigen::Vector2d PixelOf(const Eigen::Vector3d& p_in_rect) const {
+    return Eigen::Vector2d((fx * p_in_rect.x() + skew * p_in_rect.y()) / p_in_rect.z() + cx,
+                           fy * p_in_rect.y() / p_in_rect.z() + cy);
+  }
+  Eigen::Vector3d RayOf(double u, double v) const {
+    const double yn = (v - cy) / fy;
+    return Eigen::Vector3d((u - cx - skew * yn) / fx, yn, 1.0);
+  }
   // The world point seen at rectified reference pixel (u, v) with disparity d > 0.
   Eigen::Vector3d WorldPoint(double u, double v, double d) const;
   // Projects a world point into the rectified reference: pixel and disparity; false if behind.

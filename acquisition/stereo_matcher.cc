@@ -22,22 +22,60 @@ constexpr uint16_t kBigCost = 16000;
 
 int FloorDiv(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
+// Horizontal window sums box[x] = cs[x] + ... + cs[x + w - 1] for n outputs, by doubling (each
+// pass is a vectorised add): tmp and tmp2 need n + w entries.
+TP_KERNEL void WindowSums(const int32_t* cs, int w, int n, int32_t* box, int32_t* tmp, int32_t* tmp2) {
+  // s holds sums of 2^k consecutive entries, valid for x < n + w - 2^k.
+  const int32_t* src = cs;
+  int span = 1, offset = 0, len = n + w - 1;
+  bool started = false;
+  int32_t* bufs[2] = {tmp, tmp2};
+  int which = 0;
+  for (int bits = w; bits; bits >>= 1) {
+    if (bits & 1) {
+      if (!started) {
+        for (int x = 0; x < n; ++x) box[x] = src[x + offset];
+        started = true;
+      } else {
+        for (int x = 0; x < n; ++x) box[x] += src[x + offset];
+      }
+      offset += span;
+    }
+    if (bits >> 1) {
+      int32_t* dst = bufs[which];
+      which ^= 1;
+      len -= span;
+      for (int x = 0; x < len; ++x) dst[x] = src[x] + src[x + span];
+      src = dst;
+      span *= 2;
+    }
+  }
+}
+
+TP_KERNEL void ToFloat(const int32_t* __restrict in, int n, float* __restrict out) {
+  for (int x = 0; x < n; ++x) out[x] = static_cast<float>(in[x]);
+}
+
 // Window sums of an 8-bit image and of its square (w x w, centred), for every pixel at least w/2
-// from the border (others 0). Own implementation so that nothing is allocated per frame.
-TP_KERNEL void BoxSums(const uint8_t* img, int stride, int width, int height, int w, float* sum,
-                       float* sqsum, int out_stride, int32_t* col, int32_t* colsq) {
+// from the border (the border of the outputs is not written). Own implementation so that nothing
+// is allocated per frame; col/colsq/scratch need 4 * width + 2 * w entries.
+void BoxSums(const uint8_t* img, int stride, int width, int height, int w, float* sum, float* sqsum,
+             int out_stride, int32_t* col, int32_t* colsq, int32_t* scratch) {
   const int h = w / 2;
+  const int n = width - 2 * h;
+  if (n <= 0 || height < w) return;
   std::memset(col, 0, sizeof(int32_t) * width);
   std::memset(colsq, 0, sizeof(int32_t) * width);
-  for (int y = 0; y < height; ++y) std::fill(sum + y * out_stride, sum + y * out_stride + width, 0.f);
-  for (int y = 0; y < height; ++y) std::fill(sqsum + y * out_stride, sqsum + y * out_stride + width, 0.f);
-  for (int j = 0; j < w && j < height; ++j) {
+  for (int j = 0; j < w; ++j) {
     const uint8_t* r = img + j * stride;
     for (int x = 0; x < width; ++x) {
       col[x] += r[x];
       colsq[x] += r[x] * r[x];
     }
   }
+  int32_t* box = scratch;
+  int32_t* t1 = scratch + width;
+  int32_t* t2 = t1 + width + w;
   for (int y = h; y + h < height; ++y) {
     if (y > h) {
       const uint8_t* add = img + (y + h) * stride;
@@ -47,21 +85,10 @@ TP_KERNEL void BoxSums(const uint8_t* img, int stride, int width, int height, in
         colsq[x] += add[x] * add[x] - sub[x] * sub[x];
       }
     }
-    float* s = sum + y * out_stride;
-    float* q = sqsum + y * out_stride;
-    int32_t acc = 0, accq = 0;
-    for (int x = 0; x < w && x < width; ++x) {
-      acc += col[x];
-      accq += colsq[x];
-    }
-    for (int x = h; x + h < width; ++x) {
-      s[x] = static_cast<float>(acc);
-      q[x] = static_cast<float>(accq);
-      if (x + h + 1 < width) {
-        acc += col[x + h + 1] - col[x - h];
-        accq += colsq[x + h + 1] - colsq[x - h];
-      }
-    }
+    WindowSums(col, w, n, box, t1, t2);
+    ToFloat(box, n, sum + y * out_stride + h);
+    WindowSums(colsq, w, n, box, t1, t2);
+    ToFloat(box, n, sqsum + y * out_stride + h);
   }
 }
 
@@ -96,36 +123,6 @@ TP_KERNEL void UpdateProducts(const uint8_t* __restrict r_add, const uint8_t* __
     cs[x] += static_cast<int32_t>(r_add[x]) * p_add[x] - static_cast<int32_t>(r_sub[x]) * p_sub[x];
 }
 
-// Horizontal window sums box[x] = cs[x] + ... + cs[x + w - 1] for n outputs, by doubling (each
-// pass is a vectorised add): tmp and tmp2 need n + w entries.
-TP_KERNEL void WindowSums(const int32_t* cs, int w, int n, int32_t* box, int32_t* tmp, int32_t* tmp2) {
-  // s holds sums of 2^k consecutive entries, valid for x < n + w - 2^k.
-  const int32_t* src = cs;
-  int span = 1, offset = 0, len = n + w - 1;
-  bool started = false;
-  int32_t* bufs[2] = {tmp, tmp2};
-  int which = 0;
-  for (int bits = w; bits; bits >>= 1) {
-    if (bits & 1) {
-      if (!started) {
-        for (int x = 0; x < n; ++x) box[x] = src[x + offset];
-        started = true;
-      } else {
-        for (int x = 0; x < n; ++x) box[x] += src[x + offset];
-      }
-      offset += span;
-    }
-    if (bits >> 1) {
-      int32_t* dst = bufs[which];
-      which ^= 1;
-      len -= span;
-      for (int x = 0; x < len; ++x) dst[x] = src[x] + src[x + span];
-      src = dst;
-      span *= 2;
-    }
-  }
-}
-
 // score[x] = NCC of one pair for n pixels from its window product sums.
 TP_KERNEL void PairScore(const int32_t* __restrict box, int w, const float* __restrict sr,
                          const float* __restrict srr, const float* __restrict sp, const float* __restrict spp,
@@ -144,16 +141,15 @@ TP_KERNEL void PairScore(const int32_t* __restrict box, int w, const float* __re
 // that every hypothesis is scored by the same cameras; the worst score (-1) where no pair does.
 TP_KERNEL void CombineScores(float* __restrict sc, const float* __restrict s1, int n, const int* full_lo,
                              const int* full_hi) {
-  const int fl0 = full_lo[0], fh0 = full_hi[0], fl1 = full_lo[1], fh1 = full_hi[1];
+  const int a0 = full_lo[0], b0 = std::max(full_hi[0], a0), a1 = full_lo[1], b1 = std::max(full_hi[1], a1);
+  // Pair 0 only where pair 1 does not see; pair 1 only where pair 0 does not; the mean where both do.
   for (int x = 0; x < n; ++x) {
-    // Branch-free so that the loop vectorises.
-    const int f0 = (x >= fl0) & (x < fh0), f1 = (x >= fl1) & (x < fh1);
-    const int v0 = f0, v1 = f1;
-    const float w0 = static_cast<float>(v0), w1 = static_cast<float>(v1);
-    const float cnt = w0 + w1;
-    const float mean = (w0 * sc[x] + w1 * s1[x]) / std::max(cnt, 1.f);
-    sc[x] = cnt > 0.f ? mean : -1.f;
+    const bool v0 = x >= a0 && x < b0;
+    const bool v1 = x >= a1 && x < b1;
+    if (!v0) sc[x] = v1 ? s1[x] : -1.f;
   }
+  const int lo = std::max(a0, a1), hi = std::min(b0, b1);
+  for (int x = lo; x < hi; ++x) sc[x] = 0.5f * (sc[x] + s1[x]);
 }
 
 // Best score per partner-0 pixel xr over disparities, from the left view's row: d at offset shift.
@@ -407,7 +403,7 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
   pad_ = max_off + h + 2;
   const int pw = size_.width + 2 * pad_, ph = size_.height + 2 * pad_;
   std::vector<int32_t>& tmp = colsum_;  // reused as column scratch here
-  if (tmp.size() < static_cast<size_t>(2 * pw)) tmp.resize(2 * pw);
+  if (tmp.size() < static_cast<size_t>(6 * pw + 64)) tmp.resize(6 * pw + 64);
   auto pad_into = [&](const cv::Mat& src, cv::Mat* dst) {
     dst->create(ph, pw, CV_8UC1);
     // Zero border, image in the middle (no allocation once sized).
@@ -426,7 +422,8 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
     s->create(ph, pw, CV_32FC1);
     q->create(ph, pw, CV_32FC1);
     BoxSums(img.ptr<uint8_t>(), static_cast<int>(img.step), pw, ph, options_.window, s->ptr<float>(),
-            q->ptr<float>(), static_cast<int>(s->step / sizeof(float)), tmp.data(), tmp.data() + pw);
+            q->ptr<float>(), static_cast<int>(s->step / sizeof(float)), tmp.data(), tmp.data() + pw,
+            tmp.data() + 2 * pw);
   };
   pad_into(ref, &ref_pad_);
   sums(ref_pad_, &ref_sum_, &ref_sqsum_);
@@ -434,7 +431,8 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
   tex_sum_.create(ph, pw, CV_32FC1);
   tex_sqsum_.create(ph, pw, CV_32FC1);
   BoxSums(ref_pad_.ptr<uint8_t>(), static_cast<int>(ref_pad_.step), pw, ph, tw, tex_sum_.ptr<float>(),
-          tex_sqsum_.ptr<float>(), static_cast<int>(tex_sum_.step / sizeof(float)), tmp.data(), tmp.data() + pw);
+          tex_sqsum_.ptr<float>(), static_cast<int>(tex_sum_.step / sizeof(float)), tmp.data(), tmp.data() + pw,
+          tmp.data() + 2 * pw);
   for (int k = 0; k < num_pairs_; ++k) {
     const size_t np = phase_key_[k].size();
     phase_img_[k].resize(std::max(phase_img_[k].size(), np));

@@ -139,25 +139,33 @@ TEST(RectifyTest, LShapedTripleGeometry) {
   EXPECT_NEAR(r.rect.world_from_rect.col(2).y(), 1.0, 1e-12);
   EXPECT_NEAR(r.rect.baseline0, 0.18, 1e-12);
   EXPECT_NEAR(r.rect.shift[0].x(), 1.0, 1e-12);
-  // Partner 1 is 0.15 m above: rectified y points down, so shift1 = (0, -0.15 / 0.18).
+  // Partner 1 is 0.15 m above: rectified y points down; the affine pinhole (fy = fx 0.18 / 0.15)
+  // makes partner 1 step exactly one pixel up per unit of disparity.
+  EXPECT_NEAR(r.rect.fy / r.rect.fx, 0.18 / 0.15, 1e-12);
+  EXPECT_NEAR(r.rect.skew, 0.0, 1e-9);
+  EXPECT_EQ(r.rect.height, static_cast<int>(std::lround(480 * 0.18 / 0.15)));
   EXPECT_NEAR(r.rect.shift[1].x(), 0.0, 1e-12);
-  EXPECT_NEAR(r.rect.shift[1].y(), -0.15 / 0.18, 1e-12);
+  EXPECT_NEAR(r.rect.shift[1].y(), -1.0, 1e-12);
+  // Square pixels: shift1 = (0, -0.15 / 0.18).
+  RectifyOptions square;
+  square.integer_shift = false;
+  const RectifiedTriple sq = RectifyTriple(r.rig, r.rig.triples()[0], square);
+  EXPECT_NEAR(sq.shift[1].y(), -0.15 / 0.18, 1e-12);
+  EXPECT_EQ(sq.fx, sq.fy);
   // A world point projects into each rectified partner at p - d * shift (the defining property).
   const Eigen::Vector3d X(0.07, 1.3, 1.04);
   Eigen::Vector2d p;
   double d;
   ASSERT_TRUE(r.rect.ProjectWorld(X, &p, &d));
-  for (int k = 1; k <= 2; ++k) {
-    const RigCamera& cam = r.rig.camera(r.rect.cameras[k]);
-    const Eigen::Vector3d in_rect = r.rect.world_from_rect.transpose() * (X - cam.center_in_world());
-    const Eigen::Vector2d pk(r.rect.f * in_rect.x() / in_rect.z() + r.rect.cx,
-                             r.rect.f * in_rect.y() / in_rect.z() + r.rect.cy);
-    EXPECT_LT((pk - (p - d * r.rect.shift[k - 1])).norm(), 1e-9) << "partner " << k;
-    // And the remap maps send that rectified pixel to where the real camera sees X.
-    const Eigen::Vector2d seen = cam.camera.Project(cam.cam_from_world() * X);
-    const cv::Mat& m1 = r.rect.map1[k];
-    (void)m1;
+  for (const RectifiedTriple* rt : {&r.rect, &sq}) {
+    ASSERT_TRUE(rt->ProjectWorld(X, &p, &d));
+    for (int k = 1; k <= 2; ++k) {
+      const RigCamera& cam = r.rig.camera(rt->cameras[k]);
+      const Eigen::Vector2d pk = rt->PixelOf(rt->world_from_rect.transpose() * (X - cam.center_in_world()));
+      EXPECT_LT((pk - (p - d * rt->shift[k - 1])).norm(), 1e-9) << "partner " << k;
+    }
   }
+  ASSERT_TRUE(r.rect.ProjectWorld(X, &p, &d));
   // Reference map: rectified pixel -> distorted source pixel of the same world point.
   const RigCamera& ref = r.rig.camera(r.rect.cameras[0]);
   const Eigen::Vector2d seen = ref.camera.Project(ref.cam_from_world() * X);
