@@ -1,8 +1,10 @@
 // DdsRegionSink: the acquisition node's RegionSink over Cyclone DDS (publishes tp_rig, tp_background,
 // tp_regions, tp_region_removed and tp_status with the profiles of qos_profiles.h).
 //
-//   DdsParticipant participant({.domain_id = 0, .partition = "tp"});
-//   DdsRegionSink sink(participant, {.node_name = "t0"});
+//   DdsOptions dds;                        // domain_id, partition, config (from --domain/--partition)
+//   DdsParticipant participant(dds);
+//   PublisherOptions po;                   // po.codec.resolution_m = 1e-3; po.node_name = "t0";
+//   DdsRegionSink sink(participant, po);
 //   sink.PublishRig(rig);                 // once (transient-local: late joiners get it)
 //   sink.PublishBackground(background);   // once per triple
 //   sink.PublishRegions(frame);           // every frame set

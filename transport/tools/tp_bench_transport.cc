@@ -10,9 +10,9 @@
 //             waitset-driven too) with S the same serialised size, and the ratio ours / ddsperf; and
 //             ddsperf in its default listener mode for reference. The codec's time is reported
 //             separately (codec section).
-//  throughput a publisher writing as fast as it can to a subscriber process (best-effort, region ids
-//             cycling over 64 instances, keep-last 1 each); what arrives, samples/s and MB/s; then
-//             `ddsperf -u pub size S` / `ddsperf -u sub` (median of its per-second received rates).
+//  throughput a publisher writing as fast as it can to a subscriber process (reliable keep-all, as
+//             ddsperf's default; region ids cycling over 64 instances); what arrives, samples/s and
+//             MB/s; then `ddsperf pub size S` / `ddsperf sub waitset` (median of per-second rates).
 //  late join  a publisher child publishes rig + a 250k-point background; a station joining 0.5 s
 //             later: time until it holds both (3 runs).
 //  dead node  a publisher child is SIGKILLed: time until the station declares it dead (3 runs).
@@ -23,6 +23,7 @@
 //   tp_bench_transport --json > out/bench/transport.json
 //   tp_bench_transport --sizes 1000,10000 --seconds 1 --no-ddsperf
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -74,6 +75,16 @@ double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+// With --pin, the measuring side runs on CPU 0 and the echoing side on CPU 1, for ours and for
+// ddsperf alike (`taskset`), so the scheduler cannot put a pair on one core in one run and on two
+// in the next (the main source of run-to-run spread on a shared 2-core machine).
+bool g_pin = false;
+std::vector<std::string> Pinned(int cpu, std::vector<std::string> args) {
+  if (!g_pin) return args;
+  args.insert(args.begin(), {"taskset", "-c", std::to_string(cpu)});
+  return args;
 }
 
 std::string SelfPath() {
@@ -242,14 +253,24 @@ struct BenchTopics {
   dds_entity_t ping = 0, pong = 0, flood = 0;
 };
 
-dds_entity_t MakeWriter(DdsParticipant& p, dds_entity_t topic) {
+// Ping-pong: the region profile. Flood (throughput): reliable keep-all, like ddsperf pub/sub's
+// default, so both count what a flow-controlled stream carries rather than what best-effort drops.
+void FloodQos(dds_qos_t* q) {
+  ApplyProfile(TopicKind::kRegions, q);
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, ToDuration(1.0));
+  dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
+}
+
+dds_entity_t MakeWriter(DdsParticipant& p, dds_entity_t topic, bool flood = false) {
   Qos q;
   ApplyProfile(TopicKind::kRegions, q.get());
+  if (flood) FloodQos(q.get());
   return DdsCheck(dds_create_writer(p.publisher(), topic, q.get(), nullptr), "dds_create_writer(bench)");
 }
-dds_entity_t MakeReader(DdsParticipant& p, dds_entity_t topic) {
+dds_entity_t MakeReader(DdsParticipant& p, dds_entity_t topic, bool flood = false) {
   Qos q;
   ApplyProfile(TopicKind::kRegions, q.get());
+  if (flood) FloodQos(q.get());
   return DdsCheck(dds_create_reader(p.subscriber(), topic, q.get(), nullptr), "dds_create_reader(bench)");
 }
 
@@ -291,7 +312,7 @@ int RunPong(DdsParticipant& p, double seconds) {
 // Counts what arrives on the flood topic for `seconds` after the first sample; writes JSON.
 int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
   BenchTopics t(p);
-  const dds_entity_t reader = MakeReader(p, t.flood);
+  const dds_entity_t reader = MakeReader(p, t.flood, true);
   const dds_entity_t ws = DdsCheck(dds_create_waitset(p.participant()), "waitset");
   const dds_entity_t rc = DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
   DdsCheck(dds_waitset_attach(ws, rc, 0), "attach");
@@ -330,8 +351,8 @@ struct LatencyResult {
 LatencyResult PingPong(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample, double seconds, int domain,
                        const std::string& partition) {
   const dds_entity_t writer = MakeWriter(p, t.ping), reader = MakeReader(p, t.pong);
-  Child pong({SelfPath(), "--role", "pong", "--domain", std::to_string(domain), "--partition", partition, "--seconds",
-              std::to_string(seconds + 4)},
+  Child pong(Pinned(1, {SelfPath(), "--role", "pong", "--domain", std::to_string(domain), "--partition", partition,
+                       "--seconds", std::to_string(seconds + 4)}),
              "/dev/null");
   LatencyResult res;
   if (!WaitMatched(writer, reader, 10)) throw std::runtime_error("ping-pong: the pong process did not match within 10 s");
@@ -380,10 +401,10 @@ struct ThroughputResult {
 ThroughputResult Flood(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample, double seconds, int domain,
                        const std::string& partition) {
   const std::string out = "/tmp/tp_bench_sink_" + std::to_string(getpid()) + ".txt";
-  Child sink({SelfPath(), "--role", "sink", "--domain", std::to_string(domain), "--partition", partition, "--seconds",
-              std::to_string(seconds), "--out-file", out},
+  Child sink(Pinned(1, {SelfPath(), "--role", "sink", "--domain", std::to_string(domain), "--partition", partition,
+                       "--seconds", std::to_string(seconds), "--out-file", out}),
              "/dev/null");
-  const dds_entity_t writer = MakeWriter(p, t.flood);
+  const dds_entity_t writer = MakeWriter(p, t.flood, true);
   const double end_match = Now() + 10;
   for (;;) {
     dds_publication_matched_status_t pm;
@@ -398,8 +419,10 @@ ThroughputResult Flood(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* s
   const uint32_t id = sample->region_id;
   while (Now() < end) {
     sample->frame_index = ++sent;
-    sample->region_id = static_cast<uint32_t>(sent % 64);  // 64 live regions, keep-last 1 each
-    DdsCheck(dds_write(writer, sample), "write(flood)");
+    sample->region_id = static_cast<uint32_t>(sent % 64);  // 64 live regions
+    const dds_return_t rc = dds_write(writer, sample);
+    if (rc == DDS_RETCODE_TIMEOUT) continue;  // flow control held us back for the blocking time
+    DdsCheck(rc, "write(flood)");
   }
   sample->region_id = id;
   const double sent_s = Now() - start;
@@ -426,9 +449,10 @@ LatencyResult DdsperfLatency(int domain, size_t size, double seconds, const std:
   const int dur = static_cast<int>(std::ceil(seconds)) + 2;
   LatencyResult res;
   {
-    Child pong({"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur + 2), "-u", "pong", mode}, "/dev/null");
+    Child pong(Pinned(1, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur + 2), "-u", "pong", mode}), "/dev/null");
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    Child ping({"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "-u", "ping", "size", std::to_string(size), mode},
+    Child ping(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "-u", "ping", "size",
+                          std::to_string(size), mode}),
                ping_out);
     ping.Wait();
   }
@@ -453,14 +477,14 @@ LatencyResult DdsperfLatency(int domain, size_t size, double seconds, const std:
   return res;
 }
 
-// ddsperf pub/sub on `size` bytes, best-effort: median of the subscriber's per-second received rates.
+// ddsperf pub/sub on `size` bytes, reliable (its default): median of the subscriber's per-second rates.
 ThroughputResult DdsperfThroughput(int domain, size_t size, double seconds) {
   const std::string sub_out = "/tmp/tp_bench_ddsperf_sub_" + std::to_string(getpid()) + ".txt";
   const int dur = static_cast<int>(std::ceil(seconds)) + 2;
   {
-    Child sub({"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur + 1), "-u", "sub"}, sub_out);
+    Child sub(Pinned(1, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur + 1), "sub", "waitset"}), sub_out);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    Child pub({"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "-u", "pub", "size", std::to_string(size)},
+    Child pub(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "pub", "size", std::to_string(size)}),
               "/dev/null");
     pub.Wait();
     sub.Wait();
@@ -575,16 +599,18 @@ std::string Num(double v, int prec = 3) {
 int main(int argc, char** argv) {
   ArgParser args("tp_bench_transport", "Transport benchmark: codec vs raw vs Draco, DDS latency/throughput vs ddsperf.");
   std::string sizes_text = "1000,10000,60000,250000", role, partition, out_file;
-  int reps = 7, domain = 37;
-  double seconds = 2.0;
-  bool json = false, no_ddsperf = false, no_dds = false;
+  int reps = 7, domain = 37, rounds = 5;
+  double seconds = 1.0;
+  bool json = false, no_ddsperf = false, no_dds = false, no_pin = false;
   args.AddString("--sizes", &sizes_text, "N,N,...", "region sizes in points");
   args.AddInt("--reps", &reps, "N", "codec repetitions (median)");
-  args.AddDouble("--seconds", &seconds, "S", "seconds per latency / throughput run");
+  args.AddDouble("--seconds", &seconds, "S", "seconds per latency round / throughput run");
+  args.AddInt("--rounds", &rounds, "N", "interleaved latency rounds (ours, ddsperf), medians");
   args.AddInt("--domain", &domain, "ID", "DDS domain for the benchmark (ours and ddsperf)");
   args.AddFlag("--json", &json, "print the summary as JSON on stdout");
   args.AddFlag("--no-ddsperf", &no_ddsperf, "skip the ddsperf peer");
   args.AddFlag("--codec-only", &no_dds, "codec section only");
+  args.AddFlag("--no-pin", &no_pin, "do not pin the two sides to CPUs 0 and 1");
   args.AddString("--role", &role, "pong|sink", "(internal) child process role");
   args.AddString("--partition", &partition, "NAME", "(internal) partition");
   args.AddString("--out-file", &out_file, "FILE", "(internal) sink result file");
@@ -601,6 +627,13 @@ int main(int argc, char** argv) {
       TP_THROW("--role '" << role << "': not pong or sink");
     }
     const std::vector<int> sizes = ParseSizes(sizes_text);
+    g_pin = !no_pin && std::thread::hardware_concurrency() >= 2 && std::system("taskset -c 0 true >/dev/null 2>&1") == 0;
+    if (g_pin) {  // this process (and the DDS threads it creates) on CPU 0
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(0, &set);
+      TP_CHECK(sched_setaffinity(0, sizeof(set), &set) == 0);
+    }
     // One configuration for every process of the run.
     std::string config_path;
     if (const char* env = std::getenv("CYCLONEDDS_URI"); env == nullptr || env[0] == '\0') {
@@ -609,7 +642,8 @@ int main(int argc, char** argv) {
       setenv("CYCLONEDDS_URI", ("file://" + config_path).c_str(), 1);
     }
     std::ostringstream js;
-    js << "{\"machine_cores\": " << std::thread::hardware_concurrency() << ", \"config\": \"" << std::getenv("CYCLONEDDS_URI")
+    js << "{\"machine_cores\": " << std::thread::hardware_concurrency() << ", \"pinned\": " << (g_pin ? "true" : "false")
+       << ", \"rounds\": " << rounds << ", \"seconds\": " << seconds << ", \"config\": \"" << std::getenv("CYCLONEDDS_URI")
        << "\", \"codec\": [";
     std::fprintf(stderr, "codec (1 mm, one core, median of %d): size, codec, B/pt, ratio vs raw, encode ns/pt, decode ns/pt, max err mm\n", reps);
     std::map<int, std::vector<uint8_t>> payloads;
@@ -646,22 +680,40 @@ int main(int argc, char** argv) {
       DdsParticipant p(o);
       BenchTopics topics(p);
       js << ", \"dds\": [";
-      std::fprintf(stderr, "dds (loopback, best-effort): size, payload B, ours p50/p99 us, ddsperf p50/p99 us, ratio p50; "
+      std::fprintf(stderr, "dds (loopback; latency best-effort, throughput reliable): size, payload B, ours p50/p99 us, ddsperf p50/p99 us, ratio p50; "
                            "throughput ours vs ddsperf samples/s (MB/s)\n");
       for (size_t si = 0; si < sizes.size(); ++si) {
         const int n = sizes[si];
         tp_dds_Region sample{};
         FillRegionSample(regions[n], headers[n], payloads[n], &sample);
         const size_t ser = SerializedSize(sample);
-        const LatencyResult ours = PingPong(p, topics, &sample, seconds, domain, o.partition);
-        const ThroughputResult ours_tp = Flood(p, topics, &sample, seconds, domain, o.partition);
-        LatencyResult peer, peer_listener;
-        ThroughputResult peer_tp;
-        if (!no_ddsperf) {
-          peer = DdsperfLatency(domain, ser, seconds, "waitset");  // the same triggering as ours
-          peer_listener = DdsperfLatency(domain, ser, seconds, "listener");
-          peer_tp = DdsperfThroughput(domain, ser, seconds);
+        // Latency in interleaved rounds (ours, ddsperf waitset, ddsperf listener, ...), medians of
+        // the rounds' values: the machine is shared, and load drifts within a run.
+        std::vector<LatencyResult> r_ours, r_peer, r_listener;
+        for (int round = 0; round < rounds; ++round) {
+          r_ours.push_back(PingPong(p, topics, &sample, seconds, domain, o.partition));
+          if (!no_ddsperf) {
+            r_peer.push_back(DdsperfLatency(domain, ser, seconds, "waitset"));  // the same triggering as ours
+            r_listener.push_back(DdsperfLatency(domain, ser, seconds, "listener"));
+          }
         }
+        auto med = [](const std::vector<LatencyResult>& v) {
+          LatencyResult m;
+          std::vector<double> a, b;
+          for (const LatencyResult& r : v) {
+            a.push_back(r.p50_us);
+            b.push_back(r.p99_us);
+            m.roundtrips += r.roundtrips;
+            m.timeouts += r.timeouts;
+          }
+          m.p50_us = Median(a);
+          m.p99_us = Median(b);
+          return m;
+        };
+        const LatencyResult ours = med(r_ours), peer = med(r_peer), peer_listener = med(r_listener);
+        const ThroughputResult ours_tp = Flood(p, topics, &sample, seconds, domain, o.partition);
+        ThroughputResult peer_tp;
+        if (!no_ddsperf) peer_tp = DdsperfThroughput(domain, ser, seconds);
         std::fprintf(stderr, "  %7d %8zu  %8.1f / %8.1f   %8.1f / %8.1f (listener %.1f / %.1f)  %5.2fx;  %8.0f (%7.1f) vs %8.0f (%7.1f)  [%lld ours, %lld timeouts]\n", n, ser,
                      ours.p50_us, ours.p99_us, peer.p50_us, peer.p99_us, peer_listener.p50_us, peer_listener.p99_us, ours.p50_us / peer.p50_us, ours_tp.samples_per_s,
                      ours_tp.mbytes_per_s, peer_tp.samples_per_s, peer_tp.mbytes_per_s, static_cast<long long>(ours.roundtrips),
