@@ -319,10 +319,12 @@ int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
   constexpr int kTake = 256;
   std::vector<void*> samples(kTake, nullptr);
   std::vector<dds_sample_info_t> infos(kTake);
+  // Counted from 0.5 s after the first sample (flow control ramps up) for `seconds`.
+  constexpr double kSkipS = 0.5;
   int64_t count = 0, bytes = 0;
-  double first = -1, last = -1;
+  double first = -1, last = -1, t_begin = -1;
   const double give_up = Now() + seconds + 10;
-  while (Now() < give_up && (first < 0 || Now() < first + seconds)) {
+  while (Now() < give_up && (first < 0 || Now() < first + kSkipS + seconds)) {
     DdsCheck(dds_waitset_wait(ws, nullptr, 0, ToDuration(0.05)), "wait");
     for (;;) {
       const int n = DdsCheck(dds_take(reader, samples.data(), infos.data(), kTake, kTake), "take(flood)");
@@ -331,6 +333,8 @@ int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
         if (first < 0) first = now;
+        if (now < first + kSkipS) continue;
+        if (t_begin < 0) t_begin = now;
         last = now;
         ++count;
         bytes += static_cast<const tp_dds_Region*>(samples[i])->payload._length;
@@ -339,7 +343,7 @@ int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
     }
   }
   std::ofstream f(out_path);
-  f << count << " " << bytes << " " << (last > first ? last - first : 0) << "\n";
+  f << count << " " << bytes << " " << (t_begin >= 0 && last > t_begin ? last - t_begin : 0) << "\n";
   return kExitOk;
 }
 
@@ -415,7 +419,7 @@ ThroughputResult Flood(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* s
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the sink's side of discovery
   int64_t sent = 0;
-  const double start = Now(), end = start + seconds + 0.3;
+  const double start = Now(), end = start + seconds + 0.8;
   const uint32_t id = sample->region_id;
   while (Now() < end) {
     sample->frame_index = ++sent;
@@ -600,11 +604,12 @@ int main(int argc, char** argv) {
   ArgParser args("tp_bench_transport", "Transport benchmark: codec vs raw vs Draco, DDS latency/throughput vs ddsperf.");
   std::string sizes_text = "1000,10000,60000,250000", role, partition, out_file;
   int reps = 7, domain = 37, rounds = 5;
-  double seconds = 1.0;
+  double seconds = 1.0, tput_seconds = 2.0;
   bool json = false, no_ddsperf = false, no_dds = false, no_pin = false;
   args.AddString("--sizes", &sizes_text, "N,N,...", "region sizes in points");
   args.AddInt("--reps", &reps, "N", "codec repetitions (median)");
   args.AddDouble("--seconds", &seconds, "S", "seconds per latency round / throughput run");
+  args.AddDouble("--throughput-seconds", &tput_seconds, "S", "seconds per throughput run (after a 0.5 s ramp)");
   args.AddInt("--rounds", &rounds, "N", "interleaved latency rounds (ours, ddsperf), medians");
   args.AddInt("--domain", &domain, "ID", "DDS domain for the benchmark (ours and ddsperf)");
   args.AddFlag("--json", &json, "print the summary as JSON on stdout");
@@ -643,7 +648,7 @@ int main(int argc, char** argv) {
     }
     std::ostringstream js;
     js << "{\"machine_cores\": " << std::thread::hardware_concurrency() << ", \"pinned\": " << (g_pin ? "true" : "false")
-       << ", \"rounds\": " << rounds << ", \"seconds\": " << seconds << ", \"config\": \"" << std::getenv("CYCLONEDDS_URI")
+       << ", \"rounds\": " << rounds << ", \"seconds\": " << seconds << ", \"throughput_seconds\": " << tput_seconds << ", \"config\": \"" << std::getenv("CYCLONEDDS_URI")
        << "\", \"codec\": [";
     std::fprintf(stderr, "codec (1 mm, one core, median of %d): size, codec, B/pt, ratio vs raw, encode ns/pt, decode ns/pt, max err mm\n", reps);
     std::map<int, std::vector<uint8_t>> payloads;
@@ -711,9 +716,9 @@ int main(int argc, char** argv) {
           return m;
         };
         const LatencyResult ours = med(r_ours), peer = med(r_peer), peer_listener = med(r_listener);
-        const ThroughputResult ours_tp = Flood(p, topics, &sample, seconds, domain, o.partition);
+        const ThroughputResult ours_tp = Flood(p, topics, &sample, tput_seconds, domain, o.partition);
         ThroughputResult peer_tp;
-        if (!no_ddsperf) peer_tp = DdsperfThroughput(domain, ser, seconds);
+        if (!no_ddsperf) peer_tp = DdsperfThroughput(domain, ser, tput_seconds);
         std::fprintf(stderr, "  %7d %8zu  %8.1f / %8.1f   %8.1f / %8.1f (listener %.1f / %.1f)  %5.2fx;  %8.0f (%7.1f) vs %8.0f (%7.1f)  [%lld ours, %lld timeouts]\n", n, ser,
                      ours.p50_us, ours.p99_us, peer.p50_us, peer.p99_us, peer_listener.p50_us, peer_listener.p99_us, ours.p50_us / peer.p50_us, ours_tp.samples_per_s,
                      ours_tp.mbytes_per_s, peer_tp.samples_per_s, peer_tp.mbytes_per_s, static_cast<long long>(ours.roundtrips),
