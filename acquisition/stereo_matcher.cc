@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <opencv2/core.hpp>
+
 #include "core/check.h"
 
 // The kernels are compiled for AVX2 as well as the baseline; the loader picks one (GCC ifunc).
@@ -63,6 +65,20 @@ void BoxSums(const uint8_t* img, int stride, int width, int height, int w, float
              int out_stride, int32_t* col, int32_t* colsq, int32_t* scratch) {
   const int h = w / 2;
   const int n = width - 2 * h;
+  // The border (no full window) is zero.
+  for (int y = 0; y < height; ++y) {
+    float* s = sum + y * out_stride;
+    float* q = sqsum + y * out_stride;
+    if (y < h || y + h >= height) {
+      std::fill(s, s + width, 0.f);
+      std::fill(q, q + width, 0.f);
+    } else {
+      std::fill(s, s + std::min(h, width), 0.f);
+      std::fill(q, q + std::min(h, width), 0.f);
+      std::fill(s + std::max(width - h, 0), s + width, 0.f);
+      std::fill(q + std::max(width - h, 0), q + width, 0.f);
+    }
+  }
   if (n <= 0 || height < w) return;
   std::memset(col, 0, sizeof(int32_t) * width);
   std::memset(colsq, 0, sizeof(int32_t) * width);
@@ -251,6 +267,103 @@ void RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max
   }
 }
 
+// Line-path kernels: one pixel, all disparities (contiguous), as OpenCV's block matcher does.
+// cs[d] += r * p[d].
+TP_KERNEL void AccumulateLine(int r, const uint8_t* __restrict p, int D, int32_t* __restrict cs) {
+  for (int d = 0; d < D; ++d) cs[d] += r * static_cast<int32_t>(p[d]);
+}
+
+// cs[d] += ra * pa[d] - rs * ps[d].
+TP_KERNEL void UpdateLine(int ra, const uint8_t* __restrict pa, int rs, const uint8_t* __restrict ps, int D,
+                          int32_t* __restrict cs) {
+  for (int d = 0; d < D; ++d) cs[d] += ra * static_cast<int32_t>(pa[d]) - rs * static_cast<int32_t>(ps[d]);
+}
+
+// box[d] = sum of w column sums (each D long, consecutive).
+TP_KERNEL void InitBox(const int32_t* __restrict cs, int w, int D, int32_t* __restrict box) {
+  for (int d = 0; d < D; ++d) box[d] = cs[d];
+  for (int k = 1; k < w; ++k)
+    for (int d = 0; d < D; ++d) box[d] += cs[k * D + d];
+}
+
+TP_KERNEL void SlideBox(const int32_t* __restrict add, const int32_t* __restrict sub, int D, int32_t* __restrict box) {
+  for (int d = 0; d < D; ++d) box[d] += add[d] - sub[d];
+}
+
+// Mean NCC of the pairs in use, for all disparities of one pixel; -1 where no pair is in use.
+// Argmax key of a score (see ArgMax).
+inline int32_t ScoreKey(float score, int d, int mask) {
+  const float shifted = score + 2.f;
+  int32_t bits;
+  std::memcpy(&bits, &shifted, sizeof(bits));
+  return (bits & ~mask) | (mask - d);
+}
+
+// Returns the disparity index of the best score (ArgMax's rule) as well.
+TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restrict box1, float nw, float sr, float srr,
+                         const float* __restrict sp0, const float* __restrict spp0, const float* __restrict sp1,
+                         const float* __restrict spp1, bool use0, bool use1, int D, int mask, float* __restrict sc) {
+  const float vr = nw * srr - sr * sr;
+  int32_t m = 0;
+  if (use0 && use1) {
+    for (int d = 0; d < D; ++d) {
+      const float c0 = nw * static_cast<float>(box0[d]) - sr * sp0[d];
+      const float e0 = vr + (nw * spp0[d] - sp0[d] * sp0[d]);
+      const float c1 = nw * static_cast<float>(box1[d]) - sr * sp1[d];
+      const float e1 = vr + (nw * spp1[d] - sp1[d] * sp1[d]);
+      const float a0 = e0 > 1.f ? c0 / std::max(e0, 1.f) : 0.f;
+      const float a1 = e1 > 1.f ? c1 / std::max(e1, 1.f) : 0.f;
+      sc[d] = a0 + a1;  // = mean of the two 2 cov / (var + var) scores
+      m = std::max(m, ScoreKey(sc[d], d, mask));
+    }
+  } else if (use0 || use1) {
+    const int32_t* box = use0 ? box0 : box1;
+    const float* sp = use0 ? sp0 : sp1;
+    const float* spp = use0 ? spp0 : spp1;
+    for (int d = 0; d < D; ++d) {
+      const float c = nw * static_cast<float>(box[d]) - sr * sp[d];
+      const float e = vr + (nw * spp[d] - sp[d] * sp[d]);
+      sc[d] = e > 1.f ? 2.f * c / std::max(e, 1.f) : 0.f;
+      m = std::max(m, ScoreKey(sc[d], d, mask));
+    }
+  } else {
+    for (int d = 0; d < D; ++d) sc[d] = -1.f;
+    return 0;
+  }
+  return mask - (m & mask);
+}
+
+// The index of the largest score is found with an integer max over keys: the scores (in [-1, 1])
+// shifted to [1, 3] have order-preserving bit patterns, whose low bits are replaced by (mask - d), so
+// one vectorised max finds value and index together (the smallest d among scores within 2^-14).
+// Best score of another peak (a local maximum more than one step from bd). sc[-1] and sc[D] must
+// be readable sentinels below any score.
+TP_KERNEL float SecondPeak(const float* __restrict sc, int D, int bd) {
+  float second = -3.f;
+  for (int d = 0; d < D; ++d) {
+    const int diff = d - bd;
+    const float ok = static_cast<float>(((diff > 1) | (diff < -1)) & (sc[d] >= sc[d - 1]) & (sc[d] >= sc[d + 1]));
+    second = std::max(second, ok * (sc[d] + 3.f) - 3.f);
+  }
+  return second;
+}
+
+// Right view, incrementally: rbv[k] / rba[k] is the best score and its d for partner pixel
+// k = x + (D - 1 - d) (relative); sc is pixel x's row, read backwards.
+TP_KERNEL void UpdateRightLine(const float* __restrict sc, int D, float* __restrict rbv, int32_t* __restrict rba) {
+  for (int k = 0; k < D; ++k) {
+    const int d = D - 1 - k;
+    const float v = sc[d];
+    const bool better = v > rbv[k];
+    rbv[k] = better ? v : rbv[k];
+    rba[k] = better ? d : rba[k];
+  }
+}
+
+TP_KERNEL void LineCosts(const float* __restrict sc, int D, uint16_t* __restrict cost) {
+  for (int d = 0; d < D; ++d) cost[d] = static_cast<uint16_t>((1.f - sc[d]) * kCostScale + 0.5f);
+}
+
 // Median of 9 by the classic 19-exchange network (Paeth, Graphics Gems).
 inline float Median9(float* p) {
   auto sort2 = [](float& a, float& b) {
@@ -268,28 +381,46 @@ inline float Median9(float* p) {
   return p[4];
 }
 
-// Median of the valid values in a 3x3 neighbourhood, for valid centre pixels.
-void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect) {
+// Median of 9 for n consecutive pixels of three rows (a: above, b: this, c: below, each indexed
+// from the pixel left of the first), and the minimum of the 9 (negative: some neighbour invalid).
+TP_KERNEL void MedianRow(const float* __restrict a, const float* __restrict b, const float* __restrict c, int n,
+                         float* __restrict med, float* __restrict lowest) {
+  for (int x = 0; x < n; ++x) {
+    float p[9] = {a[x], a[x + 1], a[x + 2], b[x], b[x + 1], b[x + 2], c[x], c[x + 1], c[x + 2]};
+    float lo = p[0];
+    for (int i = 1; i < 9; ++i) lo = std::min(lo, p[i]);
+    lowest[x] = lo;
+    med[x] = Median9(p);
+  }
+}
+
+// Median of the valid values in a 3x3 neighbourhood, for valid centre pixels. Rows where the
+// whole neighbourhood is valid take the vectorised network; the rest are done one by one.
+void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect, std::vector<float>* scratch) {
+  if (scratch->size() < static_cast<size_t>(2 * rect.width)) scratch->resize(2 * rect.width);
+  float* med = scratch->data();
+  float* lowest = med + rect.width;
   for (int y = rect.y; y < rect.y + rect.height; ++y) {
     float* o = out->ptr<float>(y);
+    const bool inner_row = y > rect.y && y + 1 < rect.y + rect.height;
+    const int n = rect.width - 2;
+    if (inner_row && n > 0) {
+      MedianRow(in.ptr<float>(y - 1) + rect.x, in.ptr<float>(y) + rect.x, in.ptr<float>(y + 1) + rect.x, n, med,
+                lowest);
+    }
     for (int x = rect.x; x < rect.x + rect.width; ++x) {
+      const int i = x - rect.x - 1;
+      if (inner_row && i >= 0 && i < n && lowest[i] >= 0) {
+        o[x] = med[i];
+        continue;
+      }
       const float c = in.at<float>(y, x);
       if (c < 0) {
         o[x] = kInvalidDisparity;
         continue;
       }
       float v[9];
-      int n = 0;
-      if (y > rect.y && y + 1 < rect.y + rect.height && x > rect.x && x + 1 < rect.x + rect.width) {
-        const float* a = in.ptr<float>(y - 1) + x - 1;
-        const float* b = in.ptr<float>(y) + x - 1;
-        const float* c2 = in.ptr<float>(y + 1) + x - 1;
-        float t[9] = {a[0], a[1], a[2], b[0], b[1], b[2], c2[0], c2[1], c2[2]};
-        if (std::min({t[0], t[1], t[2], t[3], t[5], t[6], t[7], t[8]}) >= 0) {
-          o[x] = Median9(t);
-          continue;
-        }
-      }
+      int cnt = 0;
       for (int dy = -1; dy <= 1; ++dy) {
         const int yy = y + dy;
         if (yy < rect.y || yy >= rect.y + rect.height) continue;
@@ -297,11 +428,11 @@ void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int xx = x + dx;
           if (xx < rect.x || xx >= rect.x + rect.width || row[xx] < 0) continue;
-          v[n++] = row[xx];
+          v[cnt++] = row[xx];
         }
       }
-      std::nth_element(v, v + n / 2, v + n);
-      o[x] = v[n / 2];
+      std::nth_element(v, v + cnt / 2, v + cnt);
+      o[x] = v[cnt / 2];
     }
   }
 }
@@ -425,6 +556,8 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
             q->ptr<float>(), static_cast<int>(s->step / sizeof(float)), tmp.data(), tmp.data() + pw,
             tmp.data() + 2 * pw);
   };
+  use_lines_ = !options_.general_path && (num_pairs_ == 1 || (std::abs(shift1.x()) < 1e-9 && std::abs(std::abs(shift1.y()) - 1.0) < 1e-9));
+  line_sign_ = num_pairs_ == 2 ? (shift1.y() > 0 ? 1 : -1) : 0;
   pad_into(ref, &ref_pad_);
   sums(ref_pad_, &ref_sum_, &ref_sqsum_);
   const int tw = options_.texture_window > 0 ? options_.texture_window : options_.window;
@@ -452,6 +585,27 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
       sums(img, &phase_sum_[k][i], &phase_sqsum_[k][i]);
     }
   }
+  if (use_lines_) {
+    // Line images: each pixel's partner samples over the disparity range lie consecutively in
+    // memory (pair 0: rows mirrored; pair 1: transposed, mirrored when it steps up), so the
+    // per-pixel kernels run over d with contiguous loads.
+    cv::flip(phase_img_[0][0], line0_, 1);
+    cv::flip(phase_sum_[0][0], line0_sum_, 1);
+    cv::flip(phase_sqsum_[0][0], line0_sqsum_, 1);
+    if (num_pairs_ == 2) {
+      auto to_line = [&](const cv::Mat& src, cv::Mat* dst) {
+        if (line_sign_ < 0) {
+          cv::transpose(src, *dst);
+        } else {
+          cv::transpose(src, line_tmp_);
+          cv::flip(line_tmp_, *dst, 1);
+        }
+      };
+      to_line(phase_img_[1][0], &line1_);
+      to_line(phase_sum_[1][0], &line1_sum_);
+      to_line(phase_sqsum_[1][0], &line1_sqsum_);
+    }
+  }
 }
 
 void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, const cv::Mat& partner1,
@@ -470,9 +624,13 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, con
   auto run = [&](const cv::Rect& r) {
     const cv::Rect c = r & inner;
     if (c.width <= 0 || c.height <= 0) return;
-    ComputeRect(c, &raw_disp_);
+    if (use_lines_) {
+      ComputeRectLines(c, &raw_disp_);
+    } else {
+      ComputeRect(c, &raw_disp_);
+    }
     if (options_.median) {
-      MedianValid3x3(raw_disp_, disparity, c);
+      MedianValid3x3(raw_disp_, disparity, c, &median_scratch_);
     } else {
       raw_disp_(c).copyTo((*disparity)(c));
     }
@@ -636,8 +794,157 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
       }
     }
   }
-  if (!quality) return;
+  if (quality) SemiGlobal(rect, disp);
+}
 
+void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
+  const StereoOptions& o = options_;
+  const int D = o.num_disparities, dmin = o.min_disparity, w = o.window, h = w / 2;
+  const int x0 = rect.x, y0 = rect.y, Wr = rect.width, Hr = rect.height;
+  const int Wc = Wr + 2 * h;
+  const int P = pad_, PW = size_.width + 2 * P, PH = size_.height + 2 * P;
+  const int W = size_.width, H = size_.height;
+  const bool two = num_pairs_ == 2;
+  const int s1 = line_sign_;
+  const bool quality = o.mode == StereoMode::kQuality;
+  const size_t cs_len = static_cast<size_t>(Wc) * D;
+  if (colsum_.size() < 2 * cs_len + 2 * static_cast<size_t>(D)) colsum_.resize(2 * cs_len + 2 * D);
+  int32_t* cs0 = colsum_.data();
+  int32_t* cs1 = cs0 + cs_len;
+  int32_t* box0 = cs1 + cs_len;
+  int32_t* box1 = box0 + D;
+  const size_t row_stride = static_cast<size_t>(D) + 2;  // [-1] and [D]: sentinels for SecondPeak
+  if (score_row_.size() < row_stride * Wr) score_row_.resize(row_stride * Wr);
+  for (int xo = 0; xo < Wr; ++xo) {
+    score_row_[row_stride * xo] = -3.f;
+    score_row_[row_stride * xo + D + 1] = -3.f;
+  }
+  if (right_best_.size() < static_cast<size_t>(Wr + D)) {
+    right_best_.resize(Wr + D);
+    right_arg_.resize(Wr + D);
+  }
+  if (best_.size() < static_cast<size_t>(Wr)) {
+    best_.resize(Wr);
+    second_.resize(Wr);
+    best_arg_.resize(Wr);
+  }
+  if (texture_ok_.size() < static_cast<size_t>(Wr) * Hr) texture_ok_.resize(static_cast<size_t>(Wr) * Hr);
+  if (quality) {
+    const size_t vol = static_cast<size_t>(Wr) * Hr * D;
+    if (cost_vol_.size() < vol) cost_vol_.resize(vol);
+    if (agg_vol_.size() < vol) agg_vol_.resize(vol);
+  }
+  const int tw = o.texture_window > 0 ? o.texture_window : w;
+  const float inv_n2 = 1.f / static_cast<float>(tw * tw) / static_cast<float>(tw * tw);
+  const double min_std = std::max(o.min_texture, o.texture_noise_factor * noise_sigma_);
+  const float min_var = static_cast<float>(min_std * min_std);
+  const float nw = static_cast<float>(w * w);
+  int d_mask = 1;
+  while (d_mask < D - 1) d_mask = d_mask * 2 + 1;
+  // Partner samples for disparities dmin .. dmin + D - 1 of reference pixel (row j, column x), as
+  // D consecutive entries of the line images (see Prepare).
+  const int k0 = PW - 1 + dmin - P;  // pair 0: line0 row j + P, from k0 - x
+  auto p0 = [&](const cv::Mat& m, int j, int x) { return m.ptr(j + P) + (k0 - x) * m.elemSize(); };
+  auto p1 = [&](const cv::Mat& m, int j, int x) {
+    const int k = s1 < 0 ? j + dmin + P : PH - 1 - j + dmin - P;
+    return m.ptr(x + P) + k * m.elemSize();
+  };
+  auto ref = [&](int j, int x) { return static_cast<int>(ref_pad_.at<uint8_t>(j + P, x + P)); };
+  std::fill(cs0, cs0 + 2 * cs_len, 0);
+  for (int j = y0 - h; j <= y0 + h; ++j)
+    for (int xi = 0; xi < Wc; ++xi) {
+      const int xs = x0 - h + xi;
+      AccumulateLine(ref(j, xs), p0(line0_, j, xs), D, cs0 + static_cast<size_t>(xi) * D);
+      if (two) AccumulateLine(ref(j, xs), p1(line1_, j, xs), D, cs1 + static_cast<size_t>(xi) * D);
+    }
+  for (int y = y0; y < y0 + Hr; ++y) {
+    if (y > y0)
+      for (int xi = 0; xi < Wc; ++xi) {
+        const int xs = x0 - h + xi;
+        const int ra = ref(y + h, xs), rs = ref(y - h - 1, xs);
+        UpdateLine(ra, p0(line0_, y + h, xs), rs, p0(line0_, y - h - 1, xs), D, cs0 + static_cast<size_t>(xi) * D);
+        if (two)
+          UpdateLine(ra, p1(line1_, y + h, xs), rs, p1(line1_, y - h - 1, xs), D, cs1 + static_cast<size_t>(xi) * D);
+      }
+    // Pair 1 takes part only where its window stays inside partner 1 at every disparity.
+    const bool row1 = two && (s1 < 0 ? (y + dmin - h >= 0 && y + dmin + D - 1 + h <= H - 1)
+                                     : (y - dmin - (D - 1) - h >= 0 && y - dmin + h <= H - 1));
+    InitBox(cs0, w, D, box0);
+    if (two) InitBox(cs1, w, D, box1);
+    const float* sr = ref_sum_.ptr<float>(y + P) + P + x0;
+    const float* srr = ref_sqsum_.ptr<float>(y + P) + P + x0;
+    const float* ts = tex_sum_.ptr<float>(y + P) + P + x0;
+    const float* tss = tex_sqsum_.ptr<float>(y + P) + P + x0;
+    uint8_t* tex = &texture_ok_[static_cast<size_t>(y - y0) * Wr];
+    std::fill(right_best_.begin(), right_best_.begin() + Wr + D, -3.f);
+    for (int xo = 0; xo < Wr; ++xo) {
+      const int x = x0 + xo;
+      if (xo > 0) {
+        SlideBox(cs0 + static_cast<size_t>(xo + w - 1) * D, cs0 + static_cast<size_t>(xo - 1) * D, D, box0);
+        if (two) SlideBox(cs1 + static_cast<size_t>(xo + w - 1) * D, cs1 + static_cast<size_t>(xo - 1) * D, D, box1);
+      }
+      const bool col0 = x - dmin - (D - 1) - h >= 0 && x - dmin + h <= W - 1;
+      float* sc = &score_row_[row_stride * xo + 1];
+      const int bd = LineScores(box0, box1, nw, sr[xo], srr[xo], reinterpret_cast<const float*>(p0(line0_sum_, y, x)),
+                                reinterpret_cast<const float*>(p0(line0_sqsum_, y, x)),
+                                two ? reinterpret_cast<const float*>(p1(line1_sum_, y, x)) : nullptr,
+                                two ? reinterpret_cast<const float*>(p1(line1_sqsum_, y, x)) : nullptr, col0, row1, D,
+                                d_mask, sc);
+      tex[xo] = (tss[xo] * (tw * tw) - ts[xo] * ts[xo]) * inv_n2 >= min_var;
+      if (quality) {
+        LineCosts(sc, D, &cost_vol_[(static_cast<size_t>(y - y0) * Wr + xo) * D]);
+        continue;
+      }
+      const float best = sc[bd];
+      best_[xo] = best;
+      best_arg_[xo] = bd;
+      second_[xo] = SecondPeak(sc, D, bd);
+      UpdateRightLine(sc, D, &right_best_[xo], &right_arg_[xo]);
+    }
+    if (quality) continue;
+    float* out = disp->ptr<float>(y) + x0;
+    for (int xo = 0; xo < Wr; ++xo) {
+      ++stats_.computed;
+      out[xo] = kInvalidDisparity;
+      if (!tex[xo]) {
+        ++stats_.rejected_texture;
+        continue;
+      }
+      const float best = best_[xo];
+      const int bd = best_arg_[xo];
+      const float* sc = &score_row_[row_stride * xo + 1];
+      // The right view's pixel of this match: k = xo + D - 1 - bd in UpdateRightLine's indexing,
+      // complete only if every left pixel that sees it lies in the rect.
+      const int k = xo + D - 1 - bd;
+      const bool lr_known = k >= D - 1 && k < Wr;
+      if (best <= -0.999f) {
+        ++stats_.rejected_border;
+      } else if (best < o.min_score) {
+        ++stats_.rejected_score;
+      } else if (best - second_[xo] < o.uniqueness) {
+        ++stats_.rejected_ambiguous;
+      } else if (o.max_lr_diff >= 0 && lr_known && std::abs(right_arg_[k] - bd) > o.max_lr_diff) {
+        ++stats_.rejected_consistency;
+      } else {
+        float delta = 0;
+        if (bd > 0 && bd + 1 < D) {
+          const float sm = sc[bd - 1], sp = sc[bd + 1];
+          const float den = sm - 2 * best + sp;
+          if (den < 0) delta = std::clamp(0.5f * (sm - sp) / den, -0.5f, 0.5f);
+        }
+        out[xo] = static_cast<float>(dmin + bd) + delta;
+        ++stats_.valid;
+      }
+    }
+  }
+  if (quality) SemiGlobal(rect, disp);
+}
+
+void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
+  const StereoOptions& o = options_;
+  const int D = o.num_disparities, dmin = o.min_disparity;
+  const int x0 = rect.x, y0 = rect.y, Wr = rect.width, Hr = rect.height;
+  const int P = pad_;
   // Semi-global aggregation over the rect's cost volume [y][x][d].
   const int p1 = static_cast<int>(std::lround(o.sgm_p1 * kCostScale));
   const int p2 = static_cast<int>(std::lround(o.sgm_p2 * kCostScale));

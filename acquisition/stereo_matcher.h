@@ -53,6 +53,7 @@ struct StereoOptions {
   int speckle_size = 60;        // blobs of similar disparity smaller than this are removed (0 = off)
   double speckle_range = 1.0;   // neighbours within this disparity belong to one blob
   bool use_partner1 = true;     // false: ignore the third camera (binocular on pair 0)
+  bool general_path = false;    // force the any-shift kernels (phases) even where the line kernels apply
   // Semi-global aggregation, in units of the matching cost 1 - score (range 0..2).
   int sgm_paths = 8;            // 4 or 8
   double sgm_p1 = 0.8;
@@ -108,7 +109,9 @@ class TrinocularMatcher {
  private:
   struct PairImage;  // one partner at one 1/8-pixel phase, padded, with window sums
   void Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv::Mat& p1, const Eigen::Vector2d& shift1);
-  void ComputeRect(const cv::Rect& rect, cv::Mat* disparity);
+  void ComputeRect(const cv::Rect& rect, cv::Mat* disparity);      // any partner-1 shift (phases)
+  void ComputeRectLines(const cv::Rect& rect, cv::Mat* disparity);  // binocular or shift1 = (0, +-1)
+  void SemiGlobal(const cv::Rect& rect, cv::Mat* disparity);        // quality: aggregate, select
 
   StereoOptions options_;
   StereoStats stats_;
@@ -122,6 +125,10 @@ class TrinocularMatcher {
   std::vector<int> d_phase_[2], d_ox_[2], d_oy_[2];
   std::vector<int> phase_key_[2];
   cv::Mat shift_tmp_;
+  // Line path (binocular, or partner 1 stepping one row per disparity): see Prepare().
+  bool use_lines_ = false;
+  int line_sign_ = 0;
+  cv::Mat line0_, line0_sum_, line0_sqsum_, line1_, line1_sum_, line1_sqsum_, line_tmp_;
   // Row work buffers.
   std::vector<int32_t> colsum_;      // [pair][d][x]
   std::vector<float> score_row_;     // [d][x] mean score
@@ -139,6 +146,7 @@ class TrinocularMatcher {
   cv::Mat raw_disp_;
   double noise_sigma_ = 0;
   std::vector<int32_t> speckle_label_, speckle_stack_;
+  std::vector<float> median_scratch_;
 };
 
 }  // namespace tp::acq
