@@ -328,3 +328,42 @@ TEST(StereoTest, BadInputsAreNamed) {
 
 }  // namespace
 }  // namespace tp::acq
+
+namespace tp::acq {
+namespace {
+
+// The line kernels (integer shifts) and the general phase kernels compute the same matcher; on the
+// same images they must agree except where float rounding flips a near-tie.
+TEST(StereoTest, LineAndGeneralKernelsAgree) {
+  const Rendered r = RenderTriple(SceneYaml(1.0, 30.0, false));
+  for (StereoMode mode : {StereoMode::kFast, StereoMode::kQuality}) {
+    StereoOptions o = PlaneOptions(mode);
+    o.min_disparity = 70;
+    o.num_disparities = 96;
+    TrinocularMatcher lines(o);
+    o.general_path = true;
+    TrinocularMatcher general(o);
+    cv::Mat a, b;
+    lines.Compute(r.grey[0], r.grey[1], r.grey[2], r.rect.shift[1], {}, &a);
+    general.Compute(r.grey[0], r.grey[1], r.grey[2], r.rect.shift[1], {}, &b);
+    int both = 0, same = 0, only_one = 0;
+    for (int v = 0; v < a.rows; ++v)
+      for (int u = 0; u < a.cols; ++u) {
+        const float x = a.at<float>(v, u), y = b.at<float>(v, u);
+        if (x >= 0 && y >= 0) {
+          ++both;
+          same += std::abs(x - y) < 1e-3f;
+        } else {
+          only_one += (x >= 0) != (y >= 0);
+        }
+      }
+    std::printf("[measured] %s: %d pixels valid in both, %d equal, %d valid in one only\n",
+                mode == StereoMode::kFast ? "fast" : "quality", both, same, only_one);
+    ASSERT_GT(both, 100000);
+    EXPECT_GT(same, 0.99 * both);
+    EXPECT_LT(only_one, 0.01 * both);
+  }
+}
+
+}  // namespace
+}  // namespace tp::acq
