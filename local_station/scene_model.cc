@@ -1,0 +1,154 @@
+#include "local_station/scene_model.h"
+
+#include <cmath>
+
+#include "core/check.h"
+
+namespace tp::station {
+
+const char* VerdictName(UpdateVerdict v) {
+  switch (v) {
+    case UpdateVerdict::kAccepted: return "accepted";
+    case UpdateVerdict::kEmpty: return "empty";
+    case UpdateVerdict::kNonFinite: return "non_finite";
+    case UpdateVerdict::kAbsurd: return "absurd";
+    case UpdateVerdict::kWrongFrame: return "wrong_frame";
+    case UpdateVerdict::kStale: return "stale";
+  }
+  return "?";
+}
+
+void SceneModelOptions::Check() const {
+  TP_THROW_UNLESS(workspace_min.allFinite() && workspace_max.allFinite() &&
+                      (workspace_min.array() < workspace_max.array()).all(),
+                  "SceneModelOptions.workspace: min must be below max and finite");
+  TP_THROW_UNLESS(sane_min.allFinite() && sane_max.allFinite() && (sane_min.array() < sane_max.array()).all(),
+                  "SceneModelOptions.sane: min must be below max and finite");
+  TP_THROW_UNLESS(max_points > 0, "SceneModelOptions.max_points must be > 0, got " << max_points);
+}
+
+SceneModel::SceneModel(const SceneModelOptions& options) : options_(options) { options_.Check(); }
+
+UpdateVerdict SceneModel::Check(const acq::PointRegion& r) const {
+  if (r.points.empty()) return UpdateVerdict::kEmpty;
+  if (r.frame_id != "world") return UpdateVerdict::kWrongFrame;
+  if (r.num_points() > options_.max_points || r.colors.size() != r.points.size()) return UpdateVerdict::kAbsurd;
+  for (const Eigen::Vector3f& p : r.points) {
+    if (!p.allFinite()) return UpdateVerdict::kNonFinite;
+    if ((p.array() < options_.sane_min.array()).any() || (p.array() > options_.sane_max.array()).any())
+      return UpdateVerdict::kAbsurd;
+  }
+  return UpdateVerdict::kAccepted;
+}
+
+void SceneModel::Touch(const Entry& e) {
+  ++version_;
+  newest_ = e.arrival;
+  newest_frame_ = e.region.frame_index;
+}
+
+UpdateVerdict SceneModel::UpdateRegion(const acq::PointRegion& region, const ArrivalInfo& arrival) {
+  UpdateVerdict v = Check(region);
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto key = std::make_pair(region.source, region.region_id);
+  auto it = regions_.find(key);
+  if (v == UpdateVerdict::kAccepted && it != regions_.end() && region.frame_index < it->second.region.frame_index)
+    v = UpdateVerdict::kStale;
+  if (v != UpdateVerdict::kAccepted) {
+    ++stats_.rejected[static_cast<int>(v)];
+    return v;
+  }
+  Entry& e = regions_[key];
+  e.region = region;
+  e.arrival = arrival;
+  ++stats_.accepted;
+  Touch(e);
+  return v;
+}
+
+UpdateVerdict SceneModel::UpdateBackground(const acq::PointRegion& background, const ArrivalInfo& arrival) {
+  const UpdateVerdict v = Check(background);
+  std::lock_guard<std::mutex> lock(mu_);
+  if (v != UpdateVerdict::kAccepted) {
+    ++stats_.rejected[static_cast<int>(v)];
+    return v;
+  }
+  Entry& e = backgrounds_[background.source];
+  e.region = background;
+  e.arrival = arrival;
+  ++stats_.accepted;
+  Touch(e);
+  return v;
+}
+
+void SceneModel::RemoveRegion(const std::string& source, uint32_t region_id, int64_t frame_index) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = regions_.find({source, region_id});
+  if (it == regions_.end() || it->second.region.frame_index > frame_index) return;  // newer version held
+  regions_.erase(it);
+  ++stats_.removed;
+  ++version_;
+}
+
+int SceneModel::DropSourceRegions(const std::string& source) {
+  std::lock_guard<std::mutex> lock(mu_);
+  int n = 0;
+  for (auto it = regions_.begin(); it != regions_.end();) {
+    if (it->first.first == source) {
+      it = regions_.erase(it);
+      ++n;
+    } else {
+      ++it;
+    }
+  }
+  if (n > 0) ++version_;
+  return n;
+}
+
+uint64_t SceneModel::version() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return version_;
+}
+
+bool SceneModel::SnapshotIfNewer(uint64_t since_version, SceneSnapshot* out) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (version_ <= since_version) return false;
+  out->version = version_;
+  out->points.clear();
+  out->colors.clear();
+  out->points_total = 0;
+  const Eigen::Array3f lo = options_.workspace_min.array(), hi = options_.workspace_max.array();
+  auto add = [&](const acq::PointRegion& r) {
+    out->points_total += r.num_points();
+    for (size_t i = 0; i < r.points.size(); ++i) {
+      const Eigen::Array3f p = r.points[i].array();
+      if ((p < lo).any() || (p > hi).any()) continue;
+      out->points.push_back(r.points[i].cast<double>());
+      out->colors.push_back(r.colors[i]);
+    }
+  };
+  for (const auto& [source, e] : backgrounds_) add(e.region);
+  for (const auto& [key, e] : regions_) add(e.region);
+  out->num_regions = static_cast<int>(regions_.size());
+  out->num_backgrounds = static_cast<int>(backgrounds_.size());
+  out->newest = newest_;
+  out->newest_frame_index = newest_frame_;
+  return true;
+}
+
+SceneModelStats SceneModel::stats() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return stats_;
+}
+
+int SceneModel::num_regions() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int>(regions_.size());
+}
+
+int SceneModel::num_backgrounds() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int>(backgrounds_.size());
+}
+
+}  // namespace tp::station

@@ -1,0 +1,197 @@
+// The local station (paper Sec. 2, Fig 1; ARCHITECTURE.md "LOCAL STATION"): receives the remote
+// scene over DDS, keeps the scene model, rebuilds the collision model in the background and hands
+// it to the 1 kHz haptic loop, and runs the vision loop and the HMD overlay on head-camera frames.
+//
+// THREADS (each its own std::thread, all stopped and joined by Stop()):
+//   dds      RegionSubscriber::Poll; regions, removals and backgrounds into the SceneModel (checked,
+//            bad updates rejected and counted, scene_model.h); node liveliness: a lost node leaves
+//            the model as it is ("keeping the last model" on stderr, stats().node_events), a node
+//            that comes back has its old regions dropped and streams again (DDS rediscovers it).
+//   builder  when the scene model's version changed: snapshot (points inside the workspace),
+//            CollisionModel::FromPoints (voxel boxes, FCL BVH), HapticController::PublishModel. The
+//            haptic loop swaps it in at its next tick (ModelExchange: no lock, no allocation in the
+//            loop). Also
+//            frees retired models.
+//   pose     refreshes the station pose (robot_from_station, the fixed placement) every 10 ms for
+//            the controller's watchdog (max_pose_age 0.5 s).
+//   haptic   RtLoop::Run at the controller's rate against the simulated WAM and the simulated user
+//            (the docking path of haptic_ctrl/docking_scenario.h). Its observer (on the loop's
+//            thread, no allocation, no lock) writes each tick into a preallocated trace and notes
+//            when a new model was swapped in.
+//   vision   head-camera frames from a FrameSource (recorded dataset; RecordedFrameSource skips and
+//            counts a corrupt frame), fiducial tracking and pose (VisualRegistration), and the
+//            one-frame constant-velocity prediction of cam_from_fiducials that hides a frame of latency
+//            (measured against the dataset's ground truth when it has hmd_from_fiducials).
+//   overlay  renders the latest registration with OverlayRenderer: the received model (voxel mesh
+//            inside `overlay_min/max`, rebuilt at most every overlay_rebuild_s) and the virtual laptop,
+//            side by side; writes a video (MJPG .avi) and PNG snapshots.
+//
+// MODEL AGE (issue 8, "remote change to collision model in use"), per swapped-in model, on this
+// host's clocks: wire latency of the newest region in it (DDS source timestamp to take) plus the
+// station's time from that region's arrival to the loop's first tick with the model. The remote
+// node's own capture-to-emit time is reported beside it (NodeStatus::mean_latency_ms).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "calib/rigid_transform.h"
+#include "haptic_ctrl/haptic_controller.h"
+#include "haptic_ctrl/haptic_device.h"
+#include "haptic_ctrl/rt_loop.h"
+#include "local_station/scene_model.h"
+#include "transport/dds_participant.h"
+
+namespace tp::station {
+
+struct StationOptions {
+  std::string name = "station";        // for logs and the report
+  transport::DdsOptions dds;
+  std::vector<std::string> sources;    // accepted region sources; empty: any
+  SceneModelOptions scene;
+  // Collision model: voxels of side voxel_m holding at least min_points_per_voxel received points,
+  // their surface merged into rectangles (voxel_mesh.h), CollisionModel::FromMesh. Defaults measured on the docking
+  // stream: the slot leaves 5 mm above and below the laptop, and a voxel box inflates a surface by
+  // half its side; at 2.5 mm with >= 3 points no voxel of the three backgrounds lies in the laptop's
+  // path through the slot (at 5 mm, 1 point: 402 do), while the front face stays filled at 1 cm.
+  double voxel_m = 0.0025;
+  int min_points_per_voxel = 3;
+  bool haptics = true;                 // run the haptic loop (simulated WAM + user)
+  bool docking_user = true;            // the simulated user follows the docking path; else holds still
+  double haptic_rate_hz = 1000.0;
+  // Head camera: a recorded dataset with one camera (tp_synth headcam_docking); empty: no vision loop.
+  std::string head_dataset;
+  bool head_realtime = true;           // play at the recorded rate; false: as fast as possible
+  bool head_loop = true;
+  std::string out_dir;                 // overlay video and snapshots; empty: none written
+  int snapshot_every = 40;             // overlay frames between PNG snapshots
+  double overlay_rebuild_s = 1.0;      // at most this often the overlay's model mesh is rebuilt
+  Eigen::Vector3f overlay_min{-0.30f, -0.15f, 0.755f};  // station frame: the model part drawn
+  Eigen::Vector3f overlay_max{0.30f, 0.25f, 0.95f};
+  bool quiet = false;                  // no event lines on stderr
+  void Check() const;                  // throws InputError naming the field
+};
+
+// One haptic tick as traced (Fig 9 data).
+struct HapticSample {
+  double t = 0;                 // s since the loop started
+  Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
+  Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
+  float depth = 0;
+  int8_t region = 0;            // haptic::Region
+  int8_t phase = -1;            // index into the hand's path (-1 after its end)
+  uint8_t constraints = 0;
+};
+
+struct StationReport {
+  // Scene and transport.
+  int64_t regions_received = 0, backgrounds_received = 0, removed_received = 0;
+  int64_t transport_rejected = 0, model_rejected = 0;
+  std::map<std::string, int64_t> model_rejected_by_reason;
+  std::map<std::string, bool> nodes_alive;
+  std::vector<std::string> node_events;  // "t=..s t0 lost (keeping model v12)", "t0 back"
+  std::map<std::string, double> node_latency_ms;  // remote capture -> emit (NodeStatus)
+  // Builder.
+  int64_t models_built = 0, models_in_use = 0, build_failures = 0, models_swapped = 0;
+  std::vector<double> build_s, model_age_s, station_age_s, wire_latency_s;
+  int model_triangles = 0, model_points = 0, model_voxels = 0;
+  // Haptics.
+  bool haptics_ran = false;
+  haptic::LoopStats loop;
+  bool realtime_priority = false;            // SCHED_FIFO granted to the haptic thread
+  uint32_t faults = 0;
+  std::vector<std::string> phases;           // the hand's path phases
+  std::vector<double> phase_end_s;
+  std::vector<double> phase_max_force_n;     // per phase, max |F| while in it
+  std::vector<int> phase_contact_ticks;      // ticks with |F| > 0.5 N
+  double hand_duration_s = 0;
+  // Vision and overlay.
+  int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
+  std::string vision_last_skip;
+  double vision_seconds = 0, vision_ms_mean = 0, vision_ms_p95 = 0;
+  std::vector<double> pred_err_stale_mm, pred_err_pred_mm, pred_err_stale_deg, pred_err_pred_deg;
+  int64_t overlay_frames = 0, overlay_rebuilds = 0;
+  double overlay_seconds = 0, overlay_ms_mean = 0;
+  std::vector<std::string> snapshots;        // file names in out_dir
+  std::string video;
+};
+
+class Station {
+ public:
+  explicit Station(const StationOptions& options);  // validates; creates the DDS participant
+  ~Station();
+  Station(const Station&) = delete;
+  Station& operator=(const Station&) = delete;
+
+  // Starts the dds, builder, vision and overlay threads.
+  void Start();
+  // Waits until a collision model is built from at least `min_backgrounds` backgrounds; false on
+  // timeout.
+  bool WaitForModel(int min_backgrounds, double timeout_s);
+  // Starts the haptic loop (the simulated user's path begins now). Needs a model.
+  void StartHaptics();
+  // True once the simulated user's path is over (plus a 0.5 s hold) and the loop stopped.
+  bool HapticsDone() const { return haptics_done_.load(); }
+  void Stop();
+
+  StationReport Report() const;
+  // The report as JSON (summary statistics, not the raw samples).
+  std::string ReportJson() const;
+  // Fig 9 trace as CSV (t, fx, fy, fz in robot frame, |F|, region, phase), every `every`-th tick.
+  void WriteHapticCsv(const std::string& path, int every = 5) const;
+  const SceneModel& scene() const { return scene_; }
+  const StationOptions& options() const { return options_; }
+  // The collision model mesh last built (copy), for checks.
+  haptic::TriangleMesh LastModelMesh() const;
+
+ private:
+  void DdsThread();
+  void BuilderThread();
+  void HapticThread();
+  void VisionThread();
+  void OverlayThread();
+  void PoseThread();
+  void Event(const std::string& line);
+  static double Now();
+
+  StationOptions options_;
+  SceneModel scene_;
+  std::unique_ptr<transport::DdsParticipant> participant_;
+  std::unique_ptr<haptic::WamModel> wam_;
+  std::unique_ptr<haptic::SimulatedWamDevice> device_;
+  std::unique_ptr<haptic::HapticController> controller_;
+  std::unique_ptr<haptic::UserHand> hand_;
+  std::unique_ptr<haptic::RtLoop> loop_;
+  std::vector<HapticSample> trace_;   // preallocated; written by the haptic thread only
+  std::atomic<long> trace_n_{0};
+  std::vector<double> phase_end_;     // hand segment ends (s)
+
+  std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
+  std::atomic<long> swaps_seen_{0};
+  std::atomic<double> last_swap_t_{0};
+  std::atomic<int64_t> models_built_{0};
+  std::atomic<int> backgrounds_in_model_{0};
+  double t0_ = 0;
+
+  mutable std::mutex mu_;  // guards report_ (non-RT threads only)
+  std::condition_variable cv_;
+  StationReport report_;
+  haptic::TriangleMesh last_mesh_;
+  uint64_t mesh_version_ = 0;
+
+  // Vision -> overlay hand-off (non-RT).
+  struct VisionResult;
+  std::unique_ptr<VisionResult> vision_result_;
+  uint64_t vision_seq_ = 0;
+
+  std::thread pose_thread_, dds_thread_, builder_thread_, haptic_thread_, vision_thread_, overlay_thread_;
+};
+
+}  // namespace tp::station
