@@ -72,7 +72,7 @@ std::string NodeReport::ToJson() const {
     js << (i ? ", " : "") << "{\"name\": \"" << t.name << "\", \"processed\": " << t.processed
        << ", \"skipped\": " << t.skipped << ", \"learning\": " << t.learning << ", \"dropped\": " << t.dropped
        << ", \"regions\": " << t.regions << ", \"points\": " << t.points
-       << ", \"background_points\": " << t.background_points << ", \"buffer_mb\": " << t.buffer_bytes / 1048576.0
+       << ", \"changed_fraction\": " << t.changed_fraction << ", \"background_points\": " << t.background_points << ", \"buffer_mb\": " << t.buffer_bytes / 1048576.0
        << ", \"last_skip_reason\": \"" << Escape(t.last_skip_reason) << "\", \"ms\": {\"rectify\": " << Json(t.rectify)
        << ", \"change\": " << Json(t.change) << ", \"stereo\": " << Json(t.stereo)
        << ", \"points\": " << Json(t.points_stage) << ", \"total\": " << Json(t.total)
@@ -93,7 +93,7 @@ struct AcquisitionNode::TripleWorker {
   std::deque<Item> queue;
   bool done = false;
   int64_t dropped = 0;
-  std::vector<double> t_rectify, t_change, t_stereo, t_points, t_total, t_latency;
+  std::vector<double> t_rectify, t_change, t_stereo, t_points, t_total, t_latency, changed;
   std::thread thread;
   std::atomic<int64_t> processed{0};
 };
@@ -165,6 +165,8 @@ NodeReport AcquisitionNode::Run() {
         w->t_stereo.push_back(t.stereo_ms);
         w->t_points.push_back(t.points_ms);
         w->t_total.push_back(t.total_ms);
+        const ChangeResult& ch = w->pipeline->last_change();
+        w->changed.push_back(ch.labels.empty() ? 0.0 : static_cast<double>(ch.dilated_pixels) / ch.labels.total());
         w->t_latency.push_back(std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count());
         ++w->processed;
       }
@@ -268,6 +270,7 @@ NodeReport AcquisitionNode::Run() {
     t.points_stage = Summarise(w->t_points);
     t.total = Summarise(w->t_total);
     t.latency = Summarise(w->t_latency);
+    for (double c : w->changed) t.changed_fraction += c / w->changed.size();
     min_processed = min_processed < 0 ? t.processed : std::min(min_processed, t.processed);
     report.triples.push_back(t);
   }

@@ -39,6 +39,7 @@ struct TripleReport {
   std::string name;
   int64_t processed = 0, skipped = 0, learning = 0, dropped = 0, regions = 0, points = 0;
   TimingSummary rectify, change, stereo, points_stage, total, latency;  // latency: read -> published
+  double changed_fraction = 0;  // mean share of the reference image in the dilated change mask
   std::string last_skip_reason;
   size_t buffer_bytes = 0;
   int64_t background_points = 0;

@@ -20,6 +20,7 @@ if(TARGET transport_dds_tests)
   add_dependencies(transport_dds_tests tp_publish_synthetic)
   target_compile_definitions(transport_dds_tests PRIVATE TP_PUBLISH_SYNTHETIC="$<TARGET_FILE:tp_publish_synthetic>")
 endif()
+tp_benchmark(NAME transport_codec_benchmark SRCS region_codec_benchmark.cc DEPS tp_region_codec)
 # Benchmark program (not a test): codec vs raw vs Draco, DDS vs ddsperf; JSON with --json.
 if(TP_BUILD_BENCHMARKS)
   tp_binary(NAME tp_bench_transport SRCS tools/tp_bench_transport.cc DEPS tp_transport draco::draco)

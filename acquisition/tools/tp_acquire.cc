@@ -199,11 +199,11 @@ int main(int argc, char** argv) {
                    report.peak_rss_bytes / 1048576.0);
       for (const TripleReport& t : report.triples)
         std::fprintf(stderr,
-                     "[tp_acquire] %s: %lld processed, %lld learning, %lld skipped, %lld dropped, %lld regions, %lld points; "
+                     "[tp_acquire] %s: %lld processed, %lld learning, %lld skipped, %lld dropped, %lld regions, %lld points, %.1f %% changed; "
                      "ms p50/p95: rectify %.1f/%.1f change %.1f/%.1f stereo %.1f/%.1f points %.1f/%.1f total %.1f/%.1f\n",
                      t.name.c_str(), static_cast<long long>(t.processed), static_cast<long long>(t.learning),
                      static_cast<long long>(t.skipped), static_cast<long long>(t.dropped), static_cast<long long>(t.regions),
-                     static_cast<long long>(t.points), t.rectify.p50, t.rectify.p95, t.change.p50, t.change.p95,
+                     static_cast<long long>(t.points), 100.0 * t.changed_fraction, t.rectify.p50, t.rectify.p95, t.change.p50, t.change.p95,
                      t.stereo.p50, t.stereo.p95, t.points_stage.p50, t.points_stage.p95, t.total.p50, t.total.p95);
     }
     return kExitOk;
