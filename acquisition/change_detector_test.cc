@@ -18,54 +18,12 @@
 #include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
 
-// Counts heap allocations while g_count_allocations is set (Drake's LimitMalloc idea): the test
-// binary interposes glibc's malloc family, so operator new (libstdc++ calls malloc) and OpenCV's
-// cv::fastMalloc (posix_memalign) are both seen.
+#include "core/malloc_counter.h"
+
 namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<int64_t> g_allocations{0};
-inline void CountAllocation() {
-  if (g_count_allocations.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
+using tp::testing::g_allocations;
+using tp::testing::g_count_allocations;
 }  // namespace
-
-extern "C" {
-void* __libc_malloc(size_t n);
-void* __libc_calloc(size_t n, size_t size);
-void* __libc_realloc(void* p, size_t n);
-void* __libc_memalign(size_t alignment, size_t n);
-void __libc_free(void* p);
-
-void* malloc(size_t n) {
-  CountAllocation();
-  return __libc_malloc(n);
-}
-void* calloc(size_t n, size_t size) {
-  CountAllocation();
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, size_t n) {
-  CountAllocation();
-  return __libc_realloc(p, n);
-}
-void* memalign(size_t alignment, size_t n) {
-  CountAllocation();
-  return __libc_memalign(alignment, n);
-}
-void* aligned_alloc(size_t alignment, size_t n) {
-  CountAllocation();
-  return __libc_memalign(alignment, n);
-}
-int posix_memalign(void** out, size_t alignment, size_t n) {
-  CountAllocation();
-  void* p = __libc_memalign(alignment, n);
-  if (p == nullptr) return ENOMEM;
-  *out = p;
-  return 0;
-}
-void free(void* p) { __libc_free(p); }
-}  // extern "C"
 
 namespace tp::acq {
 namespace {

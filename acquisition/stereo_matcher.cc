@@ -616,7 +616,10 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, con
   noise_sigma_ = options_.texture_noise_factor > 0 ? EstimateNoiseSigma(ref) : 0.0;
   stats_.noise_sigma = noise_sigma_;
   disparity->create(size_, CV_32FC1);
-  disparity->setTo(kInvalidDisparity);
+  for (int y = 0; y < size_.height; ++y) {  // (cv::Mat::setTo allocates)
+    float* row = disparity->ptr<float>(y);
+    std::fill(row, row + size_.width, kInvalidDisparity);
+  }
   raw_disp_.create(size_, CV_32FC1);
   const cv::Rect image(0, 0, size_.width, size_.height);
   const int h = options_.window / 2;
