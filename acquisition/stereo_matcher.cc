@@ -364,6 +364,32 @@ TP_KERNEL void LineCosts(const float* __restrict sc, int D, uint16_t* __restrict
   for (int d = 0; d < D; ++d) cost[d] = static_cast<uint16_t>((1.f - sc[d]) * kCostScale + 0.5f);
 }
 
+// Quality-mode selection kernels over one pixel's aggregated costs (uint16, D <= 1024): keys
+// cost << 10 | d make one vectorised integer min find the value and (smallest) index together.
+TP_KERNEL int ArgMinCost(const uint16_t* __restrict s, int D) {
+  uint32_t m = 0xFFFFFFFFu;
+  for (int d = 0; d < D; ++d) m = std::min(m, (static_cast<uint32_t>(s[d]) << 10) | static_cast<uint32_t>(d));
+  return static_cast<int>(m & 0x3FF);
+}
+
+TP_KERNEL int SecondMinCost(const uint16_t* __restrict s, int D, int bd) {
+  int m = 0xFFFFF;
+  for (int d = 0; d < D; ++d) {
+    const int diff = d - bd;
+    const int v = (diff > 1) | (diff < -1) ? s[d] : 0xFFFFF;
+    m = std::min(m, v);
+  }
+  return m;
+}
+
+// rk[k] = min over contributing pixels of (cost << 10 | d), for partner pixel k = x + D - 1 - d.
+TP_KERNEL void UpdateRightMin(const uint16_t* __restrict s, int D, uint32_t* __restrict rk) {
+  for (int k = 0; k < D; ++k) {
+    const int d = D - 1 - k;
+    rk[k] = std::min(rk[k], (static_cast<uint32_t>(s[d]) << 10) | static_cast<uint32_t>(d));
+  }
+}
+
 // Median of 9 by the classic 19-exchange network (Paeth, Graphics Gems).
 inline float Median9(float* p) {
   auto sort2 = [](float& a, float& b) {
@@ -465,8 +491,8 @@ double EstimateNoiseSigma(const cv::Mat& grey) {
 TrinocularMatcher::TrinocularMatcher(const StereoOptions& o) : options_(o) {
   TP_THROW_UNLESS(o.window >= 3 && o.window <= 31 && o.window % 2 == 1,
                   "stereo options: window must be odd in 3..31, got " << o.window);
-  TP_THROW_UNLESS(o.num_disparities >= 2 && o.num_disparities <= 512,
-                  "stereo options: num_disparities must be in 2..512, got " << o.num_disparities);
+  TP_THROW_UNLESS(o.num_disparities >= 2 && o.num_disparities <= 1024,
+                  "stereo options: num_disparities must be in 2..1024, got " << o.num_disparities);
   TP_THROW_UNLESS(o.min_disparity >= 0, "stereo options: min_disparity must be >= 0, got " << o.min_disparity);
   TP_THROW_UNLESS(o.sgm_paths == 4 || o.sgm_paths == 8, "stereo options: sgm_paths must be 4 or 8, got "
                                                             << o.sgm_paths);
@@ -1005,23 +1031,19 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
     }
   }
   // Winner-take-all on the aggregated cost, with the same checks as the fast mode.
+  if (right_best_.size() < static_cast<size_t>(Wr + D)) {
+    right_best_.resize(Wr + D);
+    right_arg_.resize(Wr + D);
+  }
+  if (right_min_.size() < static_cast<size_t>(Wr + D)) right_min_.resize(Wr + D);
   for (int yi = 0; yi < Hr; ++yi) {
     const int y = y0 + yi;
     float* out = disp->ptr<float>(y) + x0;
     const uint16_t* arow = &agg_vol_[static_cast<size_t>(yi) * Wr * D];
     const uint8_t* tex = &texture_ok_[static_cast<size_t>(yi) * Wr];
-    // Right view WTA.
-    std::fill(right_best_.begin(), right_best_.begin() + Wr, 1e9f);
-    for (int x = 0; x < Wr; ++x)
-      for (int d = 0; d < D; ++d) {
-        const int xr = x - dmin - d;
-        if (xr < 0) break;
-        const float v = arow[static_cast<size_t>(x) * D + d];
-        if (v < right_best_[xr]) {
-          right_best_[xr] = v;
-          right_arg_[xr] = d;
-        }
-      }
+    // Right view: the best d per partner pixel k = x + D - 1 - d (relative), incrementally.
+    std::fill(right_min_.begin(), right_min_.begin() + Wr + D, 0xFFFFFFFFu);
+    for (int x = 0; x < Wr; ++x) UpdateRightMin(arow + static_cast<size_t>(x) * D, D, &right_min_[x]);
     for (int x = 0; x < Wr; ++x) {
       ++stats_.computed;
       out[x] = kInvalidDisparity;
@@ -1030,19 +1052,17 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
         continue;
       }
       const uint16_t* s = arow + static_cast<size_t>(x) * D;
-      int bd = 0;
-      for (int d = 1; d < D; ++d)
-        if (s[d] < s[bd]) bd = d;
-      int second = 0xFFFFF;
-      for (int d = 0; d < D; ++d)
-        if (std::abs(d - bd) > 1) second = std::min<int>(second, s[d]);
+      const int bd = ArgMinCost(s, D);
+      const int second = SecondMinCost(s, D, bd);
       const uint16_t* craw = &cost_vol_[(static_cast<size_t>(yi) * Wr + x) * D];
+      const int k = x + D - 1 - bd;
+      const bool lr_known = k >= D - 1 && k < Wr;
       if (craw[bd] >= static_cast<uint16_t>(1.999f * kCostScale)) {
         ++stats_.rejected_border;
       } else if (second - s[bd] < o.uniqueness * s[bd]) {
         ++stats_.rejected_ambiguous;
-      } else if (o.max_lr_diff >= 0 && x - dmin - bd >= 0 &&
-                 std::abs(right_arg_[x - dmin - bd] - bd) > o.max_lr_diff) {
+      } else if (o.max_lr_diff >= 0 && lr_known &&
+                 std::abs(static_cast<int>(right_min_[k] & 0x3FF) - bd) > o.max_lr_diff) {
         ++stats_.rejected_consistency;
       } else {
         float delta = 0;

@@ -35,7 +35,7 @@ enum class StereoMode { kFast, kQuality };
 struct StereoOptions {
   StereoMode mode = StereoMode::kFast;
   int min_disparity = 0;
-  int num_disparities = 64;
+  int num_disparities = 64;      // 2..1024
   // Defaults are the fast mode's; Defaults(kQuality) gives the quality mode's. Both were chosen by
   // sweeps on Middlebury Tsukuba and Venus (tp_eval_stereo's options; README, stereo results).
   int window = 7;               // odd, 3..31
@@ -138,6 +138,7 @@ class TrinocularMatcher {
   std::vector<int32_t> best_arg_;
   std::vector<float> right_best_;    // per x, best score seen from partner 0's side
   std::vector<int32_t> right_arg_;
+  std::vector<uint32_t> right_min_;  // quality mode: right view's (cost << 10 | d)
   // Quality mode: cost volume and aggregated volume [y][x][d], and path buffers.
   std::vector<uint16_t> cost_vol_;
   std::vector<uint16_t> agg_vol_;
