@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <functional>
@@ -130,6 +131,42 @@ TEST(DdsTransport, RegionsRigBackgroundStatusAndRemovalRoundTrip) {
   // 3000-point regions at 1 mm: ~3.1 B/point against 15 (region_codec_test checks 5x at 250k points).
   EXPECT_GT(ps.raw_bytes, 4 * ps.payload_bytes);
   EXPECT_EQ(ps.drops, 0);
+}
+
+TEST(DdsTransport, OneSinkFedFromSeveralTripleThreads) {
+  // The acquisition node calls the sink from one thread per triple.
+  const DdsOptions opts = UniqueOptions();
+  DdsParticipant pub_participant(opts), sub_participant(opts);
+  DdsRegionSink sink(pub_participant);
+  ReceivedScene scene;
+  SubscriberOptions so;
+  so.sources = {"t0", "t1", "t2"};
+  RegionSubscriber sub(sub_participant, so, scene.Callbacks());
+  ASSERT_TRUE(PollUntil(sub, [&] { return sub.matched_region_writers() > 0; }));
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> threads;
+  for (const std::string source : {"t0", "t1", "t2"}) {
+    threads.emplace_back([&, source] {
+      for (int64_t frame = 1; !stop; ++frame) {
+        acq::RegionFrame f;
+        f.source = source;
+        f.frame_index = frame;
+        f.regions = {Region(source, 1, frame, 2000), Region(source, 2, frame, 2000)};
+        sink.PublishRegions(f);
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
+  }
+  const bool all = PollUntil(sub, [&] {
+    return scene.regions.size() == 6 && scene.regions_received["t0"] > 20 && scene.regions_received["t1"] > 20 &&
+           scene.regions_received["t2"] > 20;
+  });
+  stop = true;
+  for (std::thread& t : threads) t.join();
+  ASSERT_TRUE(all);
+  for (const auto& [key, r] : scene.regions) ExpectSameRegion(r, Region(key.first, key.second, r.frame_index, 2000));
+  EXPECT_EQ(sub.stats().rejected_total(), 0);
+  EXPECT_EQ(sink.drops(), 0);
 }
 
 TEST(DdsTransport, LateJoinerGetsRigAndBackgroundAtOnce) {
