@@ -121,6 +121,8 @@ int main(int argc, char** argv) {
     if (!out.empty()) {
       std::filesystem::create_directories(out);
       if (o.haptics) station.WriteHapticCsv((std::filesystem::path(out) / (o.name + "_haptics.csv")).string());
+      station.WriteModel((std::filesystem::path(out) / (o.name + "_scene.ply")).string(),
+                         (std::filesystem::path(out) / (o.name + "_collision.obj")).string());
     }
     if (!report.empty()) {
       std::ofstream f(report);

@@ -321,6 +321,7 @@ void Station::HapticThread() {
   const size_t cap = trace_.size();
   const int nphases = static_cast<int>(phase_end_.size());
   long last_swaps = controller_->model_swaps();
+  const double period = loop_->period();
   loop_->SetObserver([&, this](const haptic::DeviceState& s, const haptic::StepOutput& o) {
     const long swaps = controller_->model_swaps();
     if (swaps != last_swaps) {
@@ -329,10 +330,13 @@ void Station::HapticThread() {
       swaps_seen_.fetch_add(1, std::memory_order_acq_rel);
     }
     const long k = trace_n_.load(std::memory_order_relaxed);
-    const double t = s.t - t_start;
+    // The simulated arm and hand advance one period per tick (RtLoop::Run calls Advance(period)),
+    // so the hand's path runs on tick time; a late tick delays it rather than skipping ahead.
+    const double t = static_cast<double>(k) * period;
     if (static_cast<size_t>(k) < cap) {
       HapticSample& h = trace_[k];
       h.t = t;
+      h.wall_t = static_cast<float>(s.t - t_start);
       h.force_in_robot = o.force_in_robot.cast<float>();
       h.x_in_robot = o.x_in_robot.cast<float>();
       h.depth = static_cast<float>(o.contact.depth);
@@ -556,9 +560,13 @@ StationReport Station::Report() const {
     const size_t np = r.phases.size();
     r.phase_max_force_n.assign(np, 0.0);
     r.phase_contact_ticks.assign(np, 0);
+    r.phase_region_ticks.assign(np, std::array<int, haptic::kNumRegions>{});
+    if (n > 0)
+      r.final_x_in_station = haptic::scenario::RobotFromStation().Inverse() * trace_[n - 1].x_in_robot.cast<double>();
     for (long k = 0; k < n; ++k) {
       const HapticSample& h = trace_[k];
       if (h.phase < 0) continue;
+      ++r.phase_region_ticks[h.phase][h.region];
       const double f = h.force_in_robot.norm();
       r.phase_max_force_n[h.phase] = std::max(r.phase_max_force_n[h.phase], f);
       if (f > 0.5) ++r.phase_contact_ticks[h.phase];
@@ -570,15 +578,37 @@ StationReport Station::Report() const {
 void Station::WriteHapticCsv(const std::string& path, int every) const {
   std::ofstream f(path);
   TP_THROW_UNLESS(f.good(), path << ": cannot write");
-  f << "t,fx,fy,fz,f,region,phase\n";
+  f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase\n";
+  const Rigid3d station_from_robot = haptic::scenario::RobotFromStation().Inverse();
+  f.precision(6);
+  f << std::fixed;
   const long n = trace_n_.load(std::memory_order_acquire);
   for (long k = 0; k < n; k += std::max(1, every)) {
     const HapticSample& h = trace_[k];
-    f << h.t << "," << h.force_in_robot.x() << "," << h.force_in_robot.y() << "," << h.force_in_robot.z() << ","
-      << h.force_in_robot.norm() << "," << haptic::RegionName(static_cast<haptic::Region>(h.region)) << ","
+    f << h.t << "," << h.wall_t << "," << h.force_in_robot.x() << "," << h.force_in_robot.y() << "," << h.force_in_robot.z() << ","
+      << h.force_in_robot.norm() << ",";
+    const Vec3 x = station_from_robot * h.x_in_robot.cast<double>();
+    f << x.x() << "," << x.y() << "," << x.z() << "," << h.depth << "," << haptic::RegionName(static_cast<haptic::Region>(h.region)) << ","
       << (h.phase >= 0 && h.phase < static_cast<int>(report_.phases.size()) ? report_.phases[h.phase] : "end") << "\n";
   }
   TP_THROW_UNLESS(f.good(), path << ": write failed");
+}
+
+void Station::WriteModel(const std::string& ply_path, const std::string& obj_path) const {
+  SceneSnapshot snap;
+  if (!ply_path.empty() && scene_.SnapshotIfNewer(0, &snap)) {
+    std::vector<Eigen::Vector3f> p;
+    for (const Vec3& q : snap.points) p.push_back(q.cast<float>());
+    acq::WritePly(ply_path, p, snap.colors);
+  }
+  if (!obj_path.empty()) {
+    const haptic::TriangleMesh m = LastModelMesh();
+    std::ofstream f(obj_path);
+    TP_THROW_UNLESS(f.good(), obj_path << ": cannot write");
+    for (const Vec3& v : m.vertices) f << "v " << v.x() << " " << v.y() << " " << v.z() << "\n";
+    for (const Eigen::Vector3i& t : m.triangles) f << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+    TP_THROW_UNLESS(f.good(), obj_path << ": write failed");
+  }
 }
 
 std::string Station::ReportJson() const {
@@ -627,11 +657,17 @@ std::string Station::ReportJson() const {
     << ", \"faults\": " << Quote(haptic::FaultNames(r.faults)) << ", \"phases\": [";
   for (size_t i = 0; i < r.phases.size(); ++i) {
     j << (i ? ", " : "") << "{\"name\": " << Quote(r.phases[i]) << ", \"end_s\": " << Num(r.phase_end_s[i]);
-    if (i < r.phase_max_force_n.size())
-      j << ", \"max_force_n\": " << Num(r.phase_max_force_n[i]) << ", \"contact_ticks\": " << r.phase_contact_ticks[i];
+    if (i < r.phase_max_force_n.size()) {
+      j << ", \"max_force_n\": " << Num(r.phase_max_force_n[i]) << ", \"contact_ticks\": " << r.phase_contact_ticks[i]
+        << ", \"region_ticks\": {";
+      for (int g = 0; g < haptic::kNumRegions; ++g)
+        j << (g ? ", " : "") << Quote(haptic::RegionName(static_cast<haptic::Region>(g))) << ": " << r.phase_region_ticks[i][g];
+      j << "}";
+    }
     j << "}";
   }
-  j << "]}";
+  j << "], \"final_laptop_in_station\": [" << Num(r.final_x_in_station.x()) << ", " << Num(r.final_x_in_station.y()) << ", "
+    << Num(r.final_x_in_station.z()) << "]}";
   const double vhz = r.vision_seconds > 0 ? r.vision_frames / r.vision_seconds : 0;
   const double ohz = r.overlay_seconds > 0 ? r.overlay_frames / r.overlay_seconds : 0;
   j << ", \"vision\": {\"frames\": " << r.vision_frames << ", \"skipped\": " << r.vision_skipped

@@ -32,6 +32,7 @@
 // node's own capture-to-emit time is reported beside it (NodeStatus::mean_latency_ms).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -57,12 +58,14 @@ struct StationOptions {
   std::vector<std::string> sources;    // accepted region sources; empty: any
   SceneModelOptions scene;
   // Collision model: voxels of side voxel_m holding at least min_points_per_voxel received points,
-  // their surface merged into rectangles (voxel_mesh.h), CollisionModel::FromMesh. Defaults measured on the docking
-  // stream: the slot leaves 5 mm above and below the laptop, and a voxel box inflates a surface by
-  // half its side; at 2.5 mm with >= 3 points no voxel of the three backgrounds lies in the laptop's
-  // path through the slot (at 5 mm, 1 point: 402 do), while the front face stays filled at 1 cm.
+  // their surface merged into rectangles (voxel_mesh.h), CollisionModel::FromMesh. Defaults measured
+  // on the docking stream: the slot leaves 5 mm above and below the laptop and a voxel box inflates a
+  // surface by half its side. Voxels in the laptop's path through the slot (three backgrounds): 402
+  // at 5 mm / 1 point, 0 at 2.5 mm / 3 points; with the regions streaming (arm, shadows), 3 points
+  // still let the laptop stick at the slot's lips in some runs, 4 did not in the runs measured,
+  // while the front face keeps ~1270 voxels (of ~2270 at 3 points).
   double voxel_m = 0.0025;
-  int min_points_per_voxel = 3;
+  int min_points_per_voxel = 4;
   bool haptics = true;                 // run the haptic loop (simulated WAM + user)
   bool docking_user = true;            // the simulated user follows the docking path; else holds still
   double haptic_rate_hz = 1000.0;
@@ -81,7 +84,8 @@ struct StationOptions {
 
 // One haptic tick as traced (Fig 9 data).
 struct HapticSample {
-  double t = 0;                 // s since the loop started
+  double t = 0;                 // s of simulated time (ticks x period) since the loop started
+  float wall_t = 0;             // s of CLOCK_MONOTONIC since the loop started
   Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
   Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
   float depth = 0;
@@ -111,6 +115,8 @@ struct StationReport {
   std::vector<double> phase_end_s;
   std::vector<double> phase_max_force_n;     // per phase, max |F| while in it
   std::vector<int> phase_contact_ticks;      // ticks with |F| > 0.5 N
+  std::vector<std::array<int, haptic::kNumRegions>> phase_region_ticks;  // per phase, ticks per region
+  Eigen::Vector3d final_x_in_station = Eigen::Vector3d::Zero();  // the laptop centre at the end
   double hand_duration_s = 0;
   // Vision and overlay.
   int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
@@ -146,6 +152,8 @@ class Station {
   std::string ReportJson() const;
   // Fig 9 trace as CSV (t, fx, fy, fz in robot frame, |F|, region, phase), every `every`-th tick.
   void WriteHapticCsv(const std::string& path, int every = 5) const;
+  // The scene model's points inside the workspace (PLY), and the collision model's mesh (OBJ).
+  void WriteModel(const std::string& ply_path, const std::string& obj_path) const;
   const SceneModel& scene() const { return scene_; }
   const StationOptions& options() const { return options_; }
   // The collision model mesh last built (copy), for checks.

@@ -19,3 +19,15 @@ if(TP_BUILD_TESTS)
   add_test(NAME tp_acquire_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_acquire_cli_test.sh $<TARGET_FILE:tp_acquire> $<TARGET_FILE:tp_synth>)
 endif()
+# The local station end to end (issue 8): tp_acquire and a Station on loopback DDS, docking on the
+# received model. Renders its 10-frame dataset once into the build folder (~20 s), then ~25 s.
+tp_test(NAME station_e2e_test SRCS station_e2e_test.cc DEPS tp_station)
+if(TARGET station_e2e_test)
+  add_dependencies(station_e2e_test tp_acquire tp_synth)
+  target_compile_definitions(station_e2e_test PRIVATE TP_ACQUIRE_BIN="$<TARGET_FILE:tp_acquire>"
+    TP_SYNTH_BIN="$<TARGET_FILE:tp_synth>" TP_E2E_DATA_DIR="${CMAKE_BINARY_DIR}/testdata/e2e")
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/station_e2e_test_properties.cmake
+    "set_tests_properties(StationEndToEnd.NodeAndStationOnLoopbackDockTheLaptop PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
+    ${CMAKE_CURRENT_BINARY_DIR}/station_e2e_test_properties.cmake)
+endif()
