@@ -367,3 +367,93 @@ TEST(StereoTest, LineAndGeneralKernelsAgree) {
 
 }  // namespace
 }  // namespace tp::acq
+
+namespace tp::acq {
+namespace {
+
+// Real two-view data through the same code (a "triple" without partner 1): Middlebury Tsukuba and
+// Venus (../shared/datasets or $TP_DATASETS). Bounds: the bad-2.0 measured on 2026-12-14 (fast
+// 3.10 % / 1.71 %, quality 1.96 % / 0.60 % of the pixels given, non-occluded mask) plus 10 % of it,
+// and below OpenCV's StereoBM / StereoSGBM on the same pairs (3.19 % / 1.93 %, 2.68 % / 0.71 %).
+struct MiddleburyCase {
+  const char* folder;
+  double scale;
+  int ndisp;
+  double fast_bound, quality_bound;
+};
+
+TEST(StereoMiddleburyTest, BinocularBadPixelsWithinMeasuredBounds) {
+  TP_REQUIRE_DATASET(root, "middlebury2001_tsukuba_venus");
+  for (const MiddleburyCase& c : {MiddleburyCase{"tsukuba", 16, 16, 3.41, 2.16}, MiddleburyCase{"venus", 8, 32, 1.88, 0.66}}) {
+    const std::string dir = root + "/" + c.folder + "/";
+    const cv::Mat L = cv::imread(dir + "imL.png", cv::IMREAD_GRAYSCALE);
+    const cv::Mat R = cv::imread(dir + "imR.png", cv::IMREAD_GRAYSCALE);
+    const cv::Mat G = cv::imread(dir + "groundtruth.png", cv::IMREAD_GRAYSCALE);
+    const cv::Mat M = cv::imread(dir + "nonocc.png", cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(L.empty() || R.empty() || G.empty() || M.empty()) << dir;
+    for (StereoMode mode : {StereoMode::kFast, StereoMode::kQuality}) {
+      StereoOptions o = StereoOptions::Defaults(mode);
+      o.num_disparities = c.ndisp;
+      TrinocularMatcher m(o);
+      cv::Mat disp;
+      m.Compute(L, R, cv::Mat(), {0, 0}, {}, &disp);
+      int est = 0, bad = 0;
+      for (int y = 0; y < L.rows; ++y)
+        for (int x = 0; x < L.cols; ++x) {
+          if (G.at<uint8_t>(y, x) == 0 || M.at<uint8_t>(y, x) != 255 || disp.at<float>(y, x) < 0) continue;
+          ++est;
+          bad += std::abs(disp.at<float>(y, x) - G.at<uint8_t>(y, x) / c.scale) > 2.0;
+        }
+      const double pct = 100.0 * bad / std::max(est, 1);
+      std::printf("[measured] %s %s: bad-2.0 %.2f %% of %d\n", c.folder, mode == StereoMode::kFast ? "fast" : "quality",
+                  pct, est);
+      EXPECT_GT(est, 0.7 * cv::countNonZero(M == 255 & G > 0)) << c.folder;
+      EXPECT_LT(pct, mode == StereoMode::kFast ? c.fast_bound : c.quality_bound) << c.folder;
+    }
+  }
+}
+
+// Collinear and general (non-orthogonal second baseline) triples: the defining property of the
+// rectification holds for random world points, and square pixels stay where no integer step exists.
+TEST(RectifyTest, CollinearAndGeneralTriples) {
+  Scene scene = ParseScene(SceneYaml(1.0, 0, false), "stereo_test.yaml");
+  Rig rig = scene.MakeRig();
+  const CameraId c1 = rig.FindCamera("c1"), c2 = rig.FindCamera("c2");
+  struct Case {
+    const char* name;
+    Eigen::Vector3d partner1_centre;
+  };
+  for (const Case& k : {Case{"collinear", Eigen::Vector3d(0.36, 0, 1.0)}, Case{"general", Eigen::Vector3d(0.07, 0, 1.13)}}) {
+    Rig r = rig;
+    Rigid3d pose = r.camera(c2).world_from_cam;
+    pose.translation = k.partner1_centre;
+    r.mutable_camera(c2).world_from_cam = pose;
+    const RectifiedTriple rect = RectifyTriple(r, r.triples()[0]);
+    if (std::string(k.name) == "collinear") {
+      EXPECT_NEAR(rect.shift[1].x(), 2.0, 1e-9);  // twice the first baseline, along it
+      EXPECT_NEAR(rect.shift[1].y(), 0.0, 1e-9);
+      EXPECT_EQ(rect.fx, rect.fy);
+    } else {
+      EXPECT_NEAR(rect.shift[1].x(), 0.0, 1e-9);  // the skew removes the x step
+      EXPECT_NEAR(std::abs(rect.shift[1].y()), 1.0, 1e-9);
+      EXPECT_GT(std::abs(rect.skew), 1.0);
+    }
+    cv::RNG rng(5);
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector3d X(rng.uniform(-0.4, 0.4), rng.uniform(0.8, 2.5), rng.uniform(0.7, 1.3));
+      Eigen::Vector2d p;
+      double d;
+      ASSERT_TRUE(rect.ProjectWorld(X, &p, &d));
+      for (int j = 1; j <= 2; ++j) {
+        const RigCamera& cam = r.camera(rect.cameras[j]);
+        const Eigen::Vector2d pj = rect.PixelOf(rect.world_from_rect.transpose() * (X - cam.center_in_world()));
+        EXPECT_LT((pj - (p - d * rect.shift[j - 1])).norm(), 1e-9) << k.name << " partner " << j;
+      }
+      EXPECT_LT((rect.WorldPoint(p.x(), p.y(), d) - X).norm(), 1e-9) << k.name;
+    }
+    (void)c1;
+  }
+}
+
+}  // namespace
+}  // namespace tp::acq
