@@ -24,7 +24,7 @@ tp_binary(NAME tp_eval_stereo SRCS tools/tp_eval_stereo.cc DEPS tp_stereo tp_dat
 
 # One triple's chain: rectify, change, depth in changed regions, textured point regions.
 tp_library(NAME tp_acquisition SRCS triple_pipeline.cc acquisition_node.cc DEPS tp_stereo tp_change tp_point_region tp_datasets)
-tp_binary(NAME tp_acquire SRCS tools/tp_acquire.cc DEPS tp_acquisition tp_transport)
+tp_binary(NAME tp_acquire SRCS tools/tp_acquire.cc DEPS tp_acquisition tp_fusion tp_transport)
 tp_test(NAME acquisition_tests SRCS triple_pipeline_test.cc DEPS tp_acquisition)
 tp_benchmark(NAME stereo_benchmark SRCS stereo_benchmark.cc DEPS tp_stereo opencv_calib3d)
 tp_test(NAME stereo_alloc_tests SRCS stereo_alloc_test.cc DEPS tp_stereo)

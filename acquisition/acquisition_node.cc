@@ -121,8 +121,16 @@ AcquisitionNode::AcquisitionNode(FrameSource* source, RegionSink* sink, NodeOpti
   for (const Triple* t : chosen) {
     auto w = std::make_unique<TripleWorker>();
     w->pipeline = std::make_unique<TriplePipeline>(rig, *t, options_.pipeline);
+    if (!options_.background.empty()) w->pipeline->SetBackground(options_.background);
     workers_.push_back(std::move(w));
   }
+}
+
+std::vector<PointRegion> AcquisitionNode::Backgrounds() const {
+  std::vector<PointRegion> out;
+  for (const auto& w : workers_)
+    if (w->pipeline->background_ready()) out.push_back(w->pipeline->background());
+  return out;
 }
 
 AcquisitionNode::~AcquisitionNode() {
@@ -139,6 +147,8 @@ AcquisitionNode::~AcquisitionNode() {
 NodeReport AcquisitionNode::Run() {
   const auto start = Clock::now();
   sink_->PublishRig(source_->rig());
+  for (auto& w : workers_)
+    if (w->pipeline->TakeBackgroundUpdate()) sink_->PublishBackground(w->pipeline->background());
   std::atomic<int64_t> regions_total{0};
   for (auto& wp : workers_) {
     TripleWorker* w = wp.get();
@@ -205,6 +215,7 @@ NodeReport AcquisitionNode::Run() {
       sink_->PublishStatus(s);
     }
   };
+  publish_status(false);  // at once: subscribers count a node alive from its first status
   while (!stop_ && (options_.max_frames < 0 || report.frames_read < options_.max_frames)) {
     auto frames = std::make_shared<FrameSet>();
     if (!source_->Next(frames.get())) break;

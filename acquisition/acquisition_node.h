@@ -25,6 +25,7 @@ struct NodeOptions {
   bool drop_when_full = true;        // false: the reader waits instead (offline replay, every frame)
   int64_t max_frames = -1;           // stop after this many frame sets from the source (-1 = all)
   std::string record_dir;            // non-empty: record the frame sets seen (dataset format)
+  std::vector<FrameSet> background;  // non-empty: the static background (else learned from the stream)
   double status_period_s = 1.0;      // NodeStatus to the sink this often
   bool progress = true;              // progress lines on stderr
 };
@@ -66,6 +67,8 @@ class AcquisitionNode {
   ~AcquisitionNode();
   // Runs until the source ends, max_frames is reached, or Stop() is called (from any thread).
   NodeReport Run();
+  // The triples' background points (after Run()).
+  std::vector<PointRegion> Backgrounds() const;
   void Stop() { stop_ = true; }
 
  private:

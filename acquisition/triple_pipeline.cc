@@ -107,6 +107,28 @@ void TriplePipeline::ComputeBackground(int64_t frame_index, double timestamp) {
   bg_colour_.release();
 }
 
+void TriplePipeline::SetBackground(const std::vector<FrameSet>& background) {
+  TP_THROW_UNLESS(!background.empty(), "triple " << rect_.name << ": empty background frame set list");
+  std::vector<cv::Mat> refs;
+  for (size_t i = 0; i < background.size(); ++i) {
+    const int64_t skipped = stats_.frames_skipped;
+    const bool ok = Rectify(background[i]);
+    stats_.frames_skipped = skipped;  // background frames are not stream frames
+    TP_THROW_UNLESS(ok, "background frame set " << i << ": " << stats_.last_skip_reason);
+    const Frame* ref = background[i].Find(rect_.camera_names[0]);
+    cv::Mat bgr = ref->image;
+    if (bgr.channels() == 1) cv::cvtColor(ref->image, bgr, cv::COLOR_GRAY2BGR);
+    refs.push_back(bgr.clone());
+    if (i == 0) {
+      for (int k = 0; k <= rect_.num_partners; ++k) grey_[k].copyTo(bg_grey_[k]);
+      colour_ref_.copyTo(bg_colour_);
+    }
+  }
+  stats_.last_skip_reason.clear();
+  detector_.SetBackground(refs);
+  if (options_.background_points) ComputeBackground(background[0].index, background[0].timestamp_s);
+}
+
 bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out) {
   const auto t0 = std::chrono::steady_clock::now();
   out->source = rect_.name;

@@ -64,6 +64,11 @@ class TriplePipeline {
   // while the background is still being learned. `out` gets the changed regions and removed ids.
   bool Process(const FrameSet& frames, RegionFrame* out);
 
+  // Gives the background as frame sets (e.g. recorded with the scene empty) instead of learning it
+  // from the first frames of the stream: the change model from all of them, the background's depth
+  // from the first. Throws InputError naming the camera when a frame set lacks a usable image.
+  void SetBackground(const std::vector<FrameSet>& background);
+
   // The static background's points (valid once background_ready()).
   bool background_ready() const { return background_ready_; }
   const PointRegion& background() const { return background_; }

@@ -185,6 +185,29 @@ TEST_F(TriplePipelineTest, BadFrameSetsAreSkippedCountedAndNamed) {
   EXPECT_FALSE(out.regions.empty());
 }
 
+TEST_F(TriplePipelineTest, GivenBackgroundFrameSetsReplaceLearning) {
+  TriplePipeline p(rig_, rig_.triples()[0], TestOptions());
+  std::vector<FrameSet> background;
+  for (int i = 0; i < 2; ++i)
+    background.push_back(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 100 + i, i));
+  p.SetBackground(background);
+  EXPECT_TRUE(p.background_ready());
+  EXPECT_TRUE(p.TakeBackgroundUpdate());
+  RegionFrame out;
+  // The very first stream frame is processed (no learning), and a static one emits nothing.
+  EXPECT_TRUE(p.Process(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 7, 7), &out));
+  EXPECT_TRUE(out.regions.empty());
+  EXPECT_TRUE(p.Process(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kArmTime, 8, 8), &out));
+  EXPECT_FALSE(out.regions.empty());
+  EXPECT_EQ(p.stats().learning_frames, 0);
+  // A background frame set lacking a camera is named.
+  FrameSet broken = background[0];
+  broken.frames.pop_back();
+  TriplePipeline q(rig_, rig_.triples()[0], TestOptions());
+  EXPECT_THAT(InputErrorMessage([&] { q.SetBackground({broken}); }),
+              ::testing::AllOf(::testing::HasSubstr("background frame set 0"), ::testing::HasSubstr("cam1")));
+}
+
 TEST(TriplePipelineErrors, TripleNotInRig) {
   const Scene scene = LoadScene(kScene);
   const Rig rig = scene.MakeRig();

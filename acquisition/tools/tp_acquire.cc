@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "acquisition/acquisition_node.h"
+#include "acquisition/fusion.h"
 #include "acquisition/point_region.h"
 #include "core/check.h"
 #include "core/cli.h"
@@ -75,7 +76,9 @@ void OnSignal(int) {
 
 int main(int argc, char** argv) {
   ArgParser args("tp_acquire", "Remote acquisition node: trinocular depth of changed regions, streamed as textured points.");
-  std::string dataset, scene, rig_path, cameras, triples, mode = "fast", ply, record, stats_json, partition = "tp";
+  std::string dataset, scene, rig_path, cameras, triples, mode = "fast", ply, record, stats_json, partition = "tp",
+      background_dir;
+  int background_frames = 1;
   int domain = 0, frames = -1, queue = 2, stride = 1, ply_every = 1, min_d = -1, ndisp = -1, learn = 5;
   double speed = 1.0, max_depth = 6.0;
   bool realtime = false, loop = false, publish = false, quiet = false, json = false, no_background = false;
@@ -91,6 +94,8 @@ int main(int argc, char** argv) {
   args.AddInt("--stride", &stride, "N", "keep every n-th pixel's point (1 = all)");
   args.AddDouble("--max-depth", &max_depth, "M", "drop points farther than this (metres)");
   args.AddFlag("--no-background", &no_background, "do not compute the static background's points");
+  args.AddString("--background", &background_dir, "DIR", "a dataset of the empty scene: the background (else learned from the first frames)");
+  args.AddInt("--background-frames", &background_frames, "N", "with --background: how many of its frame sets to use");
   args.AddFlag("--realtime", &realtime, "dataset: play at the recorded rate (default: as fast as possible)");
   args.AddDouble("--speed", &speed, "X", "dataset: real-time speed factor");
   args.AddFlag("--loop", &loop, "dataset: start again at the end");
@@ -176,12 +181,19 @@ int main(int argc, char** argv) {
       dopt.partition = partition;
       participant = std::make_unique<transport::DdsParticipant>(dopt);
       transport::PublisherOptions popt;
-      popt.node_name = no.triples.empty() ? "acquisition" : triples;
+      // No "starting" status under a node name: every triple publishes its own status (source = the
+      // triple's name, as the subscriber expects) from the start and then every second.
       dds_sink = std::make_unique<transport::DdsRegionSink>(*participant, popt);
       sink.Add(dds_sink.get());
       if (!quiet)
         std::fprintf(stderr, "[tp_acquire] publishing on domain %d, partition '%s' (%s)\n", domain, partition.c_str(),
                      participant->config_source().c_str());
+    }
+    if (!background_dir.empty()) {
+      RecordedFrameSource bg(background_dir);
+      FrameSet fs;
+      while (static_cast<int>(no.background.size()) < background_frames && bg.Next(&fs)) no.background.push_back(fs);
+      TP_THROW_UNLESS(!no.background.empty(), background_dir << ": no readable frame set for the background");
     }
     AcquisitionNode node(source.get(), &sink, no);
     g_node = &node;
@@ -189,6 +201,18 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, OnSignal);
     const NodeReport report = node.Run();
     g_node = nullptr;
+    if (!ply.empty()) {
+      // The triples' backgrounds fused in the world frame (PCL voxel grid and outlier removal).
+      const std::vector<PointRegion> backgrounds = node.Backgrounds();
+      if (!backgrounds.empty()) {
+        PointRegion fused;
+        const FusionReport fr = FuseRegions(backgrounds, FusionOptions{}, "fused", &fused);
+        WritePly(ply + "/background_fused.ply", fused);
+        if (!quiet)
+          std::fprintf(stderr, "[tp_acquire] fused background: %lld points in, %lld out (%s/background_fused.ply)\n",
+                       static_cast<long long>(fr.input), static_cast<long long>(fr.output), ply.c_str());
+      }
+    }
     const std::string js = report.ToJson() + "\n";
     if (!stats_json.empty()) WriteTextFile(stats_json, js);
     if (json) std::fputs(js.c_str(), stdout);
