@@ -17,7 +17,9 @@ if(TP_BUILD_TESTS)
 endif()
 if(TP_BUILD_TESTS)
   add_test(NAME tp_acquire_cli
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_acquire_cli_test.sh $<TARGET_FILE:tp_acquire> $<TARGET_FILE:tp_synth>)
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_acquire_cli_test.sh $<TARGET_FILE:tp_acquire> $<TARGET_FILE:tp_synth>
+    $<TARGET_FILE:tp_listen>)
+  set_tests_properties(tp_acquire_cli PROPERTIES ENVIRONMENT "CYCLONEDDS_URI=file://${TP_LOOPBACK_DDS_CONFIG}")
 endif()
 # The local station end to end (issue 8): tp_acquire and a Station on loopback DDS, docking on the
 # received model. Renders its 10-frame dataset once into the build folder (~20 s), then ~25 s.

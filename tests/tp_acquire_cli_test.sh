@@ -2,10 +2,13 @@
 # Command-line contract of tp_acquire: --help, exit codes, errors naming the file or triple, and a
 # short run on a rendered docking dataset with one corrupt frame (skipped and counted, not fatal)
 # that writes the background and the changed regions as PLY files.
-# Usage: tp_acquire_cli_test.sh PATH_TO_TP_ACQUIRE PATH_TO_TP_SYNTH
+# Then the same run published over Cyclone DDS (loopback, a partition of its own) to tp_listen:
+# the rig, the background and the regions arrive, nothing is rejected.
+# Usage: tp_acquire_cli_test.sh PATH_TO_TP_ACQUIRE PATH_TO_TP_SYNTH PATH_TO_TP_LISTEN
 set -u
 acquire=$1
 synth=$2
+listen=$3
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -38,4 +41,22 @@ ls "$tmp/ply"/t0_f*_r*.ply > /dev/null 2>&1 || fail "no region PLY files"
 grep -q '"frames_read": 8' "$tmp/stats.json" || fail "expected 8 frame sets read (one skipped): $(cat "$tmp/stats.json")"
 grep -q '"source_skipped": 1' "$tmp/stats.json" || fail "the corrupt frame was not counted: $(cat "$tmp/stats.json")"
 grep -q '000007.png' "$tmp/stats.json" || fail "the skip reason does not name the file: $(cat "$tmp/stats.json")"
+
+part="tp_acquire_cli_$$"
+"$listen" --partition "$part" --duration 7 --json --quiet > "$tmp/listen.json" 2> "$tmp/listen.err" &
+lpid=$!
+sleep 1
+"$acquire" --dataset "$ds" --triples t0 --publish --partition "$part" --quiet --stats-json "$tmp/pub.json" \
+  || fail "publishing run exited $?"
+wait $lpid || fail "tp_listen exited $?: $(cat "$tmp/listen.err")"
+/usr/bin/python3 - "$tmp/listen.json" "$tmp/pub.json" <<'PY' || fail "DDS checks: $(cat "$tmp/listen.json")"
+import json, sys
+got = json.load(open(sys.argv[1]))
+pub = json.load(open(sys.argv[2]))
+assert got["rig_s"] > 0 and got["background_s"] > 0, "rig or background missing"
+assert all(v == 0 for v in got["rejected"].values()), got["rejected"]
+sent = pub["triples"][0]["regions"]
+assert sent > 0 and 0 < got["sources"]["t0"]["regions"] <= sent, (sent, got["sources"])
+assert got["in_scene"] >= 1
+PY
 echo "tp_acquire CLI: all checks passed"
