@@ -11,3 +11,24 @@ for b in "$build"/bin/*_benchmark; do
   "$b" --benchmark_format=console --benchmark_out="$out/$name.json" --benchmark_out_format=json \
        --benchmark_repetitions="${BENCH_REPETITIONS:-3}" --benchmark_report_aggregates_only=true
 done
+
+# Evaluation programs that compare against a peer in the same run (JSON on stdout).
+datasets=${TP_DATASETS:-../shared/datasets}
+mb="$datasets/middlebury2001_tsukuba_venus"
+if [[ -d "$mb" ]]; then
+  for pair in "tsukuba 16 16" "venus 8 20"; do
+    set -- $pair
+    echo "[bench] tp_eval_stereo $1 (ours vs StereoBM/SGBM) -> $out/eval_stereo_$1.json"
+    "$build"/bin/tp_eval_stereo --left "$mb/$1/imL.png" --right "$mb/$1/imR.png" --gt "$mb/$1/groundtruth.png" \
+      --gt-scale "$2" --ndisp "$3" --mask "$mb/$1/nonocc.png" --out "$out/eval_stereo_$1" --json > "$out/eval_stereo_$1.json"
+  done
+else
+  echo "[bench] Middlebury data not found under $datasets (set TP_DATASETS): skipping tp_eval_stereo pair mode"
+fi
+echo "[bench] tp_eval_stereo synthetic triple t0 -> $out/eval_stereo_synthetic.json"
+"$build"/bin/tp_eval_stereo --scene datasets/synthetic/scenes/docking_remote.yaml --triple t0 --frame 12 \
+  --min-disparity 40 --ndisp 128 --out "$out/eval_stereo_synthetic" --json --quiet > "$out/eval_stereo_synthetic.json"
+if command -v ddsperf > /dev/null; then
+  echo "[bench] tp_bench_transport (ours vs ddsperf, ~4 min) -> $out/tp_bench_transport.json"
+  "$build"/bin/tp_bench_transport --json > "$out/tp_bench_transport.json"
+fi
