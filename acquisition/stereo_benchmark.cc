@@ -82,4 +82,21 @@ BENCHMARK(BM_OpenCvSgbm64)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
+
+namespace {
+// The per-frame fixed cost (padding, window statistics, line images) with one tiny ROI, and a
+// quarter of the image as one ROI.
+void BM_OursFastRoi(benchmark::State& state) {
+  const Images& im = Get();
+  tp::acq::StereoOptions o = tp::acq::StereoOptions::Defaults(tp::acq::StereoMode::kFast);
+  o.num_disparities = 64;
+  tp::acq::TrinocularMatcher m(o);
+  cv::Mat disp;
+  const int side = static_cast<int>(state.range(0));
+  const std::vector<cv::Rect> rois = {cv::Rect(320 - side / 2, 240 - side / 2, side, side * 3 / 4)};
+  for (auto _ : state) m.Compute(im.ref, im.p0, im.p1, {0, -1}, rois, &disp);
+}
+BENCHMARK(BM_OursFastRoi)->Arg(16)->Arg(320)->Unit(benchmark::kMillisecond);
+}  // namespace
+
 BENCHMARK_MAIN();
