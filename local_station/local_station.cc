@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   o.sources = SplitCommas(sources);
+  o.haptic_seconds = duration;
   o.haptics = !no_haptics;
   o.docking_user = !hold;
   o.head_realtime = !head_fast;

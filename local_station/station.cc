@@ -76,6 +76,7 @@ void StationOptions::Check() const {
   TP_THROW_UNLESS(haptic_rate_hz >= 100 && haptic_rate_hz <= 10000,
                   "StationOptions.haptic_rate_hz must be in [100, 10000], got " << haptic_rate_hz);
   TP_THROW_UNLESS(min_points_per_voxel >= 1, "StationOptions.min_points_per_voxel must be >= 1, got " << min_points_per_voxel);
+  TP_THROW_UNLESS(haptic_seconds >= 0, "StationOptions.haptic_seconds must be >= 0, got " << haptic_seconds);
   TP_THROW_UNLESS(snapshot_every >= 1, "StationOptions.snapshot_every must be >= 1, got " << snapshot_every);
   TP_THROW_UNLESS(overlay_rebuild_s >= 0, "StationOptions.overlay_rebuild_s must be >= 0");
   TP_THROW_UNLESS((overlay_min.array() < overlay_max.array()).all(), "StationOptions.overlay_min must be below overlay_max");
@@ -119,7 +120,8 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
     device_->SetHand(hand_.get());
     loop_ = std::make_unique<haptic::RtLoop>(controller_.get(), device_.get());
     phase_end_ = hand_->SegmentEnds();
-    trace_.resize(static_cast<size_t>((hand_->duration() + 2.0) * cfg.rate_hz) + 16);
+    run_s_ = options_.haptic_seconds > 0 ? options_.haptic_seconds : hand_->duration() + 0.5;
+    trace_.resize(static_cast<size_t>((run_s_ + 1.0) * cfg.rate_hz) + 16);
     for (const auto& w : path) report_.phases.push_back(w.phase);
     report_.phase_end_s = phase_end_;
     report_.hand_duration_s = hand_->duration();
@@ -240,20 +242,25 @@ void Station::BuilderThread() {
     bool active = false;
     ArrivalInfo arrival;
   } pending;
+  // The published model was swapped in when the loop's swap count moved past the count seen just
+  // before publishing; its age is then the loop's swap time minus its newest region's arrival.
+  auto account = [&] {
+    const long swaps = swaps_seen_.load(std::memory_order_acquire);
+    if (swaps != swaps_known && pending.active) {
+      const double in_use = last_swap_t_.load(std::memory_order_acquire);
+      std::lock_guard<std::mutex> lock(mu_);
+      ++report_.models_in_use;
+      report_.station_age_s.push_back(in_use - pending.arrival.received_s);
+      report_.wire_latency_s.push_back(pending.arrival.wire_latency_s);
+      report_.model_age_s.push_back(in_use - pending.arrival.received_s + pending.arrival.wire_latency_s);
+      pending.active = false;
+    }
+    swaps_known = swaps;
+  };
   while (!stop_) {
     if (controller_) {
       controller_->CollectRetiredModels();
-      const long swaps = swaps_seen_.load(std::memory_order_acquire);
-      if (swaps != swaps_known && pending.active) {
-        const double in_use = last_swap_t_.load(std::memory_order_acquire);
-        std::lock_guard<std::mutex> lock(mu_);
-        ++report_.models_in_use;
-        report_.station_age_s.push_back(in_use - pending.arrival.received_s);
-        report_.wire_latency_s.push_back(pending.arrival.wire_latency_s);
-        report_.model_age_s.push_back(in_use - pending.arrival.received_s + pending.arrival.wire_latency_s);
-        pending.active = false;
-      }
-      swaps_known = swaps;
+      account();
     }
     if (!scene_.SnapshotIfNewer(have, &snap)) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -286,8 +293,8 @@ void Station::BuilderThread() {
     }
     if (controller_) {
       // A model still pending (the loop has not ticked since) is replaced; its age is not counted.
-      if (haptics_started_.load()) pending = {true, snap.newest};
-      swaps_known = swaps_seen_.load(std::memory_order_acquire);
+      account();  // the previous model, if it went in while this one was built
+      pending = {haptics_started_.load() && !haptics_done_.load(), snap.newest};
       controller_->PublishModel(std::move(model), Now());
     }
     backgrounds_in_model_ = snap.num_backgrounds;
@@ -317,7 +324,7 @@ void Station::HapticThread() {
   sp.sched_priority = 80;
   const bool rt = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
   const double t_start = Now();
-  const double hand_end = hand_->duration();
+  const double run_s = run_s_;
   const size_t cap = trace_.size();
   const int nphases = static_cast<int>(phase_end_.size());
   long last_swaps = controller_->model_swaps();
@@ -351,7 +358,7 @@ void Station::HapticThread() {
       h.phase = ph;
       trace_n_.store(k + 1, std::memory_order_release);
     }
-    if (t > hand_end + 0.5 || static_cast<size_t>(k) + 1 >= cap) loop_->Stop();
+    if (t > run_s || static_cast<size_t>(k) + 1 >= cap) loop_->Stop();
   });
   const haptic::LoopStats st = loop_->Run(0, 0.0);
   // The device's simulated time started at 0 with the hand's path; the loop's clock is monotonic.
@@ -443,6 +450,7 @@ void Station::VisionThread() {
   }
   std::lock_guard<std::mutex> lock(mu_);
   report_.vision_ms_mean = Mean(ms);
+  report_.vision_ms = ms;
   report_.vision_ms_p95 = Percentile(ms, 0.95);
   report_.pred_err_stale_mm = e_stale_mm;
   report_.pred_err_pred_mm = e_pred_mm;
@@ -621,6 +629,13 @@ std::string Station::ReportJson() const {
       << Num(Mean(v) * scale) << "}";
     return d.str();
   };
+  auto list = [&](const std::vector<double>& v, double scale) {
+    std::ostringstream d;
+    d << "[";
+    for (size_t i = 0; i < v.size(); ++i) d << (i ? ", " : "") << Num(v[i] * scale);
+    d << "]";
+    return d.str();
+  };
   j << "{\"name\": " << Quote(options_.name);
   j << ", \"scene\": {\"regions_received\": " << r.regions_received << ", \"backgrounds_received\": "
     << r.backgrounds_received << ", \"removed_received\": " << r.removed_received << ", \"transport_rejected\": "
@@ -649,7 +664,8 @@ std::string Station::ReportJson() const {
     << r.build_failures << ", \"triangles\": " << r.model_triangles << ", \"points\": " << r.model_points
     << ", \"voxels\": " << r.model_voxels << ", \"voxel_m\": " << Num(options_.voxel_m) << ", \"min_points_per_voxel\": " << options_.min_points_per_voxel << ", \"build_ms\": " << dist(r.build_s, 1e3)
     << ", \"age_ms\": " << dist(r.model_age_s, 1e3) << ", \"station_age_ms\": " << dist(r.station_age_s, 1e3)
-    << ", \"wire_latency_ms\": " << dist(r.wire_latency_s, 1e3) << "}";
+    << ", \"wire_latency_ms\": " << dist(r.wire_latency_s, 1e3) << ", \"age_ms_samples\": " << list(r.model_age_s, 1e3)
+    << ", \"build_ms_samples\": " << list(r.build_s, 1e3) << "}";
   j << ", \"haptics\": {\"ran\": " << (r.haptics_ran ? "true" : "false") << ", \"ticks\": " << r.loop.ticks
     << ", \"overruns\": " << r.loop.overruns << ", \"realtime_priority\": " << (r.realtime_priority ? "true" : "false") << ", \"period_mean_us\": " << Num(r.loop.period.mean * 1e6)
     << ", \"period_max_us\": " << Num(r.loop.period.n ? r.loop.period.max * 1e6 : 0) << ", \"compute_mean_us\": "
@@ -673,7 +689,7 @@ std::string Station::ReportJson() const {
   j << ", \"vision\": {\"frames\": " << r.vision_frames << ", \"skipped\": " << r.vision_skipped
     << ", \"last_skip\": " << Quote(r.vision_last_skip) << ", \"tracked\": " << r.vision_tracked << ", \"posed\": "
     << r.vision_posed << ", \"hz\": " << Num(vhz) << ", \"ms_mean\": " << Num(r.vision_ms_mean) << ", \"ms_p95\": "
-    << Num(r.vision_ms_p95) << ", \"prediction\": {\"stale_mm\": " << dist(r.pred_err_stale_mm, 1) << ", \"predicted_mm\": "
+    << Num(r.vision_ms_p95) << ", \"ms_samples\": " << list(r.vision_ms, 1) << ", \"prediction\": {\"stale_mm\": " << dist(r.pred_err_stale_mm, 1) << ", \"predicted_mm\": "
     << dist(r.pred_err_pred_mm, 1) << ", \"stale_deg\": " << dist(r.pred_err_stale_deg, 1) << ", \"predicted_deg\": "
     << dist(r.pred_err_pred_deg, 1) << "}}";
   j << ", \"overlay\": {\"frames\": " << r.overlay_frames << ", \"hz\": " << Num(ohz) << ", \"ms_mean\": "

@@ -69,6 +69,7 @@ struct StationOptions {
   bool haptics = true;                 // run the haptic loop (simulated WAM + user)
   bool docking_user = true;            // the simulated user follows the docking path; else holds still
   double haptic_rate_hz = 1000.0;
+  double haptic_seconds = 0;           // loop run time; 0: the user's path + 0.5 s (then the hand holds)
   // Head camera: a recorded dataset with one camera (tp_synth headcam_docking); empty: no vision loop.
   std::string head_dataset;
   bool head_realtime = true;           // play at the recorded rate; false: as fast as possible
@@ -122,6 +123,7 @@ struct StationReport {
   int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
   std::string vision_last_skip;
   double vision_seconds = 0, vision_ms_mean = 0, vision_ms_p95 = 0;
+  std::vector<double> vision_ms;             // per frame: tracking + pose
   std::vector<double> pred_err_stale_mm, pred_err_pred_mm, pred_err_stale_deg, pred_err_pred_deg;
   int64_t overlay_frames = 0, overlay_rebuilds = 0;
   double overlay_seconds = 0, overlay_ms_mean = 0;
@@ -180,6 +182,7 @@ class Station {
   std::vector<HapticSample> trace_;   // preallocated; written by the haptic thread only
   std::atomic<long> trace_n_{0};
   std::vector<double> phase_end_;     // hand segment ends (s)
+  double run_s_ = 0;                  // haptic loop run time (s of tick time)
 
   std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
   std::atomic<long> swaps_seen_{0};

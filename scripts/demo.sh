@@ -1,16 +1,99 @@
 #!/usr/bin/env bash
-# The main job (make demo). Today: render the synthetic docking scenario from the seven-camera rig
-# and from the head camera, write the datasets, print a summary. Later issues extend this script
-# until it runs the whole tele-presence session.
+# The main job (make demo): the whole tele-presence session on one machine, on loopback DDS.
+#   1. renders the synthetic datasets (remote docking site, seven cameras; head camera; cube), unless
+#      they are there already (DEMO_RERENDER=1 renders again);
+#   2. starts the remote acquisition cluster: one tp_acquire per triple (t0, t1, t2), replaying the
+#      docking dataset at its frame rate, looping, publishing over DDS;
+#   3. starts two local stations on the same remote model: `station` (vision loop on the head camera,
+#      HMD overlay video and snapshots, haptic loop with the simulated user docking) and `station2`
+#      (a second user: haptics only);
+#   4. mid-docking, kills the t2 node and restarts it 6 s later (the stations keep the last model,
+#      say so, and reconnect);
+#   5. after about a minute, stops everything, runs the pose evaluation (Table 1, Fig 8; shortened),
+#      and writes out/demo/report.html with its figures in out/demo/metrics.json.
 # Usage: scripts/demo.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 build=${1:-build}
 out=${2:-out/demo}
+session_s=${DEMO_SESSION_S:-50}
+domain=${DEMO_DOMAIN:-42}
+partition=demo_$$
+py=/usr/bin/python3
+[ -x "$py" ] || py=python3
 mkdir -p "$out"
-echo "[demo] rendering the synthetic datasets into $out (about a minute on 2 cores)"
-"$build/bin/tp_synth" --out "$out" --overwrite
-echo "[demo] datasets:"
-for d in "$out"/*/; do
-  [ -f "$d/dataset.yaml" ] && echo "  $d  (preview: ${d}preview.png)"
+sess="$out/session"
+rm -rf "$sess"
+mkdir -p "$sess"
+
+if [ "${DEMO_RERENDER:-0}" = 1 ] || [ ! -f "$out/docking_remote/dataset.yaml" ] || [ ! -f "$out/headcam_docking/dataset.yaml" ]; then
+  echo "[demo] rendering the synthetic datasets into $out (1-2 minutes on 2 cores)"
+  "$build/bin/tp_synth" --out "$out" --overwrite
+else
+  echo "[demo] datasets already in $out (DEMO_RERENDER=1 renders them again)"
+fi
+
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup EXIT
+
+start_node() {  # triple, log suffix
+  "$build/bin/tp_acquire" --dataset "$out/docking_remote" --triples "$1" --publish --realtime --loop \
+    --domain "$domain" --partition "$partition" --quiet --stats-json "$sess/node_$1$2.json" \
+    >"$sess/node_$1$2.log" 2>&1 &
+  echo $!
+}
+
+echo "[demo] remote cluster: tp_acquire x 3 (t0 t1 t2), domain $domain, partition $partition"
+declare -A node
+for t in t0 t1 t2; do
+  node[$t]=$(start_node $t "")
+  pids+=("${node[$t]}")
 done
-echo "[demo] summary JSON: $out/synth_summary.json"
+
+echo "[demo] local stations: 'station' (vision + overlay + haptics) and 'station2' (haptics), ${session_s} s"
+"$build/bin/local_station" --name station --domain "$domain" --partition "$partition" --min-backgrounds 3 \
+  --head "$out/headcam_docking" --out "$sess" --duration "$session_s" --report "$sess/station.json" \
+  2>"$sess/station.log" &
+st1=$!
+pids+=("$st1")
+"$build/bin/local_station" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
+  --out "$sess" --duration "$session_s" --report "$sess/station2.json" 2>"$sess/station2.log" &
+st2=$!
+pids+=("$st2")
+
+# Wait until the first station's haptics run (its first model holds the three backgrounds).
+for _ in $(seq 1 600); do
+  grep -q "background of t2" "$sess/station.log" 2>/dev/null && grep -q " 1 s:" "$sess/station.log" 2>/dev/null && break
+  sleep 0.2
+done
+echo "[demo] docking started; in 6 s node t2 is killed, 6 s later restarted"
+sleep 6
+kill "${node[t2]}" 2>/dev/null || true
+wait "${node[t2]}" 2>/dev/null || true
+echo "[demo] node t2 killed"
+sleep 6
+node[t2]=$(start_node t2 "_restarted")
+pids+=("${node[t2]}")
+echo "[demo] node t2 restarted"
+
+rc1=0
+rc2=0
+wait "$st1" || rc1=$?
+wait "$st2" || rc2=$?
+for t in t0 t1 t2; do kill -INT "${node[$t]}" 2>/dev/null || true; done
+sleep 1
+cleanup
+trap - EXIT
+echo "[demo] stations exited with $rc1 and $rc2"
+tail -n 3 "$sess/station.log" "$sess/station2.log" | sed 's/^/  /'
+
+echo "[demo] pose evaluation (Table 1, Fig 8; shortened: 200 frames per distance, 400 cube frames)"
+"$build/bin/tp_eval_pose" --out "$out/eval_pose" --only table1,fig8 --frames 200 --fig8-frames 400 --quiet \
+  >"$out/eval_pose.log" 2>&1 || echo "[demo] tp_eval_pose failed (see $out/eval_pose.log)"
+
+"$py" scripts/make_report.py "$out"
+echo "[demo] report: $out/report.html (figures in $out/metrics.json)"
+[ "$rc1" = 0 ] && [ "$rc2" = 0 ]

@@ -1,0 +1,248 @@
+#!/usr/bin/env python3
+"""Writes OUT/report.html and OUT/metrics.json from a `make demo` session (scripts/demo.sh).
+
+Reads OUT/session/ (station*.json reports, station*_haptics.csv traces, node_*.json acquisition
+reports, overlay snapshots) and OUT/eval_pose/ (tp_eval_pose: table1.csv, fig8.csv, fig8.png).
+Figures: the HMD overlay snapshots, the tip forces during the live docking (as the paper's Fig 9),
+the tracking table (Table 1), the pose accuracy plot (Fig 8), the latency histogram (model age,
+transport latency, remote capture to emit) and the timing table of every stage.
+
+Usage: make_report.py OUT_DIR"""
+import csv
+import glob
+import html
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def load_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def read_csv(path):
+    try:
+        with open(path) as f:
+            return list(csv.DictReader(f))
+    except OSError:
+        return []
+
+
+def pct(v, q):
+    if not v:
+        return None
+    s = sorted(v)
+    return s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]
+
+
+def fig9(trace, phases, path, title):
+    t = [float(r["t"]) for r in trace]
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    # Robot frame: x = insertion (station +y), y = station -x, z = up.
+    for key, label in (("fx", "Fx robot (insertion, front/back)"), ("fy", "Fy robot (left/right)"),
+                       ("fz", "Fz robot (top/bottom)")):
+        ax.plot(t, [float(r[key]) for r in trace], lw=0.8, label=label)
+    for ph in phases:
+        ax.axvline(ph["end_s"], color="0.6", ls=":", lw=0.8)
+        ax.text(ph["end_s"], ax.get_ylim()[0], " end " + ph["name"], fontsize=7, color="0.35", rotation=90,
+                va="bottom")
+    ax.set_xlabel("time (s, simulated arm)")
+    ax.set_ylabel("force on the user (N)")
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def latency_hist(series, path):
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for label, v in series:
+        if v:
+            ax.hist(v, bins=30, alpha=0.55, label=f"{label} (n={len(v)}, p95 {pct(v, 0.95):.0f} ms)")
+    ax.set_xlabel("ms")
+    ax.set_ylabel("count")
+    ax.set_title("Model age: received region to collision model in use (station), and its parts")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def table(rows, header):
+    h = "<table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in header) + "</tr>"
+    for r in rows:
+        h += "<tr>" + "".join(f"<td>{html.escape(fmt(c))}</td>" for c in r) + "</tr>"
+    return h + "</table>"
+
+
+def fmt(x):
+    if isinstance(x, float):
+        return f"{x:.3g}" if abs(x) < 1000 else f"{x:.0f}"
+    return "" if x is None else str(x)
+
+
+def main(out):
+    sess = os.path.join(out, "session")
+    stations = {}
+    for p in sorted(glob.glob(os.path.join(sess, "station*.json"))):
+        r = load_json(p)
+        if r:
+            stations[r["name"]] = r
+    nodes = {}
+    for p in sorted(glob.glob(os.path.join(sess, "node_*.json"))):
+        r = load_json(p)
+        if r:
+            nodes[os.path.basename(p)[5:-5]] = r
+    metrics = {"stations": {}, "nodes": {}, "eval_pose": {}}
+    body = []
+    figs = []
+
+    # ---- stations
+    ages, wires, node_lat = [], [], []
+    for name, r in stations.items():
+        m, h, v, o = r["model"], r["haptics"], r["vision"], r["overlay"]
+        ages += m.get("age_ms_samples", [])
+        metrics["stations"][name] = {
+            "model_age_ms": m["age_ms"], "station_age_ms": m["station_age_ms"], "wire_latency_ms": m["wire_latency_ms"],
+            "model_build_ms": m["build_ms"], "models_built": m["built"], "models_swapped_in": m.get("swapped_in"),
+            "model_triangles": m["triangles"], "model_voxels": m.get("voxels"),
+            "haptic_ticks": h["ticks"], "haptic_overruns": h["overruns"], "haptic_realtime_priority": h.get("realtime_priority"),
+            "haptic_compute_mean_us": h["compute_mean_us"], "haptic_compute_max_us": h["compute_max_us"],
+            "haptic_period_max_us": h["period_max_us"], "faults": h["faults"],
+            "phases": [{k: p.get(k) for k in ("name", "max_force_n", "contact_ticks")} for p in h["phases"]],
+            "final_laptop_in_station": h.get("final_laptop_in_station"),
+            "vision_hz": v["hz"], "vision_frames": v["frames"], "vision_skipped": v["skipped"],
+            "vision_tracked": v["tracked"], "vision_ms_mean": v["ms_mean"], "vision_ms_p95": v["ms_p95"],
+            "prediction": v["prediction"], "overlay_hz": o["hz"], "overlay_ms_mean": o["ms_mean"],
+            "overlay_frames": o["frames"], "events": r["scene"]["events"],
+            "regions_received": r["scene"]["regions_received"], "rejected": r["scene"]["model_rejected"] + r["scene"]["transport_rejected"],
+        }
+        trace = read_csv(os.path.join(sess, f"{name}_haptics.csv"))
+        if trace:
+            png = f"fig9_{name}.png"
+            fig9(trace, h["phases"], os.path.join(out, png), f"{name}: forces at the tip during docking on the received model")
+            figs.append((png, f"Fig 9 ({name}): forces felt while docking against the collision model built from the "
+                              f"received points; faults: {h['faults']}"))
+    for name, r in nodes.items():
+        lat = [t["ms"].get("latency", {}).get("mean") for t in r.get("triples", [])]
+        node_lat += [x for x in lat if x is not None]
+        metrics["nodes"][name] = {
+            "rig_frames_per_s": r.get("rig_frames_per_s"), "wall_s": r.get("wall_s"),
+            "triples": {t["name"]: {k: t["ms"][k] for k in t["ms"]} | {"processed": t["processed"], "dropped": t["dropped"]}
+                        for t in r.get("triples", [])}}
+    for r in stations.values():
+        wires += [r["model"]["wire_latency_ms"]["p50"]] if r["model"]["wire_latency_ms"]["n"] else []
+    if ages:
+        latency_hist([("model age at the station", ages)], os.path.join(out, "latency.png"))
+        figs.insert(0, ("latency.png", "Latency histogram: age of the collision model in use (newest region's DDS "
+                                        "transport latency + station receive-to-in-use), per swapped-in model"))
+
+    # ---- overlay snapshots
+    snaps = []
+    for r in stations.values():
+        snaps += [os.path.join("session", s) for s in r["overlay"].get("snapshots", [])]
+
+    # ---- pose evaluation
+    ep = os.path.join(out, "eval_pose")
+    t1 = read_csv(os.path.join(ep, "table1.csv"))
+    f8 = read_csv(os.path.join(ep, "fig8.csv"))
+    metrics["eval_pose"]["table1"] = t1
+    metrics["eval_pose"]["fig8"] = f8
+
+    # ---- timing table of every stage
+    timing = []
+    for name, r in nodes.items():
+        for t in r.get("triples", []):
+            for stage in ("rectify", "change", "stereo", "points", "total", "latency"):
+                s = t["ms"].get(stage)
+                if s:
+                    timing.append([f"remote {name} ({t['name']})", stage + (" (capture to emit)" if stage == "latency" else ""),
+                                   s.get("p50"), s.get("p95"), s.get("n")])
+    for name, r in stations.items():
+        m, h, v, o = r["model"], r["haptics"], r["vision"], r["overlay"]
+        timing.append([name, "transport (DDS source timestamp to take)", m["wire_latency_ms"]["p50"], m["wire_latency_ms"]["p95"], m["wire_latency_ms"]["n"]])
+        timing.append([name, "collision model build (voxels, merged mesh, FCL BVH)", m["build_ms"]["p50"], m["build_ms"]["p95"], m["build_ms"]["n"]])
+        timing.append([name, "model age: received region to model in use", m["station_age_ms"]["p50"], m["station_age_ms"]["p95"], m["station_age_ms"]["n"]])
+        timing.append([name, f"haptic tick compute (mean / max, us; {h['overruns']} overruns in {h['ticks']})",
+                       h["compute_mean_us"] / 1e3, h["compute_max_us"] / 1e3, h["ticks"]])
+        if v["frames"]:
+            timing.append([name, f"vision: tracking + pose ({v['hz']:.1f} Hz at the camera's rate)", pct(v.get("ms_samples", []), 0.5), v["ms_p95"], v["frames"]])
+        if o["frames"]:
+            timing.append([name, f"overlay render ({o['hz']:.2f} Hz)", o["ms_mean"], None, o["frames"]])
+    metrics["timing_ms"] = [{"where": a, "stage": b, "p50": c, "p95": d, "n": e} for a, b, c, d, e in timing]
+
+    # ---- model freshness summary
+    st_age = [r["model"]["station_age_ms"]["p95"] for r in stations.values() if r["model"]["station_age_ms"]["n"]]
+    metrics["model_freshness"] = {
+        "station_p95_ms": max(st_age) if st_age else None,
+        "remote_capture_to_emit_mean_ms": (sum(node_lat) / len(node_lat)) if node_lat else None,
+        "note": "model age = remote capture-to-emit (node report) + DDS transport + station receive-to-in-use; "
+                "the station part and transport are measured per model, the remote part per frame by the node",
+    }
+
+    with open(os.path.join(out, "metrics.json"), "w") as f:
+        json.dump(metrics, f, indent=1)
+
+    # ---- HTML
+    body.append("<h1>Tele-presence session (make demo)</h1>")
+    body.append("<p>Remote cluster: one <code>tp_acquire</code> per triple replaying the synthetic docking dataset at "
+                "10 fps over Cyclone DDS on loopback; two <code>local_station</code> processes on the same remote model. "
+                "Numbers in <a href='metrics.json'>metrics.json</a>.</p>")
+    rows = []
+    for name, s in metrics["stations"].items():
+        rows.append([name, s["models_built"], s["model_age_ms"]["p50"], s["model_age_ms"]["p95"], s["haptic_ticks"],
+                     s["haptic_overruns"], s["faults"], s["vision_hz"], s["overlay_hz"], s["rejected"]])
+    body.append("<h2>Summary</h2>" + table(rows, ["station", "models built", "model age p50 (ms)", "p95 (ms)",
+                                                   "haptic ticks", "overruns", "faults", "vision Hz", "overlay Hz",
+                                                   "bad samples rejected"]))
+    fr = metrics["model_freshness"]
+    body.append(f"<p>Remote capture to emit (node report, mean over triples): {fmt(fr['remote_capture_to_emit_mean_ms'])} ms; "
+                f"station part p95: {fmt(fr['station_p95_ms'])} ms. {html.escape(fr['note'])}.</p>")
+    for name, s in metrics["stations"].items():
+        body.append(f"<h3>{html.escape(name)}: docking phases</h3>" + table(
+            [[p["name"], p["max_force_n"], p["contact_ticks"]] for p in s["phases"]],
+            ["phase", "max |F| (N)", "ticks with |F| > 0.5 N"]))
+        body.append("<p>Events: " + "; ".join(html.escape(e) for e in s["events"]) + "</p>")
+        pr = s["prediction"]
+        if pr["stale_mm"]["n"]:
+            body.append(f"<p>Vision: {s['vision_frames']} frames, {s['vision_skipped']} skipped, {s['vision_tracked']} tracked. "
+                        f"One-frame latency hidden by constant-velocity prediction of cam_from_fiducials: error vs the next frame's "
+                        f"truth, median {pr['stale_mm']['p50']:.2f} mm / {pr['stale_deg']['p50']:.2f} deg without, "
+                        f"{pr['predicted_mm']['p50']:.2f} mm / {pr['predicted_deg']['p50']:.2f} deg with prediction.</p>")
+    if snaps:
+        body.append("<h2>HMD overlay (side-by-side stereo)</h2>" + "".join(
+            f"<img src='{html.escape(s)}' width='900'><br>" for s in snaps[:4]))
+    for png, cap in figs:
+        body.append(f"<h2>{html.escape(cap.split(':')[0])}</h2><img src='{png}' width='900'><p>{html.escape(cap)}</p>")
+    if t1:
+        body.append("<h2>Table 1: tracking</h2>" + table(
+            [[r["distance_in"], r["occluding_hand"], r["frames"], r["percent_tracked"], r["acquired"], r["rot_err_deg_median"],
+              r["trans_err_mm_median"]] for r in t1],
+            ["distance (in)", "occluding hand", "frames", "% tracked", "acquisitions", "rotation error median (deg)",
+             "translation error median (mm)"]))
+    if os.path.exists(os.path.join(ep, "fig8.png")):
+        body.append("<h2>Fig 8: pose accuracy</h2><img src='eval_pose/fig8.png' width='800'>")
+    body.append("<h2>Timing of every stage</h2>" + table(timing, ["where", "stage", "p50 (ms)", "p95 (ms)", "n"]))
+    page = ("<!doctype html><html><head><meta charset='utf-8'><title>tele-presence demo</title><style>"
+            "body{font-family:sans-serif;max-width:1000px;margin:auto} table{border-collapse:collapse;margin:8px 0}"
+            "td,th{border:1px solid #bbb;padding:3px 7px;font-size:13px}</style></head><body>"
+            + "\n".join(body) + "</body></html>")
+    with open(os.path.join(out, "report.html"), "w") as f:
+        f.write(page)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        sys.exit(0 if len(sys.argv) == 2 else 2)
+    main(sys.argv[1])
