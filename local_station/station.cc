@@ -1,6 +1,9 @@
 #include "local_station/station.h"
 
 #include <pthread.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 #include <sched.h>
 #include <time.h>
 
@@ -463,6 +466,10 @@ void Station::VisionThread() {
 // -------------------------------------------------------------------------------------- overlay
 
 void Station::OverlayThread() {
+  // The CPU ray-traced overlay (~100-140 ms per stereo frame on 2 cores) runs at a lower priority
+  // (nice 10) than the dds, builder and vision threads, so it does not age the collision model;
+  // Embree's worker threads, created from here, inherit it.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   const Scene head = LoadScene((fs::path(options_.head_dataset) / "scene.yaml").string());
   const SceneCamera& cam = head.cameras.at(0);
   OverlayOptions oo;
@@ -476,6 +483,7 @@ void Station::OverlayThread() {
   std::string video_name;
   if (!options_.out_dir.empty()) fs::create_directories(options_.out_dir);
   OverlayFrame of;
+  SceneSnapshot osnap;
   VisionResult vr;
   std::vector<double> ms;
   int64_t n = 0, rebuilds = 0;
@@ -492,30 +500,37 @@ void Station::OverlayThread() {
       vr.robot_from_tool = vision_result_->robot_from_tool;
       vr.have_tool = vision_result_->have_tool;
       vr.frame = vision_result_->frame;
-      if (mesh_version_ != mesh_v && Now() - last_rebuild >= options_.overlay_rebuild_s) {
-        // The received model's triangles inside the overlay box become the remote object.
-        SceneObject obj;
-        obj.name = "remote_model";
-        obj.id = 1;
-        obj.frame = "world";
-        obj.texture.color = Eigen::Vector3f(0.35f, 0.55f, 0.85f);
-        const Eigen::Array3f lo = options_.overlay_min.array(), hi = options_.overlay_max.array();
-        for (const Eigen::Vector3i& tri : last_mesh_.triangles) {
-          const Eigen::Vector3f c =
-              ((last_mesh_.vertices[tri[0]] + last_mesh_.vertices[tri[1]] + last_mesh_.vertices[tri[2]]) / 3).cast<float>();
-          if ((c.array() < lo).any() || (c.array() > hi).any()) continue;
-          const int base = static_cast<int>(obj.mesh.vertices.size());
-          for (int k = 0; k < 3; ++k) {
-            obj.mesh.vertices.push_back(last_mesh_.vertices[tri[k]].cast<float>());
-            obj.mesh.uv.push_back(Eigen::Vector2f(obj.mesh.vertices.back().x(), obj.mesh.vertices.back().y()));
-          }
-          obj.mesh.triangles.emplace_back(base, base + 1, base + 2);
-        }
-        mesh_v = mesh_version_;
+      if (Now() - last_rebuild >= options_.overlay_rebuild_s) {
         lock.unlock();
-        if (!obj.mesh.triangles.empty()) {
-          overlay = std::make_unique<OverlayRenderer>(cam.camera, std::vector<SceneObject>{obj}, robot, oo);
-          ++rebuilds;
+        // The remote object drawn: the received points inside the overlay box as 5 mm voxels (every
+        // point counts: this is for the eye, not for contact), merged into rectangles.
+        if (scene_.SnapshotIfNewer(mesh_v, &osnap)) {
+          mesh_v = osnap.version;
+          std::vector<Vec3> pts;
+          const Eigen::Array3f lo = options_.overlay_min.array(), hi = options_.overlay_max.array();
+          for (const Vec3& p : osnap.points) {
+            const Eigen::Array3f q = p.cast<float>().array();
+            if ((q >= lo).all() && (q <= hi).all()) pts.push_back(p);
+          }
+          const std::vector<Eigen::Vector3i> vox = OccupiedVoxels(pts, {0.005, 1});
+          if (!vox.empty()) {
+            const haptic::TriangleMesh m = GreedyVoxelMesh(vox, 0.005, options_.name + " overlay");
+            SceneObject obj;
+            obj.name = "remote_model";
+            obj.id = 1;
+            obj.frame = "world";
+            obj.texture.color = Eigen::Vector3f(0.35f, 0.55f, 0.85f);
+            obj.texture.color2 = Eigen::Vector3f(0.20f, 0.30f, 0.55f);
+            obj.texture.type = TextureType::kChecker;
+            obj.texture.scale = 0.02f;
+            for (const Vec3& v : m.vertices) {
+              obj.mesh.vertices.push_back(v.cast<float>());
+              obj.mesh.uv.emplace_back(static_cast<float>(v.x() + v.z()), static_cast<float>(v.y() + v.z()));
+            }
+            obj.mesh.triangles = m.triangles;
+            overlay = std::make_unique<OverlayRenderer>(cam.camera, std::vector<SceneObject>{obj}, robot, oo);
+            ++rebuilds;
+          }
         }
         last_rebuild = Now();
       }

@@ -22,9 +22,11 @@
 //            counts a corrupt frame), fiducial tracking and pose (VisualRegistration), and the
 //            one-frame constant-velocity prediction of cam_from_fiducials that hides a frame of latency
 //            (measured against the dataset's ground truth when it has hmd_from_fiducials).
-//   overlay  renders the latest registration with OverlayRenderer: the received model (voxel mesh
-//            inside `overlay_min/max`, rebuilt at most every overlay_rebuild_s) and the virtual laptop,
-//            side by side; writes a video (MJPG .avi) and PNG snapshots.
+//   overlay  renders the latest registration with OverlayRenderer: the received model (its points
+//            inside `overlay_min/max` as 5 mm voxels, merged; rebuilt at most every overlay_rebuild_s)
+//            and the virtual laptop,
+//            side by side; writes a video (MJPG .avi) and PNG snapshots. Runs at nice 10 (the CPU
+//            ray tracer takes ~100-140 ms per stereo frame here and would otherwise age the model).
 //
 // MODEL AGE (issue 8, "remote change to collision model in use"), per swapped-in model, on this
 // host's clocks: wire latency of the newest region in it (DDS source timestamp to take) plus the

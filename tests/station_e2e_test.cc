@@ -26,6 +26,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <functional>
 #include <unordered_set>
 
 #include "datasets/dataset_io.h"
@@ -55,6 +57,14 @@ class Child {
     posix_spawn_file_actions_destroy(&fa);
   }
   ~Child() { Kill(); }
+  // A crash: SIGKILL, no clean-up in the child.
+  void Crash() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
   int Kill() {
     if (pid_ <= 0) return -1;
     kill(pid_, SIGTERM);
@@ -79,15 +89,30 @@ class Child {
 
 int Run(const std::string& cmd) { return std::system(cmd.c_str()); }
 
-std::string Dataset() {
-  const fs::path root = fs::path(TP_E2E_DATA_DIR) / "docking_remote";
+std::string Dataset(const std::string& scene = "docking_remote", int frames = 10) {
+  const fs::path root = fs::path(TP_E2E_DATA_DIR) / scene;
   if (!fs::exists(root / "dataset.yaml")) {
     fs::create_directories(TP_E2E_DATA_DIR);
-    const std::string cmd = std::string(TP_SYNTH_BIN) + " --quiet --overwrite --frames 10 --out " + TP_E2E_DATA_DIR +
-                            " docking_remote > " + TP_E2E_DATA_DIR + "/synth.log 2>&1";
+    const std::string cmd = std::string(TP_SYNTH_BIN) + " --quiet --overwrite --frames " + std::to_string(frames) +
+                            " --out " + TP_E2E_DATA_DIR + " " + scene + " > " + TP_E2E_DATA_DIR + "/synth_" + scene +
+                            ".log 2>&1";
     EXPECT_EQ(Run(cmd), 0) << cmd;
   }
   return root.string();
+}
+
+bool WaitFor(const std::function<bool()>& done, double timeout_s) {
+  for (int i = 0; i < timeout_s * 20; ++i) {
+    if (done()) return true;
+    usleep(50000);
+  }
+  return done();
+}
+
+bool HasEvent(const StationReport& r, const std::string& text) {
+  for (const std::string& e : r.node_events)
+    if (e.find(text) != std::string::npos) return true;
+  return false;
 }
 
 // Ground-truth surface points (world = station frame) seen by the depth cameras at `frame`,
@@ -225,6 +250,83 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   EXPECT_GE(r.models_built, 2);
   EXPECT_EQ(r.model_rejected, 0);
   EXPECT_EQ(r.transport_rejected, 0);
+}
+
+// Bad input: the remote node dies mid-session (SIGKILL: no orderly goodbye). The station notices
+// (the node's 1 s DDS lease), keeps the last model and says so; the haptic loop runs on without a
+// fault; when the node is started again the station reconnects and new regions arrive.
+TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
+  const std::string dataset = Dataset();
+  const int domain = 100 + static_cast<int>((getpid() + 50) % 100);
+  const std::string partition = "e2e_death_" + std::to_string(getpid());
+  auto start = [&](const std::string& tag) {
+    return std::make_unique<Child>(
+        std::vector<std::string>{TP_ACQUIRE_BIN, "--dataset", dataset, "--triples", "t1", "--publish", "--realtime", "--loop",
+                                 "--quiet", "--domain", std::to_string(domain), "--partition", partition},
+        std::string(TP_E2E_DATA_DIR) + "/tp_acquire_death_" + tag + "_" + std::to_string(getpid()) + ".log");
+  };
+  auto node = start("first");
+  StationOptions so;
+  so.name = "death";
+  so.dds.domain_id = domain;
+  so.dds.partition = partition;
+  so.quiet = true;
+  so.docking_user = false;  // the user holds the laptop still in front of the dock
+  so.haptic_seconds = 120;  // until Stop()
+  Station station(so);
+  station.Start();
+  ASSERT_TRUE(station.WaitForModel(1, 90.0));
+  station.StartHaptics();
+  ASSERT_TRUE(WaitFor([&] { return station.Report().regions_received > 0; }, 30.0));
+  node->Crash();
+  ASSERT_TRUE(WaitFor([&] { return HasEvent(station.Report(), "t1 lost: keeping the last model"); }, 15.0));
+  const StationReport dead = station.Report();
+  EXPECT_FALSE(dead.nodes_alive.at("t1"));
+  EXPECT_EQ(station.scene().num_backgrounds(), 1);  // the model is kept
+  EXPECT_FALSE(station.LastModelMesh().triangles.empty());
+  EXPECT_EQ(dead.faults, haptic::kFaultNone);
+  node = start("second");
+  ASSERT_TRUE(WaitFor([&] { return HasEvent(station.Report(), "t1 back: reconnected"); }, 60.0));
+  ASSERT_TRUE(WaitFor([&] { return station.Report().regions_received > dead.regions_received; }, 60.0));
+  station.Stop();
+  node->Kill();
+  const StationReport r = station.Report();
+  EXPECT_TRUE(r.nodes_alive.at("t1"));
+  EXPECT_EQ(r.faults, haptic::kFaultNone) << haptic::FaultNames(r.faults);
+  EXPECT_GT(r.loop.ticks, 1000);  // the loop ran through the outage
+}
+
+// Bad input: a corrupt head-camera frame is skipped and counted; the vision loop goes on.
+TEST(StationEndToEnd, CorruptHeadCameraFrameIsSkippedAndCounted) {
+  const std::string head = Dataset("headcam_docking", 12);
+  const fs::path copy = fs::path(TP_E2E_DATA_DIR) / ("headcam_corrupt_" + std::to_string(getpid()));
+  fs::remove_all(copy);
+  fs::copy(head, copy, fs::copy_options::recursive);
+  DatasetReader reader(copy.string());
+  const std::string bad = reader.ImagePath(reader.rig().camera(CameraId{0}).name, 5);
+  {
+    std::ofstream f(bad, std::ios::binary | std::ios::trunc);
+    f << "not a png";
+  }
+  StationOptions so;
+  so.name = "corrupt";
+  so.dds.domain_id = 100 + static_cast<int>((getpid() + 25) % 100);
+  so.dds.partition = "e2e_corrupt_" + std::to_string(getpid());
+  so.quiet = true;
+  so.haptics = false;
+  so.head_dataset = copy.string();
+  so.head_realtime = false;
+  so.head_loop = false;
+  Station station(so);
+  station.Start();
+  ASSERT_TRUE(WaitFor([&] { const StationReport r = station.Report(); return r.vision_frames + r.vision_skipped >= 12; }, 60.0));
+  station.Stop();
+  const StationReport r = station.Report();
+  EXPECT_EQ(r.vision_skipped, 1);
+  EXPECT_EQ(r.vision_frames, 11);
+  EXPECT_NE(r.vision_last_skip.find("000005"), std::string::npos) << r.vision_last_skip;
+  EXPECT_GE(r.vision_tracked, 9);
+  fs::remove_all(copy);
 }
 
 }  // namespace
