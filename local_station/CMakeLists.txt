@@ -19,3 +19,5 @@ tp_library(NAME tp_station
   DEPS tp_local_station tp_haptic_ctrl tp_transport opencv_videoio opencv_imgcodecs)
 tp_binary(NAME local_station SRCS local_station.cc DEPS tp_station)
 tp_test(NAME station_tests SRCS scene_model_test.cc voxel_mesh_test.cc DEPS tp_station)
+# Dataset player into the acquisition cluster (issue 8, part 4).
+tp_binary(NAME tp_replay SRCS tp_replay.cc DEPS tp_acquisition tp_transport)

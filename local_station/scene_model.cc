@@ -151,4 +151,11 @@ int SceneModel::num_backgrounds() const {
   return static_cast<int>(backgrounds_.size());
 }
 
+std::map<std::string, int> SceneModel::background_sizes() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::map<std::string, int> out;
+  for (const auto& [source, e] : backgrounds_) out[source] = e.region.num_points();
+  return out;
+}
+
 }  // namespace tp::station

@@ -96,6 +96,8 @@ class SceneModel {
   SceneModelStats stats() const;
   int num_regions() const;
   int num_backgrounds() const;
+  // Points of each source's background held.
+  std::map<std::string, int> background_sizes() const;
   const SceneModelOptions& options() const { return options_; }
 
  private:

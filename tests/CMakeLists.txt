@@ -26,13 +26,14 @@ endif()
 # once into the build folder (~20 s on 2 cores), then ~25 s for the three tests.
 tp_test(NAME station_e2e_test SRCS station_e2e_test.cc DEPS tp_station)
 if(TARGET station_e2e_test)
-  add_dependencies(station_e2e_test tp_acquire tp_synth)
+  add_dependencies(station_e2e_test tp_acquire tp_synth tp_replay)
   target_compile_definitions(station_e2e_test PRIVATE TP_ACQUIRE_BIN="$<TARGET_FILE:tp_acquire>"
-    TP_SYNTH_BIN="$<TARGET_FILE:tp_synth>" TP_E2E_DATA_DIR="${CMAKE_BINARY_DIR}/testdata/e2e")
+    TP_SYNTH_BIN="$<TARGET_FILE:tp_synth>" TP_REPLAY_BIN="$<TARGET_FILE:tp_replay>" TP_E2E_DATA_DIR="${CMAKE_BINARY_DIR}/testdata/e2e")
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/station_e2e_test_properties.cmake
     "set_tests_properties(StationEndToEnd.NodeAndStationOnLoopbackDockTheLaptop
        StationEndToEnd.NodeDeathKeepsTheModelAndTheStationReconnects
-       StationEndToEnd.CorruptHeadCameraFrameIsSkippedAndCounted PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)\n")
+       StationEndToEnd.CorruptHeadCameraFrameIsSkippedAndCounted
+       StationEndToEnd.TwoStationsShareTheModelPlayedByTpReplay PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
     ${CMAKE_CURRENT_BINARY_DIR}/station_e2e_test_properties.cmake)
 endif()

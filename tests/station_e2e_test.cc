@@ -87,7 +87,7 @@ class Child {
   pid_t pid_ = -1;
 };
 
-int Run(const std::string& cmd) { return std::system(cmd.c_str()); }
+int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 
 std::string Dataset(const std::string& scene = "docking_remote", int frames = 10) {
   const fs::path root = fs::path(TP_E2E_DATA_DIR) / scene;
@@ -96,7 +96,7 @@ std::string Dataset(const std::string& scene = "docking_remote", int frames = 10
     const std::string cmd = std::string(TP_SYNTH_BIN) + " --quiet --overwrite --frames " + std::to_string(frames) +
                             " --out " + TP_E2E_DATA_DIR + " " + scene + " > " + TP_E2E_DATA_DIR + "/synth_" + scene +
                             ".log 2>&1";
-    EXPECT_EQ(Run(cmd), 0) << cmd;
+    EXPECT_EQ(Shell(cmd), 0) << cmd;
   }
   return root.string();
 }
@@ -294,6 +294,47 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   EXPECT_TRUE(r.nodes_alive.at("t1"));
   EXPECT_EQ(r.faults, haptic::kFaultNone) << haptic::FaultNames(r.faults);
   EXPECT_GT(r.loop.ticks, 1000);  // the loop ran through the outage
+}
+
+// Several stations at once, fed by tp_replay (a recorded dataset played into the cluster from a
+// seek position, looping): both receive the same remote model (the same three backgrounds, point
+// for point) and each builds its own collision model. Also tp_replay's exit codes.
+TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
+  const std::string dataset = Dataset();
+  const std::string replay = TP_REPLAY_BIN;
+  EXPECT_EQ(WEXITSTATUS(Shell(replay + " --help > /dev/null")), 0);
+  EXPECT_EQ(WEXITSTATUS(Shell(replay + " --quiet > /dev/null 2>&1")), 2);  // no --dataset
+  EXPECT_EQ(WEXITSTATUS(Shell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1")), 3);  // past the end
+  const int domain = 100 + static_cast<int>((getpid() + 75) % 100);
+  const std::string partition = "e2e_two_" + std::to_string(getpid());
+  Child node({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain", std::to_string(domain),
+              "--partition", partition},
+             std::string(TP_E2E_DATA_DIR) + "/tp_replay_" + std::to_string(getpid()) + ".log");
+  ASSERT_TRUE(node.ok());
+  StationOptions so;
+  so.dds.domain_id = domain;
+  so.dds.partition = partition;
+  so.quiet = true;
+  so.haptics = false;
+  so.name = "user_a";
+  Station a(so);
+  so.name = "user_b";
+  Station b(so);
+  a.Start();
+  b.Start();
+  ASSERT_TRUE(a.WaitForModel(3, 90.0));
+  ASSERT_TRUE(b.WaitForModel(3, 90.0));
+  ASSERT_TRUE(WaitFor([&] { return a.Report().regions_received > 10 && b.Report().regions_received > 10; }, 60.0));
+  a.Stop();
+  b.Stop();
+  node.Kill();
+  const auto ba = a.scene().background_sizes(), bb = b.scene().background_sizes();
+  ASSERT_EQ(ba.size(), 3u);
+  EXPECT_EQ(ba, bb);
+  for (const auto& [source, n] : ba) EXPECT_GT(n, 10000) << source;
+  EXPECT_GT(a.Report().models_built, 0);
+  EXPECT_GT(b.Report().models_built, 0);
+  EXPECT_EQ(a.Report().model_rejected + a.Report().transport_rejected, 0);
 }
 
 // Bad input: a corrupt head-camera frame is skipped and counted; the vision loop goes on.

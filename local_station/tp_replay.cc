@@ -1,0 +1,121 @@
+// tp_replay: plays a recorded dataset into the acquisition cluster (issue 8, part 4): the frame sets
+// of DIR go, at their recorded rate (x --speed) or as fast as possible, from frame --start to --end,
+// looping if asked, through the acquisition pipeline of the chosen triples, and the regions are
+// published over DDS as a live node's would be (loopback unless CYCLONEDDS_URI or --config says
+// otherwise). Run one per triple (--triples t0, t1, t2) to play a recording into a cluster of
+// nodes, or one for all.
+//
+//   tp_replay --dataset out/demo/docking_remote --triples t0 --start 5 --loop --domain 3
+//   tp_replay --dataset rec --fast --end 20 --stats-json replay.json
+//
+// As fast as possible (--fast), every frame set is processed (the reader waits for the triples);
+// at the recorded rate, a triple that falls behind drops its oldest frame set (counted).
+#include <csignal>
+#include <cstdio>
+#include <sstream>
+
+#include "acquisition/acquisition_node.h"
+#include "core/check.h"
+#include "core/cli.h"
+#include "datasets/frame_source.h"
+#include "transport/dds_participant.h"
+#include "transport/dds_region_sink.h"
+
+using namespace tp;
+
+namespace {
+acq::AcquisitionNode* g_node = nullptr;
+void OnSignal(int) {
+  if (g_node) g_node->Stop();
+}
+std::vector<std::string> SplitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  ArgParser args("tp_replay",
+                 "Plays a recorded dataset into the acquisition cluster: its frame sets at the recorded rate (or as "
+                 "fast as possible) through the triples' pipelines, regions published over DDS.");
+  std::string dataset, triples, stats_json;
+  transport::DdsOptions dds;
+  int start = 0, end = -1, frames = -1, learn = 5;
+  double speed = 1.0;
+  bool fast = false, loop = false, quiet = false, json = false;
+  args.AddString("--dataset", &dataset, "DIR", "the recorded dataset (datasets/README.md)");
+  args.AddString("--triples", &triples, "LIST", "triples to run (default: all of the rig's)");
+  args.AddInt("--start", &start, "F", "seek: first frame set played");
+  args.AddInt("--end", &end, "F", "one past the last frame set played (-1: to the end)");
+  args.AddFlag("--loop", &loop, "start again at --start after the last");
+  args.AddDouble("--speed", &speed, "X", "recorded-rate speed factor");
+  args.AddFlag("--fast", &fast, "as fast as possible (every frame set processed)");
+  args.AddInt("--frames", &frames, "N", "stop after N frame sets (-1: no limit)");
+  args.AddInt("--learn-frames", &learn, "N", "frames that learn the static background");
+  args.AddInt("--domain", &dds.domain_id, "ID", "DDS domain id");
+  args.AddString("--partition", &dds.partition, "NAME", "DDS partition");
+  args.AddString("--config", &dds.config, "XML|URI", "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
+  args.AddString("--stats-json", &stats_json, "FILE", "write the node's report (timings, drops) as JSON");
+  args.AddFlag("--json", &json, "print the report JSON on stdout");
+  args.AddFlag("--quiet", &quiet, "no progress on stderr");
+  if (const int code = args.Parse(argc, argv); code >= 0) return code;
+  if (dataset.empty() || speed <= 0 || start < 0 || learn < 1) {
+    std::fprintf(stderr, "tp_replay: --dataset is required; --speed > 0, --start >= 0, --learn-frames >= 1\n%s",
+                 args.Usage().c_str());
+    return kExitUsage;
+  }
+  return RunWithExitCodes("tp_replay", [&]() -> int {
+    RecordedSourceOptions ro;
+    ro.pacing = fast ? Pacing::kAsFastAsPossible : Pacing::kRealTime;
+    ro.speed = speed;
+    ro.loop = loop;
+    ro.start_frame = start;
+    ro.end_frame = end;
+    ro.read.depth = false;
+    ro.read.masks = false;
+    RecordedFrameSource source(dataset, ro);  // throws InputError for a bad range
+    if (!quiet) std::fprintf(stderr, "[tp_replay] %s, frames %d..%d%s, %s\n", source.Describe().c_str(), start, end,
+                             loop ? ", looping" : "", fast ? "as fast as possible" : "at the recorded rate");
+    acq::NodeOptions no;
+    no.triples = SplitCommas(triples);
+    no.drop_when_full = !fast;
+    no.max_frames = frames;
+    no.progress = !quiet;
+    // The pipeline as tp_acquire's defaults configure it (fast matcher, disparities 40..167).
+    acq::TriplePipelineOptions& po = no.pipeline;
+    po.stereo = acq::StereoOptions::Defaults(acq::StereoMode::kFast);
+    po.stereo.min_disparity = 40;
+    po.stereo.num_disparities = 128;
+    po.background_stereo.min_disparity = po.stereo.min_disparity;
+    po.background_stereo.num_disparities = po.stereo.num_disparities;
+    po.change.learn_frames = learn;
+    transport::DdsParticipant participant(dds);
+    transport::DdsRegionSink sink(participant, transport::PublisherOptions{});
+    if (!quiet)
+      std::fprintf(stderr, "[tp_replay] publishing on domain %d, partition '%s' (%s)\n", dds.domain_id,
+                   dds.partition.c_str(), participant.config_source().c_str());
+    acq::AcquisitionNode node(&source, &sink, no);
+    g_node = &node;
+    std::signal(SIGINT, OnSignal);
+    std::signal(SIGTERM, OnSignal);
+    const acq::NodeReport report = node.Run();
+    g_node = nullptr;
+    const std::string js = report.ToJson() + "\n";
+    if (!stats_json.empty()) {
+      FILE* f = std::fopen(stats_json.c_str(), "w");
+      TP_THROW_UNLESS(f != nullptr, stats_json << ": cannot write");
+      std::fputs(js.c_str(), f);
+      std::fclose(f);
+    }
+    if (json) std::fputs(js.c_str(), stdout);
+    if (!quiet)
+      std::fprintf(stderr, "[tp_replay] %lld frame sets in %.1f s, %lld unreadable, sink drops %lld\n",
+                   static_cast<long long>(report.frames_read), report.wall_s,
+                   static_cast<long long>(report.source_skipped), static_cast<long long>(report.sink_drops));
+    return kExitOk;
+  });
+}
