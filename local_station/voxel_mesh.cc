@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <tuple>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "core/check.h"
 
@@ -39,78 +42,83 @@ haptic::TriangleMesh GreedyVoxelMesh(const std::vector<Eigen::Vector3i>& voxels,
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  // A one-voxel empty border so that every neighbour lookup is inside the grid.
-  lo -= Eigen::Vector3i::Ones();
-  hi += Eigen::Vector3i::Ones();
   const Eigen::Vector3i n = hi - lo + Eigen::Vector3i::Ones();
   TP_THROW_UNLESS(n.maxCoeff() <= 4096, context << ": voxel extent " << n.transpose() << " exceeds 4096 on an axis");
-  std::vector<uint8_t> occ(static_cast<size_t>(n.x()) * n.y() * n.z(), 0);
-  auto at = [&](int x, int y, int z) -> uint8_t& { return occ[(static_cast<size_t>(z) * n.y() + y) * n.x() + x]; };
+  // Sparse: a hash set of the voxels (offset to >= 1 so that neighbours stay non-negative), the
+  // exposed faces bucketed by (axis, side, slice), each bucket merged on a mask over its own bounds.
+  auto key = [](int x, int y, int z) {
+    return (static_cast<uint64_t>(x) << 26) | (static_cast<uint64_t>(y) << 13) | static_cast<uint64_t>(z);
+  };
+  std::unordered_set<uint64_t> occ;
+  occ.reserve(voxels.size() * 2);
   for (const Eigen::Vector3i& p : voxels) {
-    const Eigen::Vector3i q = p - lo;
-    at(q.x(), q.y(), q.z()) = 1;
+    const Eigen::Vector3i q = p - lo + Eigen::Vector3i::Ones();
+    occ.insert(key(q.x(), q.y(), q.z()));
+  }
+  std::map<std::tuple<int, int, int>, std::vector<std::pair<int, int>>> buckets;  // (axis, side, slice) -> (u, w)
+  for (const Eigen::Vector3i& p : voxels) {
+    const Eigen::Vector3i q = p - lo + Eigen::Vector3i::Ones();
+    for (int a = 0; a < 3; ++a)
+      for (int s = -1; s <= 1; s += 2) {
+        Eigen::Vector3i m = q;
+        m[a] += s;
+        if (occ.count(key(m.x(), m.y(), m.z()))) continue;
+        buckets[{a, s, q[a]}].emplace_back(q[(a + 1) % 3], q[(a + 2) % 3]);
+      }
   }
   haptic::TriangleMesh mesh;
   std::vector<uint8_t> mask;
-  for (int a = 0; a < 3; ++a) {
+  const Eigen::Vector3i origin = lo - Eigen::Vector3i::Ones();  // voxel coordinate of offset 0
+  for (const auto& [slice, faces] : buckets) {
+    const auto [a, s, k] = slice;
     const int u = (a + 1) % 3, w = (a + 2) % 3;  // e_u x e_w = e_a
-    for (int s = -1; s <= 1; s += 2) {
-      mask.assign(static_cast<size_t>(n[u]) * n[w], 0);
-      for (int k = 1; k < n[a] - 1; ++k) {
-        // Exposed faces of slice k towards s*e_a.
-        bool any = false;
-        Eigen::Vector3i c;
-        for (int j = 0; j < n[w]; ++j)
-          for (int i = 0; i < n[u]; ++i) {
-            c[a] = k;
-            c[u] = i;
-            c[w] = j;
-            const bool here = at(c.x(), c.y(), c.z());
-            c[a] = k + s;
-            const bool exposed = here && !at(c.x(), c.y(), c.z());
-            mask[static_cast<size_t>(j) * n[u] + i] = exposed;
-            any |= exposed;
-          }
-        if (!any) continue;
-        for (int j = 0; j < n[w]; ++j)
-          for (int i = 0; i < n[u]; ++i) {
-            if (!mask[static_cast<size_t>(j) * n[u] + i]) continue;
-            int i1 = i;
-            while (i1 + 1 < n[u] && mask[static_cast<size_t>(j) * n[u] + i1 + 1]) ++i1;
-            int j1 = j;
-            for (bool full = true; full && j1 + 1 < n[w];) {
-              for (int t = i; t <= i1; ++t)
-                if (!mask[static_cast<size_t>(j1 + 1) * n[u] + t]) {
-                  full = false;
-                  break;
-                }
-              if (full) ++j1;
-            }
-            for (int jj = j; jj <= j1; ++jj)
-              for (int t = i; t <= i1; ++t) mask[static_cast<size_t>(jj) * n[u] + t] = 0;
-            // Rectangle [i - 0.5, i1 + 0.5] x [j - 0.5, j1 + 0.5] in the plane k + s/2 (voxel units).
-            auto corner = [&](double cu, double cw) {
-              Eigen::Vector3d p;
-              p[a] = (k + lo[a] + 0.5 * s) * v;
-              p[u] = (cu + lo[u]) * v;
-              p[w] = (cw + lo[w]) * v;
-              return p;
-            };
-            const int base = static_cast<int>(mesh.vertices.size());
-            mesh.vertices.push_back(corner(i - 0.5, j - 0.5));
-            mesh.vertices.push_back(corner(i1 + 0.5, j - 0.5));
-            mesh.vertices.push_back(corner(i1 + 0.5, j1 + 0.5));
-            mesh.vertices.push_back(corner(i - 0.5, j1 + 0.5));
-            if (s > 0) {
-              mesh.triangles.emplace_back(base, base + 1, base + 2);
-              mesh.triangles.emplace_back(base, base + 2, base + 3);
-            } else {
-              mesh.triangles.emplace_back(base, base + 2, base + 1);
-              mesh.triangles.emplace_back(base, base + 3, base + 2);
-            }
-          }
-      }
+    int u0 = faces[0].first, u1 = u0, w0 = faces[0].second, w1 = w0;
+    for (const auto& [fu, fw] : faces) {
+      u0 = std::min(u0, fu);
+      u1 = std::max(u1, fu);
+      w0 = std::min(w0, fw);
+      w1 = std::max(w1, fw);
     }
+    const int nu = u1 - u0 + 1, nw = w1 - w0 + 1;
+    mask.assign(static_cast<size_t>(nu) * nw, 0);
+    for (const auto& [fu, fw] : faces) mask[static_cast<size_t>(fw - w0) * nu + (fu - u0)] = 1;
+    for (int j = 0; j < nw; ++j)
+      for (int i = 0; i < nu; ++i) {
+        if (!mask[static_cast<size_t>(j) * nu + i]) continue;
+        int i1 = i;
+        while (i1 + 1 < nu && mask[static_cast<size_t>(j) * nu + i1 + 1]) ++i1;
+        int j1 = j;
+        for (bool full = true; full && j1 + 1 < nw;) {
+          for (int t = i; t <= i1; ++t)
+            if (!mask[static_cast<size_t>(j1 + 1) * nu + t]) {
+              full = false;
+              break;
+            }
+          if (full) ++j1;
+        }
+        for (int jj = j; jj <= j1; ++jj)
+          for (int t = i; t <= i1; ++t) mask[static_cast<size_t>(jj) * nu + t] = 0;
+        // Rectangle [i - 0.5, i1 + 0.5] x [j - 0.5, j1 + 0.5] (mask cells) in the plane k + s/2.
+        auto corner = [&](double cu, double cw) {
+          Eigen::Vector3d p;
+          p[a] = (k + origin[a] + 0.5 * s) * v;
+          p[u] = (cu + u0 + origin[u]) * v;
+          p[w] = (cw + w0 + origin[w]) * v;
+          return p;
+        };
+        const int base = static_cast<int>(mesh.vertices.size());
+        mesh.vertices.push_back(corner(i - 0.5, j - 0.5));
+        mesh.vertices.push_back(corner(i1 + 0.5, j - 0.5));
+        mesh.vertices.push_back(corner(i1 + 0.5, j1 + 0.5));
+        mesh.vertices.push_back(corner(i - 0.5, j1 + 0.5));
+        if (s > 0) {
+          mesh.triangles.emplace_back(base, base + 1, base + 2);
+          mesh.triangles.emplace_back(base, base + 2, base + 3);
+        } else {
+          mesh.triangles.emplace_back(base, base + 2, base + 1);
+          mesh.triangles.emplace_back(base, base + 3, base + 2);
+        }
+      }
   }
   return mesh;
 }
