@@ -164,7 +164,10 @@ class MultiHost : public ::testing::Test {
 
 TEST_F(MultiHost, EveryRegionArrivesAndAKilledPublisherIsNoticed) {
   const std::string partition = "tp_mh";
-  Process listener(InNamespace("l", TP_LISTEN, {"--partition", partition, "--duration", "9", "--json", "--quiet"}),
+  // The listener is told the sources: under load a best-effort region can arrive before its node's
+  // (reliable) rig, and a source is otherwise only known from its rig.
+  Process listener(InNamespace("l", TP_LISTEN, {"--partition", partition, "--sources", "t0,t1", "--duration", "9",
+                                                "--json", "--quiet"}),
                    dir_ + "/listen.json");
   ASSERT_TRUE(listener.ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
