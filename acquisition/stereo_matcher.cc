@@ -927,7 +927,6 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
       const float best = sc[bd];
       best_[xo] = best;
       best_arg_[xo] = bd;
-      second_[xo] = SecondPeak(sc, D, bd);
       UpdateRightLine(sc, D, &right_best_[xo], &right_arg_[xo]);
     }
     if (quality) continue;
@@ -950,7 +949,7 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
         ++stats_.rejected_border;
       } else if (best < o.min_score) {
         ++stats_.rejected_score;
-      } else if (best - second_[xo] < o.uniqueness) {
+      } else if (best - SecondPeak(sc, D, bd) < o.uniqueness) {  // only for candidates
         ++stats_.rejected_ambiguous;
       } else if (o.max_lr_diff >= 0 && lr_known && std::abs(right_arg_[k] - bd) > o.max_lr_diff) {
         ++stats_.rejected_consistency;
