@@ -390,6 +390,28 @@ TP_KERNEL void UpdateRightMin(const uint16_t* __restrict s, int D, uint32_t* __r
   }
 }
 
+// Row kernels of the line path: one call per image row instead of several per pixel.
+// Column-sum update of one row for both pairs: pair 0's samples of column xi start at p0[-xi],
+// pair 1's at p1 + xi * step1 (a, s: the entering and leaving rows).
+TP_KERNEL void UpdateRowLines(const uint8_t* __restrict ref_a, const uint8_t* __restrict ref_s,
+                              const uint8_t* pa0, const uint8_t* ps0, const uint8_t* pa1, const uint8_t* ps1,
+                              size_t step1, int Wc, int D, bool two, int32_t* __restrict cs0,
+                              int32_t* __restrict cs1) {
+  for (int xi = 0; xi < Wc; ++xi) {
+    const int ra = ref_a[xi], rs = ref_s[xi];
+    const uint8_t* __restrict a0 = pa0 - xi;
+    const uint8_t* __restrict s0 = ps0 - xi;
+    int32_t* __restrict c0 = cs0 + static_cast<size_t>(xi) * D;
+    for (int d = 0; d < D; ++d) c0[d] += ra * static_cast<int32_t>(a0[d]) - rs * static_cast<int32_t>(s0[d]);
+    if (two) {
+      const uint8_t* __restrict a1 = pa1 + xi * step1;
+      const uint8_t* __restrict s1 = ps1 + xi * step1;
+      int32_t* __restrict c1 = cs1 + static_cast<size_t>(xi) * D;
+      for (int d = 0; d < D; ++d) c1[d] += ra * static_cast<int32_t>(a1[d]) - rs * static_cast<int32_t>(s1[d]);
+    }
+  }
+}
+
 // Median of 9 by the classic 19-exchange network (Paeth, Graphics Gems).
 inline float Median9(float* p) {
   auto sort2 = [](float& a, float& b) {
@@ -887,14 +909,12 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
       if (two) AccumulateLine(ref(j, xs), p1(line1_, j, xs), D, cs1 + static_cast<size_t>(xi) * D);
     }
   for (int y = y0; y < y0 + Hr; ++y) {
-    if (y > y0)
-      for (int xi = 0; xi < Wc; ++xi) {
-        const int xs = x0 - h + xi;
-        const int ra = ref(y + h, xs), rs = ref(y - h - 1, xs);
-        UpdateLine(ra, p0(line0_, y + h, xs), rs, p0(line0_, y - h - 1, xs), D, cs0 + static_cast<size_t>(xi) * D);
-        if (two)
-          UpdateLine(ra, p1(line1_, y + h, xs), rs, p1(line1_, y - h - 1, xs), D, cs1 + static_cast<size_t>(xi) * D);
-      }
+    if (y > y0) {
+      const int xs = x0 - h;
+      UpdateRowLines(ref_pad_.ptr<uint8_t>(y + h + P) + xs + P, ref_pad_.ptr<uint8_t>(y - h - 1 + P) + xs + P,
+                     p0(line0_, y + h, xs), p0(line0_, y - h - 1, xs), two ? p1(line1_, y + h, xs) : nullptr,
+                     two ? p1(line1_, y - h - 1, xs) : nullptr, line1_.step[0], Wc, D, two, cs0, cs1);
+    }
     // Pair 1 takes part only where its window stays inside partner 1 at every disparity.
     const bool row1 = two && (s1 < 0 ? (y + dmin - h >= 0 && y + dmin + D - 1 + h <= H - 1)
                                      : (y - dmin - (D - 1) - h >= 0 && y - dmin + h <= H - 1));
