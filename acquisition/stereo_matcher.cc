@@ -311,9 +311,11 @@ TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restri
       const float e0 = vr + (nw * spp0[d] - sp0[d] * sp0[d]);
       const float c1 = nw * static_cast<float>(box1[d]) - sr * sp1[d];
       const float e1 = vr + (nw * spp1[d] - sp1[d] * sp1[d]);
-      const float a0 = e0 > 1.f ? c0 / std::max(e0, 1.f) : 0.f;
-      const float a1 = e1 > 1.f ? c1 / std::max(e1, 1.f) : 0.f;
-      sc[d] = a0 + a1;  // = mean of the two 2 cov / (var + var) scores
+      // c0 / e0 + c1 / e1 (= the mean of the two 2 cov / (var + var) scores) with one division; a
+      // pair without variance contributes 0.
+      const float E0 = std::max(e0, 1.f), E1 = std::max(e1, 1.f);
+      const float n0 = e0 > 1.f ? c0 * E1 : 0.f, n1 = e1 > 1.f ? c1 * E0 : 0.f;
+      sc[d] = (n0 + n1) / (E0 * E1);
       m = std::max(m, ScoreKey(sc[d], d, mask));
     }
   } else if (use0 || use1) {
