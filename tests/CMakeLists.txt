@@ -37,3 +37,7 @@ if(TARGET station_e2e_test)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
     ${CMAKE_CURRENT_BINARY_DIR}/station_e2e_test_properties.cmake)
 endif()
+if(TP_BUILD_TESTS)
+  add_test(NAME tp_eval_stereo_cli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_eval_stereo_cli_test.sh $<TARGET_FILE:tp_eval_stereo> ${TP_DEFAULT_DATASETS_DIR})
+endif()

@@ -1,7 +1,8 @@
 // End to end (issue 8, part 5): a remote acquisition node (tp_acquire, all three triples, replaying
 // the rendered docking scene at its frame rate) and a local station, on loopback DDS, in a
 // test-unique domain and partition. Checks:
-//   1. the station's scene model covers the ground-truth surface: of the surface the three reference
+//   1. the station's scene model covers the ground-truth surface: of the surface the three
+//   reference
 //      cameras see inside the station's workspace (their rendered depth, frame 0), the fraction
 //      with a received point within 5 mm (measured 0.929; bound 0.90, see below);
 //   2. the simulated user docks the laptop against the collision model the station built from the
@@ -13,15 +14,14 @@
 // What no camera sees cannot be felt: the slot's back wall (inner face y = 0.18 m) is hidden from
 // all seven cameras (they look down into the 35 mm opening from 1 m; the slot floor is visible only
 // to about 7 cm deep), so the received model has no back wall and the "touch_back" phase ends with
-// the laptop at the hand's target (y = 0.09 m) instead of against the wall (y = 0.07 m), with only the
-// slot's drag. The test asserts that, as measured, rather than a force there.
+// the laptop at the hand's target (y = 0.09 m) instead of against the wall (y = 0.07 m), with only
+// the slot's drag. The test asserts that, as measured, rather than a force there.
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
@@ -93,9 +93,9 @@ std::string Dataset(const std::string& scene = "docking_remote", int frames = 10
   const fs::path root = fs::path(TP_E2E_DATA_DIR) / scene;
   if (!fs::exists(root / "dataset.yaml")) {
     fs::create_directories(TP_E2E_DATA_DIR);
-    const std::string cmd = std::string(TP_SYNTH_BIN) + " --quiet --overwrite --frames " + std::to_string(frames) +
-                            " --out " + TP_E2E_DATA_DIR + " " + scene + " > " + TP_E2E_DATA_DIR + "/synth_" + scene +
-                            ".log 2>&1";
+    const std::string cmd = std::string(TP_SYNTH_BIN) + " --quiet --overwrite --frames " +
+                            std::to_string(frames) + " --out " + TP_E2E_DATA_DIR + " " + scene +
+                            " > " + TP_E2E_DATA_DIR + "/synth_" + scene + ".log 2>&1";
     EXPECT_EQ(Shell(cmd), 0) << cmd;
   }
   return root.string();
@@ -117,7 +117,8 @@ bool HasEvent(const StationReport& r, const std::string& text) {
 
 // Ground-truth surface points (world = station frame) seen by the depth cameras at `frame`,
 // every `step`-th pixel, inside the box.
-std::vector<Vec3> TruthSurface(const std::string& dataset, int64_t frame, int step, const SceneModelOptions& box) {
+std::vector<Vec3> TruthSurface(const std::string& dataset, int64_t frame, int step,
+                               const SceneModelOptions& box) {
   DatasetReader reader(dataset);
   DatasetReadOptions ro;
   ro.images = false;
@@ -134,22 +135,25 @@ std::vector<Vec3> TruthSurface(const std::string& dataset, int64_t frame, int st
         if (!(d > 0) || !std::isfinite(d)) continue;
         const Vec3 p = rc.world_from_cam * rc.camera.UnprojectDepth(Eigen::Vector2d(x, y), d);
         const Eigen::Array3f q = p.cast<float>().array();
-        if ((q < box.workspace_min.array()).any() || (q > box.workspace_max.array()).any()) continue;
+        if ((q < box.workspace_min.array()).any() || (q > box.workspace_max.array()).any())
+          continue;
         out.push_back(p);
       }
   }
   return out;
 }
 
-// Fraction of `query` points with a point of `cloud` within `radius` (grid of cells of side radius);
-// the query points without one go to *missed when given.
+// Fraction of `query` points with a point of `cloud` within `radius` (grid of cells of side
+// radius); the query points without one go to *missed when given.
 double FractionWithin(const std::vector<Vec3>& query, const std::vector<Vec3>& cloud, double radius,
                       std::vector<Vec3>* missed = nullptr) {
   std::unordered_multimap<uint64_t, Vec3> grid;
   auto key = [&](const Vec3& p, int dx, int dy, int dz) {
-    const int64_t x = static_cast<int64_t>(std::floor(p.x() / radius)) + dx, y = static_cast<int64_t>(std::floor(p.y() / radius)) + dy,
+    const int64_t x = static_cast<int64_t>(std::floor(p.x() / radius)) + dx,
+                  y = static_cast<int64_t>(std::floor(p.y() / radius)) + dy,
                   z = static_cast<int64_t>(std::floor(p.z() / radius)) + dz;
-    return (static_cast<uint64_t>(x + (1 << 20)) << 42) | (static_cast<uint64_t>(y + (1 << 20)) << 21) | static_cast<uint64_t>(z + (1 << 20));
+    return (static_cast<uint64_t>(x + (1 << 20)) << 42) |
+           (static_cast<uint64_t>(y + (1 << 20)) << 21) | static_cast<uint64_t>(z + (1 << 20));
   };
   grid.reserve(cloud.size());
   for (const Vec3& p : cloud) grid.emplace(key(p, 0, 0, 0), p);
@@ -177,9 +181,10 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   ASSERT_TRUE(fs::exists(fs::path(dataset) / "dataset.yaml"));
   const int domain = 100 + static_cast<int>(getpid() % 100);
   const std::string partition = "e2e_" + std::to_string(getpid());
-  const std::string log = std::string(TP_E2E_DATA_DIR) + "/tp_acquire_" + std::to_string(getpid()) + ".log";
-  Child node({TP_ACQUIRE_BIN, "--dataset", dataset, "--publish", "--realtime", "--loop", "--quiet", "--domain",
-              std::to_string(domain), "--partition", partition},
+  const std::string log =
+      std::string(TP_E2E_DATA_DIR) + "/tp_acquire_" + std::to_string(getpid()) + ".log";
+  Child node({TP_ACQUIRE_BIN, "--dataset", dataset, "--publish", "--realtime", "--loop", "--quiet",
+              "--domain", std::to_string(domain), "--partition", partition},
              log);
   ASSERT_TRUE(node.ok());
 
@@ -210,12 +215,17 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
     std::vector<Eigen::Vector3f> a, b;
     for (const Vec3& p : snap.points) a.push_back(p.cast<float>());
     for (const Vec3& p : missed) b.push_back(p.cast<float>());
-    acq::WritePly(std::string(TP_E2E_DATA_DIR) + "/received.ply", a, std::vector<acq::Rgb8>(a.size(), acq::Rgb8{200, 200, 200}));
-    acq::WritePly(std::string(TP_E2E_DATA_DIR) + "/truth_missed.ply", b, std::vector<acq::Rgb8>(b.size(), acq::Rgb8{255, 0, 0}));
+    acq::WritePly(std::string(TP_E2E_DATA_DIR) + "/received.ply", a,
+                  std::vector<acq::Rgb8>(a.size(), acq::Rgb8{200, 200, 200}));
+    acq::WritePly(std::string(TP_E2E_DATA_DIR) + "/truth_missed.ply", b,
+                  std::vector<acq::Rgb8>(b.size(), acq::Rgb8{255, 0, 0}));
   }
-  const double accuracy = FractionWithin(snap.points, truth, 0.005);  // includes the moving arm's points
-  std::printf("ground-truth surface within 5 mm of received points: %.4f (%zu truth points, %zu received); received within 5 mm of truth: %.4f\n",
-              coverage, truth.size(), snap.points.size(), accuracy);
+  const double accuracy =
+      FractionWithin(snap.points, truth, 0.005);  // includes the moving arm's points
+  std::printf(
+      "ground-truth surface within 5 mm of received points: %.4f (%zu truth points, %zu received); "
+      "received within 5 mm of truth: %.4f\n",
+      coverage, truth.size(), snap.points.size(), accuracy);
   // Measured 0.929 in every run (10-frame dataset, three triples): the misses are the slot floor
   // deeper than the partner cameras see (~50 %), the dock's top face seen at grazing angles (~40 %)
   // and its side faces (~15 %): acquisition's coverage, which the station keeps whole (every
@@ -235,16 +245,18 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
       if (r.phases[i] == phase) return r.phase_contact_ticks[i];
     return -1;
   };
-  EXPECT_EQ(contact("approach"), 0);                                     // free space
-  EXPECT_GT(contact("touch_front"), 100);                                // the front face is felt
+  EXPECT_EQ(contact("approach"), 0);       // free space
+  EXPECT_GT(contact("touch_front"), 100);  // the front face is felt
   EXPECT_GT(ticks("touch_front", haptic::Region::kFrontBack), 100);
-  EXPECT_GT(contact("slide_face"), 1000);                                // pressing while sliding (2 s)
+  EXPECT_GT(contact("slide_face"), 1000);  // pressing while sliding (2 s)
   EXPECT_GT(contact("align_slot"), 500);
-  EXPECT_GT(ticks("slide_in", haptic::Region::kInside) + ticks("slide_in", haptic::Region::kInsideBottom), 500);
-  EXPECT_GT(ticks("touch_back", haptic::Region::kInside), 1000);        // in the slot at the end
+  EXPECT_GT(
+      ticks("slide_in", haptic::Region::kInside) + ticks("slide_in", haptic::Region::kInsideBottom),
+      500);
+  EXPECT_GT(ticks("touch_back", haptic::Region::kInside), 1000);  // in the slot at the end
   EXPECT_NEAR(r.final_x_in_station.x(), 0.0, 0.01);
-  EXPECT_NEAR(r.final_x_in_station.z(), 0.7875, 0.004);                  // between floor and ceiling
-  EXPECT_GT(r.final_x_in_station.y(), 0.0);                              // deep in the slot
+  EXPECT_NEAR(r.final_x_in_station.z(), 0.7875, 0.004);  // between floor and ceiling
+  EXPECT_GT(r.final_x_in_station.y(), 0.0);              // deep in the slot
   // 3. No fault.
   EXPECT_EQ(r.faults, haptic::kFaultNone) << haptic::FaultNames(r.faults);
   EXPECT_GE(r.models_built, 2);
@@ -261,9 +273,11 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   const std::string partition = "e2e_death_" + std::to_string(getpid());
   auto start = [&](const std::string& tag) {
     return std::make_unique<Child>(
-        std::vector<std::string>{TP_ACQUIRE_BIN, "--dataset", dataset, "--triples", "t1", "--publish", "--realtime", "--loop",
-                                 "--quiet", "--domain", std::to_string(domain), "--partition", partition},
-        std::string(TP_E2E_DATA_DIR) + "/tp_acquire_death_" + tag + "_" + std::to_string(getpid()) + ".log");
+        std::vector<std::string>{TP_ACQUIRE_BIN, "--dataset", dataset, "--triples", "t1",
+                                 "--publish", "--realtime", "--loop", "--quiet", "--domain",
+                                 std::to_string(domain), "--partition", partition},
+        std::string(TP_E2E_DATA_DIR) + "/tp_acquire_death_" + tag + "_" + std::to_string(getpid()) +
+            ".log");
   };
   auto node = start("first");
   StationOptions so;
@@ -279,7 +293,8 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   station.StartHaptics();
   ASSERT_TRUE(WaitFor([&] { return station.Report().regions_received > 0; }, 30.0));
   node->Crash();
-  ASSERT_TRUE(WaitFor([&] { return HasEvent(station.Report(), "t1 lost: keeping the last model"); }, 15.0));
+  ASSERT_TRUE(
+      WaitFor([&] { return HasEvent(station.Report(), "t1 lost: keeping the last model"); }, 15.0));
   const StationReport dead = station.Report();
   EXPECT_FALSE(dead.nodes_alive.at("t1"));
   EXPECT_EQ(station.scene().num_backgrounds(), 1);  // the model is kept
@@ -287,7 +302,8 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   EXPECT_EQ(dead.faults, haptic::kFaultNone);
   node = start("second");
   ASSERT_TRUE(WaitFor([&] { return HasEvent(station.Report(), "t1 back: reconnected"); }, 60.0));
-  ASSERT_TRUE(WaitFor([&] { return station.Report().regions_received > dead.regions_received; }, 60.0));
+  ASSERT_TRUE(
+      WaitFor([&] { return station.Report().regions_received > dead.regions_received; }, 60.0));
   station.Stop();
   node->Kill();
   const StationReport r = station.Report();
@@ -304,11 +320,13 @@ TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
   const std::string replay = TP_REPLAY_BIN;
   EXPECT_EQ(WEXITSTATUS(Shell(replay + " --help > /dev/null")), 0);
   EXPECT_EQ(WEXITSTATUS(Shell(replay + " --quiet > /dev/null 2>&1")), 2);  // no --dataset
-  EXPECT_EQ(WEXITSTATUS(Shell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1")), 3);  // past the end
+  EXPECT_EQ(
+      WEXITSTATUS(Shell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1")),
+      3);  // past the end
   const int domain = 100 + static_cast<int>((getpid() + 75) % 100);
   const std::string partition = "e2e_two_" + std::to_string(getpid());
-  Child node({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain", std::to_string(domain),
-              "--partition", partition},
+  Child node({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain",
+              std::to_string(domain), "--partition", partition},
              std::string(TP_E2E_DATA_DIR) + "/tp_replay_" + std::to_string(getpid()) + ".log");
   ASSERT_TRUE(node.ok());
   StationOptions so;
@@ -324,7 +342,8 @@ TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
   b.Start();
   ASSERT_TRUE(a.WaitForModel(3, 90.0));
   ASSERT_TRUE(b.WaitForModel(3, 90.0));
-  ASSERT_TRUE(WaitFor([&] { return a.Report().regions_received > 10 && b.Report().regions_received > 10; }, 60.0));
+  ASSERT_TRUE(WaitFor(
+      [&] { return a.Report().regions_received > 10 && b.Report().regions_received > 10; }, 60.0));
   a.Stop();
   b.Stop();
   node.Kill();
@@ -360,7 +379,12 @@ TEST(StationEndToEnd, CorruptHeadCameraFrameIsSkippedAndCounted) {
   so.head_loop = false;
   Station station(so);
   station.Start();
-  ASSERT_TRUE(WaitFor([&] { const StationReport r = station.Report(); return r.vision_frames + r.vision_skipped >= 12; }, 60.0));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const StationReport r = station.Report();
+        return r.vision_frames + r.vision_skipped >= 12;
+      },
+      60.0));
   station.Stop();
   const StationReport r = station.Report();
   EXPECT_EQ(r.vision_skipped, 1);
