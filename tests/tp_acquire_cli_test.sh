@@ -42,6 +42,11 @@ grep -q '"frames_read": 8' "$tmp/stats.json" || fail "expected 8 frame sets read
 grep -q '"source_skipped": 1' "$tmp/stats.json" || fail "the corrupt frame was not counted: $(cat "$tmp/stats.json")"
 grep -q '000007.png' "$tmp/stats.json" || fail "the skip reason does not name the file: $(cat "$tmp/stats.json")"
 
+# Recording what it sees: a dataset of the frame sets read (the corrupt one is not among them).
+"$acquire" --dataset "$ds" --triples t0 --frames 3 --record "$tmp/rec" --no-background --quiet || fail "recording exited $?"
+grep -q "^num_frames: 3" "$tmp/rec/dataset.yaml" || fail "recorded dataset.yaml: $(cat "$tmp/rec/dataset.yaml")"
+[ -s "$tmp/rec/cam6/image/000002.png" ] || fail "recorded frames missing: $(ls -R "$tmp/rec" | head)"
+
 part="tp_acquire_cli_$$"
 "$listen" --partition "$part" --duration 7 --json --quiet > "$tmp/listen.json" 2> "$tmp/listen.err" &
 lpid=$!
