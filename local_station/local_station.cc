@@ -1,10 +1,11 @@
 // local_station: the user's side of the tele-presence session (station.h). Subscribes to the remote
-// scene over Cyclone DDS (loopback unless CYCLONEDDS_URI or --config says otherwise), keeps the scene
-// and collision models, runs the 1 kHz haptic loop against the simulated WAM with a simulated user
-// docking the laptop, and (with --head) the vision loop and the HMD overlay on head-camera frames.
+// scene over Cyclone DDS (loopback unless CYCLONEDDS_URI or --config says otherwise), keeps the
+// scene and collision models, runs the 1 kHz haptic loop against the simulated WAM with a simulated
+// user docking the laptop, and (with --head) the vision loop and the HMD overlay on head-camera
+// frames.
 //
-//   local_station --domain 3 --partition demo --head out/demo/headcam_docking --out out/demo/station
-//   local_station --no-haptics --duration 20 --report station.json
+//   local_station --domain 3 --partition demo --head out/demo/headcam_docking --out
+//   out/demo/station local_station --no-haptics --duration 20 --report station.json
 //
 // Every second a line on stderr: regions received, model version and age, haptic ticks, overruns,
 // faults, vision and overlay rates. At the end: the report (JSON) and, with --out, the Fig 9 trace
@@ -40,8 +41,10 @@ std::vector<std::string> SplitCommas(const std::string& s) {
 
 int main(int argc, char** argv) {
   ArgParser args("local_station",
-                 "The local station: receives the remote scene over DDS, keeps the scene and collision models, runs "
-                 "the 1 kHz haptic loop (simulated WAM and user docking the laptop), the vision loop and the HMD "
+                 "The local station: receives the remote scene over DDS, keeps the scene and "
+                 "collision models, runs "
+                 "the 1 kHz haptic loop (simulated WAM and user docking the laptop), the vision "
+                 "loop and the HMD "
                  "overlay.");
   StationOptions o;
   std::string sources, out, report;
@@ -51,25 +54,37 @@ int main(int argc, char** argv) {
   args.AddString("--name", &o.name, "NAME", "station name (logs, report, file names)");
   args.AddInt("--domain", &o.dds.domain_id, "ID", "DDS domain id");
   args.AddString("--partition", &o.dds.partition, "NAME", "DDS partition");
-  args.AddString("--config", &o.dds.config, "XML|URI", "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
+  args.AddString("--config", &o.dds.config, "XML|URI",
+                 "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
   args.AddString("--sources", &sources, "A,B", "accepted region sources (default: any)");
   args.AddDouble("--voxel", &o.voxel_m, "M", "collision-model voxel side (m)");
-  args.AddInt("--min-points", &o.min_points_per_voxel, "N", "received points a voxel needs to enter the collision model");
-  args.AddInt("--min-backgrounds", &min_backgrounds, "N", "backgrounds the first model must hold before haptics start");
-  args.AddDouble("--wait-model", &wait_model, "S", "give up (exit 1) when no model arrives within S seconds");
+  args.AddInt("--min-points", &o.min_points_per_voxel, "N",
+              "received points a voxel needs to enter the collision model");
+  args.AddInt("--min-backgrounds", &min_backgrounds, "N",
+              "backgrounds the first model must hold before haptics start");
+  args.AddDouble("--wait-model", &wait_model, "S",
+                 "give up (exit 1) when no model arrives within S seconds");
   args.AddFlag("--no-haptics", &no_haptics, "do not run the haptic loop");
   args.AddFlag("--hold", &hold, "the simulated user holds still instead of docking");
-  args.AddString("--head", &o.head_dataset, "DIR", "head-camera dataset (tp_synth headcam_docking): runs the vision loop and overlay");
-  args.AddFlag("--head-fast", &head_fast, "play the head-camera frames as fast as possible (default: recorded rate)");
-  args.AddString("--out", &out, "DIR", "write the overlay video, snapshots and the haptic trace here");
+  args.AddString(
+      "--head", &o.head_dataset, "DIR",
+      "head-camera dataset (tp_synth headcam_docking): runs the vision loop and overlay");
+  args.AddFlag("--head-fast", &head_fast,
+               "play the head-camera frames as fast as possible (default: recorded rate)");
+  args.AddString("--out", &out, "DIR",
+                 "write the overlay video, snapshots and the haptic trace here");
   args.AddInt("--snapshot-every", &o.snapshot_every, "N", "overlay frames between PNG snapshots");
-  args.AddDouble("--duration", &duration, "S", "run time after haptics start (0: until the docking is over, or a signal without haptics)");
+  args.AddDouble(
+      "--duration", &duration, "S",
+      "run time after haptics start (0: until the docking is over, or a signal without haptics)");
   args.AddString("--report", &report, "FILE", "write the report JSON to FILE");
   args.AddFlag("--json", &json, "print the report JSON on stdout");
   args.AddFlag("--quiet", &o.quiet, "no progress or event lines on stderr");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   if (duration < 0 || wait_model <= 0 || min_backgrounds < 0) {
-    std::fprintf(stderr, "local_station: --duration must be >= 0, --wait-model > 0, --min-backgrounds >= 0\n");
+    std::fprintf(
+        stderr,
+        "local_station: --duration must be >= 0, --wait-model > 0, --min-backgrounds >= 0\n");
     return kExitUsage;
   }
   o.sources = SplitCommas(sources);
@@ -84,14 +99,23 @@ int main(int argc, char** argv) {
     Station station(o);
     station.Start();
     const auto t_start = std::chrono::steady_clock::now();
-    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(); };
-    if (!o.quiet) std::fprintf(stderr, "[%s] waiting for the remote model (domain %d, partition '%s')\n", o.name.c_str(), o.dds.domain_id, o.dds.partition.c_str());
+    auto elapsed = [&] {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    };
+    if (!o.quiet)
+      std::fprintf(stderr, "[%s] waiting for the remote model (domain %d, partition '%s')\n",
+                   o.name.c_str(), o.dds.domain_id, o.dds.partition.c_str());
     int rc = kExitOk;
     bool have_model = false;
-    while (!g_stop && elapsed() < wait_model && !(have_model = station.WaitForModel(min_backgrounds, 0.2))) {
+    while (!g_stop && elapsed() < wait_model &&
+           !(have_model = station.WaitForModel(min_backgrounds, 0.2))) {
     }
     if (!have_model) {
-      if (!g_stop) std::fprintf(stderr, "local_station: no model within %.0f s (is a tp_acquire --publish running on domain %d, partition '%s'?)\n", wait_model, o.dds.domain_id, o.dds.partition.c_str());
+      if (!g_stop)
+        std::fprintf(stderr,
+                     "local_station: no model within %.0f s (is a tp_acquire --publish running on "
+                     "domain %d, partition '%s'?)\n",
+                     wait_model, o.dds.domain_id, o.dds.partition.c_str());
       station.Stop();
       if (!report.empty()) std::ofstream(report) << station.ReportJson() << "\n";
       return g_stop ? kExitOk : kExitFailure;
@@ -108,20 +132,24 @@ int main(int argc, char** argv) {
         next_line += 1.0;
         const StationReport r = station.Report();
         const double age = r.model_age_s.empty() ? 0 : r.model_age_s.back() * 1e3;
-        std::fprintf(stderr,
-                     "[%s] %.0f s: %lld regions, %lld models (%d tris, last age %.0f ms), rejected %lld+%lld, vision %lld frames "
-                     "(%lld skipped), overlay %lld, faults %s\n",
-                     o.name.c_str(), t, static_cast<long long>(r.regions_received), static_cast<long long>(r.models_built),
-                     r.model_triangles, age, static_cast<long long>(r.transport_rejected), static_cast<long long>(r.model_rejected),
-                     static_cast<long long>(r.vision_frames), static_cast<long long>(r.vision_skipped),
-                     static_cast<long long>(r.overlay_frames), haptic::FaultNames(r.faults).c_str());
+        std::fprintf(
+            stderr,
+            "[%s] %.0f s: %lld regions, %lld models (%d tris, last age %.0f ms), rejected "
+            "%lld+%lld, vision %lld frames "
+            "(%lld skipped), overlay %lld, faults %s\n",
+            o.name.c_str(), t, static_cast<long long>(r.regions_received),
+            static_cast<long long>(r.models_built), r.model_triangles, age,
+            static_cast<long long>(r.transport_rejected), static_cast<long long>(r.model_rejected),
+            static_cast<long long>(r.vision_frames), static_cast<long long>(r.vision_skipped),
+            static_cast<long long>(r.overlay_frames), haptic::FaultNames(r.faults).c_str());
       }
     }
     station.Stop();
     const std::string js = station.ReportJson();
     if (!out.empty()) {
       std::filesystem::create_directories(out);
-      if (o.haptics) station.WriteHapticCsv((std::filesystem::path(out) / (o.name + "_haptics.csv")).string());
+      if (o.haptics)
+        station.WriteHapticCsv((std::filesystem::path(out) / (o.name + "_haptics.csv")).string());
       station.WriteModel((std::filesystem::path(out) / (o.name + "_scene.ply")).string(),
                          (std::filesystem::path(out) / (o.name + "_collision.obj")).string());
     }
@@ -133,9 +161,12 @@ int main(int argc, char** argv) {
     if (json) std::printf("%s\n", js.c_str());
     const StationReport r = station.Report();
     if (!o.quiet)
-      std::fprintf(stderr, "[%s] done: %lld models, haptic ticks %ld, overruns %ld, faults %s, vision %lld frames, overlay %lld frames\n",
-                   o.name.c_str(), static_cast<long long>(r.models_built), r.loop.ticks, r.loop.overruns,
-                   haptic::FaultNames(r.faults).c_str(), static_cast<long long>(r.vision_frames),
+      std::fprintf(stderr,
+                   "[%s] done: %lld models, haptic ticks %ld, overruns %ld, faults %s, vision %lld "
+                   "frames, overlay %lld frames\n",
+                   o.name.c_str(), static_cast<long long>(r.models_built), r.loop.ticks,
+                   r.loop.overruns, haptic::FaultNames(r.faults).c_str(),
+                   static_cast<long long>(r.vision_frames),
                    static_cast<long long>(r.overlay_frames));
     if (r.faults != haptic::kFaultNone) rc = kExitFailure;
     return rc;

@@ -8,12 +8,18 @@ namespace tp::station {
 
 const char* VerdictName(UpdateVerdict v) {
   switch (v) {
-    case UpdateVerdict::kAccepted: return "accepted";
-    case UpdateVerdict::kEmpty: return "empty";
-    case UpdateVerdict::kNonFinite: return "non_finite";
-    case UpdateVerdict::kAbsurd: return "absurd";
-    case UpdateVerdict::kWrongFrame: return "wrong_frame";
-    case UpdateVerdict::kStale: return "stale";
+    case UpdateVerdict::kAccepted:
+      return "accepted";
+    case UpdateVerdict::kEmpty:
+      return "empty";
+    case UpdateVerdict::kNonFinite:
+      return "non_finite";
+    case UpdateVerdict::kAbsurd:
+      return "absurd";
+    case UpdateVerdict::kWrongFrame:
+      return "wrong_frame";
+    case UpdateVerdict::kStale:
+      return "stale";
   }
   return "?";
 }
@@ -22,8 +28,9 @@ void SceneModelOptions::Check() const {
   TP_THROW_UNLESS(workspace_min.allFinite() && workspace_max.allFinite() &&
                       (workspace_min.array() < workspace_max.array()).all(),
                   "SceneModelOptions.workspace: min must be below max and finite");
-  TP_THROW_UNLESS(sane_min.allFinite() && sane_max.allFinite() && (sane_min.array() < sane_max.array()).all(),
-                  "SceneModelOptions.sane: min must be below max and finite");
+  TP_THROW_UNLESS(
+      sane_min.allFinite() && sane_max.allFinite() && (sane_min.array() < sane_max.array()).all(),
+      "SceneModelOptions.sane: min must be below max and finite");
   TP_THROW_UNLESS(max_points > 0, "SceneModelOptions.max_points must be > 0, got " << max_points);
 }
 
@@ -32,10 +39,12 @@ SceneModel::SceneModel(const SceneModelOptions& options) : options_(options) { o
 UpdateVerdict SceneModel::Check(const acq::PointRegion& r) const {
   if (r.points.empty()) return UpdateVerdict::kEmpty;
   if (r.frame_id != "world") return UpdateVerdict::kWrongFrame;
-  if (r.num_points() > options_.max_points || r.colors.size() != r.points.size()) return UpdateVerdict::kAbsurd;
+  if (r.num_points() > options_.max_points || r.colors.size() != r.points.size())
+    return UpdateVerdict::kAbsurd;
   for (const Eigen::Vector3f& p : r.points) {
     if (!p.allFinite()) return UpdateVerdict::kNonFinite;
-    if ((p.array() < options_.sane_min.array()).any() || (p.array() > options_.sane_max.array()).any())
+    if ((p.array() < options_.sane_min.array()).any() ||
+        (p.array() > options_.sane_max.array()).any())
       return UpdateVerdict::kAbsurd;
   }
   return UpdateVerdict::kAccepted;
@@ -52,7 +61,8 @@ UpdateVerdict SceneModel::UpdateRegion(const acq::PointRegion& region, const Arr
   std::lock_guard<std::mutex> lock(mu_);
   const auto key = std::make_pair(region.source, region.region_id);
   auto it = regions_.find(key);
-  if (v == UpdateVerdict::kAccepted && it != regions_.end() && region.frame_index < it->second.region.frame_index)
+  if (v == UpdateVerdict::kAccepted && it != regions_.end() &&
+      region.frame_index < it->second.region.frame_index)
     v = UpdateVerdict::kStale;
   if (v != UpdateVerdict::kAccepted) {
     ++stats_.rejected[static_cast<int>(v)];
@@ -66,7 +76,8 @@ UpdateVerdict SceneModel::UpdateRegion(const acq::PointRegion& region, const Arr
   return v;
 }
 
-UpdateVerdict SceneModel::UpdateBackground(const acq::PointRegion& background, const ArrivalInfo& arrival) {
+UpdateVerdict SceneModel::UpdateBackground(const acq::PointRegion& background,
+                                           const ArrivalInfo& arrival) {
   const UpdateVerdict v = Check(background);
   std::lock_guard<std::mutex> lock(mu_);
   if (v != UpdateVerdict::kAccepted) {
@@ -84,7 +95,8 @@ UpdateVerdict SceneModel::UpdateBackground(const acq::PointRegion& background, c
 void SceneModel::RemoveRegion(const std::string& source, uint32_t region_id, int64_t frame_index) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = regions_.find({source, region_id});
-  if (it == regions_.end() || it->second.region.frame_index > frame_index) return;  // newer version held
+  if (it == regions_.end() || it->second.region.frame_index > frame_index)
+    return;  // newer version held
   regions_.erase(it);
   ++stats_.removed;
   ++version_;

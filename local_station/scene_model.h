@@ -1,14 +1,14 @@
-// The local station's scene model (ARCHITECTURE.md: DDS -> SceneModel -> CollisionModel): the latest
-// version of every received region, keyed by (source, region id), plus each source's static
+// The local station's scene model (ARCHITECTURE.md: DDS -> SceneModel -> CollisionModel): the
+// latest version of every received region, keyed by (source, region id), plus each source's static
 // background; snapshots of it feed the collision-model builder and the overlay.
 //
-// FRAMES. Received points are in the remote `world` frame (PointRegion::frame_id). The station frame
-// of the haptic controller is that world frame (haptic_ctrl/docking_scenario.h), so points are kept
-// as they come; `workspace_min/max` (station = world frame, m) is the box of the local workspace the
-// collision model covers (the room's far walls and floor stay out of it).
+// FRAMES. Received points are in the remote `world` frame (PointRegion::frame_id). The station
+// frame of the haptic controller is that world frame (haptic_ctrl/docking_scenario.h), so points
+// are kept as they come; `workspace_min/max` (station = world frame, m) is the box of the local
+// workspace the collision model covers (the room's far walls and floor stay out of it).
 //
-// BAD INPUT. An update is checked before it replaces anything; a rejected update is counted by reason
-// and the previous version of that region (or background) is kept:
+// BAD INPUT. An update is checked before it replaces anything; a rejected update is counted by
+// reason and the previous version of that region (or background) is kept:
 //   empty       no points (a removal is a separate message, on_removed);
 //   non_finite  a NaN or infinite coordinate;
 //   absurd      a point outside the sanity box `sane_min/max`, more than `max_points` points, or a
@@ -21,14 +21,13 @@
 // THREADS. All members lock one mutex; none of this is called from the 1 kHz loop.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <map>
 #include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "acquisition/point_region.h"
 
@@ -44,7 +43,8 @@ struct SceneModelOptions {
   // the mug and the book, the floor and the walls stay out.
   Eigen::Vector3f workspace_min{-0.36f, -0.55f, 0.762f};
   Eigen::Vector3f workspace_max{0.36f, 0.30f, 1.10f};
-  Eigen::Vector3f sane_min{-20.f, -20.f, -5.f};  // m: a point outside this box makes an update absurd
+  Eigen::Vector3f sane_min{-20.f, -20.f,
+                           -5.f};  // m: a point outside this box makes an update absurd
   Eigen::Vector3f sane_max{20.f, 20.f, 20.f};
   int max_points = 2000000;  // per region or background
   // Throws InputError naming the field.
@@ -53,18 +53,18 @@ struct SceneModelOptions {
 
 // When and how a region arrived (for the model-age measurement).
 struct ArrivalInfo {
-  double received_s = 0;     // station's CLOCK_MONOTONIC at on_region
-  double wire_latency_s = 0; // DDS take time minus the writer's source timestamp
+  double received_s = 0;      // station's CLOCK_MONOTONIC at on_region
+  double wire_latency_s = 0;  // DDS take time minus the writer's source timestamp
 };
 
 // What the builder and overlay read: all points inside the workspace.
 struct SceneSnapshot {
-  uint64_t version = 0;                  // increases with every accepted change
-  std::vector<Eigen::Vector3d> points;   // station frame, m, inside the workspace
+  uint64_t version = 0;                 // increases with every accepted change
+  std::vector<Eigen::Vector3d> points;  // station frame, m, inside the workspace
   std::vector<acq::Rgb8> colors;
   int num_regions = 0, num_backgrounds = 0;
-  int64_t points_total = 0;              // before the workspace crop
-  ArrivalInfo newest;                    // of the most recently received region or background
+  int64_t points_total = 0;  // before the workspace crop
+  ArrivalInfo newest;        // of the most recently received region or background
   int64_t newest_frame_index = -1;
 };
 
@@ -91,7 +91,8 @@ class SceneModel {
   int DropSourceRegions(const std::string& source);
 
   uint64_t version() const;
-  // Fills `out` when the model changed since `since_version`; returns false (out untouched) otherwise.
+  // Fills `out` when the model changed since `since_version`; returns false (out untouched)
+  // otherwise.
   bool SnapshotIfNewer(uint64_t since_version, SceneSnapshot* out) const;
   SceneModelStats stats() const;
   int num_regions() const;

@@ -11,7 +11,8 @@
 namespace tp::station {
 namespace {
 
-acq::PointRegion Region(const std::string& source, uint32_t id, int64_t frame, int n, float x = 0.1f) {
+acq::PointRegion Region(const std::string& source, uint32_t id, int64_t frame, int n,
+                        float x = 0.1f) {
   acq::PointRegion r;
   r.source = source;
   r.region_id = id;
@@ -28,7 +29,8 @@ TEST(SceneModelTest, KeepsTheLatestVersionOfEachRegionAndCropsToTheWorkspace) {
   SceneModel m;
   EXPECT_EQ(m.UpdateRegion(Region("t0", 1, 5, 10), {}), UpdateVerdict::kAccepted);
   EXPECT_EQ(m.UpdateRegion(Region("t0", 2, 5, 4), {}), UpdateVerdict::kAccepted);
-  EXPECT_EQ(m.UpdateRegion(Region("t0", 1, 6, 3), {1.5, 0.002}), UpdateVerdict::kAccepted);  // replaces
+  EXPECT_EQ(m.UpdateRegion(Region("t0", 1, 6, 3), {1.5, 0.002}),
+            UpdateVerdict::kAccepted);  // replaces
   acq::PointRegion bg = Region("t0", 0, 0, 5);
   bg.points.emplace_back(0.0f, 3.0f, 0.0f);  // far wall: outside the workspace, kept in the model
   bg.colors.push_back({0, 0, 0});
@@ -54,7 +56,8 @@ TEST(SceneModelTest, BadUpdatesAreRejectedCountedAndThePreviousVersionKept) {
   acq::PointRegion nan = Region("t1", 7, 11, 6);
   nan.points[3].y() = std::numeric_limits<float>::quiet_NaN();
   EXPECT_EQ(m.UpdateRegion(nan, {}), UpdateVerdict::kNonFinite);
-  EXPECT_EQ(m.UpdateRegion(Region("t1", 7, 11, 6, 1e6f), {}), UpdateVerdict::kAbsurd);  // 1000 km away
+  EXPECT_EQ(m.UpdateRegion(Region("t1", 7, 11, 6, 1e6f), {}),
+            UpdateVerdict::kAbsurd);  // 1000 km away
   acq::PointRegion colors = Region("t1", 7, 11, 6);
   colors.colors.pop_back();
   EXPECT_EQ(m.UpdateRegion(colors, {}), UpdateVerdict::kAbsurd);
@@ -89,10 +92,12 @@ TEST(SceneModelTest, BadOptionsNameTheField) {
   SceneModelOptions o;
   o.workspace_min.x() = 1.0f;
   o.workspace_max.x() = 0.0f;
-  EXPECT_THAT([&] { SceneModel m(o); }, ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("workspace")));
+  EXPECT_THAT([&] { SceneModel m(o); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("workspace")));
   SceneModelOptions p;
   p.max_points = 0;
-  EXPECT_THAT([&] { SceneModel m(p); }, ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("max_points")));
+  EXPECT_THAT([&] { SceneModel m(p); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("max_points")));
 }
 
 }  // namespace

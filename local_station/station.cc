@@ -1,23 +1,22 @@
 #include "local_station/station.h"
 
 #include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
-#include <unistd.h>
-#include <sched.h>
 #include <time.h>
+#include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-#include <unordered_map>
-
-#include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <sstream>
+#include <unordered_map>
 
 #include "core/check.h"
 #include "datasets/frame_source.h"
@@ -75,14 +74,19 @@ double AngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 void StationOptions::Check() const {
   dds.Check();
   scene.Check();
-  TP_THROW_UNLESS(voxel_m >= 0.001 && voxel_m <= 0.1, "StationOptions.voxel_m must be in [0.001, 0.1] m, got " << voxel_m);
+  TP_THROW_UNLESS(voxel_m >= 0.001 && voxel_m <= 0.1,
+                  "StationOptions.voxel_m must be in [0.001, 0.1] m, got " << voxel_m);
   TP_THROW_UNLESS(haptic_rate_hz >= 100 && haptic_rate_hz <= 10000,
                   "StationOptions.haptic_rate_hz must be in [100, 10000], got " << haptic_rate_hz);
-  TP_THROW_UNLESS(min_points_per_voxel >= 1, "StationOptions.min_points_per_voxel must be >= 1, got " << min_points_per_voxel);
-  TP_THROW_UNLESS(haptic_seconds >= 0, "StationOptions.haptic_seconds must be >= 0, got " << haptic_seconds);
-  TP_THROW_UNLESS(snapshot_every >= 1, "StationOptions.snapshot_every must be >= 1, got " << snapshot_every);
+  TP_THROW_UNLESS(min_points_per_voxel >= 1,
+                  "StationOptions.min_points_per_voxel must be >= 1, got " << min_points_per_voxel);
+  TP_THROW_UNLESS(haptic_seconds >= 0,
+                  "StationOptions.haptic_seconds must be >= 0, got " << haptic_seconds);
+  TP_THROW_UNLESS(snapshot_every >= 1,
+                  "StationOptions.snapshot_every must be >= 1, got " << snapshot_every);
   TP_THROW_UNLESS(overlay_rebuild_s >= 0, "StationOptions.overlay_rebuild_s must be >= 0");
-  TP_THROW_UNLESS((overlay_min.array() < overlay_max.array()).all(), "StationOptions.overlay_min must be below overlay_max");
+  TP_THROW_UNLESS((overlay_min.array() < overlay_max.array()).all(),
+                  "StationOptions.overlay_min must be below overlay_max");
   TP_THROW_UNLESS(head_dataset.empty() || fs::exists(fs::path(head_dataset) / "dataset.yaml"),
                   "StationOptions.head_dataset: " << head_dataset << "/dataset.yaml not found");
 }
@@ -103,7 +107,8 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
   vision_result_ = std::make_unique<VisionResult>();
   t0_ = Now();
   if (options_.haptics) {
-    wam_ = std::make_unique<haptic::WamModel>(haptic::WamModel::FromYaml(haptic::scenario::DefaultWamConfig()));
+    wam_ = std::make_unique<haptic::WamModel>(
+        haptic::WamModel::FromYaml(haptic::scenario::DefaultWamConfig()));
     device_ = std::make_unique<haptic::SimulatedWamDevice>(*wam_, haptic::scenario::TrueArm());
     haptic::HapticControllerConfig cfg;
     cfg.rate_hz = options_.haptic_rate_hz;
@@ -116,10 +121,12 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
         *wam_, haptic::scenario::PerfectCompensation(*device_, *wam_), cfg);
     const Rigid3d rs = haptic::scenario::RobotFromStation();
     const Vec3 start = haptic::scenario::DockingStartInStation();
-    std::vector<haptic::HandWaypoint> path = haptic::scenario::ToRobot(haptic::scenario::DockingPathInStation(), rs);
+    std::vector<haptic::HandWaypoint> path =
+        haptic::scenario::ToRobot(haptic::scenario::DockingPathInStation(), rs);
     if (!options_.docking_user) path = {{rs * start, 5.0, "hold"}};
     hand_ = std::make_unique<haptic::UserHand>(haptic::UserHandConfig(), rs * start, path);
-    device_->Reset(haptic::SolveToolPosition(*wam_, rs * start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
+    device_->Reset(
+        haptic::SolveToolPosition(*wam_, rs * start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
     device_->SetHand(hand_.get());
     loop_ = std::make_unique<haptic::RtLoop>(controller_.get(), device_.get());
     phase_end_ = hand_->SegmentEnds();
@@ -173,7 +180,8 @@ void Station::Stop() {
   stop_ = true;
   cv_.notify_all();
   if (loop_) loop_->Stop();
-  for (std::thread* t : {&haptic_thread_, &vision_thread_, &overlay_thread_, &builder_thread_, &pose_thread_, &dds_thread_})
+  for (std::thread* t : {&haptic_thread_, &vision_thread_, &overlay_thread_, &builder_thread_,
+                         &pose_thread_, &dds_thread_})
     if (t->joinable()) t->join();
   if (controller_) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -200,7 +208,8 @@ void Station::DdsThread() {
       std::lock_guard<std::mutex> lock(mu_);
       ++report_.backgrounds_received;
     }
-    Event("background of " + r.source + ": " + std::to_string(r.num_points()) + " points, " + VerdictName(v));
+    Event("background of " + r.source + ": " + std::to_string(r.num_points()) + " points, " +
+          VerdictName(v));
   };
   cb.on_removed = [&](const std::string& source, uint32_t id, int64_t frame) {
     scene_.RemoveRegion(source, id, frame);
@@ -218,12 +227,14 @@ void Station::DdsThread() {
     }
     if (!alive) {
       was_dead[source] = true;
-      Event("node " + source + " lost: keeping the last model (version " + std::to_string(scene_.version()) +
-            ", " + std::to_string(scene_.num_regions()) + " regions); haptics go on");
+      Event("node " + source + " lost: keeping the last model (version " +
+            std::to_string(scene_.version()) + ", " + std::to_string(scene_.num_regions()) +
+            " regions); haptics go on");
     } else if (was_dead[source]) {
       was_dead[source] = false;
       const int dropped = scene_.DropSourceRegions(source);
-      Event("node " + source + " back: reconnected, " + std::to_string(dropped) + " old regions dropped");
+      Event("node " + source + " back: reconnected, " + std::to_string(dropped) +
+            " old regions dropped");
     } else {
       Event("node " + source + " alive");
     }
@@ -255,7 +266,8 @@ void Station::BuilderThread() {
       ++report_.models_in_use;
       report_.station_age_s.push_back(in_use - pending.arrival.received_s);
       report_.wire_latency_s.push_back(pending.arrival.wire_latency_s);
-      report_.model_age_s.push_back(in_use - pending.arrival.received_s + pending.arrival.wire_latency_s);
+      report_.model_age_s.push_back(in_use - pending.arrival.received_s +
+                                    pending.arrival.wire_latency_s);
       pending.active = false;
     }
     swaps_known = swaps;
@@ -277,7 +289,8 @@ void Station::BuilderThread() {
     std::unique_ptr<haptic::CollisionModel> model;
     try {
       const std::string ctx = options_.name + " model v" + std::to_string(snap.version);
-      model = haptic::CollisionModel::FromMesh(GreedyVoxelMesh(centres, options_.voxel_m, ctx), ctx);
+      model =
+          haptic::CollisionModel::FromMesh(GreedyVoxelMesh(centres, options_.voxel_m, ctx), ctx);
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(mu_);
       ++report_.build_failures;
@@ -306,9 +319,22 @@ void Station::BuilderThread() {
 }
 
 void Station::PoseThread() {
+  // Real-time priority below the haptic loop's when granted: a starved writer would let the
+  // controller's pose watchdog (max_pose_age) latch a fault although the placement is static.
+  sched_param sp{};
+  sp.sched_priority = 60;
+  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
   const Rigid3d rs = haptic::scenario::RobotFromStation();
+  double last = -1, max_gap = 0;
   while (!stop_) {
-    controller_->SetStationPose(rs, Now());
+    const double now = Now();
+    controller_->SetStationPose(rs, now);
+    if (last > 0 && now - last > max_gap) {
+      max_gap = now - last;
+      std::lock_guard<std::mutex> lock(mu_);
+      report_.pose_max_gap_s = max_gap;
+    }
+    last = now;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 }
@@ -386,7 +412,8 @@ void Station::VisionThread() {
   const std::string cam_name = source.rig().camera(CameraId{0}).name;
   RegistrationOptions rops;
   rops.fiducials_from_tool = head.Transform("fiducials", "tool", 0);
-  VisualRegistration reg(source.rig().camera(CameraId{0}).camera, SceneTargetLayout(head, "fiducials"), rops);
+  VisualRegistration reg(source.rig().camera(CameraId{0}).camera,
+                         SceneTargetLayout(head, "fiducials"), rops);
   PoseStream robot_from_tool = source.reader().ReadPoses("robot_from_tool");
   PoseStream truth;
   try {
@@ -418,8 +445,8 @@ void Station::VisionThread() {
     if (out.target != TargetState::kLost) ++tracked;
     if (out.pose_valid) ++posed;
     // Score the prediction made at the previous frame for this one.
-    if (out.pose_valid && p1.valid && p2.valid && p1.frame == f.frame_index - 1 && p2.frame == f.frame_index - 2 &&
-        f.frame_index < static_cast<int64_t>(truth.poses.size())) {
+    if (out.pose_valid && p1.valid && p2.valid && p1.frame == f.frame_index - 1 &&
+        p2.frame == f.frame_index - 2 && f.frame_index < static_cast<int64_t>(truth.poses.size())) {
       const Rigid3d& gt = truth.poses[f.frame_index].pose;
       const Eigen::Matrix3d R1 = p1.pose.RotationMatrix(), R2 = p2.pose.RotationMatrix();
       const Eigen::Matrix3d Rp = R1 * (R2.transpose() * R1);
@@ -440,7 +467,8 @@ void Station::VisionThread() {
       vision_result_->image = f.image.clone();
       vision_result_->reg = out;
       vision_result_->frame = f.frame_index;
-      vision_result_->have_tool = tool.RobotFromTool(f.frame_index, f.timestamp_s, &vision_result_->robot_from_tool);
+      vision_result_->have_tool =
+          tool.RobotFromTool(f.frame_index, f.timestamp_s, &vision_result_->robot_from_tool);
       ++vision_seq_;
       report_.vision_frames = frames;
       report_.vision_tracked = tracked;
@@ -491,7 +519,8 @@ void Station::OverlayThread() {
   while (!stop_) {
     {
       std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait_for(lock, std::chrono::milliseconds(50), [&] { return stop_ || vision_seq_ != seq; });
+      cv_.wait_for(lock, std::chrono::milliseconds(50),
+                   [&] { return stop_ || vision_seq_ != seq; });
       if (stop_) break;
       if (vision_seq_ == seq) continue;
       seq = vision_seq_;
@@ -525,10 +554,12 @@ void Station::OverlayThread() {
             obj.texture.scale = 0.02f;
             for (const Vec3& v : m.vertices) {
               obj.mesh.vertices.push_back(v.cast<float>());
-              obj.mesh.uv.emplace_back(static_cast<float>(v.x() + v.z()), static_cast<float>(v.y() + v.z()));
+              obj.mesh.uv.emplace_back(static_cast<float>(v.x() + v.z()),
+                                       static_cast<float>(v.y() + v.z()));
             }
             obj.mesh.triangles = m.triangles;
-            overlay = std::make_unique<OverlayRenderer>(cam.camera, std::vector<SceneObject>{obj}, robot, oo);
+            overlay = std::make_unique<OverlayRenderer>(cam.camera, std::vector<SceneObject>{obj},
+                                                        robot, oo);
             ++rebuilds;
           }
         }
@@ -537,14 +568,15 @@ void Station::OverlayThread() {
     }
     if (!overlay || !vr.reg.has_robot || !vr.have_tool) continue;
     const double t0 = Now();
-    overlay->Render(vr.image, vr.reg.cam_from_robot, vr.reg.cam_from_fiducials, vr.robot_from_tool, &of);
+    overlay->Render(vr.image, vr.reg.cam_from_robot, vr.reg.cam_from_fiducials, vr.robot_from_tool,
+                    &of);
     ms.push_back((Now() - t0) * 1e3);
     ++n;
     if (!options_.out_dir.empty()) {
       if (!video.isOpened()) {
         video_name = options_.name + "_overlay.avi";
-        video.open((fs::path(options_.out_dir) / video_name).string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 20.0,
-                   of.side_by_side.size());
+        video.open((fs::path(options_.out_dir) / video_name).string(),
+                   cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 20.0, of.side_by_side.size());
       }
       if (video.isOpened()) video.write(of.side_by_side);
       if (n % options_.snapshot_every == 1) {
@@ -573,7 +605,8 @@ StationReport Station::Report() const {
   }
   const SceneModelStats s = scene_.stats();
   r.model_rejected = s.rejected_total();
-  for (int i = 1; i < kNumVerdicts; ++i) r.model_rejected_by_reason[VerdictName(static_cast<UpdateVerdict>(i))] = s.rejected[i];
+  for (int i = 1; i < kNumVerdicts; ++i)
+    r.model_rejected_by_reason[VerdictName(static_cast<UpdateVerdict>(i))] = s.rejected[i];
   if (controller_) {
     r.faults = controller_->faults();
     r.models_swapped = controller_->model_swaps();
@@ -585,7 +618,8 @@ StationReport Station::Report() const {
     r.phase_contact_ticks.assign(np, 0);
     r.phase_region_ticks.assign(np, std::array<int, haptic::kNumRegions>{});
     if (n > 0)
-      r.final_x_in_station = haptic::scenario::RobotFromStation().Inverse() * trace_[n - 1].x_in_robot.cast<double>();
+      r.final_x_in_station =
+          haptic::scenario::RobotFromStation().Inverse() * trace_[n - 1].x_in_robot.cast<double>();
     for (long k = 0; k < n; ++k) {
       const HapticSample& h = trace_[k];
       if (h.phase < 0) continue;
@@ -608,11 +642,15 @@ void Station::WriteHapticCsv(const std::string& path, int every) const {
   const long n = trace_n_.load(std::memory_order_acquire);
   for (long k = 0; k < n; k += std::max(1, every)) {
     const HapticSample& h = trace_[k];
-    f << h.t << "," << h.wall_t << "," << h.force_in_robot.x() << "," << h.force_in_robot.y() << "," << h.force_in_robot.z() << ","
-      << h.force_in_robot.norm() << ",";
+    f << h.t << "," << h.wall_t << "," << h.force_in_robot.x() << "," << h.force_in_robot.y() << ","
+      << h.force_in_robot.z() << "," << h.force_in_robot.norm() << ",";
     const Vec3 x = station_from_robot * h.x_in_robot.cast<double>();
-    f << x.x() << "," << x.y() << "," << x.z() << "," << h.depth << "," << haptic::RegionName(static_cast<haptic::Region>(h.region)) << ","
-      << (h.phase >= 0 && h.phase < static_cast<int>(report_.phases.size()) ? report_.phases[h.phase] : "end") << "\n";
+    f << x.x() << "," << x.y() << "," << x.z() << "," << h.depth << ","
+      << haptic::RegionName(static_cast<haptic::Region>(h.region)) << ","
+      << (h.phase >= 0 && h.phase < static_cast<int>(report_.phases.size())
+              ? report_.phases[h.phase]
+              : "end")
+      << "\n";
   }
   TP_THROW_UNLESS(f.good(), path << ": write failed");
 }
@@ -629,7 +667,8 @@ void Station::WriteModel(const std::string& ply_path, const std::string& obj_pat
     std::ofstream f(obj_path);
     TP_THROW_UNLESS(f.good(), obj_path << ": cannot write");
     for (const Vec3& v : m.vertices) f << "v " << v.x() << " " << v.y() << " " << v.z() << "\n";
-    for (const Eigen::Vector3i& t : m.triangles) f << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+    for (const Eigen::Vector3i& t : m.triangles)
+      f << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
     TP_THROW_UNLESS(f.good(), obj_path << ": write failed");
   }
 }
@@ -639,9 +678,10 @@ std::string Station::ReportJson() const {
   std::ostringstream j;
   auto dist = [&](const std::vector<double>& v, double scale) {
     std::ostringstream d;
-    d << "{\"n\": " << v.size() << ", \"p50\": " << Num(Percentile(v, 0.5) * scale) << ", \"p95\": "
-      << Num(Percentile(v, 0.95) * scale) << ", \"max\": " << Num(Percentile(v, 1.0) * scale) << ", \"mean\": "
-      << Num(Mean(v) * scale) << "}";
+    d << "{\"n\": " << v.size() << ", \"p50\": " << Num(Percentile(v, 0.5) * scale)
+      << ", \"p95\": " << Num(Percentile(v, 0.95) * scale)
+      << ", \"max\": " << Num(Percentile(v, 1.0) * scale) << ", \"mean\": " << Num(Mean(v) * scale)
+      << "}";
     return d.str();
   };
   auto list = [&](const std::vector<double>& v, double scale) {
@@ -652,9 +692,11 @@ std::string Station::ReportJson() const {
     return d.str();
   };
   j << "{\"name\": " << Quote(options_.name);
-  j << ", \"scene\": {\"regions_received\": " << r.regions_received << ", \"backgrounds_received\": "
-    << r.backgrounds_received << ", \"removed_received\": " << r.removed_received << ", \"transport_rejected\": "
-    << r.transport_rejected << ", \"model_rejected\": " << r.model_rejected << ", \"model_rejected_by_reason\": {";
+  j << ", \"scene\": {\"regions_received\": " << r.regions_received
+    << ", \"backgrounds_received\": " << r.backgrounds_received
+    << ", \"removed_received\": " << r.removed_received
+    << ", \"transport_rejected\": " << r.transport_rejected
+    << ", \"model_rejected\": " << r.model_rejected << ", \"model_rejected_by_reason\": {";
   bool first = true;
   for (const auto& [k, v] : r.model_rejected_by_reason) {
     j << (first ? "" : ", ") << Quote(k) << ": " << v;
@@ -675,41 +717,53 @@ std::string Station::ReportJson() const {
   j << "}, \"events\": [";
   for (size_t i = 0; i < r.node_events.size(); ++i) j << (i ? ", " : "") << Quote(r.node_events[i]);
   j << "]}";
-  j << ", \"model\": {\"built\": " << r.models_built << ", \"in_use\": " << r.models_in_use << ", \"swapped_in\": " << r.models_swapped << ", \"build_failures\": "
-    << r.build_failures << ", \"triangles\": " << r.model_triangles << ", \"points\": " << r.model_points
-    << ", \"voxels\": " << r.model_voxels << ", \"voxel_m\": " << Num(options_.voxel_m) << ", \"min_points_per_voxel\": " << options_.min_points_per_voxel << ", \"build_ms\": " << dist(r.build_s, 1e3)
-    << ", \"age_ms\": " << dist(r.model_age_s, 1e3) << ", \"station_age_ms\": " << dist(r.station_age_s, 1e3)
-    << ", \"wire_latency_ms\": " << dist(r.wire_latency_s, 1e3) << ", \"age_ms_samples\": " << list(r.model_age_s, 1e3)
+  j << ", \"model\": {\"built\": " << r.models_built << ", \"in_use\": " << r.models_in_use
+    << ", \"swapped_in\": " << r.models_swapped << ", \"build_failures\": " << r.build_failures
+    << ", \"triangles\": " << r.model_triangles << ", \"points\": " << r.model_points
+    << ", \"voxels\": " << r.model_voxels << ", \"voxel_m\": " << Num(options_.voxel_m)
+    << ", \"min_points_per_voxel\": " << options_.min_points_per_voxel
+    << ", \"build_ms\": " << dist(r.build_s, 1e3) << ", \"age_ms\": " << dist(r.model_age_s, 1e3)
+    << ", \"station_age_ms\": " << dist(r.station_age_s, 1e3)
+    << ", \"wire_latency_ms\": " << dist(r.wire_latency_s, 1e3)
+    << ", \"age_ms_samples\": " << list(r.model_age_s, 1e3)
     << ", \"build_ms_samples\": " << list(r.build_s, 1e3) << "}";
-  j << ", \"haptics\": {\"ran\": " << (r.haptics_ran ? "true" : "false") << ", \"ticks\": " << r.loop.ticks
-    << ", \"overruns\": " << r.loop.overruns << ", \"realtime_priority\": " << (r.realtime_priority ? "true" : "false") << ", \"period_mean_us\": " << Num(r.loop.period.mean * 1e6)
-    << ", \"period_max_us\": " << Num(r.loop.period.n ? r.loop.period.max * 1e6 : 0) << ", \"compute_mean_us\": "
-    << Num(r.loop.compute.mean * 1e6) << ", \"compute_max_us\": " << Num(r.loop.compute.n ? r.loop.compute.max * 1e6 : 0)
-    << ", \"faults\": " << Quote(haptic::FaultNames(r.faults)) << ", \"phases\": [";
+  j << ", \"haptics\": {\"ran\": " << (r.haptics_ran ? "true" : "false")
+    << ", \"ticks\": " << r.loop.ticks << ", \"overruns\": " << r.loop.overruns
+    << ", \"realtime_priority\": " << (r.realtime_priority ? "true" : "false")
+    << ", \"period_mean_us\": " << Num(r.loop.period.mean * 1e6)
+    << ", \"period_max_us\": " << Num(r.loop.period.n ? r.loop.period.max * 1e6 : 0)
+    << ", \"compute_mean_us\": " << Num(r.loop.compute.mean * 1e6)
+    << ", \"compute_max_us\": " << Num(r.loop.compute.n ? r.loop.compute.max * 1e6 : 0)
+    << ", \"faults\": " << Quote(haptic::FaultNames(r.faults)) << ", \"pose_max_gap_ms\": " << Num(r.pose_max_gap_s * 1e3) << ", \"phases\": [";
   for (size_t i = 0; i < r.phases.size(); ++i) {
-    j << (i ? ", " : "") << "{\"name\": " << Quote(r.phases[i]) << ", \"end_s\": " << Num(r.phase_end_s[i]);
+    j << (i ? ", " : "") << "{\"name\": " << Quote(r.phases[i])
+      << ", \"end_s\": " << Num(r.phase_end_s[i]);
     if (i < r.phase_max_force_n.size()) {
-      j << ", \"max_force_n\": " << Num(r.phase_max_force_n[i]) << ", \"contact_ticks\": " << r.phase_contact_ticks[i]
-        << ", \"region_ticks\": {";
+      j << ", \"max_force_n\": " << Num(r.phase_max_force_n[i])
+        << ", \"contact_ticks\": " << r.phase_contact_ticks[i] << ", \"region_ticks\": {";
       for (int g = 0; g < haptic::kNumRegions; ++g)
-        j << (g ? ", " : "") << Quote(haptic::RegionName(static_cast<haptic::Region>(g))) << ": " << r.phase_region_ticks[i][g];
+        j << (g ? ", " : "") << Quote(haptic::RegionName(static_cast<haptic::Region>(g))) << ": "
+          << r.phase_region_ticks[i][g];
       j << "}";
     }
     j << "}";
   }
-  j << "], \"final_laptop_in_station\": [" << Num(r.final_x_in_station.x()) << ", " << Num(r.final_x_in_station.y()) << ", "
-    << Num(r.final_x_in_station.z()) << "]}";
+  j << "], \"final_laptop_in_station\": [" << Num(r.final_x_in_station.x()) << ", "
+    << Num(r.final_x_in_station.y()) << ", " << Num(r.final_x_in_station.z()) << "]}";
   const double vhz = r.vision_seconds > 0 ? r.vision_frames / r.vision_seconds : 0;
   const double ohz = r.overlay_seconds > 0 ? r.overlay_frames / r.overlay_seconds : 0;
   j << ", \"vision\": {\"frames\": " << r.vision_frames << ", \"skipped\": " << r.vision_skipped
-    << ", \"last_skip\": " << Quote(r.vision_last_skip) << ", \"tracked\": " << r.vision_tracked << ", \"posed\": "
-    << r.vision_posed << ", \"hz\": " << Num(vhz) << ", \"ms_mean\": " << Num(r.vision_ms_mean) << ", \"ms_p95\": "
-    << Num(r.vision_ms_p95) << ", \"ms_samples\": " << list(r.vision_ms, 1) << ", \"prediction\": {\"stale_mm\": " << dist(r.pred_err_stale_mm, 1) << ", \"predicted_mm\": "
-    << dist(r.pred_err_pred_mm, 1) << ", \"stale_deg\": " << dist(r.pred_err_stale_deg, 1) << ", \"predicted_deg\": "
-    << dist(r.pred_err_pred_deg, 1) << "}}";
-  j << ", \"overlay\": {\"frames\": " << r.overlay_frames << ", \"hz\": " << Num(ohz) << ", \"ms_mean\": "
-    << Num(r.overlay_ms_mean) << ", \"model_rebuilds\": " << r.overlay_rebuilds << ", \"video\": " << Quote(r.video)
-    << ", \"snapshots\": [";
+    << ", \"last_skip\": " << Quote(r.vision_last_skip) << ", \"tracked\": " << r.vision_tracked
+    << ", \"posed\": " << r.vision_posed << ", \"hz\": " << Num(vhz)
+    << ", \"ms_mean\": " << Num(r.vision_ms_mean) << ", \"ms_p95\": " << Num(r.vision_ms_p95)
+    << ", \"ms_samples\": " << list(r.vision_ms, 1)
+    << ", \"prediction\": {\"stale_mm\": " << dist(r.pred_err_stale_mm, 1)
+    << ", \"predicted_mm\": " << dist(r.pred_err_pred_mm, 1)
+    << ", \"stale_deg\": " << dist(r.pred_err_stale_deg, 1)
+    << ", \"predicted_deg\": " << dist(r.pred_err_pred_deg, 1) << "}}";
+  j << ", \"overlay\": {\"frames\": " << r.overlay_frames << ", \"hz\": " << Num(ohz)
+    << ", \"ms_mean\": " << Num(r.overlay_ms_mean) << ", \"model_rebuilds\": " << r.overlay_rebuilds
+    << ", \"video\": " << Quote(r.video) << ", \"snapshots\": [";
   for (size_t i = 0; i < r.snapshots.size(); ++i) j << (i ? ", " : "") << Quote(r.snapshots[i]);
   j << "]}}";
   return j.str();

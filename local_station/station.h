@@ -3,7 +3,8 @@
 // it to the 1 kHz haptic loop, and runs the vision loop and the HMD overlay on head-camera frames.
 //
 // THREADS (each its own std::thread, all stopped and joined by Stop()):
-//   dds      RegionSubscriber::Poll; regions, removals and backgrounds into the SceneModel (checked,
+//   dds      RegionSubscriber::Poll; regions, removals and backgrounds into the SceneModel
+//   (checked,
 //            bad updates rejected and counted, scene_model.h); node liveliness: a lost node leaves
 //            the model as it is ("keeping the last model" on stderr, stats().node_events), a node
 //            that comes back has its old regions dropped and streams again (DDS rediscovers it).
@@ -20,13 +21,13 @@
 //            when a new model was swapped in.
 //   vision   head-camera frames from a FrameSource (recorded dataset; RecordedFrameSource skips and
 //            counts a corrupt frame), fiducial tracking and pose (VisualRegistration), and the
-//            one-frame constant-velocity prediction of cam_from_fiducials that hides a frame of latency
-//            (measured against the dataset's ground truth when it has hmd_from_fiducials).
+//            one-frame constant-velocity prediction of cam_from_fiducials that hides a frame of
+//            latency (measured against the dataset's ground truth when it has hmd_from_fiducials).
 //   overlay  renders the latest registration with OverlayRenderer: the received model (its points
-//            inside `overlay_min/max` as 5 mm voxels, merged; rebuilt at most every overlay_rebuild_s)
-//            and the virtual laptop,
-//            side by side; writes a video (MJPG .avi) and PNG snapshots. Runs at nice 10 (the CPU
-//            ray tracer takes ~100-140 ms per stereo frame here and would otherwise age the model).
+//            inside `overlay_min/max` as 5 mm voxels, merged; rebuilt at most every
+//            overlay_rebuild_s) and the virtual laptop, side by side; writes a video (MJPG .avi)
+//            and PNG snapshots. Runs at nice 10 (the CPU ray tracer takes ~100-140 ms per stereo
+//            frame here and would otherwise age the model).
 //
 // MODEL AGE (issue 8, "remote change to collision model in use"), per swapped-in model, on this
 // host's clocks: wire latency of the newest region in it (DDS source timestamp to take) plus the
@@ -55,45 +56,46 @@
 namespace tp::station {
 
 struct StationOptions {
-  std::string name = "station";        // for logs and the report
+  std::string name = "station";  // for logs and the report
   transport::DdsOptions dds;
-  std::vector<std::string> sources;    // accepted region sources; empty: any
+  std::vector<std::string> sources;  // accepted region sources; empty: any
   SceneModelOptions scene;
   // Collision model: voxels of side voxel_m holding at least min_points_per_voxel received points,
-  // their surface merged into rectangles (voxel_mesh.h), CollisionModel::FromMesh. Defaults measured
-  // on the docking stream: the slot leaves 5 mm above and below the laptop and a voxel box inflates a
-  // surface by half its side. Voxels in the laptop's path through the slot (three backgrounds): 402
-  // at 5 mm / 1 point, 0 at 2.5 mm / 3 points; with the regions streaming (arm, shadows), 3 points
-  // still let the laptop stick at the slot's lips in some runs, 4 did not in the runs measured,
-  // while the front face keeps ~1270 voxels (of ~2270 at 3 points).
+  // their surface merged into rectangles (voxel_mesh.h), CollisionModel::FromMesh. Defaults
+  // measured on the docking stream: the slot leaves 5 mm above and below the laptop and a voxel box
+  // inflates a surface by half its side. Voxels in the laptop's path through the slot (three
+  // backgrounds): 402 at 5 mm / 1 point, 0 at 2.5 mm / 3 points; with the regions streaming (arm,
+  // shadows), 3 points still let the laptop stick at the slot's lips in some runs, 4 did not in the
+  // runs measured, while the front face keeps ~1270 voxels (of ~2270 at 3 points).
   double voxel_m = 0.0025;
   int min_points_per_voxel = 4;
-  bool haptics = true;                 // run the haptic loop (simulated WAM + user)
-  bool docking_user = true;            // the simulated user follows the docking path; else holds still
+  bool haptics = true;       // run the haptic loop (simulated WAM + user)
+  bool docking_user = true;  // the simulated user follows the docking path; else holds still
   double haptic_rate_hz = 1000.0;
-  double haptic_seconds = 0;           // loop run time; 0: the user's path + 0.5 s (then the hand holds)
-  // Head camera: a recorded dataset with one camera (tp_synth headcam_docking); empty: no vision loop.
+  double haptic_seconds = 0;  // loop run time; 0: the user's path + 0.5 s (then the hand holds)
+  // Head camera: a recorded dataset with one camera (tp_synth headcam_docking); empty: no vision
+  // loop.
   std::string head_dataset;
-  bool head_realtime = true;           // play at the recorded rate; false: as fast as possible
+  bool head_realtime = true;  // play at the recorded rate; false: as fast as possible
   bool head_loop = true;
-  std::string out_dir;                 // overlay video and snapshots; empty: none written
-  int snapshot_every = 40;             // overlay frames between PNG snapshots
-  double overlay_rebuild_s = 1.0;      // at most this often the overlay's model mesh is rebuilt
+  std::string out_dir;             // overlay video and snapshots; empty: none written
+  int snapshot_every = 40;         // overlay frames between PNG snapshots
+  double overlay_rebuild_s = 1.0;  // at most this often the overlay's model mesh is rebuilt
   Eigen::Vector3f overlay_min{-0.30f, -0.15f, 0.755f};  // station frame: the model part drawn
   Eigen::Vector3f overlay_max{0.30f, 0.25f, 0.95f};
-  bool quiet = false;                  // no event lines on stderr
-  void Check() const;                  // throws InputError naming the field
+  bool quiet = false;  // no event lines on stderr
+  void Check() const;  // throws InputError naming the field
 };
 
 // One haptic tick as traced (Fig 9 data).
 struct HapticSample {
-  double t = 0;                 // s of simulated time (ticks x period) since the loop started
-  float wall_t = 0;             // s of CLOCK_MONOTONIC since the loop started
+  double t = 0;      // s of simulated time (ticks x period) since the loop started
+  float wall_t = 0;  // s of CLOCK_MONOTONIC since the loop started
   Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
   Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
   float depth = 0;
-  int8_t region = 0;            // haptic::Region
-  int8_t phase = -1;            // index into the hand's path (-1 after its end)
+  int8_t region = 0;  // haptic::Region
+  int8_t phase = -1;  // index into the hand's path (-1 after its end)
   uint8_t constraints = 0;
 };
 
@@ -103,7 +105,7 @@ struct StationReport {
   int64_t transport_rejected = 0, model_rejected = 0;
   std::map<std::string, int64_t> model_rejected_by_reason;
   std::map<std::string, bool> nodes_alive;
-  std::vector<std::string> node_events;  // "t=..s t0 lost (keeping model v12)", "t0 back"
+  std::vector<std::string> node_events;           // "t=..s t0 lost (keeping model v12)", "t0 back"
   std::map<std::string, double> node_latency_ms;  // remote capture -> emit (NodeStatus)
   // Builder.
   int64_t models_built = 0, models_in_use = 0, build_failures = 0, models_swapped = 0;
@@ -112,24 +114,26 @@ struct StationReport {
   // Haptics.
   bool haptics_ran = false;
   haptic::LoopStats loop;
-  bool realtime_priority = false;            // SCHED_FIFO granted to the haptic thread
+  bool realtime_priority = false;  // SCHED_FIFO granted to the haptic thread
+  double pose_max_gap_s = 0;       // longest gap between station-pose writes (s)
   uint32_t faults = 0;
-  std::vector<std::string> phases;           // the hand's path phases
+  std::vector<std::string> phases;  // the hand's path phases
   std::vector<double> phase_end_s;
-  std::vector<double> phase_max_force_n;     // per phase, max |F| while in it
-  std::vector<int> phase_contact_ticks;      // ticks with |F| > 0.5 N
-  std::vector<std::array<int, haptic::kNumRegions>> phase_region_ticks;  // per phase, ticks per region
+  std::vector<double> phase_max_force_n;  // per phase, max |F| while in it
+  std::vector<int> phase_contact_ticks;   // ticks with |F| > 0.5 N
+  std::vector<std::array<int, haptic::kNumRegions>>
+      phase_region_ticks;                                        // per phase, ticks per region
   Eigen::Vector3d final_x_in_station = Eigen::Vector3d::Zero();  // the laptop centre at the end
   double hand_duration_s = 0;
   // Vision and overlay.
   int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
   std::string vision_last_skip;
   double vision_seconds = 0, vision_ms_mean = 0, vision_ms_p95 = 0;
-  std::vector<double> vision_ms;             // per frame: tracking + pose
+  std::vector<double> vision_ms;  // per frame: tracking + pose
   std::vector<double> pred_err_stale_mm, pred_err_pred_mm, pred_err_stale_deg, pred_err_pred_deg;
   int64_t overlay_frames = 0, overlay_rebuilds = 0;
   double overlay_seconds = 0, overlay_ms_mean = 0;
-  std::vector<std::string> snapshots;        // file names in out_dir
+  std::vector<std::string> snapshots;  // file names in out_dir
   std::string video;
 };
 
@@ -181,10 +185,10 @@ class Station {
   std::unique_ptr<haptic::HapticController> controller_;
   std::unique_ptr<haptic::UserHand> hand_;
   std::unique_ptr<haptic::RtLoop> loop_;
-  std::vector<HapticSample> trace_;   // preallocated; written by the haptic thread only
+  std::vector<HapticSample> trace_;  // preallocated; written by the haptic thread only
   std::atomic<long> trace_n_{0};
-  std::vector<double> phase_end_;     // hand segment ends (s)
-  double run_s_ = 0;                  // haptic loop run time (s of tick time)
+  std::vector<double> phase_end_;  // hand segment ends (s)
+  double run_s_ = 0;               // haptic loop run time (s of tick time)
 
   std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
   std::atomic<long> swaps_seen_{0};
@@ -204,7 +208,8 @@ class Station {
   std::unique_ptr<VisionResult> vision_result_;
   uint64_t vision_seq_ = 0;
 
-  std::thread pose_thread_, dds_thread_, builder_thread_, haptic_thread_, vision_thread_, overlay_thread_;
+  std::thread pose_thread_, dds_thread_, builder_thread_, haptic_thread_, vision_thread_,
+      overlay_thread_;
 };
 
 }  // namespace tp::station

@@ -1,7 +1,7 @@
-// tp_replay: plays a recorded dataset into the acquisition cluster (issue 8, part 4): the frame sets
-// of DIR go, at their recorded rate (x --speed) or as fast as possible, from frame --start to --end,
-// looping if asked, through the acquisition pipeline of the chosen triples, and the regions are
-// published over DDS as a live node's would be (loopback unless CYCLONEDDS_URI or --config says
+// tp_replay: plays a recorded dataset into the acquisition cluster (issue 8, part 4): the frame
+// sets of DIR go, at their recorded rate (x --speed) or as fast as possible, from frame --start to
+// --end, looping if asked, through the acquisition pipeline of the chosen triples, and the regions
+// are published over DDS as a live node's would be (loopback unless CYCLONEDDS_URI or --config says
 // otherwise). Run one per triple (--triples t0, t1, t2) to play a recording into a cluster of
 // nodes, or one for all.
 //
@@ -40,7 +40,8 @@ std::vector<std::string> SplitCommas(const std::string& s) {
 
 int main(int argc, char** argv) {
   ArgParser args("tp_replay",
-                 "Plays a recorded dataset into the acquisition cluster: its frame sets at the recorded rate (or as "
+                 "Plays a recorded dataset into the acquisition cluster: its frame sets at the "
+                 "recorded rate (or as "
                  "fast as possible) through the triples' pipelines, regions published over DDS.");
   std::string dataset, triples, stats_json;
   transport::DdsOptions dds;
@@ -58,14 +59,18 @@ int main(int argc, char** argv) {
   args.AddInt("--learn-frames", &learn, "N", "frames that learn the static background");
   args.AddInt("--domain", &dds.domain_id, "ID", "DDS domain id");
   args.AddString("--partition", &dds.partition, "NAME", "DDS partition");
-  args.AddString("--config", &dds.config, "XML|URI", "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
-  args.AddString("--stats-json", &stats_json, "FILE", "write the node's report (timings, drops) as JSON");
+  args.AddString("--config", &dds.config, "XML|URI",
+                 "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
+  args.AddString("--stats-json", &stats_json, "FILE",
+                 "write the node's report (timings, drops) as JSON");
   args.AddFlag("--json", &json, "print the report JSON on stdout");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   if (dataset.empty() || speed <= 0 || start < 0 || learn < 1) {
-    std::fprintf(stderr, "tp_replay: --dataset is required; --speed > 0, --start >= 0, --learn-frames >= 1\n%s",
-                 args.Usage().c_str());
+    std::fprintf(
+        stderr,
+        "tp_replay: --dataset is required; --speed > 0, --start >= 0, --learn-frames >= 1\n%s",
+        args.Usage().c_str());
     return kExitUsage;
   }
   return RunWithExitCodes("tp_replay", [&]() -> int {
@@ -78,8 +83,10 @@ int main(int argc, char** argv) {
     ro.read.depth = false;
     ro.read.masks = false;
     RecordedFrameSource source(dataset, ro);  // throws InputError for a bad range
-    if (!quiet) std::fprintf(stderr, "[tp_replay] %s, frames %d..%d%s, %s\n", source.Describe().c_str(), start, end,
-                             loop ? ", looping" : "", fast ? "as fast as possible" : "at the recorded rate");
+    if (!quiet)
+      std::fprintf(stderr, "[tp_replay] %s, frames %d..%d%s, %s\n", source.Describe().c_str(),
+                   start, end, loop ? ", looping" : "",
+                   fast ? "as fast as possible" : "at the recorded rate");
     acq::NodeOptions no;
     no.triples = SplitCommas(triples);
     no.drop_when_full = !fast;
@@ -96,8 +103,8 @@ int main(int argc, char** argv) {
     transport::DdsParticipant participant(dds);
     transport::DdsRegionSink sink(participant, transport::PublisherOptions{});
     if (!quiet)
-      std::fprintf(stderr, "[tp_replay] publishing on domain %d, partition '%s' (%s)\n", dds.domain_id,
-                   dds.partition.c_str(), participant.config_source().c_str());
+      std::fprintf(stderr, "[tp_replay] publishing on domain %d, partition '%s' (%s)\n",
+                   dds.domain_id, dds.partition.c_str(), participant.config_source().c_str());
     acq::AcquisitionNode node(&source, &sink, no);
     g_node = &node;
     std::signal(SIGINT, OnSignal);
@@ -113,9 +120,10 @@ int main(int argc, char** argv) {
     }
     if (json) std::fputs(js.c_str(), stdout);
     if (!quiet)
-      std::fprintf(stderr, "[tp_replay] %lld frame sets in %.1f s, %lld unreadable, sink drops %lld\n",
-                   static_cast<long long>(report.frames_read), report.wall_s,
-                   static_cast<long long>(report.source_skipped), static_cast<long long>(report.sink_drops));
+      std::fprintf(
+          stderr, "[tp_replay] %lld frame sets in %.1f s, %lld unreadable, sink drops %lld\n",
+          static_cast<long long>(report.frames_read), report.wall_s,
+          static_cast<long long>(report.source_skipped), static_cast<long long>(report.sink_drops));
     return kExitOk;
   });
 }

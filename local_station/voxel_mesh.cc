@@ -12,11 +12,13 @@
 namespace tp::station {
 
 void VoxelSetOptions::Check() const {
-  TP_THROW_UNLESS(std::isfinite(voxel_m) && voxel_m > 0, "VoxelSetOptions.voxel_m must be > 0, got " << voxel_m);
+  TP_THROW_UNLESS(std::isfinite(voxel_m) && voxel_m > 0,
+                  "VoxelSetOptions.voxel_m must be > 0, got " << voxel_m);
   TP_THROW_UNLESS(min_points >= 1, "VoxelSetOptions.min_points must be >= 1, got " << min_points);
 }
 
-std::vector<Eigen::Vector3i> OccupiedVoxels(const std::vector<Eigen::Vector3d>& points, const VoxelSetOptions& options) {
+std::vector<Eigen::Vector3i> OccupiedVoxels(const std::vector<Eigen::Vector3d>& points,
+                                            const VoxelSetOptions& options) {
   options.Check();
   std::unordered_map<uint64_t, int> count;
   count.reserve(points.size());
@@ -27,14 +29,17 @@ std::vector<Eigen::Vector3i> OccupiedVoxels(const std::vector<Eigen::Vector3d>& 
     const Eigen::Vector3d q = p * inv;
     if (q.cwiseAbs().maxCoeff() > 1e6) continue;  // beyond the key's 21 bits per axis
     const int64_t x = std::llround(q.x()), y = std::llround(q.y()), z = std::llround(q.z());
-    const uint64_t key = (static_cast<uint64_t>(x + (1 << 20)) << 42) | (static_cast<uint64_t>(y + (1 << 20)) << 21) |
+    const uint64_t key = (static_cast<uint64_t>(x + (1 << 20)) << 42) |
+                         (static_cast<uint64_t>(y + (1 << 20)) << 21) |
                          static_cast<uint64_t>(z + (1 << 20));
-    if (++count[key] == options.min_points) out.emplace_back(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z));
+    if (++count[key] == options.min_points)
+      out.emplace_back(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z));
   }
   return out;
 }
 
-haptic::TriangleMesh GreedyVoxelMesh(const std::vector<Eigen::Vector3i>& voxels, double v, const std::string& context) {
+haptic::TriangleMesh GreedyVoxelMesh(const std::vector<Eigen::Vector3i>& voxels, double v,
+                                     const std::string& context) {
   TP_THROW_UNLESS(!voxels.empty(), context << ": no voxels");
   TP_THROW_UNLESS(std::isfinite(v) && v > 0, context << ": voxel side must be > 0, got " << v);
   Eigen::Vector3i lo = voxels[0], hi = voxels[0];
@@ -43,11 +48,14 @@ haptic::TriangleMesh GreedyVoxelMesh(const std::vector<Eigen::Vector3i>& voxels,
     hi = hi.cwiseMax(p);
   }
   const Eigen::Vector3i n = hi - lo + Eigen::Vector3i::Ones();
-  TP_THROW_UNLESS(n.maxCoeff() <= 4096, context << ": voxel extent " << n.transpose() << " exceeds 4096 on an axis");
+  TP_THROW_UNLESS(n.maxCoeff() <= 4096,
+                  context << ": voxel extent " << n.transpose() << " exceeds 4096 on an axis");
   // Sparse: a hash set of the voxels (offset to >= 1 so that neighbours stay non-negative), the
-  // exposed faces bucketed by (axis, side, slice), each bucket merged on a mask over its own bounds.
+  // exposed faces bucketed by (axis, side, slice), each bucket merged on a mask over its own
+  // bounds.
   auto key = [](int x, int y, int z) {
-    return (static_cast<uint64_t>(x) << 26) | (static_cast<uint64_t>(y) << 13) | static_cast<uint64_t>(z);
+    return (static_cast<uint64_t>(x) << 26) | (static_cast<uint64_t>(y) << 13) |
+           static_cast<uint64_t>(z);
   };
   std::unordered_set<uint64_t> occ;
   occ.reserve(voxels.size() * 2);
@@ -55,7 +63,8 @@ haptic::TriangleMesh GreedyVoxelMesh(const std::vector<Eigen::Vector3i>& voxels,
     const Eigen::Vector3i q = p - lo + Eigen::Vector3i::Ones();
     occ.insert(key(q.x(), q.y(), q.z()));
   }
-  std::map<std::tuple<int, int, int>, std::vector<std::pair<int, int>>> buckets;  // (axis, side, slice) -> (u, w)
+  std::map<std::tuple<int, int, int>, std::vector<std::pair<int, int>>>
+      buckets;  // (axis, side, slice) -> (u, w)
   for (const Eigen::Vector3i& p : voxels) {
     const Eigen::Vector3i q = p - lo + Eigen::Vector3i::Ones();
     for (int a = 0; a < 3; ++a)

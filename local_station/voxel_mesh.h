@@ -8,25 +8,25 @@
 // the docking stream (2.5 mm voxels): see local_station/README.md.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "haptic_ctrl/contact.h"
 
 namespace tp::station {
 
 struct VoxelSetOptions {
-  double voxel_m = 0.0025;   // voxel side, m, > 0
-  int min_points = 3;        // points a voxel needs to count as occupied, >= 1
-  void Check() const;        // throws InputError naming the field
+  double voxel_m = 0.0025;  // voxel side, m, > 0
+  int min_points = 3;       // points a voxel needs to count as occupied, >= 1
+  void Check() const;       // throws InputError naming the field
 };
 
 // Integer voxel coordinates of the voxels holding >= min_points of `points` (station frame, m);
 // each voxel once, in first-filled order. Non-finite points are skipped.
-std::vector<Eigen::Vector3i> OccupiedVoxels(const std::vector<Eigen::Vector3d>& points, const VoxelSetOptions& options);
+std::vector<Eigen::Vector3i> OccupiedVoxels(const std::vector<Eigen::Vector3d>& points,
+                                            const VoxelSetOptions& options);
 
 // The merged surface of `voxels` (side voxel_m). Throws InputError (prefixed by `context`) when the
 // voxels' extent exceeds 4096 voxels on an axis or the set is empty.

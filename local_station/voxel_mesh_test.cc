@@ -15,7 +15,8 @@ namespace {
 using Vec3 = Eigen::Vector3d;
 
 bool Inside(const std::set<std::array<int, 3>>& s, const Vec3& p, double v) {
-  return s.count({static_cast<int>(std::lround(p.x() / v)), static_cast<int>(std::lround(p.y() / v)),
+  return s.count({static_cast<int>(std::lround(p.x() / v)),
+                  static_cast<int>(std::lround(p.y() / v)),
                   static_cast<int>(std::lround(p.z() / v))}) > 0;
 }
 
@@ -31,7 +32,8 @@ TEST(VoxelMeshTest, FlatFacesMergeIntoTwoTrianglesEach) {
   // Total area = the box's surface 2 (4*3 + 3*5 + 4*5) cm^2.
   double area = 0;
   for (const auto& t : m.triangles)
-    area += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
+    area += 0.5 *
+            (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
   EXPECT_NEAR(area, 2 * (12 + 15 + 20) * 1e-4, 1e-12);
 }
 
@@ -82,10 +84,16 @@ TEST(VoxelMeshTest, MinPointsAndBadInput) {
   std::vector<Vec3> p{{0, 0, 0}, {0.001, 0, 0}, {0.5, 0.5, 0.5}, {std::nan(""), 0, 0}};
   EXPECT_EQ(OccupiedVoxels(p, {0.01, 1}).size(), 2u);
   EXPECT_EQ(OccupiedVoxels(p, {0.01, 2}).size(), 1u);
-  EXPECT_THAT([] { GreedyVoxelMesh({}, 0.01, "ctx"); }, ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("ctx: no voxels")));
-  EXPECT_THAT([&] { OccupiedVoxels(p, {0.01, 0}); }, ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("min_points")));
+  EXPECT_THAT([] { GreedyVoxelMesh({}, 0.01, "ctx"); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("ctx: no voxels")));
+  EXPECT_THAT(
+      [&] {
+        OccupiedVoxels(p, {0.01, 0});
+      },
+      ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("min_points")));
   std::vector<Eigen::Vector3i> far{{0, 0, 0}, {5000, 0, 0}};
-  EXPECT_THAT([&] { GreedyVoxelMesh(far, 0.01, "ctx"); }, ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("exceeds 4096")));
+  EXPECT_THAT([&] { GreedyVoxelMesh(far, 0.01, "ctx"); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("exceeds 4096")));
 }
 
 }  // namespace
