@@ -96,6 +96,8 @@ struct AcquisitionNode::TripleWorker {
   std::vector<double> t_rectify, t_change, t_stereo, t_points, t_total, t_latency, changed;
   std::thread thread;
   std::atomic<int64_t> processed{0};
+  std::atomic<double> latency_avg_ms{0};  // read -> published, exponential average (for NodeStatus)
+  TriplePipelineStats stats_snapshot;     // the pipeline's stats after its last frame (under mu)
 };
 
 AcquisitionNode::AcquisitionNode(FrameSource* source, RegionSink* sink, NodeOptions options)
@@ -165,6 +167,10 @@ NodeReport AcquisitionNode::Run() {
         }
         w->space.notify_one();
         const bool emitted = w->pipeline->Process(*item.frames, &out);
+        {
+          std::lock_guard<std::mutex> lock(w->mu);  // for the reader thread's status
+          w->stats_snapshot = w->pipeline->stats();
+        }
         if (w->pipeline->TakeBackgroundUpdate()) sink_->PublishBackground(w->pipeline->background());
         if (!emitted) continue;
         sink_->PublishRegions(out);
@@ -177,7 +183,10 @@ NodeReport AcquisitionNode::Run() {
         w->t_total.push_back(t.total_ms);
         const ChangeResult& ch = w->pipeline->last_change();
         w->changed.push_back(ch.labels.empty() ? 0.0 : static_cast<double>(ch.dilated_pixels) / ch.labels.total());
-        w->t_latency.push_back(std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count());
+        const double latency = std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count();
+        w->t_latency.push_back(latency);
+        const double prev = w->latency_avg_ms.load();
+        w->latency_avg_ms.store(prev == 0 ? latency : 0.9 * prev + 0.1 * latency);
         ++w->processed;
       }
     });
@@ -200,15 +209,17 @@ NodeReport AcquisitionNode::Run() {
     for (auto& w : workers_) {
       NodeStatus s;
       s.source = w->pipeline->name();
-      const TriplePipelineStats& ps = w->pipeline->stats();
-      s.frames_processed = ps.frames_processed;
-      s.frames_skipped = ps.frames_skipped + source_->stats().skipped;
+      TriplePipelineStats ps;
       {
         std::lock_guard<std::mutex> lock(w->mu);
+        ps = w->stats_snapshot;
         s.frames_dropped = w->dropped;
       }
+      s.frames_processed = ps.frames_processed;
+      s.frames_skipped = ps.frames_skipped + source_->stats().skipped;
       s.frames_per_s = elapsed > 0 ? ps.frames_processed / elapsed : 0;
       s.regions_emitted = ps.regions_emitted;
+      s.mean_latency_ms = w->latency_avg_ms.load();
       s.sink_drops = sink_->drops();
       s.healthy = !final_one;
       s.message = final_one ? "stopping" : ps.last_skip_reason;
