@@ -706,6 +706,33 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, con
   }
 }
 
+namespace {
+template <typename T>
+void Grow(std::vector<T>* v, size_t n) {
+  if (v->size() < n) v->resize(n);
+}
+}  // namespace
+
+// Buffers both kernel families share, sized for a rect (they only grow).
+void TrinocularMatcher::SizeRectBuffers(int Wr, int Hr, int D, bool quality) {
+  Grow(&best_, Wr);
+  Grow(&second_, Wr);
+  Grow(&best_arg_, Wr);
+  Grow(&right_best_, static_cast<size_t>(Wr) + D);
+  Grow(&right_arg_, static_cast<size_t>(Wr) + D);
+  Grow(&texture_ok_, static_cast<size_t>(Wr) * Hr);
+  if (quality) {
+    Grow(&cost_vol_, static_cast<size_t>(Wr) * Hr * D);
+    Grow(&agg_vol_, static_cast<size_t>(Wr) * Hr * D);
+  }
+}
+
+// The textureless threshold on the window variance (grey levels squared).
+float TrinocularMatcher::MinTextureVariance() const {
+  const double min_std = std::max(options_.min_texture, options_.texture_noise_factor * noise_sigma_);
+  return static_cast<float>(min_std * min_std);
+}
+
 void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
   const StereoOptions& o = options_;
   const int D = o.num_disparities, dmin = o.min_disparity, w = o.window, h = w / 2;
@@ -714,29 +741,14 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
   const int P = pad_;
   const bool quality = o.mode == StereoMode::kQuality;
   const size_t cs_size = static_cast<size_t>(num_pairs_) * D * Wc;
-  if (colsum_.size() < cs_size) colsum_.resize(cs_size);
-  if (score_row_.size() < static_cast<size_t>(D) * Wr) score_row_.resize(static_cast<size_t>(D) * Wr);
-  if (pair1_row_.size() < static_cast<size_t>(Wr)) pair1_row_.resize(Wr);
-  if (box_.size() < static_cast<size_t>(3 * Wc)) box_.resize(3 * Wc);
-  if (best_.size() < static_cast<size_t>(Wr)) {
-    best_.resize(Wr);
-    second_.resize(Wr);
-    best_arg_.resize(Wr);
-  }
-  if (right_best_.size() < static_cast<size_t>(Wr)) {
-    right_best_.resize(Wr);
-    right_arg_.resize(Wr);
-  }
-  if (texture_ok_.size() < static_cast<size_t>(Wr) * Hr) texture_ok_.resize(static_cast<size_t>(Wr) * Hr);
-  if (quality) {
-    const size_t vol = static_cast<size_t>(Wr) * Hr * D;
-    if (cost_vol_.size() < vol) cost_vol_.resize(vol);
-    if (agg_vol_.size() < vol) agg_vol_.resize(vol);
-  }
+  Grow(&colsum_, cs_size);
+  Grow(&score_row_, static_cast<size_t>(D) * Wr);
+  Grow(&pair1_row_, Wr);
+  Grow(&box_, static_cast<size_t>(3) * Wc);
+  SizeRectBuffers(Wr, Hr, D, quality);
   const int tw = o.texture_window > 0 ? o.texture_window : w;
   const float inv_n2 = 1.f / static_cast<float>(tw * tw) / static_cast<float>(tw * tw);
-  const double min_std = std::max(o.min_texture, o.texture_noise_factor * noise_sigma_);
-  const float min_var = static_cast<float>(min_std * min_std);
+  const float min_var = MinTextureVariance();
   auto ref_row = [&](int y) { return ref_pad_.ptr<uint8_t>(y + P) + P + x0 - h; };
   auto partner_row = [&](int k, int d, int y) {
     const cv::Mat& img = phase_img_[k][d_phase_[k][d]];
@@ -872,25 +884,10 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
     score_row_[row_stride * xo] = -3.f;
     score_row_[row_stride * xo + D + 1] = -3.f;
   }
-  if (right_best_.size() < static_cast<size_t>(Wr + D)) {
-    right_best_.resize(Wr + D);
-    right_arg_.resize(Wr + D);
-  }
-  if (best_.size() < static_cast<size_t>(Wr)) {
-    best_.resize(Wr);
-    second_.resize(Wr);
-    best_arg_.resize(Wr);
-  }
-  if (texture_ok_.size() < static_cast<size_t>(Wr) * Hr) texture_ok_.resize(static_cast<size_t>(Wr) * Hr);
-  if (quality) {
-    const size_t vol = static_cast<size_t>(Wr) * Hr * D;
-    if (cost_vol_.size() < vol) cost_vol_.resize(vol);
-    if (agg_vol_.size() < vol) agg_vol_.resize(vol);
-  }
+  SizeRectBuffers(Wr, Hr, D, quality);
   const int tw = o.texture_window > 0 ? o.texture_window : w;
   const float inv_n2 = 1.f / static_cast<float>(tw * tw) / static_cast<float>(tw * tw);
-  const double min_std = std::max(o.min_texture, o.texture_noise_factor * noise_sigma_);
-  const float min_var = static_cast<float>(min_std * min_std);
+  const float min_var = MinTextureVariance();
   const float nw = static_cast<float>(w * w);
   int d_mask = 1;
   while (d_mask < D - 1) d_mask = d_mask * 2 + 1;
@@ -1052,11 +1049,7 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
     }
   }
   // Winner-take-all on the aggregated cost, with the same checks as the fast mode.
-  if (right_best_.size() < static_cast<size_t>(Wr + D)) {
-    right_best_.resize(Wr + D);
-    right_arg_.resize(Wr + D);
-  }
-  if (right_min_.size() < static_cast<size_t>(Wr + D)) right_min_.resize(Wr + D);
+  Grow(&right_min_, static_cast<size_t>(Wr) + D);
   for (int yi = 0; yi < Hr; ++yi) {
     const int y = y0 + yi;
     float* out = disp->ptr<float>(y) + x0;

@@ -112,6 +112,8 @@ class TrinocularMatcher {
   void ComputeRect(const cv::Rect& rect, cv::Mat* disparity);      // any partner-1 shift (phases)
   void ComputeRectLines(const cv::Rect& rect, cv::Mat* disparity);  // binocular or shift1 = (0, +-1)
   void SemiGlobal(const cv::Rect& rect, cv::Mat* disparity);        // quality: aggregate, select
+  void SizeRectBuffers(int width, int height, int num_disparities, bool quality);
+  float MinTextureVariance() const;
 
   StereoOptions options_;
   StereoStats stats_;

@@ -135,4 +135,13 @@ int ArgParser::Parse(int argc, char** argv) {
   return -1;
 }
 
+std::vector<std::string> SplitList(const std::string& text, char separator) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, separator))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
 }  // namespace tp

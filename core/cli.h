@@ -25,6 +25,9 @@ enum ExitCode : int {
 // kExitFailure ("PROGRAM: failure: MESSAGE"). Returns `body`'s own code otherwise.
 int RunWithExitCodes(const std::string& program, const std::function<int()>& body);
 
+// "a,b,,c" -> {"a", "b", "c"}: the items of a comma-separated option value, empty ones dropped.
+std::vector<std::string> SplitList(const std::string& text, char separator = ',');
+
 class ArgParser {
  public:
   ArgParser(std::string program, std::string description);

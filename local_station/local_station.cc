@@ -29,14 +29,6 @@ namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
-std::vector<std::string> SplitCommas(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -87,7 +79,7 @@ int main(int argc, char** argv) {
         "local_station: --duration must be >= 0, --wait-model > 0, --min-backgrounds >= 0\n");
     return kExitUsage;
   }
-  o.sources = SplitCommas(sources);
+  o.sources = SplitList(sources);
   o.haptic_seconds = duration;
   o.haptics = !no_haptics;
   o.docking_user = !hold;

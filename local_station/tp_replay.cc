@@ -28,14 +28,6 @@ acq::AcquisitionNode* g_node = nullptr;
 void OnSignal(int) {
   if (g_node) g_node->Stop();
 }
-std::vector<std::string> SplitCommas(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -88,7 +80,7 @@ int main(int argc, char** argv) {
                    start, end, loop ? ", looping" : "",
                    fast ? "as fast as possible" : "at the recorded rate");
     acq::NodeOptions no;
-    no.triples = SplitCommas(triples);
+    no.triples = SplitList(triples);
     no.drop_when_full = !fast;
     no.max_frames = frames;
     no.progress = !quiet;

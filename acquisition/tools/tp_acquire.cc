@@ -32,14 +32,6 @@ using namespace tp::acq;
 
 namespace {
 
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 // Sends everything to several sinks (e.g. DDS and PLY files).
 class FanOutSink : public RegionSink {

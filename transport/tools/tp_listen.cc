@@ -45,15 +45,6 @@ struct SourceLog {
   int dead_events = 0;
 };
 
-std::vector<std::string> SplitCommas(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -115,7 +106,7 @@ int main(int argc, char** argv) {
     };
     ReceivedScene scene;
     SubscriberOptions so;
-    so.sources = SplitCommas(sources);
+    so.sources = SplitList(sources);
     so.accept_any_source = any_source;
     RegionSubscriber sub(participant, so, scene.Callbacks(chain));
     if (!quiet)
