@@ -414,6 +414,14 @@ TP_KERNEL void UpdateRowLines(const uint8_t* __restrict ref_a, const uint8_t* __
   }
 }
 
+// Sub-pixel offset of the extremum of the parabola through (-1, m), (0, c), (1, p), within
+// [-0.5, 0.5]; 0 where the three do not bracket an extremum of the wanted kind.
+inline float ParabolaOffset(float m, float c, float p, bool maximum) {
+  const float den = m - 2 * c + p;
+  if (maximum ? den >= 0 : den <= 0) return 0.f;
+  return std::clamp(0.5f * (m - p) / den, -0.5f, 0.5f);
+}
+
 // Median of 9 by the classic 19-exchange network (Paeth, Graphics Gems).
 inline float Median9(float* p) {
   auto sort2 = [](float& a, float& b) {
@@ -847,13 +855,10 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
                  std::abs(right_arg_[x - dmin - bd] - bd) > o.max_lr_diff) {
         ++stats_.rejected_consistency;
       } else {
-        float delta = 0;
-        if (bd > 0 && bd + 1 < D) {
-          const float sm = score_row_[static_cast<size_t>(bd - 1) * Wr + x];
-          const float sp = score_row_[static_cast<size_t>(bd + 1) * Wr + x];
-          const float den = sm - 2 * best + sp;
-          if (den < 0) delta = std::clamp(0.5f * (sm - sp) / den, -0.5f, 0.5f);
-        }
+        const float delta = bd > 0 && bd + 1 < D
+                                ? ParabolaOffset(score_row_[static_cast<size_t>(bd - 1) * Wr + x], best,
+                                                 score_row_[static_cast<size_t>(bd + 1) * Wr + x], true)
+                                : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
         ++stats_.valid;
       }
@@ -973,12 +978,7 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
       } else if (o.max_lr_diff >= 0 && lr_known && std::abs(right_arg_[k] - bd) > o.max_lr_diff) {
         ++stats_.rejected_consistency;
       } else {
-        float delta = 0;
-        if (bd > 0 && bd + 1 < D) {
-          const float sm = sc[bd - 1], sp = sc[bd + 1];
-          const float den = sm - 2 * best + sp;
-          if (den < 0) delta = std::clamp(0.5f * (sm - sp) / den, -0.5f, 0.5f);
-        }
+        const float delta = bd > 0 && bd + 1 < D ? ParabolaOffset(sc[bd - 1], best, sc[bd + 1], true) : 0.f;
         out[xo] = static_cast<float>(dmin + bd) + delta;
         ++stats_.valid;
       }
@@ -1079,12 +1079,7 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
                  std::abs(static_cast<int>(right_min_[k] & 0x3FF) - bd) > o.max_lr_diff) {
         ++stats_.rejected_consistency;
       } else {
-        float delta = 0;
-        if (bd > 0 && bd + 1 < D) {
-          const float sm = s[bd - 1], sp = s[bd + 1], s0 = s[bd];
-          const float den = sm - 2 * s0 + sp;
-          if (den > 0) delta = std::clamp(0.5f * (sm - sp) / den, -0.5f, 0.5f);
-        }
+        const float delta = bd > 0 && bd + 1 < D ? ParabolaOffset(s[bd - 1], s[bd], s[bd + 1], false) : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
         ++stats_.valid;
       }
