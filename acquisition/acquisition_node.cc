@@ -19,6 +19,21 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The most recent kSampleWindow values of a per-frame quantity (a node may run for hours).
+constexpr size_t kSampleWindow = 20000;
+struct Samples {
+  std::vector<double> v;
+  size_t next = 0;
+  void push(double x) {
+    if (v.size() < kSampleWindow) {
+      v.push_back(x);
+    } else {
+      v[next] = x;
+      next = (next + 1) % kSampleWindow;
+    }
+  }
+};
+
 TimingSummary Summarise(std::vector<double> v) {
   TimingSummary s;
   s.count = static_cast<int64_t>(v.size());
@@ -93,7 +108,7 @@ struct AcquisitionNode::TripleWorker {
   std::deque<Item> queue;
   bool done = false;
   int64_t dropped = 0;
-  std::vector<double> t_rectify, t_change, t_stereo, t_points, t_total, t_latency, changed;
+  Samples t_rectify, t_change, t_stereo, t_points, t_total, t_latency, changed;  // recent frames
   std::thread thread;
   std::atomic<int64_t> processed{0};
   std::atomic<double> latency_avg_ms{0};  // read -> published, exponential average (for NodeStatus)
@@ -176,15 +191,15 @@ NodeReport AcquisitionNode::Run() {
         sink_->PublishRegions(out);
         regions_total += static_cast<int64_t>(out.regions.size());
         const StageTimes& t = w->pipeline->times();
-        w->t_rectify.push_back(t.rectify_ms);
-        w->t_change.push_back(t.change_ms);
-        w->t_stereo.push_back(t.stereo_ms);
-        w->t_points.push_back(t.points_ms);
-        w->t_total.push_back(t.total_ms);
+        w->t_rectify.push(t.rectify_ms);
+        w->t_change.push(t.change_ms);
+        w->t_stereo.push(t.stereo_ms);
+        w->t_points.push(t.points_ms);
+        w->t_total.push(t.total_ms);
         const ChangeResult& ch = w->pipeline->last_change();
-        w->changed.push_back(ch.labels.empty() ? 0.0 : static_cast<double>(ch.dilated_pixels) / ch.labels.total());
+        w->changed.push(ch.labels.empty() ? 0.0 : static_cast<double>(ch.dilated_pixels) / ch.labels.total());
         const double latency = std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count();
-        w->t_latency.push_back(latency);
+        w->t_latency.push(latency);
         const double prev = w->latency_avg_ms.load();
         w->latency_avg_ms.store(prev == 0 ? latency : 0.9 * prev + 0.1 * latency);
         ++w->processed;
@@ -286,13 +301,13 @@ NodeReport AcquisitionNode::Run() {
     t.last_skip_reason = ps.last_skip_reason;
     t.buffer_bytes = w->pipeline->buffer_bytes();
     t.background_points = w->pipeline->background().num_points();
-    t.rectify = Summarise(w->t_rectify);
-    t.change = Summarise(w->t_change);
-    t.stereo = Summarise(w->t_stereo);
-    t.points_stage = Summarise(w->t_points);
-    t.total = Summarise(w->t_total);
-    t.latency = Summarise(w->t_latency);
-    for (double c : w->changed) t.changed_fraction += c / w->changed.size();
+    t.rectify = Summarise(w->t_rectify.v);
+    t.change = Summarise(w->t_change.v);
+    t.stereo = Summarise(w->t_stereo.v);
+    t.points_stage = Summarise(w->t_points.v);
+    t.total = Summarise(w->t_total.v);
+    t.latency = Summarise(w->t_latency.v);
+    for (double c : w->changed.v) t.changed_fraction += c / w->changed.v.size();
     min_processed = min_processed < 0 ? t.processed : std::min(min_processed, t.processed);
     report.triples.push_back(t);
   }

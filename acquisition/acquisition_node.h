@@ -30,7 +30,7 @@ struct NodeOptions {
   bool progress = true;              // progress lines on stderr
 };
 
-// Distribution of one stage's time (ms) over the processed frames.
+// Distribution of one stage's time (ms) over the processed frames (the most recent 20,000).
 struct TimingSummary {
   double mean = 0, p50 = 0, p95 = 0, max = 0;
   int64_t count = 0;
