@@ -273,11 +273,6 @@ TP_KERNEL void AccumulateLine(int r, const uint8_t* __restrict p, int D, int32_t
   for (int d = 0; d < D; ++d) cs[d] += r * static_cast<int32_t>(p[d]);
 }
 
-// cs[d] += ra * pa[d] - rs * ps[d].
-TP_KERNEL void UpdateLine(int ra, const uint8_t* __restrict pa, int rs, const uint8_t* __restrict ps, int D,
-                          int32_t* __restrict cs) {
-  for (int d = 0; d < D; ++d) cs[d] += ra * static_cast<int32_t>(pa[d]) - rs * static_cast<int32_t>(ps[d]);
-}
 
 // box[d] = sum of w column sums (each D long, consecutive).
 TP_KERNEL void InitBox(const int32_t* __restrict cs, int w, int D, int32_t* __restrict box) {

@@ -2,7 +2,7 @@
 // OpenCV's StereoBM and StereoSGBM on the same images, disparity range and thread count.
 //
 //   pair mode (any rectified pair, Middlebury layout):
-//     tp_eval_stereo --left imL.png --right imR.png [--third im3.png --shift sx,sy] \
+//     tp_eval_stereo --left imL.png --right imR.png [--third im3.png --shift sx,sy]
 //                    --gt groundtruth.png --gt-scale 16 --ndisp 16 [--mask nonocc.png] [--json]
 //     Ground truth: disparity = grey / scale, 0 unknown; mask: pixels of value 255 are evaluated.
 //     Prints, per method: bad-1.0 and bad-2.0 (% of evaluated pixels that got a disparity and
@@ -248,9 +248,6 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
     std::string name;
     std::function<void(cv::Mat*)> run;
   };
-  StereoOptions base = g_fast;
-  base.min_disparity = min_d;
-  base.num_disparities = ndisp;
   auto opts = [&](StereoMode m, bool third) {
     StereoOptions o = m == StereoMode::kFast ? g_fast : g_quality;
     o.min_disparity = min_d;
