@@ -407,7 +407,7 @@ TEST(StereoMiddleburyTest, BinocularBadPixelsWithinMeasuredBounds) {
       const double pct = 100.0 * bad / std::max(est, 1);
       std::printf("[measured] %s %s: bad-2.0 %.2f %% of %d\n", c.folder, mode == StereoMode::kFast ? "fast" : "quality",
                   pct, est);
-      EXPECT_GT(est, 0.7 * cv::countNonZero(M == 255 & G > 0)) << c.folder;
+      EXPECT_GT(est, 0.7 * cv::countNonZero((M == 255) & (G > 0))) << c.folder;
       EXPECT_LT(pct, mode == StereoMode::kFast ? c.fast_bound : c.quality_bound) << c.folder;
     }
   }
