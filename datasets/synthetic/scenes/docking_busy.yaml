@@ -14,15 +14,16 @@ noise: {sigma: 1.5, blur_sigma: 0.5}
 background: [0.05, 0.05, 0.06]
 
 frames:
-  # A person (torso and head) crossing in front of the table, left to right, 0.35 m before the dock.
+  # A person (torso and head) crossing in front of the dock, left to right, 0.25 m before it and
+  # about 0.75 m from the cameras (disparity ~150 px, inside the default 40..168 search).
   - name: visitor
     pose: {translation: [0.0, 0.0, 0.0]}
     motion:
       type: keyframes
       keys:
-        - {t: 0.0, translation: [-1.4, -0.35, 0.75]}
-        - {t: 0.5, translation: [-1.4, -0.35, 0.75]}
-        - {t: 3.0, translation: [0.7, -0.35, 0.75]}
+        - {t: 0.0, translation: [-1.4, -0.20, 0.75]}
+        - {t: 0.5, translation: [-1.4, -0.20, 0.75]}
+        - {t: 3.0, translation: [0.7, -0.20, 0.75]}
   # A person's forearm reaching in from the right, hovering near the dock, then leaving.
   - name: arm
     pose: {translation: [0.0, 0.0, 0.0]}
