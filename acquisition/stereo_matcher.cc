@@ -736,6 +736,28 @@ float TrinocularMatcher::MinTextureVariance() const {
   return static_cast<float>(min_std * min_std);
 }
 
+// The fast mode's checks on a pixel's best match, in order, counting the first that fails:
+// partner windows outside the partner images, the score, the uniqueness against the best other
+// peak (second() is evaluated only for candidates), the left-right consistency (right_arg < 0:
+// the right view's answer is not known). True when the match is accepted.
+template <typename SecondFn>
+bool TrinocularMatcher::AcceptFastMatch(float best, int bd, SecondFn second, int right_arg) {
+  const StereoOptions& o = options_;
+  if (best <= -0.999f) {
+    ++stats_.rejected_border;
+  } else if (best < o.min_score) {
+    ++stats_.rejected_score;
+  } else if (best - second() < o.uniqueness) {
+    ++stats_.rejected_ambiguous;
+  } else if (o.max_lr_diff >= 0 && right_arg >= 0 && std::abs(right_arg - bd) > o.max_lr_diff) {
+    ++stats_.rejected_consistency;
+  } else {
+    ++stats_.valid;
+    return true;
+  }
+  return false;
+}
+
 void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
   const StereoOptions& o = options_;
   const int D = o.num_disparities, dmin = o.min_disparity, w = o.window, h = w / 2;
@@ -840,22 +862,13 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
       }
       const float best = best_[x];
       const int bd = best_arg_[x];
-      if (best <= -0.999f) {
-        ++stats_.rejected_border;
-      } else if (best < o.min_score) {
-        ++stats_.rejected_score;
-      } else if (best - second_[x] < o.uniqueness) {
-        ++stats_.rejected_ambiguous;
-      } else if (o.max_lr_diff >= 0 && x - dmin - bd >= 0 &&
-                 std::abs(right_arg_[x - dmin - bd] - bd) > o.max_lr_diff) {
-        ++stats_.rejected_consistency;
-      } else {
+      const int xr = x - dmin - bd;
+      if (AcceptFastMatch(best, bd, [&] { return second_[x]; }, xr >= 0 ? right_arg_[xr] : -1)) {
         const float delta = bd > 0 && bd + 1 < D
                                 ? ParabolaOffset(score_row_[static_cast<size_t>(bd - 1) * Wr + x], best,
                                                  score_row_[static_cast<size_t>(bd + 1) * Wr + x], true)
                                 : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
-        ++stats_.valid;
       }
     }
   }
@@ -964,18 +977,9 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
       // complete only if every left pixel that sees it lies in the rect.
       const int k = xo + D - 1 - bd;
       const bool lr_known = k >= D - 1 && k < Wr;
-      if (best <= -0.999f) {
-        ++stats_.rejected_border;
-      } else if (best < o.min_score) {
-        ++stats_.rejected_score;
-      } else if (best - SecondPeak(sc, D, bd) < o.uniqueness) {  // only for candidates
-        ++stats_.rejected_ambiguous;
-      } else if (o.max_lr_diff >= 0 && lr_known && std::abs(right_arg_[k] - bd) > o.max_lr_diff) {
-        ++stats_.rejected_consistency;
-      } else {
+      if (AcceptFastMatch(best, bd, [&] { return SecondPeak(sc, D, bd); }, lr_known ? right_arg_[k] : -1)) {
         const float delta = bd > 0 && bd + 1 < D ? ParabolaOffset(sc[bd - 1], best, sc[bd + 1], true) : 0.f;
         out[xo] = static_cast<float>(dmin + bd) + delta;
-        ++stats_.valid;
       }
     }
   }

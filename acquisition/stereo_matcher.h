@@ -114,6 +114,8 @@ class TrinocularMatcher {
   void SemiGlobal(const cv::Rect& rect, cv::Mat* disparity);        // quality: aggregate, select
   void SizeRectBuffers(int width, int height, int num_disparities, bool quality);
   float MinTextureVariance() const;
+  template <typename SecondFn>
+  bool AcceptFastMatch(float best, int bd, SecondFn second, int right_arg);
 
   StereoOptions options_;
   StereoStats stats_;
