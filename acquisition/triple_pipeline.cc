@@ -16,6 +16,16 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
+TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity, int num_disparities) {
+  TriplePipelineOptions o;
+  o.stereo = StereoOptions::Defaults(mode);
+  o.stereo.min_disparity = min_disparity >= 0 ? min_disparity : kDefaultMinDisparity;
+  o.stereo.num_disparities = num_disparities > 0 ? num_disparities : kDefaultNumDisparities;
+  o.background_stereo.min_disparity = o.stereo.min_disparity;
+  o.background_stereo.num_disparities = o.stereo.num_disparities;
+  return o;
+}
+
 TriplePipeline::TriplePipeline(const Rig& rig, const Triple& triple, TriplePipelineOptions options)
     : options_(std::move(options)),
       rect_(RectifyTriple(rig, triple, options_.rectify)),

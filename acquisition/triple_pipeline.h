@@ -51,6 +51,15 @@ struct TriplePipelineStats {
   StereoStats last_stereo;
 };
 
+// The disparity search the node tools run with by default: 40..167 px covers the docking rig's
+// scene (0.66 m to 2.8 m at f = 620 px, |B0| = 0.18 m).
+constexpr int kDefaultMinDisparity = 40;
+constexpr int kDefaultNumDisparities = 128;
+
+// Pipeline options with `mode` for the changed regions and the same disparity search [min, min + num)
+// for the regions and the background (-1 / 0: the defaults above).
+TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity = -1, int num_disparities = 0);
+
 class TriplePipeline {
  public:
   // Throws InputError naming the triple or camera (not in the rig, degenerate geometry).

@@ -17,6 +17,7 @@
 #include "acquisition/acquisition_node.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/yaml.h"
 #include "datasets/frame_source.h"
 #include "transport/dds_participant.h"
 #include "transport/dds_region_sink.h"
@@ -84,14 +85,9 @@ int main(int argc, char** argv) {
     no.drop_when_full = !fast;
     no.max_frames = frames;
     no.progress = !quiet;
-    // The pipeline as tp_acquire's defaults configure it (fast matcher, disparities 40..167).
-    acq::TriplePipelineOptions& po = no.pipeline;
-    po.stereo = acq::StereoOptions::Defaults(acq::StereoMode::kFast);
-    po.stereo.min_disparity = 40;
-    po.stereo.num_disparities = 128;
-    po.background_stereo.min_disparity = po.stereo.min_disparity;
-    po.background_stereo.num_disparities = po.stereo.num_disparities;
-    po.change.learn_frames = learn;
+    // The pipeline as tp_acquire's defaults configure it.
+    no.pipeline = acq::PipelineOptionsFor(acq::StereoMode::kFast);
+    no.pipeline.change.learn_frames = learn;
     transport::DdsParticipant participant(dds);
     transport::DdsRegionSink sink(participant, transport::PublisherOptions{});
     if (!quiet)
@@ -104,12 +100,7 @@ int main(int argc, char** argv) {
     const acq::NodeReport report = node.Run();
     g_node = nullptr;
     const std::string js = report.ToJson() + "\n";
-    if (!stats_json.empty()) {
-      FILE* f = std::fopen(stats_json.c_str(), "w");
-      TP_THROW_UNLESS(f != nullptr, stats_json << ": cannot write");
-      std::fputs(js.c_str(), f);
-      std::fclose(f);
-    }
+    if (!stats_json.empty()) WriteTextFile(stats_json, js);
     if (json) std::fputs(js.c_str(), stdout);
     if (!quiet)
       std::fprintf(

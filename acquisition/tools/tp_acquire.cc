@@ -149,12 +149,8 @@ int main(int argc, char** argv) {
     no.max_frames = frames;
     no.record_dir = record;
     no.progress = !quiet;
+    no.pipeline = PipelineOptionsFor(mode == "quality" ? StereoMode::kQuality : StereoMode::kFast, min_d, ndisp);
     TriplePipelineOptions& po = no.pipeline;
-    po.stereo = StereoOptions::Defaults(mode == "quality" ? StereoMode::kQuality : StereoMode::kFast);
-    po.stereo.min_disparity = min_d >= 0 ? min_d : 40;
-    po.stereo.num_disparities = ndisp > 0 ? ndisp : 128;
-    po.background_stereo.min_disparity = po.stereo.min_disparity;
-    po.background_stereo.num_disparities = po.stereo.num_disparities;
     po.change.learn_frames = learn;
     po.point_stride = stride;
     po.max_depth_m = max_depth;
