@@ -1,4 +1,6 @@
-tp_library(NAME tp_core SRCS check.cc cli.cc progress.cc yaml.cc DEPS Threads::Threads Eigen3::Eigen opencv_core)
+find_package(nlohmann_json 3.10 REQUIRED)
+tp_library(NAME tp_core SRCS check.cc cli.cc progress.cc yaml.cc stats.cc json.cc subprocess.cc
+  DEPS Threads::Threads Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json)
 
 if(TP_BUILD_TESTS)
   add_library(tp_test_support STATIC test_support.cc)
@@ -8,4 +10,4 @@ if(TP_BUILD_TESTS)
   target_link_libraries(tp_test_support PUBLIC tp_core GTest::gtest)
 endif()
 
-tp_test(NAME core_tests SRCS yaml_test.cc cli_test.cc DEPS tp_core)
+tp_test(NAME core_tests SRCS yaml_test.cc cli_test.cc stats_json_test.cc subprocess_test.cc DEPS tp_core)

@@ -6,10 +6,11 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config
-  libeigen3-dev libopencv-dev libopencv-contrib-dev libembree-dev
+  libeigen3-dev nlohmann-json3-dev libopencv-dev libopencv-contrib-dev libembree-dev
   libpcl-dev libceres-dev libfcl-dev colmap
   cyclonedds-dev cyclonedds-tools libzstd-dev liblz4-dev libdraco-dev iproute2
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang-format clang-tidy
   python3-numpy python3-matplotlib python3-opencv
 )
 
