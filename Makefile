@@ -2,6 +2,9 @@
 #   make demo   install what is missing, build (Release), run the main job (writes out/demo/)
 #   make test   install what is missing, build, run the whole test suite through ctest
 #   make bench  build and run the benchmark programs (prints JSON)
+#   make format-check   clang-format --dry-run -Werror over every tracked C++ file
+#   make lint           clang-tidy (.clang-tidy, findings are errors) over the project's sources
+#   make check-layers   no library includes a header of a higher layer
 BUILD_DIR ?= build
 BUILD_TYPE ?= Release
 OUT_DIR ?= out/demo
@@ -14,7 +17,7 @@ ifneq ($(CCACHE),)
 CMAKE_FLAGS += -DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache
 endif
 
-.PHONY: all deps configure build test demo bench format clean
+.PHONY: all deps configure build test demo bench format format-check lint check-layers clean
 
 all: build
 
@@ -41,6 +44,15 @@ bench: build
 
 format:
 	git ls-files '*.h' '*.cc' | xargs clang-format -i
+
+format-check: deps
+	@git ls-files '*.h' '*.cc' | xargs clang-format --dry-run -Werror && echo "format-check: clean"
+
+lint: deps $(BUILD_DIR)/build.ninja
+	scripts/lint.sh $(BUILD_DIR)
+
+check-layers:
+	@scripts/check_layers.sh
 
 clean:
 	rm -rf $(BUILD_DIR)

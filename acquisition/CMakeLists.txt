@@ -6,7 +6,7 @@ tp_library(NAME tp_change SRCS change_detector.cc DEPS tp_core opencv_core openc
 tp_test(NAME change_detector_tests SRCS change_detector_test.cc DEPS tp_change tp_datasets)
 
 # Rectification and the trinocular matcher.
-tp_library(NAME tp_stereo SRCS rectify.cc stereo_matcher.cc DEPS tp_calib opencv_core opencv_imgproc)
+tp_library(NAME tp_stereo SRCS rectify.cc stereo_options.cc stereo_matcher.cc DEPS tp_calib opencv_core opencv_imgproc)
 # -O3 and IEEE relaxations that let the compare-and-select loops vectorise (the kernels see only
 # finite values: 8-bit images, scores with a clamped denominator).
 set_source_files_properties(stereo_matcher.cc PROPERTIES COMPILE_OPTIONS
@@ -20,11 +20,9 @@ tp_library(NAME tp_fusion SRCS fusion.cc DEPS tp_point_region pcl_common pcl_fil
 target_include_directories(tp_fusion SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(tp_fusion PRIVATE ${PCL_DEFINITIONS})
 tp_test(NAME fusion_tests SRCS fusion_test.cc DEPS tp_fusion)
-tp_binary(NAME tp_eval_stereo SRCS tools/tp_eval_stereo.cc DEPS tp_stereo tp_datasets opencv_calib3d)
 
 # One triple's chain: rectify, change, depth in changed regions, textured point regions.
 tp_library(NAME tp_acquisition SRCS triple_pipeline.cc acquisition_node.cc DEPS tp_stereo tp_change tp_point_region tp_datasets)
-tp_binary(NAME tp_acquire SRCS tools/tp_acquire.cc DEPS tp_acquisition tp_fusion tp_transport)
 tp_test(NAME acquisition_tests SRCS triple_pipeline_test.cc DEPS tp_acquisition)
 tp_benchmark(NAME stereo_benchmark SRCS stereo_benchmark.cc DEPS tp_stereo opencv_calib3d)
 tp_test(NAME stereo_alloc_tests SRCS stereo_alloc_test.cc DEPS tp_stereo)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
@@ -34,37 +35,6 @@ struct Samples {
   }
 };
 
-TimingSummary Summarise(std::vector<double> v) {
-  TimingSummary s;
-  s.count = static_cast<int64_t>(v.size());
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  double sum = 0;
-  for (double x : v) sum += x;
-  s.mean = sum / v.size();
-  s.p50 = v[v.size() / 2];
-  s.p95 = v[std::min(v.size() - 1, static_cast<size_t>(0.95 * v.size()))];
-  s.max = v.back();
-  return s;
-}
-
-std::string Json(const TimingSummary& t) {
-  char b[160];
-  std::snprintf(b, sizeof(b), "{\"mean\": %.3f, \"p50\": %.3f, \"p95\": %.3f, \"max\": %.3f, \"n\": %lld}", t.mean,
-                t.p50, t.p95, t.max, static_cast<long long>(t.count));
-  return b;
-}
-
-std::string Escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;
-    o += c;
-  }
-  return o;
-}
-
 }  // namespace
 
 size_t PeakRssBytes() {
@@ -75,26 +45,41 @@ size_t PeakRssBytes() {
   return 0;
 }
 
-std::string NodeReport::ToJson() const {
-  std::ostringstream js;
-  js << "{\"source\": \"" << Escape(source) << "\", \"frames_read\": " << frames_read
-     << ", \"source_skipped\": " << source_skipped << ", \"source_last_error\": \"" << Escape(source_last_error)
-     << "\", \"frames_recorded\": " << frames_recorded << ", \"sink_drops\": " << sink_drops
-     << ", \"wall_s\": " << wall_s << ", \"rig_frames_per_s\": " << rig_frames_per_s
-     << ", \"peak_rss_mb\": " << peak_rss_bytes / 1048576.0 << ", \"triples\": [";
-  for (size_t i = 0; i < triples.size(); ++i) {
-    const TripleReport& t = triples[i];
-    js << (i ? ", " : "") << "{\"name\": \"" << t.name << "\", \"processed\": " << t.processed
-       << ", \"skipped\": " << t.skipped << ", \"learning\": " << t.learning << ", \"dropped\": " << t.dropped
-       << ", \"regions\": " << t.regions << ", \"points\": " << t.points
-       << ", \"changed_fraction\": " << t.changed_fraction << ", \"background_points\": " << t.background_points << ", \"buffer_mb\": " << t.buffer_bytes / 1048576.0
-       << ", \"last_skip_reason\": \"" << Escape(t.last_skip_reason) << "\", \"ms\": {\"rectify\": " << Json(t.rectify)
-       << ", \"change\": " << Json(t.change) << ", \"stereo\": " << Json(t.stereo)
-       << ", \"points\": " << Json(t.points_stage) << ", \"total\": " << Json(t.total)
-       << ", \"latency\": " << Json(t.latency) << "}}";
+Json NodeReport::ToJson() const {
+  Json j;
+  j["source"] = source;
+  j["frames_read"] = frames_read;
+  j["source_skipped"] = source_skipped;
+  j["source_last_error"] = source_last_error;
+  j["frames_recorded"] = frames_recorded;
+  j["sink_drops"] = sink_drops;
+  j["wall_s"] = wall_s;
+  j["rig_frames_per_s"] = rig_frames_per_s;
+  j["peak_rss_mb"] = peak_rss_bytes / 1048576.0;
+  j["triples"] = Json::array();
+  for (const TripleReport& t : triples) {
+    Json o;
+    o["name"] = t.name;
+    o["processed"] = t.processed;
+    o["skipped"] = t.skipped;
+    o["learning"] = t.learning;
+    o["dropped"] = t.dropped;
+    o["regions"] = t.regions;
+    o["points"] = t.points;
+    o["changed_fraction"] = t.changed_fraction;
+    o["background_points"] = t.background_points;
+    o["buffer_mb"] = t.buffer_bytes / 1048576.0;
+    o["last_skip_reason"] = t.last_skip_reason;
+    Json& ms = o["ms"];
+    ms["rectify"] = tp::ToJson(t.rectify);
+    ms["change"] = tp::ToJson(t.change);
+    ms["stereo"] = tp::ToJson(t.stereo);
+    ms["points"] = tp::ToJson(t.points_stage);
+    ms["total"] = tp::ToJson(t.total);
+    ms["latency"] = tp::ToJson(t.latency);
+    j["triples"].push_back(std::move(o));
   }
-  js << "]}";
-  return js.str();
+  return j;
 }
 
 struct AcquisitionNode::TripleWorker {
@@ -115,10 +100,20 @@ struct AcquisitionNode::TripleWorker {
   TriplePipelineStats stats_snapshot;     // the pipeline's stats after its last frame (under mu)
 };
 
+void NodeOptions::Check() const {
+  for (size_t i = 0; i < triples.size(); ++i)
+    TP_THROW_UNLESS(!triples[i].empty(), "NodeOptions.triples[" << i << "] is empty");
+  pipeline.Check();
+  TP_THROW_UNLESS(queue_depth >= 1,
+                  "NodeOptions.queue_depth = " << queue_depth << ": must be >= 1");
+  TP_THROW_UNLESS(std::isfinite(status_period_s) && status_period_s >= 0,
+                  "NodeOptions.status_period_s = " << status_period_s << ": must be >= 0");
+}
+
 AcquisitionNode::AcquisitionNode(FrameSource* source, RegionSink* sink, NodeOptions options)
     : source_(source), sink_(sink), options_(std::move(options)) {
   TP_THROW_UNLESS(source_ && sink_, "acquisition node: needs a source and a sink");
-  TP_THROW_UNLESS(options_.queue_depth >= 1, "acquisition node: queue_depth must be >= 1");
+  options_.Check();
   const Rig& rig = source_->rig();
   std::vector<const Triple*> chosen;
   if (options_.triples.empty()) {
@@ -301,12 +296,12 @@ NodeReport AcquisitionNode::Run() {
     t.last_skip_reason = ps.last_skip_reason;
     t.buffer_bytes = w->pipeline->buffer_bytes();
     t.background_points = w->pipeline->background().num_points();
-    t.rectify = Summarise(w->t_rectify.v);
-    t.change = Summarise(w->t_change.v);
-    t.stereo = Summarise(w->t_stereo.v);
-    t.points_stage = Summarise(w->t_points.v);
-    t.total = Summarise(w->t_total.v);
-    t.latency = Summarise(w->t_latency.v);
+    t.rectify = Summarize(w->t_rectify.v);
+    t.change = Summarize(w->t_change.v);
+    t.stereo = Summarize(w->t_stereo.v);
+    t.points_stage = Summarize(w->t_points.v);
+    t.total = Summarize(w->t_total.v);
+    t.latency = Summarize(w->t_latency.v);
     for (double c : w->changed.v) t.changed_fraction += c / w->changed.v.size();
     min_processed = min_processed < 0 ? t.processed : std::min(min_processed, t.processed);
     report.triples.push_back(t);

@@ -14,6 +14,8 @@
 
 #include "acquisition/point_region.h"
 #include "acquisition/triple_pipeline.h"
+#include "core/json.h"
+#include "core/stats.h"
 #include "datasets/frame_source.h"
 
 namespace tp::acq {
@@ -28,18 +30,15 @@ struct NodeOptions {
   std::vector<FrameSet> background;  // non-empty: the static background (else learned from the stream)
   double status_period_s = 1.0;      // NodeStatus to the sink this often
   bool progress = true;              // progress lines on stderr
-};
-
-// Distribution of one stage's time (ms) over the processed frames (the most recent 20,000).
-struct TimingSummary {
-  double mean = 0, p50 = 0, p95 = 0, max = 0;
-  int64_t count = 0;
+  void Check() const;                // throws tp::InputError naming the field (pipeline included)
 };
 
 struct TripleReport {
   std::string name;
   int64_t processed = 0, skipped = 0, learning = 0, dropped = 0, regions = 0, points = 0;
-  TimingSummary rectify, change, stereo, points_stage, total, latency;  // latency: read -> published
+  // Distribution of each stage's time (ms) over the processed frames (the most recent 20,000);
+  // latency: read -> published. NaN statistics (null in JSON) before the first frame.
+  Summary rectify, change, stereo, points_stage, total, latency;
   double changed_fraction = 0;  // mean share of the reference image in the dilated change mask
   std::string last_skip_reason;
   size_t buffer_bytes = 0;
@@ -57,7 +56,7 @@ struct NodeReport {
   double rig_frames_per_s = 0;    // frame sets fully processed by every triple, per second
   size_t peak_rss_bytes = 0;
   std::vector<TripleReport> triples;
-  std::string ToJson() const;
+  Json ToJson() const;
 };
 
 class AcquisitionNode {

@@ -5,9 +5,27 @@
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
+#include "acquisition/stereo_matcher.h"
 #include "core/check.h"
 
 namespace tp::acq {
+
+void RectifyOptions::Check() const {
+  TP_THROW_UNLESS(width >= 0,
+                  "RectifyOptions.width = " << width << ": must be >= 0 (0 = the reference's)");
+  TP_THROW_UNLESS(height >= 0,
+                  "RectifyOptions.height = " << height << ": must be >= 0 (0 = the reference's)");
+  TP_THROW_UNLESS(std::isfinite(focal_scale) && focal_scale > 0,
+                  "RectifyOptions.focal_scale = " << focal_scale << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(max_tilt_deg) && max_tilt_deg > 0,
+                  "RectifyOptions.max_tilt_deg = " << max_tilt_deg << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(min_baseline_m) && min_baseline_m > 0,
+                  "RectifyOptions.min_baseline_m = " << min_baseline_m << ": must be > 0");
+  // The affine pinhole is used while fy / fx lies in [1 / max_aspect, max_aspect].
+  TP_THROW_UNLESS(std::isfinite(max_aspect) && max_aspect >= 1,
+                  "RectifyOptions.max_aspect = " << max_aspect << ": must be >= 1");
+}
+
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -41,6 +59,7 @@ void BuildMaps(const RectifiedTriple& r, const RigCamera& cam, cv::Mat* map_x, c
 
 RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId ids[3], int num_partners,
                         const RectifyOptions& o) {
+  o.Check();
   RectifiedTriple r;
   r.name = name;
   r.num_partners = num_partners;

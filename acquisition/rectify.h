@@ -46,6 +46,7 @@ struct RectifyOptions {
   // fy / fx stays within [1/max_aspect, max_aspect].
   bool integer_shift = true;
   double max_aspect = 2.0;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 // The rectification of one triple: maps and the geometry that turns a disparity into a point.

@@ -515,20 +515,7 @@ double EstimateNoiseSigma(const cv::Mat& grey) {
   return 1.4826 * med / 6.0;
 }
 
-TrinocularMatcher::TrinocularMatcher(const StereoOptions& o) : options_(o) {
-  TP_THROW_UNLESS(o.window >= 3 && o.window <= 31 && o.window % 2 == 1,
-                  "stereo options: window must be odd in 3..31, got " << o.window);
-  TP_THROW_UNLESS(o.num_disparities >= 2 && o.num_disparities <= 1024,
-                  "stereo options: num_disparities must be in 2..1024, got " << o.num_disparities);
-  TP_THROW_UNLESS(o.min_disparity >= 0, "stereo options: min_disparity must be >= 0, got " << o.min_disparity);
-  TP_THROW_UNLESS(o.sgm_paths == 4 || o.sgm_paths == 8, "stereo options: sgm_paths must be 4 or 8, got "
-                                                            << o.sgm_paths);
-  TP_THROW_UNLESS(o.sgm_p1 >= 0 && o.sgm_p2 >= o.sgm_p1,
-                  "stereo options: need 0 <= sgm_p1 <= sgm_p2, got " << o.sgm_p1 << ", " << o.sgm_p2);
-  TP_THROW_UNLESS(o.texture_window == 0 || (o.texture_window >= 3 && o.texture_window <= 31 && o.texture_window % 2 == 1),
-                  "stereo options: texture_window must be 0 or odd in 3..31, got " << o.texture_window);
-  TP_THROW_UNLESS(o.min_texture >= 0 && o.uniqueness >= 0, "stereo options: min_texture and uniqueness must be >= 0");
-}
+TrinocularMatcher::TrinocularMatcher(const StereoOptions& o) : options_(o) { options_.Check(); }
 
 size_t TrinocularMatcher::buffer_bytes() const {
   size_t b = ref_pad_.total() + (ref_sum_.total() + ref_sqsum_.total()) * 4;
@@ -553,10 +540,7 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
     TP_THROW_UNLESS(p1.type() == CV_8UC1 && p1.size() == ref.size(),
                     "stereo: partner 1 image must be CV_8UC1 of the reference's size " << ref.cols << "x"
                                                                                        << ref.rows);
-  if (use1)
-    TP_THROW_UNLESS(std::isfinite(shift1.x()) && std::isfinite(shift1.y()) && shift1.norm() > 1e-3 &&
-                        shift1.norm() < 20,
-                    "stereo: partner 1 shift (" << shift1.x() << ", " << shift1.y() << ") is degenerate");
+  if (use1) CheckPartnerShift(shift1);
   num_pairs_ = use1 ? 2 : 1;
   size_ = ref.size();
   const int D = options_.num_disparities, dmin = options_.min_disparity, h = options_.window / 2;

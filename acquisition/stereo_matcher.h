@@ -60,6 +60,8 @@ struct StereoOptions {
   double sgm_p2 = 12;
   int sgm_edge_grey = 4;        // > 0: P2 scaled by T / (T + |grey step|) with T this many levels
 
+  void Check() const;  // throws tp::InputError naming the field
+
   // The tuned defaults of a mode.
   static StereoOptions Defaults(StereoMode mode) {
     StereoOptions o;
@@ -88,6 +90,10 @@ struct StereoStats {
 // Sensor noise standard deviation (grey levels) of an 8-bit image, after Immerkaer ("Fast noise
 // variance estimation", CVIU 1996) with a median in place of the mean. Allocation-free.
 double EstimateNoiseSigma(const cv::Mat& grey);
+
+// Throws tp::InputError unless partner 1's shift per unit disparity is finite with a norm in
+// (1e-3, 20) (stereo_options.cc: compiled without the matcher's finite-math flags).
+void CheckPartnerShift(const Eigen::Vector2d& shift1);
 
 class TrinocularMatcher {
  public:

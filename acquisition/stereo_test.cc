@@ -324,6 +324,10 @@ TEST(StereoTest, BadInputsAreNamed) {
   EXPECT_THAT(InputErrorMessage([&] { m.Compute(c, a, cv::Mat(), {0, 1}, {}, &out); }),
               ::testing::HasSubstr("reference"));
   EXPECT_THAT(InputErrorMessage([&] { m.Compute(a, a, a, {0, 0}, {}, &out); }), ::testing::HasSubstr("degenerate"));
+  // A NaN shift must not slip through (the matcher's own file is compiled with finite-math flags).
+  const Eigen::Vector2d nan_shift(std::nan(""), 1.0);
+  EXPECT_THAT(InputErrorMessage([&] { m.Compute(a, a, a, nan_shift, {}, &out); }),
+              ::testing::HasSubstr("partner 1 shift (nan, 1) is degenerate"));
 }
 
 }  // namespace
@@ -453,6 +457,57 @@ TEST(RectifyTest, CollinearAndGeneralTriples) {
     }
     (void)c1;
   }
+}
+
+TEST(OptionsCheckTest, StereoAndRectifyOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(StereoOptions().Check());
+  EXPECT_NO_THROW(StereoOptions::Defaults(StereoMode::kQuality).Check());
+  EXPECT_NO_THROW(RectifyOptions().Check());
+
+  auto stereo = [](auto change) {
+    StereoOptions o;
+    change(o);
+    return InputErrorMessage([&] { o.Check(); });
+  };
+  EXPECT_THAT(stereo([](auto& o) { o.window = 33; }), HasSubstr("StereoOptions.window = 33"));
+  EXPECT_THAT(stereo([](auto& o) { o.num_disparities = 1; }),
+              HasSubstr("StereoOptions.num_disparities = 1"));
+  EXPECT_THAT(stereo([](auto& o) { o.min_disparity = -1; }),
+              HasSubstr("StereoOptions.min_disparity"));
+  EXPECT_THAT(stereo([](auto& o) { o.texture_window = 2; }),
+              HasSubstr("StereoOptions.texture_window = 2"));
+  EXPECT_THAT(stereo([](auto& o) { o.min_texture = NAN; }), HasSubstr("StereoOptions.min_texture"));
+  EXPECT_THAT(stereo([](auto& o) { o.texture_noise_factor = NAN; }),
+              HasSubstr("StereoOptions.texture_noise_factor"));
+  EXPECT_THAT(stereo([](auto& o) { o.min_score = NAN; }), HasSubstr("StereoOptions.min_score"));
+  EXPECT_THAT(stereo([](auto& o) { o.uniqueness = -0.1; }), HasSubstr("StereoOptions.uniqueness"));
+  EXPECT_THAT(stereo([](auto& o) { o.speckle_range = NAN; }),
+              HasSubstr("StereoOptions.speckle_range"));
+  EXPECT_THAT(stereo([](auto& o) { o.sgm_paths = 6; }), HasSubstr("StereoOptions.sgm_paths = 6"));
+  EXPECT_THAT(stereo([](auto& o) { o.sgm_p1 = NAN; }), HasSubstr("StereoOptions.sgm_p1"));
+  EXPECT_THAT(stereo([](auto& o) { o.sgm_p2 = 0.5; }), HasSubstr("StereoOptions.sgm_p2 = 0.5"));
+  // The matcher checks its options.
+  StereoOptions bad;
+  bad.sgm_paths = 2;
+  EXPECT_THAT(InputErrorMessage([&] { TrinocularMatcher m(bad); }),
+              HasSubstr("StereoOptions.sgm_paths"));
+
+  auto rectify = [](auto change) {
+    RectifyOptions o;
+    change(o);
+    return InputErrorMessage([&] { o.Check(); });
+  };
+  EXPECT_THAT(rectify([](auto& o) { o.width = -1; }), HasSubstr("RectifyOptions.width = -1"));
+  EXPECT_THAT(rectify([](auto& o) { o.height = -1; }), HasSubstr("RectifyOptions.height = -1"));
+  EXPECT_THAT(rectify([](auto& o) { o.focal_scale = NAN; }),
+              HasSubstr("RectifyOptions.focal_scale"));
+  EXPECT_THAT(rectify([](auto& o) { o.max_tilt_deg = 0; }),
+              HasSubstr("RectifyOptions.max_tilt_deg"));
+  EXPECT_THAT(rectify([](auto& o) { o.min_baseline_m = 0; }),
+              HasSubstr("RectifyOptions.min_baseline_m = 0"));
+  EXPECT_THAT(rectify([](auto& o) { o.max_aspect = 0.5; }),
+              HasSubstr("RectifyOptions.max_aspect = 0.5"));
 }
 
 }  // namespace

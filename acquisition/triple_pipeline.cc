@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include <opencv2/imgproc.hpp>
 
@@ -14,7 +15,30 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Checks the options before any member that consumes them is built.
+TriplePipelineOptions Checked(TriplePipelineOptions o) {
+  o.Check();
+  return o;
+}
+
 }  // namespace
+
+void TriplePipelineOptions::Check() const {
+  stereo.Check();
+  background_stereo.Check();
+  change.Check();
+  tracker.Check();
+  rectify.Check();
+  TP_THROW_UNLESS(std::isfinite(min_depth_m) && min_depth_m > 0,
+                  "TriplePipelineOptions.min_depth_m = " << min_depth_m << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(max_depth_m) && max_depth_m > min_depth_m,
+                  "TriplePipelineOptions.max_depth_m = "
+                      << max_depth_m << ": must be > min_depth_m = " << min_depth_m);
+  TP_THROW_UNLESS(point_stride >= 1,
+                  "TriplePipelineOptions.point_stride = " << point_stride << ": must be >= 1");
+  TP_THROW_UNLESS(background_stride >= 1, "TriplePipelineOptions.background_stride = "
+                                              << background_stride << ": must be >= 1");
+}
 
 TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity, int num_disparities) {
   TriplePipelineOptions o;
@@ -27,15 +51,12 @@ TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity, int
 }
 
 TriplePipeline::TriplePipeline(const Rig& rig, const Triple& triple, TriplePipelineOptions options)
-    : options_(std::move(options)),
+    : options_(Checked(std::move(options))),
       rect_(RectifyTriple(rig, triple, options_.rectify)),
       matcher_(options_.stereo),
       detector_(rig.camera(triple.reference).name, rig.camera(triple.reference).camera.width(),
                 rig.camera(triple.reference).camera.height(), options_.change),
       tracker_(options_.tracker) {
-  TP_THROW_UNLESS(options_.point_stride >= 1, "triple " << triple.name << ": point_stride must be >= 1");
-  TP_THROW_UNLESS(options_.min_depth_m > 0 && options_.max_depth_m > options_.min_depth_m,
-                  "triple " << triple.name << ": need 0 < min_depth_m < max_depth_m");
   // The matcher's disparity range must reach the depth range's far end at least.
   background_.source = rect_.name;
   background_.frame_id = "world";

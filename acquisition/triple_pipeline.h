@@ -34,6 +34,7 @@ struct TriplePipelineOptions {
   bool emit_dilated = false;  // false: points of changed pixels only; true: of the dilated region
   bool background_points = true;
   int background_stride = 2;  // the background's points: every n-th pixel
+  void Check() const;         // throws tp::InputError naming the field (nested options included)
 };
 
 // Wall time of each stage of the last Process() (ms).

@@ -307,5 +307,62 @@ TEST_F(TriplePipelineTest, NodeRunsTriplesAndNamesUnknownTriples) {
               ::testing::AllOf(::testing::HasSubstr("t9"), ::testing::HasSubstr("t0")));
 }
 
+TEST(OptionsCheckTest, PipelineAndNodeOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(TriplePipelineOptions().Check());
+  EXPECT_NO_THROW(PipelineOptionsFor(StereoMode::kQuality).Check());
+  EXPECT_NO_THROW(NodeOptions().Check());
+
+  TriplePipelineOptions o;
+  o.min_depth_m = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("TriplePipelineOptions.min_depth_m"));
+  o = {};
+  o.max_depth_m = 0.1;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("TriplePipelineOptions.max_depth_m = 0.1"));
+  o = {};
+  o.point_stride = 0;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("TriplePipelineOptions.point_stride = 0"));
+  o = {};
+  o.background_stride = 0;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("TriplePipelineOptions.background_stride = 0"));
+  // Nested options are checked too.
+  o = {};
+  o.background_stereo.window = 4;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("StereoOptions.window = 4"));
+  o = {};
+  o.rectify.focal_scale = 0;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("RectifyOptions.focal_scale"));
+  o = {};
+  o.point_stride = -1;
+  const Scene scene = LoadScene(kScene);
+  const Rig rig = scene.MakeRig();
+  EXPECT_THAT(InputErrorMessage([&] { TriplePipeline p(rig, rig.triples()[0], o); }),
+              HasSubstr("TriplePipelineOptions.point_stride = -1"));
+
+  NodeOptions no;
+  no.queue_depth = 0;
+  EXPECT_THAT(InputErrorMessage([&] { no.Check(); }), HasSubstr("NodeOptions.queue_depth = 0"));
+  no = {};
+  no.status_period_s = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { no.Check(); }), HasSubstr("NodeOptions.status_period_s"));
+  no = {};
+  no.triples = {"t0", ""};
+  EXPECT_THAT(InputErrorMessage([&] { no.Check(); }), HasSubstr("NodeOptions.triples[1]"));
+  no = {};
+  no.pipeline.min_depth_m = -1;
+  EXPECT_THAT(InputErrorMessage([&] { no.Check(); }),
+              HasSubstr("TriplePipelineOptions.min_depth_m"));
+  no = {};
+  no.queue_depth = -3;
+  VectorSource source(rig, {});
+  RecordingSink sink;
+  EXPECT_THAT(InputErrorMessage([&] { AcquisitionNode n(&source, &sink, no); }),
+              HasSubstr("NodeOptions.queue_depth = -3"));
+}
+
 }  // namespace
 }  // namespace tp::acq

@@ -5,7 +5,3 @@ tp_test(NAME calib_tests
   SRCS rigid_transform_test.cc camera_test.cc rig_test.cc intrinsics_test.cc hand_eye_test.cc colmap_rig_test.cc
   DEPS tp_calib opencv_calib3d opencv_imgproc opencv_imgcodecs)
 tp_benchmark(NAME camera_benchmark SRCS camera_benchmark.cc DEPS tp_calib opencv_calib3d)
-# tp_calibrate links the datasets module for reading pose streams and datasets (binaries may).
-tp_binary(NAME tp_calibrate
-  SRCS tools/tp_calibrate.cc tools/intrinsics_command.cc tools/rig_command.cc tools/hand_eye_command.cc tools/report_command.cc tools/eval_temple_command.cc
-  DEPS tp_calib tp_datasets)

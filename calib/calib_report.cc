@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
+#include "core/stats.h"
 
 namespace tp {
 namespace {
@@ -33,20 +34,15 @@ cv::Mat Grey(const cv::Mat& image) {
   return g;
 }
 
-std::string JsonString(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) >= 0x20) o += c;
-  }
-  return o + "\"";
-}
-
-std::string StatsJson(const RobustStats& s) {
-  char buf[200];
-  std::snprintf(buf, sizeof buf, "{\"count\": %d, \"median\": %.6g, \"p90\": %.6g, \"mean\": %.6g, \"max\": %.6g, "
-                "\"within_2px\": %.4f}", s.count, s.median, s.p90, s.mean, s.max, s.within_2px);
-  return buf;
+Json StatsJson(const RobustStats& s) {
+  Json j;
+  j["count"] = s.count;
+  j["median"] = s.median;
+  j["p90"] = s.p90;
+  j["mean"] = s.mean;
+  j["max"] = s.max;
+  j["within_2px"] = s.within_2px;
+  return j;
 }
 
 std::string StatsText(const RobustStats& s) {
@@ -69,15 +65,8 @@ RobustStats ComputeRobustStats(std::vector<double> v) {
   s.count = static_cast<int>(v.size());
   if (v.empty()) return s;
   for (double& x : v) x = std::abs(x);
-  std::sort(v.begin(), v.end());
-  auto quantile = [&](double q) {
-    const double pos = q * (v.size() - 1);
-    const size_t i = static_cast<size_t>(pos);
-    const double f = pos - i;
-    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-  };
-  s.median = quantile(0.5);
-  s.p90 = quantile(0.9);
+  s.median = Percentile(v, 0.5);
+  s.p90 = Percentile(v, 0.9);
   double sum = 0;
   for (double x : v) sum += x;
   s.mean = sum / v.size();
@@ -86,8 +75,18 @@ RobustStats ComputeRobustStats(std::vector<double> v) {
   return s;
 }
 
+void CalibReportOptions::Check() const {
+  TP_THROW_UNLESS(max_features >= 0, "CalibReportOptions.max_features = "
+                                         << max_features << ": must be >= 0 (0 = all)");
+  TP_THROW_UNLESS(std::isfinite(ratio) && ratio > 0,
+                  "CalibReportOptions.ratio = " << ratio << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(gate_px) && gate_px >= 0,
+                  "CalibReportOptions.gate_px = " << gate_px << ": must be >= 0");
+}
+
 void MeasurePair(const Rig& rig, CameraId reference, CameraId partner, const cv::Mat& reference_image,
                  const cv::Mat& partner_image, const CalibReportOptions& options, PairReport* pair) {
+  options.Check();
   const RigCamera& a = rig.camera(reference);
   const RigCamera& b = rig.camera(partner);
   CheckSize(a, reference_image, "image");
@@ -155,6 +154,7 @@ void MeasurePair(const Rig& rig, CameraId reference, CameraId partner, const cv:
 
 CalibrationReport BuildCalibrationReport(const Rig& rig, const std::vector<ReportFrame>& frames,
                                          const Rig* reference_rig, const CalibReportOptions& options) {
+  options.Check();
   CalibrationReport report;
   report.rig_name = rig.name();
   report.frames = static_cast<int>(frames.size());
@@ -271,28 +271,34 @@ std::string CalibrationReportToText(const CalibrationReport& r) {
   return o.str();
 }
 
-std::string CalibrationReportToJson(const CalibrationReport& r) {
-  std::ostringstream o;
-  o << "{\"rig\": " << JsonString(r.rig_name) << ", \"frames\": " << r.frames
-    << ", \"has_reprojection\": " << (r.has_reprojection ? "true" : "false") << ", \"pairs\": [";
-  for (size_t i = 0; i < r.pairs.size(); ++i) {
-    const PairReport& p = r.pairs[i];
-    o << (i ? ", " : "") << "{\"triple\": " << JsonString(p.triple) << ", \"reference\": " << JsonString(p.reference)
-      << ", \"partner\": " << JsonString(p.partner) << ", \"vertical\": " << (p.vertical ? "true" : "false")
-      << ", \"matches\": " << p.matches << ", \"rectified_px\": " << StatsJson(p.rectified_px)
-      << ", \"rectified_gated_px\": " << StatsJson(p.rectified_gated_px)
-      << ", \"sampson_px\": " << StatsJson(p.sampson_px) << "}";
+Json CalibrationReportToJson(const CalibrationReport& r) {
+  Json j;
+  j["rig"] = r.rig_name;
+  j["frames"] = r.frames;
+  j["has_reprojection"] = r.has_reprojection;
+  j["pairs"] = Json::array();
+  for (const PairReport& p : r.pairs) {
+    Json o;
+    o["triple"] = p.triple;
+    o["reference"] = p.reference;
+    o["partner"] = p.partner;
+    o["vertical"] = p.vertical;
+    o["matches"] = p.matches;
+    o["rectified_px"] = StatsJson(p.rectified_px);
+    o["rectified_gated_px"] = StatsJson(p.rectified_gated_px);
+    o["sampson_px"] = StatsJson(p.sampson_px);
+    j["pairs"].push_back(std::move(o));
   }
-  o << "], \"cameras\": [";
-  for (size_t i = 0; i < r.cameras.size(); ++i) {
-    const CameraReport& c = r.cameras[i];
-    o << (i ? ", " : "") << "{\"camera\": " << JsonString(c.camera) << ", \"rectified_px\": " << StatsJson(c.rectified_px)
-      << ", \"sampson_px\": " << StatsJson(c.sampson_px);
-    if (c.has_reprojection) o << ", \"reprojection_px\": " << StatsJson(c.reprojection_px);
-    o << "}";
+  j["cameras"] = Json::array();
+  for (const CameraReport& c : r.cameras) {
+    Json o;
+    o["camera"] = c.camera;
+    o["rectified_px"] = StatsJson(c.rectified_px);
+    o["sampson_px"] = StatsJson(c.sampson_px);
+    if (c.has_reprojection) o["reprojection_px"] = StatsJson(c.reprojection_px);
+    j["cameras"].push_back(std::move(o));
   }
-  o << "]}";
-  return o.str();
+  return j;
 }
 
 cv::Mat DrawCalibrationReport(const CalibrationReport& r) {

@@ -23,6 +23,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "calib/rig.h"
+#include "core/json.h"
 
 namespace tp {
 
@@ -39,6 +40,7 @@ struct CalibReportOptions {
   double ratio = 0.8;        // Lowe ratio test
   int depth_stride = 8;      // depth reprojection: every n-th pixel in x and y
   double gate_px = 10;       // the gated statistics keep residuals <= gate_px (false matches removed)
+  void Check() const;        // throws tp::InputError naming the field
 };
 
 struct PairReport {
@@ -84,7 +86,7 @@ CalibrationReport BuildCalibrationReport(const Rig& rig, const std::vector<Repor
                                          const Rig* reference_rig, const CalibReportOptions& options);
 
 std::string CalibrationReportToText(const CalibrationReport& report);
-std::string CalibrationReportToJson(const CalibrationReport& report);
+Json CalibrationReportToJson(const CalibrationReport& report);
 // A bar chart (median and 90th percentile per pair and per camera), drawn with OpenCV.
 cv::Mat DrawCalibrationReport(const CalibrationReport& report);
 

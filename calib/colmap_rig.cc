@@ -40,6 +40,13 @@
 namespace fs = std::filesystem;
 
 namespace tp {
+
+std::string ShellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 namespace {
 
 // ---------------------------------------------------------------------------------------------
@@ -142,12 +149,6 @@ std::map<int64_t, ColmapPoint> ReadPointsText(const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // Running COLMAP
 
-std::string Quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 bool ExecutableExists(const std::string& exe) {
   if (exe.find('/') != std::string::npos) return access(exe.c_str(), X_OK) == 0;
   const char* path = std::getenv("PATH");
@@ -167,7 +168,7 @@ void RunColmap(const RigCalibrationOptions& options, const std::string& log, con
     std::ofstream l(log, std::ios::app);
     l << "\n==== " << options.colmap << " " << args << "\n";
   }
-  const std::string cmd = Quote(options.colmap) + " " + args + " >> " + Quote(log) + " 2>&1";
+  const std::string cmd = ShellQuote(options.colmap) + " " + args + " >> " + ShellQuote(log) + " 2>&1";
   const int status = std::system(cmd.c_str());
   TP_THROW_UNLESS(status != -1, "cannot run a shell for COLMAP (" << step << ")");
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
@@ -349,8 +350,6 @@ void RunColmapCommand(const std::string& colmap, const std::string& log, const s
   RunColmap(options, log, args, step);
 }
 
-std::string ShellQuote(const std::string& s) { return Quote(s); }
-
 ColmapModel ReadColmapTextModel(const std::string& dir) {
   ColmapModel m;
   m.cameras = ReadCamerasText(dir + "/cameras.txt");
@@ -366,8 +365,31 @@ ColmapModel ReadColmapTextModel(const std::string& dir) {
   return m;
 }
 
+void RigCalibrationOptions::Check() const {
+  TP_THROW_UNLESS(!colmap.empty(),
+                  "RigCalibrationOptions.colmap is empty: name the COLMAP executable");
+  TP_THROW_UNLESS(min_registered_images >= 0,
+                  "RigCalibrationOptions.min_registered_images = " << min_registered_images
+                                                                   << ": must be >= 0 (0 = all)");
+  for (size_t i = 0; i < known_centers.size(); ++i) {
+    TP_THROW_UNLESS(!known_centers[i].first.empty(),
+                    "RigCalibrationOptions.known_centers[" << i << "]: empty camera name");
+    TP_THROW_UNLESS(known_centers[i].second.allFinite(), "RigCalibrationOptions.known_centers["
+                                                             << i << "] (" << known_centers[i].first
+                                                             << "): position is not finite");
+  }
+  TP_THROW_UNLESS(
+      std::isfinite(distance_m) && distance_m >= 0,
+      "RigCalibrationOptions.distance_m = " << distance_m << ": must be >= 0 (0 = unset)");
+  TP_THROW_UNLESS(max_features >= 1,
+                  "RigCalibrationOptions.max_features = " << max_features << ": must be >= 1");
+  TP_THROW_UNLESS(ba_max_iterations >= 0, "RigCalibrationOptions.ba_max_iterations = "
+                                              << ba_max_iterations << ": must be >= 0");
+}
+
 RigCalibrationReport CalibrateRigWithColmap(const Rig& initial, const std::vector<std::vector<std::string>>& images,
                                             const RigCalibrationOptions& options) {
+  options.Check();
   const int N = initial.num_cameras();
   const int S = static_cast<int>(images.size());
   TP_THROW_UNLESS(N >= 1, "rig calibration: the initial rig has no cameras");
@@ -449,21 +471,21 @@ RigCalibrationReport CalibrateRigWithColmap(const Rig& initial, const std::vecto
     if (full) params << "," << d.k3 << ",0,0,0";
     say("feature_extractor " + rc.name + " (" + std::to_string(S) + " images)");
     RunColmap(options, log,
-              "feature_extractor --database_path " + Quote(db) + " --image_path " + Quote(image_dir) +
-                  " --image_list_path " + Quote(list) + " --ImageReader.single_camera 1 --ImageReader.camera_model " +
-                  (full ? "FULL_OPENCV" : "OPENCV") + " --ImageReader.camera_params " + Quote(params.str()) +
+              "feature_extractor --database_path " + ShellQuote(db) + " --image_path " + ShellQuote(image_dir) +
+                  " --image_list_path " + ShellQuote(list) + " --ImageReader.single_camera 1 --ImageReader.camera_model " +
+                  (full ? "FULL_OPENCV" : "OPENCV") + " --ImageReader.camera_params " + ShellQuote(params.str()) +
                   " --SiftExtraction.use_gpu 0 --SiftExtraction.max_num_features " +
                   std::to_string(options.max_features),
               "feature_extractor (" + rc.name + ")");
     progress.Update(++done);
   }
   say("exhaustive_matcher");
-  RunColmap(options, log, "exhaustive_matcher --database_path " + Quote(db) + " --SiftMatching.use_gpu 0",
+  RunColmap(options, log, "exhaustive_matcher --database_path " + ShellQuote(db) + " --SiftMatching.use_gpu 0",
             "exhaustive_matcher");
   progress.Update(++done);
   say("mapper");
-  std::string mapper = "mapper --database_path " + Quote(db) + " --image_path " + Quote(image_dir) +
-                       " --output_path " + Quote((work / "sparse").string());
+  std::string mapper = "mapper --database_path " + ShellQuote(db) + " --image_path " + ShellQuote(image_dir) +
+                       " --output_path " + ShellQuote((work / "sparse").string());
   if (options.fixed_intrinsics)
     mapper += " --Mapper.ba_refine_focal_length 0 --Mapper.ba_refine_principal_point 0 --Mapper.ba_refine_extra_params 0";
   RunColmap(options, log, mapper, "mapper");
@@ -480,7 +502,7 @@ RigCalibrationReport CalibrateRigWithColmap(const Rig& initial, const std::vecto
     const std::string txt = (work / "sparse_txt" / m).string();
     fs::create_directories(txt);
     RunColmap(options, log,
-              "model_converter --input_path " + Quote((work / "sparse" / m).string()) + " --output_path " + Quote(txt) +
+              "model_converter --input_path " + ShellQuote((work / "sparse" / m).string()) + " --output_path " + ShellQuote(txt) +
                   " --output_type TXT",
               "model_converter");
     imported.push_back(ReadColmapTextModel(txt));

@@ -1,5 +1,5 @@
 // Rig calibration through COLMAP (structure from motion on the CPU), then a Ceres bundle adjustment
-// that keeps the rig rigid across shots. See calib/tools/rig_command.cc for the command line.
+// that keeps the rig rigid across shots. See apps/tp_calibrate/rig_command.cc for the command line.
 //
 // Input: S >= 1 synchronized shots of a textured scene by the rig's N cameras (image files per shot and
 // camera). COLMAP (feature_extractor, exhaustive_matcher, mapper, model_converter) reconstructs every
@@ -32,6 +32,7 @@ struct RigCalibrationOptions {
   bool verbose = true;                 // progress on stderr; COLMAP's own log goes to work_dir/colmap.log
   int max_features = 8192;             // --SiftExtraction.max_num_features
   int ba_max_iterations = 100;         // Ceres bundle adjustment
+  void Check() const;                  // throws tp::InputError naming the field
 };
 
 struct RigCalibrationReport {

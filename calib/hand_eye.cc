@@ -59,7 +59,18 @@ struct PoseCost {
 
 }  // namespace
 
+void HandEyeOptions::Check() const {
+  TP_THROW_UNLESS(std::isfinite(rotation_weight_m) && rotation_weight_m > 0,
+                  "HandEyeOptions.rotation_weight_m = " << rotation_weight_m << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(huber_m) && huber_m >= 0,
+                  "HandEyeOptions.huber_m = " << huber_m << ": must be >= 0 (0 = no Huber loss)");
+  TP_THROW_UNLESS(
+      std::isfinite(min_rotation_spread_rad) && min_rotation_spread_rad >= 0,
+      "HandEyeOptions.min_rotation_spread_rad = " << min_rotation_spread_rad << ": must be >= 0");
+}
+
 HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>& C, const HandEyeOptions& options) {
+  options.Check();
   TP_THROW_UNLESS(B.size() == C.size(), "hand-eye: " << B.size() << " arm poses but " << C.size() << " camera poses");
   TP_THROW_UNLESS(B.size() >= 3, "hand-eye: needs at least 3 pose pairs, got " << B.size());
   for (size_t i = 0; i < B.size(); ++i)

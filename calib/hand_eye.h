@@ -20,6 +20,7 @@ struct HandEyeOptions {
   double rotation_weight_m = 0.1;   // a radian of rotation error counts as this many metres
   double huber_m = 0.01;            // Huber loss scale on the residuals (metres); 0 = none
   double min_rotation_spread_rad = 0.05;  // relative rotations must span at least two axes by this much
+  void Check() const;                     // throws tp::InputError naming the field
 };
 
 struct HandEyeResult {

@@ -37,15 +37,22 @@ Rigid3d FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   return Rigid3d(Re, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
 }
 
-void CheckOptions(const ChessboardOptions& o) {
-  TP_THROW_UNLESS(o.inner_corners.width >= 2 && o.inner_corners.height >= 2,
-                  "chessboard: inner corners must be at least 2x2, got " << o.inner_corners.width << "x"
-                                                                          << o.inner_corners.height);
-  TP_THROW_UNLESS(o.square_m > 0, "chessboard: square size must be positive, got " << o.square_m);
-  TP_THROW_UNLESS(o.min_views >= 3, "chessboard: min_views must be at least 3");
-}
-
 }  // namespace
+
+void ChessboardOptions::Check() const {
+  TP_THROW_UNLESS(inner_corners.width >= 2 && inner_corners.height >= 2,
+                  "ChessboardOptions.inner_corners = " << inner_corners.width << "x"
+                                                       << inner_corners.height
+                                                       << ": inner corners must be at least 2x2");
+  TP_THROW_UNLESS(std::isfinite(square_m) && square_m > 0,
+                  "ChessboardOptions.square_m = " << square_m << ": square size must be > 0");
+  TP_THROW_UNLESS(std::isfinite(max_view_rms_px) && max_view_rms_px >= 0,
+                  "ChessboardOptions.max_view_rms_px = " << max_view_rms_px << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(outlier_factor) && outlier_factor >= 0,
+                  "ChessboardOptions.outlier_factor = " << outlier_factor << ": must be >= 0");
+  TP_THROW_UNLESS(min_views >= 3,
+                  "ChessboardOptions.min_views = " << min_views << ": must be >= 3");
+}
 
 bool FindChessboard(const std::string& image, const ChessboardOptions& options, std::vector<cv::Point2f>* corners,
                     cv::Size* image_size) {
@@ -61,7 +68,7 @@ bool FindChessboard(const std::string& image, const ChessboardOptions& options, 
 
 IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, const ChessboardOptions& options,
                                      const std::string& camera_name) {
-  CheckOptions(options);
+  options.Check();
   TP_THROW_UNLESS(!images.empty(), camera_name << ": no images given");
   IntrinsicsResult result;
   cv::Size size;
@@ -132,7 +139,7 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, con
 
 StereoResult CalibrateStereo(const std::vector<std::string>& left_images, const std::vector<std::string>& right_images,
                              const PinholeCamera& left, const PinholeCamera& right, const ChessboardOptions& options) {
-  CheckOptions(options);
+  options.Check();
   TP_THROW_UNLESS(left_images.size() == right_images.size(),
                   "stereo: " << left_images.size() << " left images but " << right_images.size() << " right images");
   const std::vector<cv::Point3f> board = BoardPoints(options);

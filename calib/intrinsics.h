@@ -24,6 +24,7 @@ struct ChessboardOptions {
   double max_view_rms_px = 1.0;  // a view above this (and above outlier_factor x median) is rejected
   double outlier_factor = 3.0;
   int min_views = 4;             // never calibrate with fewer views
+  void Check() const;            // throws tp::InputError naming the field
 };
 
 struct ChessboardView {

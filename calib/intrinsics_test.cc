@@ -3,11 +3,15 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "calib/calib_report.h"
+#include "calib/colmap_rig.h"
+#include "calib/hand_eye.h"
 #include "core/check.h"
 #include "core/test_support.h"
 
@@ -87,6 +91,69 @@ TEST(IntrinsicsTest, BadInputNamesTheImages) {
   ChessboardOptions bad;
   bad.square_m = 0;
   EXPECT_THAT(InputErrorMessage([&] { CalibrateIntrinsics({dir + "/grey1.png"}, bad); }), HasSubstr("square size"));
+}
+
+// Every calib options struct validates itself, naming the struct and the field.
+TEST(OptionsCheckTest, CalibOptionsNameTheField) {
+  EXPECT_NO_THROW(ChessboardOptions().Check());
+  EXPECT_NO_THROW(CalibReportOptions().Check());
+  EXPECT_NO_THROW(HandEyeOptions().Check());
+  EXPECT_NO_THROW(RigCalibrationOptions().Check());
+
+  ChessboardOptions board;
+  board.inner_corners = {1, 6};
+  EXPECT_THAT(InputErrorMessage([&] { board.Check(); }),
+              HasSubstr("ChessboardOptions.inner_corners = 1x6"));
+  board = {};
+  board.square_m = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { board.Check(); }), HasSubstr("ChessboardOptions.square_m"));
+  board = {};
+  board.min_views = 2;
+  EXPECT_THAT(InputErrorMessage([&] { board.Check(); }),
+              HasSubstr("ChessboardOptions.min_views = 2"));
+  board = {};
+  board.max_view_rms_px = -1;
+  EXPECT_THAT(InputErrorMessage([&] { board.Check(); }),
+              HasSubstr("ChessboardOptions.max_view_rms_px"));
+
+  CalibReportOptions report;
+  report.ratio = 0;
+  EXPECT_THAT(InputErrorMessage([&] { report.Check(); }),
+              HasSubstr("CalibReportOptions.ratio = 0"));
+  report = {};
+  report.max_features = -1;
+  EXPECT_THAT(InputErrorMessage([&] { report.Check(); }),
+              HasSubstr("CalibReportOptions.max_features"));
+  report = {};
+  report.gate_px = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { report.Check(); }), HasSubstr("CalibReportOptions.gate_px"));
+
+  HandEyeOptions he;
+  he.rotation_weight_m = 0;
+  EXPECT_THAT(InputErrorMessage([&] { he.Check(); }),
+              HasSubstr("HandEyeOptions.rotation_weight_m = 0"));
+  // CalibrateHandEye checks its options before the poses.
+  EXPECT_THAT(InputErrorMessage([&] { CalibrateHandEye({}, {}, he); }),
+              HasSubstr("HandEyeOptions.rotation_weight_m"));
+  he = {};
+  he.huber_m = -0.1;
+  EXPECT_THAT(InputErrorMessage([&] { he.Check(); }), HasSubstr("HandEyeOptions.huber_m"));
+
+  RigCalibrationOptions rig;
+  rig.colmap.clear();
+  EXPECT_THAT(InputErrorMessage([&] { rig.Check(); }), HasSubstr("RigCalibrationOptions.colmap"));
+  rig = {};
+  rig.distance_m = -1;
+  EXPECT_THAT(InputErrorMessage([&] { rig.Check(); }),
+              HasSubstr("RigCalibrationOptions.distance_m = -1"));
+  rig = {};
+  rig.known_centers = {{"cam0", Eigen::Vector3d(0, NAN, 0)}};
+  EXPECT_THAT(InputErrorMessage([&] { rig.Check(); }),
+              HasSubstr("RigCalibrationOptions.known_centers[0]"));
+  rig = {};
+  rig.max_features = 0;
+  EXPECT_THAT(InputErrorMessage([&] { rig.Check(); }),
+              HasSubstr("RigCalibrationOptions.max_features"));
 }
 
 }  // namespace

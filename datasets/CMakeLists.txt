@@ -4,8 +4,6 @@ tp_library(NAME tp_datasets
   DEPS tp_calib opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio embree)
 target_compile_definitions(tp_datasets PUBLIC TP_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/synthetic/scenes")
 
-tp_binary(NAME tp_synth SRCS tp_synth.cc DEPS tp_datasets)
-
 tp_test(NAME datasets_tests SRCS dataset_io_test.cc middlebury_test.cc DEPS tp_datasets)
 tp_test(NAME synthetic_tests SRCS synthetic/scene_test.cc synthetic/renderer_test.cc frame_source_test.cc
   DEPS tp_datasets)

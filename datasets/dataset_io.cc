@@ -586,6 +586,10 @@ std::string DatasetReader::MaskPath(const std::string& camera, int64_t index) co
   return JoinPath(JoinPath(JoinPath(root_, camera), "mask"), FrameFileName(index, "png"));
 }
 
+// Three independent switches: nothing can be out of range (kept so that every options struct has
+// a Check(); RecordedSourceOptions::Check calls it).
+void DatasetReadOptions::Check() const {}
+
 void DatasetReader::Read(int64_t index, const DatasetReadOptions& options, FrameSet* out) const {
   TP_CHECK(out != nullptr);
   TP_THROW_UNLESS(index >= 0 && index < info_.num_frames,

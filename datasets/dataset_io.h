@@ -78,6 +78,7 @@ struct DatasetReadOptions {
   bool images = true;
   bool depth = false;  // read depth if the dataset has it
   bool masks = false;  // read masks if the dataset has it
+  void Check() const;  // throws tp::InputError naming the field (every combination is valid today)
 };
 
 // Reads a dataset. The constructor validates dataset.yaml, the rig and the timestamps files.

@@ -1,5 +1,6 @@
 #include "datasets/frame_source.h"
 
+#include <cmath>
 #include <thread>
 
 #include <opencv2/videoio.hpp>
@@ -24,14 +25,25 @@ std::chrono::steady_clock::duration Seconds(double s) {
 // ---------------------------------------------------------------------------------------------
 // Recorded dataset
 
+void RecordedSourceOptions::Check() const {
+  TP_THROW_UNLESS(std::isfinite(speed) && speed > 0,
+                  "RecordedSourceOptions.speed = " << speed << ": replay speed must be > 0");
+  TP_THROW_UNLESS(start_frame >= 0,
+                  "RecordedSourceOptions.start_frame = " << start_frame << ": must be >= 0");
+  TP_THROW_UNLESS(end_frame < 0 || end_frame > start_frame,
+                  "RecordedSourceOptions.end_frame = " << end_frame << ": must be > start_frame = "
+                                                       << start_frame << " (or -1 = to the end)");
+  read.Check();
+}
+
 RecordedFrameSource::RecordedFrameSource(const std::string& root, RecordedSourceOptions options)
     : reader_(root), options_(options) {
+  options_.Check();
   const int64_t n = reader_.num_frames();
   end_ = options_.end_frame < 0 ? n : options_.end_frame;
   TP_THROW_UNLESS(options_.start_frame >= 0 && options_.start_frame < n && end_ > options_.start_frame && end_ <= n,
                   root << ": frame range [" << options_.start_frame << ", " << end_ << ") is outside the dataset's "
                        << n << " frames");
-  TP_THROW_UNLESS(options_.speed > 0, root << ": replay speed must be positive, got " << options_.speed);
   next_ = options_.start_frame;
 }
 
@@ -85,8 +97,17 @@ struct VideoCaptureFrameSource::Device {
   cv::VideoCapture capture;
 };
 
+void VideoSourceOptions::Check() const {
+  for (size_t i = 0; i < specs.size(); ++i)
+    TP_THROW_UNLESS(!specs[i].empty(), "VideoSourceOptions.specs[" << i << "] is empty");
+  TP_THROW_UNLESS(max_consecutive_failures >= 1,
+                  "VideoSourceOptions.max_consecutive_failures = " << max_consecutive_failures
+                                                                   << ": must be >= 1");
+}
+
 VideoCaptureFrameSource::VideoCaptureFrameSource(Rig rig, VideoSourceOptions options)
     : rig_(std::move(rig)), options_(std::move(options)) {
+  options_.Check();
   TP_THROW_UNLESS(static_cast<int>(options_.specs.size()) == rig_.num_cameras(),
                   "video source: " << options_.specs.size() << " device specs given for a rig of "
                                    << rig_.num_cameras() << " cameras");
@@ -170,8 +191,13 @@ std::string VideoCaptureFrameSource::Describe() const {
 // ---------------------------------------------------------------------------------------------
 // Synthetic world
 
+// num_frames < 0 and threads <= 0 are the documented defaults (the scene's, all cores); the rest
+// are switches: nothing is out of range today.
+void SyntheticSourceOptions::Check() const {}
+
 SyntheticFrameSource::SyntheticFrameSource(std::shared_ptr<const Scene> scene, SyntheticSourceOptions options)
     : scene_(std::move(scene)), options_(options) {
+  options_.Check();
   TP_THROW_UNLESS(scene_ != nullptr, "synthetic source: no scene");
   renderer_ = std::make_unique<Renderer>(*scene_);
   rig_ = scene_->MakeRig(0.0);

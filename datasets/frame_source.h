@@ -51,6 +51,7 @@ struct RecordedSourceOptions {
   int64_t end_frame = -1;   // one past the last; -1 = to the end
   bool loop = false;        // start again at start_frame after the last
   DatasetReadOptions read;  // what to load (images, depth, masks)
+  void Check() const;       // throws tp::InputError naming the field
 };
 
 class RecordedFrameSource : public FrameSource {
@@ -83,6 +84,7 @@ class RecordedFrameSource : public FrameSource {
 struct VideoSourceOptions {
   std::vector<std::string> specs;  // one per rig camera
   int max_consecutive_failures = 30;  // give up (end of stream) after this many failed grabs in a row
+  void Check() const;                 // throws tp::InputError naming the field
 };
 
 class VideoCaptureFrameSource : public FrameSource {
@@ -118,6 +120,7 @@ struct SyntheticSourceOptions {
   int64_t num_frames = -1;  // -1 = the scene's
   int threads = 0;          // rendering threads, 0 = all cores
   Pacing pacing = Pacing::kAsFastAsPossible;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 class SyntheticFrameSource : public FrameSource {

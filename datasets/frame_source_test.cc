@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -11,6 +12,7 @@
 
 #include "core/check.h"
 #include "core/test_support.h"
+#include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
 
 namespace tp {
@@ -157,6 +159,48 @@ TEST(VideoCaptureFrameSourceTest, ErrorsNameTheCameraAndSpec) {
     EXPECT_THAT(e.what(), AllOf(HasSubstr("left"), HasSubstr("/nonexistent/video.avi")));
   }
   EXPECT_THROW(VideoCaptureFrameSource(rig, {{"a", "b"}}), InputError);
+}
+
+TEST(OptionsCheckTest, FrameSourceOptionsNameTheField) {
+  EXPECT_NO_THROW(RecordedSourceOptions().Check());
+  EXPECT_NO_THROW(VideoSourceOptions().Check());
+  EXPECT_NO_THROW(SyntheticSourceOptions().Check());
+  EXPECT_NO_THROW(RenderOptions().Check());
+
+  RecordedSourceOptions rec;
+  rec.speed = 0;
+  EXPECT_THAT(InputErrorMessage([&] { rec.Check(); }),
+              HasSubstr("RecordedSourceOptions.speed = 0"));
+  rec = {};
+  rec.speed = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { rec.Check(); }), HasSubstr("RecordedSourceOptions.speed"));
+  rec = {};
+  rec.start_frame = -2;
+  EXPECT_THAT(InputErrorMessage([&] { rec.Check(); }),
+              HasSubstr("RecordedSourceOptions.start_frame = -2"));
+  rec = {};
+  rec.start_frame = 4;
+  rec.end_frame = 4;
+  EXPECT_THAT(InputErrorMessage([&] { rec.Check(); }),
+              HasSubstr("RecordedSourceOptions.end_frame = 4"));
+  // The source checks its options.
+  const std::string root = WriteSmallDataset(1);
+  rec = {};
+  rec.speed = -1;
+  EXPECT_THAT(InputErrorMessage([&] { RecordedFrameSource r(root, rec); }),
+              HasSubstr("RecordedSourceOptions.speed = -1"));
+
+  VideoSourceOptions video;
+  video.specs = {"0", ""};
+  EXPECT_THAT(InputErrorMessage([&] { video.Check(); }), HasSubstr("VideoSourceOptions.specs[1]"));
+  video = {};
+  video.max_consecutive_failures = 0;
+  EXPECT_THAT(InputErrorMessage([&] { video.Check(); }),
+              HasSubstr("VideoSourceOptions.max_consecutive_failures = 0"));
+
+  RenderOptions render;
+  render.antialias = 9;
+  EXPECT_THAT(InputErrorMessage([&] { render.Check(); }), HasSubstr("RenderOptions.antialias = 9"));
 }
 
 }  // namespace

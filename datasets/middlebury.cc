@@ -109,12 +109,17 @@ double MiddleburyPair::MaxDisparity() const {
   return std::isinf(m) ? std::numeric_limits<double>::quiet_NaN() : m;
 }
 
+void MiddleburyOptions::Check() const {
+  TP_THROW_UNLESS(
+      std::isfinite(focal_px) && focal_px >= 0,
+      "MiddleburyOptions.focal_px = " << focal_px << ": must be >= 0 (0 = image width)");
+  TP_THROW_UNLESS(std::isfinite(baseline_m) && baseline_m > 0,
+                  "MiddleburyOptions.baseline_m = " << baseline_m << ": must be > 0");
+}
+
 MiddleburyPair ImportMiddleburyTwoView(const std::string& folder, const MiddleburyOptions& options) {
+  options.Check();
   TP_THROW_UNLESS(fs::is_directory(folder), folder << ": Middlebury folder not found");
-  TP_THROW_UNLESS(std::isfinite(options.focal_px) && options.focal_px >= 0,
-                  folder << ": focal_px must be >= 0 (0 = image width), got " << options.focal_px);
-  TP_THROW_UNLESS(std::isfinite(options.baseline_m) && options.baseline_m > 0,
-                  folder << ": baseline_m must be positive, got " << options.baseline_m);
   const Layout layout = FindLayout(folder);
 
   MiddleburyPair pair;

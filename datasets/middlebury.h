@@ -19,6 +19,7 @@ namespace tp {
 struct MiddleburyOptions {
   double focal_px = 0;    // nominal focal length in pixels; 0 = image width
   double baseline_m = 1;  // nominal baseline; depth comes out in these units
+  void Check() const;     // throws tp::InputError naming the field
 };
 
 struct MiddleburyPair {

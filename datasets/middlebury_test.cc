@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -13,6 +14,7 @@
 
 #include "core/check.h"
 #include "core/test_support.h"
+#include "datasets/dataset_io.h"
 
 namespace tp {
 namespace {
@@ -267,6 +269,22 @@ TEST(Middlebury, ErrorsNameTheFile) {
   for (const char* f : {"aloeL.jpg", "aloeGT.png"}) fs::copy_file(aloe + "/" + f, adir + "/" + f);
   msg = InputErrorMessage([&] { ImportMiddleburyTwoView(adir); });
   EXPECT_NE(msg.find(adir + "/aloeR.jpg"), std::string::npos) << msg;
+}
+
+TEST(OptionsCheckTest, DatasetsOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(MiddleburyOptions().Check());
+  EXPECT_NO_THROW(DatasetReadOptions().Check());
+  MiddleburyOptions o;
+  o.focal_px = -1;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("MiddleburyOptions.focal_px = -1"));
+  o = {};
+  o.baseline_m = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("MiddleburyOptions.baseline_m"));
+  // The importer checks its options before touching the folder.
+  o.baseline_m = 0;
+  EXPECT_THAT(InputErrorMessage([&] { ImportMiddleburyTwoView("/nonexistent", o); }),
+              HasSubstr("MiddleburyOptions.baseline_m = 0"));
 }
 
 }  // namespace

@@ -1,20 +1,8 @@
 // Contact rendering of the docking task (paper Sec. 3.2, Table 2): the laptop, a box held at the
 // WAM's tool point, against the docking station's collision geometry, with FCL.
 //
-// FRAMES. Everything here is in the STATION frame (the frame the collision model is given in: the
-// synthetic scene's world frame for the dock mesh, later the frame of the received points). The
-// laptop is an axis-aligned box of the station frame centred on the device point x (the 4-DOF WAM
-// cannot render torques, paper Sec. 3.2, so the laptop's orientation is not rendered). The TASK
-// frame of Table 2 is station_from_task (columns: task x = insertion axis "front/back", y =
-// "left/right", z = "top/bottom", in station coordinates).
-//
-// COLLISION MODEL. CollisionModel holds an FCL BVH (OBBRSS) of triangles, built either from a
-// triangle mesh (FromMesh) or from a point set (FromPoints: points -> occupied voxels -> the
-// exposed faces of one box per voxel). Models are immutable after construction, so the 1 kHz loop
-// can read one while another thread builds the next (see ModelExchange in haptic_controller.h).
-// Queries (BoxProbe) use FCL's own GJK (GST_INDEP), boolean collision and distance only, on
-// preallocated results: no heap allocation, no EPA (tested in haptic_controller_test.cc by counting
-// operator new).
+// FRAMES: see haptic_ctrl/collision_model.h (everything is in the station frame; the laptop is an
+// axis-aligned box of that frame centred on the device point x).
 //
 // GOD-OBJECT (Zilles & Salisbury 1995, for a box). ContactRenderer keeps a proxy box that never
 // penetrates the model. Each Step moves the proxy from where it was towards the device point x:
@@ -53,129 +41,17 @@
 //   normal's largest task component is z, y or x), inside (x in the slot volume, a task-frame box
 //   from the config), inside-bottom (inside and a constraint along task x: the laptop touches the
 //   back).
-// Gain levels H, M, L are numbers in the config (config/contact.yaml); the table is the paper's.
+// The gains and regions: haptic_ctrl/contact_config.h; the geometry: haptic_ctrl/collision_model.h.
 //
-// PASSIVITY. A sampled virtual wall K with virtual damper B on a device with physical damping b is
-// passive if b > K T / 2 + |B| (Colgate & Schenkel 1997); treating the zero-order hold as a
-// negative damping -K T / 2, the coupled system stays stable while b + B > K T / 2 (Gillespie &
-// Cutkosky 1996). PassivityReport evaluates both for the configured levels; the eval tool shows
-// stability in simulation (tp_eval_haptics, section stability).
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
-#include <memory>
-#include <string>
-#include <vector>
+
+#include "haptic_ctrl/collision_model.h"
+#include "haptic_ctrl/contact_config.h"
 
 namespace tp::haptic {
-
-struct TriangleMesh {
-  std::vector<Eigen::Vector3d> vertices;   // station frame, m
-  std::vector<Eigen::Vector3i> triangles;  // indices into vertices
-};
-
-// The exposed faces of one axis-aligned box of side `voxel` per occupied voxel (voxel centres at
-// integer multiples of `voxel`). Throws tp::InputError for no points, a non-finite point or a voxel
-// size <= 0 or non-finite, or more than 2^20 voxels.
-TriangleMesh VoxelBoxMesh(const std::vector<Eigen::Vector3d>& points, double voxel,
-                          const std::string& context);
-
-class CollisionModel {
- public:
-  // Throws tp::InputError (prefixed by `context`) for an empty mesh, a non-finite vertex, a
-  // triangle index out of range, or a degenerate (zero-area) triangle.
-  static std::unique_ptr<CollisionModel> FromMesh(const TriangleMesh& mesh,
-                                                  const std::string& context);
-  // VoxelBoxMesh then FromMesh.
-  static std::unique_ptr<CollisionModel> FromPoints(const std::vector<Eigen::Vector3d>& points,
-                                                    double voxel, const std::string& context);
-  ~CollisionModel();
-  CollisionModel(const CollisionModel&) = delete;
-  CollisionModel& operator=(const CollisionModel&) = delete;
-
-  int num_triangles() const { return static_cast<int>(normals_.size()); }
-  const TriangleMesh& mesh() const { return mesh_; }
-  // Outward normal of triangle i by its winding (right-hand rule).
-  const Eigen::Vector3d& normal(int i) const { return normals_[i]; }
-  Eigen::Vector3d centroid(int i) const;
-
-  struct Impl;  // FCL objects (kept out of this header)
-  const Impl& impl() const { return *impl_; }
-
- private:
-  CollisionModel() = default;
-  TriangleMesh mesh_;
-  std::vector<Eigen::Vector3d> normals_;
-  std::unique_ptr<Impl> impl_;
-};
-
-// A box of fixed size, axis-aligned in the station frame, queried against a model. Owns
-// preallocated FCL request/result objects: construct outside the loop; queries are noexcept and do
-// not allocate. Not thread-safe (one per loop).
-class BoxProbe {
- public:
-  explicit BoxProbe(const Eigen::Vector3d& size);  // full side lengths, m, > 0 (tp::InputError)
-  ~BoxProbe();
-  BoxProbe(const BoxProbe&) = delete;
-  BoxProbe& operator=(const BoxProbe&) = delete;
-
-  const Eigen::Vector3d& size() const { return size_; }
-  // True when the box centred at `center` overlaps a triangle of the model.
-  bool Collides(const CollisionModel& model, const Eigen::Vector3d& center) noexcept;
-  // Distance from the box at `center` to the model (<= 0 when colliding), the nearest triangle and
-  // the points realising it. Returns false when FCL reports no triangle.
-  bool Nearest(const CollisionModel& model, const Eigen::Vector3d& center, double* distance,
-               int* triangle, Eigen::Vector3d* p_box, Eigen::Vector3d* p_model) noexcept;
-  // Triangles overlapping the box at `center` (at most `max`, <= 8, FCL's traversal order); returns
-  // their number (0 when free).
-  int HitTriangles(const CollisionModel& model, const Eigen::Vector3d& center, int* tris,
-                   int max) noexcept;
-  long queries() const { return queries_; }
-  struct Impl;
-
- private:
-  std::unique_ptr<Impl> impl_;
-  Eigen::Vector3d size_;
-  long queries_ = 0;
-};
-
-enum class Region : int { kFree = 0, kTopBottom, kLeftRight, kFrontBack, kInside, kInsideBottom };
-constexpr int kNumRegions = 6;
-const char* RegionName(Region r);
-enum class GainLevel : int { kZero = 0, kLow, kMedium, kHigh };
-
-struct ContactConfig {
-  // Gain levels (Table 2's H, M, L): stiffness N/m, damping N s/m, each >= 0.
-  std::array<double, 4> stiffness{0.0, 500.0, 1000.0, 2500.0};  // indexed by GainLevel
-  std::array<double, 4> damping{0.0, 2.0, 6.0, 10.0};
-  // Table 2: per region, Kx Ky Kz Bx By Bz as levels. Default = the paper's table.
-  std::array<std::array<GainLevel, 6>, kNumRegions> table{};
-  Eigen::Vector3d laptop_size{0.30, 0.22, 0.025};                        // m, station axes
-  Eigen::Matrix3d station_from_task = Eigen::Matrix3d::Identity();       // rotation
-  Eigen::Vector3d slot_min_in_task{0, 0, 0}, slot_max_in_task{0, 0, 0};  // "inside" volume of x
-  double max_substep = 0.005;     // m, <= laptop's smallest side / 2
-  int bisection_iterations = 10;  // 1..30
-  double sample_period = 1e-3;    // s, for PassivityReport
-
-  ContactConfig();  // fills `table` with the paper's Table 2
-  // Throws tp::InputError (prefixed by `context`) for a negative or non-finite gain, a
-  // non-rotation, a bad laptop size, slot_min > slot_max, max_substep outside (0, smallest side /
-  // 2], bad iterations.
-  void Check(const std::string& context) const;
-};
-
-// Reads config/contact.yaml (see that file for the fields). Missing optional fields keep the
-// defaults.
-ContactConfig LoadContactConfig(const std::string& path);
-ContactConfig ParseContactConfig(const std::string& yaml_text, const std::string& name);
-
-struct PassivityReport {
-  double k_high = 0, b_high_axis = 0, k_t_half = 0;  // K_H, B on the same axis, K_H T / 2
-  // b_required_passive = K T/2 + B (Colgate), b_required_stable = K T/2 - B (Gillespie-Cutkosky)
-  double b_required_passive = 0, b_required_stable = 0;
-};
-PassivityReport EvaluatePassivity(const ContactConfig& c);
 
 struct ContactState {
   Eigen::Vector3d device = Eigen::Vector3d::Zero();  // x, station frame
@@ -209,6 +85,23 @@ class ContactRenderer {
   BoxProbe& probe() { return probe_; }
 
  private:
+  // The named steps of Step (the header comment above describes each).
+  // After a model swap: the proxy checked against the new model, then pushed out along last
+  // tick's normals, moved to x, or left stuck (state_.proxy_stuck).
+  void RecoverAfterSwap(const CollisionModel& model, const Eigen::Vector3d& x,
+                        const std::array<Eigen::Vector3d, 3>& prev, int n_prev,
+                        Eigen::Vector3d* proxy) noexcept;
+  // The fast path while sliding (a move of at most one sub-step with constraints last tick): true
+  // when the move is resolved (released, or slid along last tick's planes).
+  bool Slide(const CollisionModel& model, const Eigen::Vector3d& x,
+             const std::array<Eigen::Vector3d, 3>& prev, int n_prev,
+             Eigen::Vector3d* proxy) noexcept;
+  // The general procedure: up to 4 constrained moves towards x in sub-steps, each ending at a
+  // time of impact with a new constraint.
+  void Sweep(const CollisionModel& model, const Eigen::Vector3d& x, Eigen::Vector3d* proxy) noexcept;
+  // Regions, gains and the spring-damper force for proxy p and device x, xdot (into state_).
+  void Force(const Eigen::Vector3d& p, const Eigen::Vector3d& x,
+             const Eigen::Vector3d& xdot) noexcept;
   // Adds the normal of the triangle hit at p_hit that opposes the motion m most (oriented towards
   // p).
   bool AddConstraint(const CollisionModel& model, const Eigen::Vector3d& p,

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "core/check.h"
-#include "haptic_ctrl/docking_scenario.h"
+#include "sim/docking_scenario.h"
 
 namespace tp::haptic {
 namespace {
@@ -45,57 +45,6 @@ ContactConfig UniformConfig(double k, double b) {
 
 // The proxy stops within motion / 2^iterations of the surface (bisection) when approaching.
 constexpr double kBisectionTol = 0.01 / 1024 + 1e-9;
-
-TEST(CollisionModelTest, BoxProbeKnownAnswers) {
-  const auto model = CollisionModel::FromMesh(Cube(Vec3::Zero(), 0.1), "cube");
-  EXPECT_EQ(model->num_triangles(), 12);
-  BoxProbe probe(Vec3(0.02, 0.02, 0.02));
-  // Faces of the cube at +-0.05, probe half side 0.01: touching at 0.06.
-  EXPECT_TRUE(probe.Collides(*model, Vec3(0.0595, 0, 0)));
-  EXPECT_FALSE(probe.Collides(*model, Vec3(0.0605, 0, 0)));
-  EXPECT_TRUE(probe.Collides(*model, Vec3(0, 0, -0.0595)));
-  double d;
-  int tri;
-  Vec3 pb, pm;
-  ASSERT_TRUE(probe.Nearest(*model, Vec3(0.08, 0.01, 0.0), &d, &tri, &pb, &pm));
-  EXPECT_NEAR(d, 0.02, 1e-9);  // 0.08 - 0.01 - 0.05
-  EXPECT_NEAR(model->normal(tri).x(), 1.0, 1e-12);
-  EXPECT_NEAR(pm.x(), 0.05, 1e-9);
-}
-
-TEST(CollisionModelTest, FromPointsBlocksLikeTheSurface) {
-  // Points on the plane x = 0.2 (|y|, |z| <= 0.1, 5 mm apart), 1 cm voxels: a slab 1 cm thick.
-  std::vector<Vec3> pts;
-  for (double y = -0.1; y <= 0.1; y += 0.005)
-    for (double z = -0.1; z <= 0.1; z += 0.005) pts.emplace_back(0.2, y, z);
-  const auto model = CollisionModel::FromPoints(pts, 0.01, "points");
-  BoxProbe probe(Vec3(0.02, 0.02, 0.02));
-  EXPECT_FALSE(probe.Collides(*model, Vec3(0.18, 0, 0)));  // 0.18 + 0.01 < 0.195
-  EXPECT_TRUE(probe.Collides(*model, Vec3(0.186, 0, 0)));
-  EXPECT_TRUE(probe.Collides(*model, Vec3(0.2, 0.05, 0)));  // inside the slab
-  EXPECT_FALSE(probe.Collides(*model, Vec3(0.216, 0, 0)));  // behind it
-}
-
-TEST(CollisionModelTest, BadInput) {
-  TriangleMesh m = Cube(Vec3::Zero(), 0.1);
-  m.vertices[3].y() = std::nan("");
-  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("dock.ply: vertex 3 is not finite")));
-  m = Cube(Vec3::Zero(), 0.1);
-  m.triangles[5][1] = 99;
-  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("triangle 5 has a vertex index")));
-  m = Cube(Vec3::Zero(), 0.1);
-  m.triangles[0] = Eigen::Vector3i(0, 0, 1);
-  EXPECT_THAT([&] { CollisionModel::FromMesh(m, "dock.ply"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("degenerate")));
-  EXPECT_THAT([&] { CollisionModel::FromMesh(TriangleMesh(), "empty"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("no triangles")));
-  EXPECT_THAT([&] { CollisionModel::FromPoints({Vec3(0, std::nan(""), 0)}, 0.01, "pts"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("pts: point 0 is not finite")));
-  EXPECT_THAT([&] { CollisionModel::FromPoints({Vec3(0, 0, 0)}, -1, "pts"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("voxel size")));
-}
 
 TEST(ContactRendererTest, SpringAgainstAFaceKnownAnswer) {
   const double k = 2000, b = 0;
@@ -192,8 +141,8 @@ TEST(ContactRendererTest, ModelSwappedInAroundTheProxy) {
 class DockTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    config_ = LoadContactConfig(scenario::DefaultContactConfig());
-    model_ = CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock");
+    config_ = LoadContactConfig(sim::DefaultContactConfig());
+    model_ = CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()), "dock");
   }
   ContactConfig config_;
   std::unique_ptr<CollisionModel> model_;
@@ -241,40 +190,6 @@ TEST_F(DockTest, RegionsAlongTheDockingPath) {
   s = r.Step(*model_, Vec3(0.0, 0.0, 0.7945), Vec3::Zero());
   EXPECT_TRUE(s.active_regions & (1u << static_cast<int>(Region::kTopBottom)));
   EXPECT_NEAR(s.force.z(), -kh * 0.002, kh * 2e-5);
-}
-
-std::string ConfigText(const std::string& high, const std::string& rot, const std::string& extra) {
-  return "levels:\n  low: {stiffness: 500, damping: 2}\n  medium: {stiffness: 1000, damping: 5}\n" +
-         high + "laptop_size: [0.3, 0.22, 0.025]\nstation_from_task: " + rot +
-         "\nslot_in_task: {min: [0, 0, 0], max: [1, 1, 1]}\n" + extra;
-}
-
-std::string ErrorOf(const std::string& text) {
-  try {
-    ParseContactConfig(text, "c.yaml");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
-
-TEST(ContactConfigTest, BadConfigsNameTheField) {
-  const std::string high = "  high: {stiffness: 2500, damping: 8}\n",
-                    rot = "[0, -1, 0, 1, 0, 0, 0, 0, 1]";
-  EXPECT_EQ(ErrorOf(ConfigText(high, rot, "")), "no error");
-  EXPECT_THAT(ErrorOf(ConfigText("  high: {stiffness: -25, damping: 8}\n", rot, "")),
-              HasSubstr("c.yaml: stiffness level 3 = -25 must be >= 0"));
-  EXPECT_THAT(ErrorOf(ConfigText("", rot, "")), HasSubstr("high"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, "[0, -2, 0, 1, 0, 0, 0, 0, 1]", "")),
-              HasSubstr("station_from_task is not a rotation"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "max_substep: 0.02\n")),
-              HasSubstr("max_substep = 0.02"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, rot,
-                                 "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"]\n")),
-              HasSubstr("top_bottom"));
-  EXPECT_THAT(ErrorOf(ConfigText(high, rot,
-                                 "table:\n  free_space: [\"0\",\"0\",\"0\",\"0\",\"0\",\"X\"]\n")),
-              HasSubstr("gain level 'X'"));
 }
 
 }  // namespace

@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "haptic_ctrl/docking_scenario.h"
+#include "sim/docking_scenario.h"
 #include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/rt_loop.h"
 
@@ -39,6 +39,11 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace tp::haptic {
 namespace {
 
+using sim::HandWaypoint;
+using sim::SimulatedWamDevice;
+using sim::UserHand;
+using sim::UserHandConfig;
+
 using Vec3 = Eigen::Vector3d;
 
 class CountAllocations {
@@ -59,23 +64,23 @@ TEST(HapticAllocationTest, CounterWorks) {
 }
 
 TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
-  const WamModel nominal = WamModel::FromYaml(scenario::DefaultWamConfig());
-  SimulatedWamDevice device(nominal, scenario::TrueArm());
+  const WamModel nominal = WamModel::FromYaml(sim::DefaultWamConfig());
+  SimulatedWamDevice device(nominal, sim::TrueArm());
   HapticControllerConfig cfg;
-  cfg.contact_config = LoadContactConfig(scenario::DefaultContactConfig());
+  cfg.contact_config = LoadContactConfig(sim::DefaultContactConfig());
   cfg.max_pose_age = 1e9;
   cfg.null_kd = 0.3;
-  HapticController controller(nominal, scenario::PerfectCompensation(device, nominal), cfg);
-  const Rigid3d rs = scenario::RobotFromStation();
+  HapticController controller(nominal, sim::PerfectCompensation(device, nominal), cfg);
+  const Rigid3d rs = sim::RobotFromStation();
   controller.SetStationPose(rs, 0.0);
   auto dock = [] {
-    return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock");
+    return CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()), "dock");
   };
   controller.PublishModel(dock(), 0.0);
-  device.Reset(SolveToolPosition(nominal, rs * scenario::DockingStartInStation(),
+  device.Reset(SolveToolPosition(nominal, rs * sim::DockingStartInStation(),
                                  WamVector(0.0, 0.6, 0.0, 1.6)));
-  UserHand hand(UserHandConfig(), rs * scenario::DockingStartInStation(),
-                scenario::ToRobot(scenario::DockingPathInStation(), rs));
+  UserHand hand(UserHandConfig(), rs * sim::DockingStartInStation(),
+                sim::ToRobot(sim::DockingPathInStation(), rs));
   device.SetHand(&hand);
   RtLoop loop(&controller, &device);
   long contact_ticks = 0, queries = 0;

@@ -7,27 +7,32 @@
 #include <thread>
 
 #include "core/check.h"
-#include "haptic_ctrl/docking_scenario.h"
+#include "sim/docking_scenario.h"
 #include "haptic_ctrl/rt_loop.h"
 
 namespace tp::haptic {
 namespace {
 
+using sim::HandWaypoint;
+using sim::SimulatedWamDevice;
+using sim::UserHand;
+using sim::UserHandConfig;
+
 using Vec3 = Eigen::Vector3d;
 using ::testing::HasSubstr;
 
 const WamModel& Nominal() {
-  static const WamModel m = WamModel::FromYaml(scenario::DefaultWamConfig());
+  static const WamModel m = WamModel::FromYaml(sim::DefaultWamConfig());
   return m;
 }
 
 std::unique_ptr<CollisionModel> Dock() {
-  return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()), "dock");
+  return CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()), "dock");
 }
 
 HapticControllerConfig Config() {
   HapticControllerConfig c;
-  c.contact_config = LoadContactConfig(scenario::DefaultContactConfig());
+  c.contact_config = LoadContactConfig(sim::DefaultContactConfig());
   c.max_pose_age = 1e9;  // the station pose is set once (static dock)
   c.null_kd = 0.3;
   return c;
@@ -36,13 +41,13 @@ HapticControllerConfig Config() {
 // The docking rig: true arm (with ripple), controller with perfect compensation, the dock model.
 struct Rig {
   explicit Rig(const HapticControllerConfig& cfg = Config())
-      : device(Nominal(), scenario::TrueArm()),
-        controller(Nominal(), scenario::PerfectCompensation(device, Nominal()), cfg) {
-    controller.SetStationPose(scenario::RobotFromStation(), 0.0);
+      : device(Nominal(), sim::TrueArm()),
+        controller(Nominal(), sim::PerfectCompensation(device, Nominal()), cfg) {
+    controller.SetStationPose(sim::RobotFromStation(), 0.0);
     controller.PublishModel(Dock(), 0.0);
   }
   void StartAt(const Vec3& p_in_station) {
-    const Vec3 p = scenario::RobotFromStation() * p_in_station;
+    const Vec3 p = sim::RobotFromStation() * p_in_station;
     device.Reset(SolveToolPosition(Nominal(), p, WamVector(0.0, 0.6, 0.0, 1.6)));
   }
   SimulatedWamDevice device;
@@ -112,7 +117,7 @@ TEST(HapticControllerTest, FreeSpaceTorqueIsTheSumOfCompensations) {
   const WamVector q(0.1, 0.5, -0.2, 1.7), qd(0.2, -0.1, 0.3, 0.05);
   const StepOutput& out = rig.controller.Step(At(0.001, q, qd));
   ASSERT_EQ(out.faults, kFaultNone);
-  const Compensation comp = scenario::PerfectCompensation(rig.device, Nominal());
+  const Compensation comp = sim::PerfectCompensation(rig.device, Nominal());
   // Gravity from the identified K equals the true arm's gravity (same kinematics).
   EXPECT_LT((out.tau_gravity - rig.device.sim().TrueGravity(q)).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_LT((out.tau_friction - FrictionTorques(comp.friction, qd)).cwiseAbs().maxCoeff(), 1e-15);
@@ -126,7 +131,7 @@ TEST(HapticControllerTest, ContactTorqueIsJacobianTransposeForce) {
   Rig rig;
   // Laptop 3 mm into the dock's front face (contact at station y = -0.21).
   rig.StartAt(Vec3(0.1, -0.25, 0.86));
-  const Rigid3d rs = scenario::RobotFromStation();
+  const Rigid3d rs = sim::RobotFromStation();
   WamVector q = rig.device.sim().q();
   for (int i = 0; i <= 43; ++i) {
     q = SolveToolPosition(Nominal(), rs * Vec3(0.1, -0.25 + 0.001 * i, 0.86), q);
@@ -174,7 +179,7 @@ TEST(HapticControllerTest, WatchdogLatchesAndFallsBackToGravity) {
   {
     Rig rig;
     EXPECT_EQ(rig.controller.Step(At(0.4, q)).faults, kFaultNone);
-    Rigid3d nan_pose = scenario::RobotFromStation();
+    Rigid3d nan_pose = sim::RobotFromStation();
     nan_pose.translation.x() = std::nan("");
     rig.controller.SetStationPose(nan_pose, 0.5);
     const StepOutput& o = rig.controller.Step(At(0.6, q));
@@ -189,7 +194,7 @@ TEST(HapticControllerTest, WatchdogLatchesAndFallsBackToGravity) {
     Rig rig(cfg);
     EXPECT_EQ(rig.controller.Step(At(0.05, q)).faults, kFaultNone);
     EXPECT_EQ(rig.controller.Step(At(0.15, q)).faults, kFaultPoseStale);
-    rig.controller.SetStationPose(scenario::RobotFromStation(), 0.2);
+    rig.controller.SetStationPose(sim::RobotFromStation(), 0.2);
     rig.controller.ClearFault();
     EXPECT_EQ(rig.controller.Step(At(0.25, q)).faults, kFaultModelStale);  // model stamped 0.0
   }
@@ -209,15 +214,15 @@ TEST(HapticControllerTest, WatchdogLatchesAndFallsBackToGravity) {
   }
   {
     // No pose ever: stale from the first Step.
-    SimulatedWamDevice dev(Nominal(), scenario::TrueArm());
-    HapticController c(Nominal(), scenario::PerfectCompensation(dev, Nominal()), Config());
+    SimulatedWamDevice dev(Nominal(), sim::TrueArm());
+    HapticController c(Nominal(), sim::PerfectCompensation(dev, Nominal()), Config());
     EXPECT_EQ(c.Step(At(0.001, q)).faults, kFaultPoseStale);
   }
 }
 
 TEST(HapticControllerTest, BadConfigAndCompensationAreRejected) {
-  SimulatedWamDevice dev(Nominal(), scenario::TrueArm());
-  const Compensation comp = scenario::PerfectCompensation(dev, Nominal());
+  SimulatedWamDevice dev(Nominal(), sim::TrueArm());
+  const Compensation comp = sim::PerfectCompensation(dev, Nominal());
   HapticControllerConfig cfg = Config();
   cfg.rate_hz = 20;
   EXPECT_THAT([&] { HapticController(Nominal(), comp, cfg); },
@@ -240,10 +245,10 @@ TEST(HapticControllerTest, BadConfigAndCompensationAreRejected) {
 // nothing faults. ~11.5 s simulated, ~1 s of CPU.
 TEST(HapticControllerTest, SimulatedDockingGoesThroughThePhases) {
   Rig rig;
-  const Rigid3d rs = scenario::RobotFromStation();
-  rig.StartAt(scenario::DockingStartInStation());
-  UserHand hand(UserHandConfig(), rs * scenario::DockingStartInStation(),
-                scenario::ToRobot(scenario::DockingPathInStation(), rs));
+  const Rigid3d rs = sim::RobotFromStation();
+  rig.StartAt(sim::DockingStartInStation());
+  UserHand hand(UserHandConfig(), rs * sim::DockingStartInStation(),
+                sim::ToRobot(sim::DockingPathInStation(), rs));
   rig.device.SetHand(&hand);
   RtLoop loop(&rig.controller, &rig.device);
   std::array<double, kNumRegions> first_seen;
@@ -279,7 +284,7 @@ TEST(HapticControllerTest, SimulatedDockingGoesThroughThePhases) {
 // then the hand lets go and the arm leaves the wall without a fault.
 TEST(HapticControllerTest, ContactIsStableAtHighStiffnessUnderAPureForce) {
   Rig rig;
-  const Rigid3d rs = scenario::RobotFromStation();
+  const Rigid3d rs = sim::RobotFromStation();
   const Vec3 start(0.1, -0.215, 0.86);  // 5 mm before the face
   rig.StartAt(start);
   UserHandConfig hc;
@@ -327,9 +332,9 @@ TEST(RtLoopTest, ModelsAndPosesArriveWhileTheLoopRuns) {
   cfg.max_pose_age = 0.2;
   cfg.max_model_age = 0.5;
   Rig rig(cfg);
-  rig.StartAt(scenario::DockingStartInStation());
+  rig.StartAt(sim::DockingStartInStation());
   const double t0 = RtLoop::MonotonicSeconds();
-  rig.controller.SetStationPose(scenario::RobotFromStation(), t0);
+  rig.controller.SetStationPose(sim::RobotFromStation(), t0);
   rig.controller.PublishModel(Dock(), t0);
   RtLoop loop(&rig.controller, &rig.device);
   std::atomic<bool> stop{false};
@@ -337,7 +342,7 @@ TEST(RtLoopTest, ModelsAndPosesArriveWhileTheLoopRuns) {
     int i = 0;
     while (!stop) {
       const double now = RtLoop::MonotonicSeconds();
-      rig.controller.SetStationPose(scenario::RobotFromStation(), now);
+      rig.controller.SetStationPose(sim::RobotFromStation(), now);
       if (i % 5 == 0) {
         if (i % 15 == 0) {
           std::vector<Vec3>
@@ -364,10 +369,10 @@ TEST(RtLoopTest, ModelsAndPosesArriveWhileTheLoopRuns) {
 
 TEST(RtLoopTest, RealTimeRunCountsTicks) {
   Rig rig;
-  rig.StartAt(scenario::DockingStartInStation());
+  rig.StartAt(sim::DockingStartInStation());
   RtLoop loop(&rig.controller, &rig.device);
   // Stamps on the controller's clock: pose "now" on the monotonic clock.
-  rig.controller.SetStationPose(scenario::RobotFromStation(), RtLoop::MonotonicSeconds());
+  rig.controller.SetStationPose(sim::RobotFromStation(), RtLoop::MonotonicSeconds());
   const LoopStats s = loop.Run(50);
   EXPECT_EQ(s.ticks, 50);
   EXPECT_EQ(s.period.n, 49);

@@ -157,10 +157,29 @@ GravityEstimate IdentifyGravity(const WamModel& model, const GravityBasis& basis
   return e;
 }
 
+void ControlOptions::Check() const {
+  TP_THROW_UNLESS(std::isfinite(dt) && dt > 0.0, "ControlOptions.dt = " << dt << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(omega) && omega > 0.0,
+                  "ControlOptions.omega = " << omega << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(zeta) && zeta >= 0.0,
+                  "ControlOptions.zeta = " << zeta << ": must be >= 0");
+}
+
+void HoldOptions::Check() const {
+  control.Check();
+  TP_THROW_UNLESS(std::isfinite(t_min) && t_min >= 0.0,
+                  "HoldOptions.t_min = " << t_min << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(t_max) && t_max > t_min,
+                  "HoldOptions.t_max = " << t_max << ": must be > t_min = " << t_min);
+  TP_THROW_UNLESS(std::isfinite(still_qd) && still_qd >= 0.0,
+                  "HoldOptions.still_qd = " << still_qd << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(window) && window > 0.0,
+                  "HoldOptions.window = " << window << ": must be > 0");
+}
+
 std::vector<StaticSample> CollectStaticTorques(SimWam* sim, const WamModel& model, const GravityFunction& g_ff,
                                                const std::vector<WamVector>& poses, const HoldOptions& opt) {
-  TP_THROW_UNLESS(opt.control.dt > 0.0 && opt.window > 0.0 && opt.t_max > opt.t_min,
-                  "CollectStaticTorques: bad HoldOptions");
+  opt.Check();
   std::vector<StaticSample> out;
   out.reserve(poses.size());
   const double dt = opt.control.dt;
@@ -223,14 +242,27 @@ ViscousCoulombFit FitViscousCoulomb(const std::vector<double>& v, const std::vec
   return fit;
 }
 
+void FrictionSweepOptions::Check() const {
+  control.Check();
+  TP_THROW_UNLESS(!speeds.empty(), "FrictionSweepOptions.speeds is empty");
+  TP_THROW_UNLESS(std::isfinite(min_speed) && min_speed >= 0.0,
+                  "FrictionSweepOptions.min_speed = " << min_speed << ": must be >= 0");
+  for (std::size_t k = 0; k < speeds.size(); ++k)
+    TP_THROW_UNLESS(std::isfinite(speeds[k]) && speeds[k] > min_speed,
+                    "FrictionSweepOptions.speeds["
+                        << k << "] = " << speeds[k]
+                        << " rad/s: must exceed the band min_speed = " << min_speed);
+  TP_THROW_UNLESS(std::isfinite(settle) && settle >= 0.0,
+                  "FrictionSweepOptions.settle = " << settle << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(window) && window > 0.0,
+                  "FrictionSweepOptions.window = " << window << ": must be > 0");
+  TP_THROW_UNLESS(home.allFinite(), "FrictionSweepOptions.home is not finite");
+}
+
 std::array<JointFrictionId, kWamDof> IdentifyFriction(SimWam* sim, const WamModel& model,
                                                       const GravityFunction& g_ff, const FrictionSweepOptions& opt) {
-  TP_THROW_UNLESS(!opt.speeds.empty(), "IdentifyFriction: no speeds");
-  TP_THROW_UNLESS(opt.settle >= 0.0 && opt.window > 0.0 && opt.control.dt > 0.0, "IdentifyFriction: bad options");
+  opt.Check();
   const double duration = opt.settle + opt.window;
-  for (double s : opt.speeds)
-    TP_THROW_UNLESS(std::isfinite(s) && s > opt.min_speed,
-                    "IdentifyFriction: speed " << s << " rad/s must exceed the band min_speed = " << opt.min_speed);
   std::array<JointFrictionId, kWamDof> out;
   const double dt = opt.control.dt;
   const int settle_steps = static_cast<int>(std::lround(opt.settle / dt));

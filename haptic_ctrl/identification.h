@@ -81,6 +81,7 @@ struct ControlOptions {
   double dt = 2e-4;     // s, 5 kHz
   double omega = 40.0;  // rad/s, PD bandwidth: Kp_i = omega^2 D^_ii(q0), Kd_i = 2 zeta omega D^_ii(q0)
   double zeta = 1.0;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 struct HoldOptions {
@@ -89,6 +90,7 @@ struct HoldOptions {
   double t_max = 3.0;      // s; not still by then -> sample taken anyway, `settled` false
   double still_qd = 2e-5;  // rad/s, max |qd| to count as still
   double window = 0.05;    // s, averaging window after becoming still
+  void Check() const;      // throws tp::InputError naming the field
 };
 
 struct StaticSample {
@@ -115,6 +117,7 @@ struct FrictionSweepOptions {
   double settle = 0.25;                             // s before averaging
   double window = 0.25;                             // s averaging
   WamVector home{0.0, 0.3, 0.0, 1.5};               // rad, centre of each sweep
+  void Check() const;                               // throws tp::InputError naming the field
 };
 
 struct JointFrictionId {

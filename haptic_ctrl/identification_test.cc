@@ -1,11 +1,14 @@
 #include "haptic_ctrl/identification.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "core/check.h"
+#include "core/test_support.h"
 
 namespace tp::haptic {
 namespace {
@@ -116,6 +119,56 @@ TEST(IdentificationTest, BadInput) {
   SimWam sim(Nominal(), TruthConfig());
   EXPECT_THROW(IdentifyFriction(&sim, Nominal(), [](const WamVector&) { return WamVector::Zero(); }, o),
                InputError);
+}
+
+TEST(OptionsCheckTest, IdentificationOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(ControlOptions().Check());
+  EXPECT_NO_THROW(HoldOptions().Check());
+  EXPECT_NO_THROW(FrictionSweepOptions().Check());
+
+  ControlOptions c;
+  c.dt = 0;
+  EXPECT_THAT(InputErrorMessage([&] { c.Check(); }), HasSubstr("ControlOptions.dt = 0"));
+  c = {};
+  c.omega = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { c.Check(); }), HasSubstr("ControlOptions.omega"));
+  c = {};
+  c.zeta = -1;
+  EXPECT_THAT(InputErrorMessage([&] { c.Check(); }), HasSubstr("ControlOptions.zeta = -1"));
+
+  HoldOptions h;
+  h.t_max = 0.05;
+  EXPECT_THAT(InputErrorMessage([&] { h.Check(); }), HasSubstr("HoldOptions.t_max = 0.05"));
+  h = {};
+  h.window = 0;
+  EXPECT_THAT(InputErrorMessage([&] { h.Check(); }), HasSubstr("HoldOptions.window = 0"));
+  h = {};
+  h.still_qd = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { h.Check(); }), HasSubstr("HoldOptions.still_qd"));
+  h = {};
+  h.control.dt = -1;
+  SimWam sim(Nominal(), TruthConfig());
+  const auto zero = [](const WamVector&) { return WamVector::Zero(); };
+  EXPECT_THAT(InputErrorMessage([&] { CollectStaticTorques(&sim, Nominal(), zero, {}, h); }),
+              HasSubstr("ControlOptions.dt = -1"));
+
+  FrictionSweepOptions f;
+  f.speeds.clear();
+  EXPECT_THAT(InputErrorMessage([&] { f.Check(); }), HasSubstr("FrictionSweepOptions.speeds"));
+  f = {};
+  f.speeds = {0.1, 0.02};
+  EXPECT_THAT(InputErrorMessage([&] { IdentifyFriction(&sim, Nominal(), zero, f); }),
+              HasSubstr("FrictionSweepOptions.speeds[1] = 0.02"));
+  f = {};
+  f.settle = -1;
+  EXPECT_THAT(InputErrorMessage([&] { f.Check(); }), HasSubstr("FrictionSweepOptions.settle = -1"));
+  f = {};
+  f.window = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { f.Check(); }), HasSubstr("FrictionSweepOptions.window"));
+  f = {};
+  f.home[0] = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { f.Check(); }), HasSubstr("FrictionSweepOptions.home"));
 }
 
 }  // namespace

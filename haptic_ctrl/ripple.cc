@@ -15,22 +15,33 @@ constexpr double kTwoPi = 6.283185307179586476925286766559;
 bool IsPowerOfTwo(std::size_t n) { return n != 0 && (n & (n - 1)) == 0; }
 }  // namespace
 
+void MotorRippleConfig::Check() const {
+  for (int m = 0; m < kWamDof; ++m)
+    TP_THROW_UNLESS(std::isfinite(continuous_torque[m]) && continuous_torque[m] > 0.0,
+                    "MotorRippleConfig.continuous_torque[" << m << "] = " << continuous_torque[m]
+                                                           << ": must be > 0");
+  TP_THROW_UNLESS(pole_pairs >= 1,
+                  "MotorRippleConfig.pole_pairs = " << pole_pairs << ": must be >= 1");
+  TP_THROW_UNLESS(harmonics.size() == amplitude_rel.size(),
+                  "MotorRippleConfig.harmonics (" << harmonics.size() << ") and amplitude_rel ("
+                                                  << amplitude_rel.size() << ") differ in size");
+  for (std::size_t k = 0; k < harmonics.size(); ++k) {
+    TP_THROW_UNLESS(harmonics[k] >= 1, "MotorRippleConfig.harmonics[" << k << "] = " << harmonics[k]
+                                                                      << ": must be >= 1");
+    TP_THROW_UNLESS(
+        std::isfinite(amplitude_rel[k]) && amplitude_rel[k] >= 0.0 && amplitude_rel[k] <= 1.0,
+        "MotorRippleConfig.amplitude_rel[" << k << "] = " << amplitude_rel[k]
+                                           << ": must be in [0, 1]");
+  }
+}
+
 MotorRipple::MotorRipple(const Eigen::Matrix4d& j2mp, const MotorRippleConfig& c) : j2mp_(j2mp) {
   TP_THROW_UNLESS(j2mp.allFinite() && std::abs(j2mp.determinant()) > 1e-9,
                   "MotorRipple: j2mp must be finite and invertible");
-  TP_THROW_UNLESS(c.pole_pairs >= 1, "MotorRippleConfig.pole_pairs = " << c.pole_pairs << ": must be >= 1");
-  TP_THROW_UNLESS(c.harmonics.size() == c.amplitude_rel.size(),
-                  "MotorRippleConfig: harmonics and amplitude_rel differ in size");
-  for (std::size_t k = 0; k < c.harmonics.size(); ++k) {
-    TP_THROW_UNLESS(c.harmonics[k] >= 1, "MotorRippleConfig.harmonics[" << k << "] must be >= 1");
-    TP_THROW_UNLESS(std::isfinite(c.amplitude_rel[k]) && c.amplitude_rel[k] >= 0.0 && c.amplitude_rel[k] <= 1.0,
-                    "MotorRippleConfig.amplitude_rel[" << k << "] must be in [0, 1]");
-  }
+  c.Check();
   std::mt19937 rng(c.seed);
   std::uniform_real_distribution<double> u(0.0, kTwoPi);
   for (int m = 0; m < kWamDof; ++m) {
-    TP_THROW_UNLESS(std::isfinite(c.continuous_torque[m]) && c.continuous_torque[m] > 0.0,
-                    "MotorRippleConfig.continuous_torque[" << m << "] must be > 0");
     for (std::size_t k = 0; k < c.harmonics.size(); ++k)
       terms_[m].push_back(Term{static_cast<double>(c.harmonics[k] * c.pole_pairs),
                                c.amplitude_rel[k] * c.continuous_torque[m], u(rng)});
@@ -109,16 +120,28 @@ RippleTable BuildRippleTable(const std::vector<double>& theta, const std::vector
   return RippleTable(std::move(sum));
 }
 
+void RippleIdOptions::Check() const {
+  // As BuildRippleTable requires, checked here before the run rather than after it.
+  TP_THROW_UNLESS(
+      table_size >= 16 && IsPowerOfTwo(static_cast<std::size_t>(table_size)),
+      "RippleIdOptions.table_size = " << table_size << ": must be a power of two >= 16");
+  TP_THROW_UNLESS(std::isfinite(rpm) && rpm > 0.0,
+                  "RippleIdOptions.rpm = " << rpm << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(revolutions) && revolutions >= 1.0,
+                  "RippleIdOptions.revolutions = " << revolutions << ": must be >= 1");
+  TP_THROW_UNLESS(std::isfinite(settle) && settle >= 0.0,
+                  "RippleIdOptions.settle = " << settle << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(dt) && dt > 0.0, "RippleIdOptions.dt = " << dt << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(omega) && omega > 0.0,
+                  "RippleIdOptions.omega = " << omega << ": must be > 0");
+  TP_THROW_UNLESS(home.allFinite(), "RippleIdOptions.home is not finite");
+}
+
 MotorRippleId IdentifyMotorRipple(SimWam* sim, const WamModel& model, const GravityFunction& g_ff, int motor,
                                   const RippleIdOptions& opt) {
   TP_THROW_UNLESS(sim != nullptr, "IdentifyMotorRipple: null sim");
   TP_THROW_UNLESS(motor >= 0 && motor < kWamDof, "IdentifyMotorRipple: motor " << motor << " not in 0..3");
-  TP_THROW_UNLESS(std::isfinite(opt.rpm) && opt.rpm > 0.0, "RippleIdOptions.rpm must be > 0");
-  TP_THROW_UNLESS(std::isfinite(opt.revolutions) && opt.revolutions >= 1.0, "RippleIdOptions.revolutions must be >= 1");
-  TP_THROW_UNLESS(std::isfinite(opt.settle) && opt.settle >= 0.0, "RippleIdOptions.settle must be >= 0");
-  TP_THROW_UNLESS(std::isfinite(opt.dt) && opt.dt > 0.0, "RippleIdOptions.dt must be > 0");
-  TP_THROW_UNLESS(std::isfinite(opt.omega) && opt.omega > 0.0, "RippleIdOptions.omega must be > 0");
-  TP_THROW_UNLESS(opt.home.allFinite(), "RippleIdOptions.home must be finite");
+  opt.Check();
   const Eigen::Matrix4d& j2mp = model.params().j2mp;
   const Eigen::Matrix4d m2jp = j2mp.inverse();
   const Eigen::Matrix4d m2jt = m2jp.transpose();  // tau_m = j2mp^-T tau_j

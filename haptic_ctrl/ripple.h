@@ -48,6 +48,7 @@ struct MotorRippleConfig {
   std::vector<int> harmonics{1, 2, 6};                // multiples of p, >= 1
   std::vector<double> amplitude_rel{0.03, 0.015, 0.01};  // fraction of continuous torque, in [0, 1]
   std::uint32_t seed = 1;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 class MotorRipple {
@@ -104,6 +105,7 @@ struct RippleIdOptions {
   double dt = 2e-3;          // s, control and integration step (see header comment)
   double omega = 30.0;       // rad/s: Kp = 3 w^2 D^_ii, Ki = w^3 D^_ii, Kd = 3 w D^_ii at home
   WamVector home{0.0, 0.3, 0.0, 1.5};
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 struct MotorRippleId {

@@ -6,9 +6,11 @@
 #include <limits>
 #include <random>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "core/check.h"
+#include "core/test_support.h"
 
 namespace tp::haptic {
 namespace {
@@ -151,6 +153,52 @@ TEST(RippleIdentificationTest, RecoversTableAndReducesRipple) {
   EXPECT_GE(reduction, 70.0);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("identification + evaluation: %.2f s\n", secs);
+}
+
+TEST(OptionsCheckTest, RippleOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(MotorRippleConfig().Check());
+  EXPECT_NO_THROW(RippleIdOptions().Check());
+
+  MotorRippleConfig c;
+  c.continuous_torque[2] = 0;
+  EXPECT_THAT(InputErrorMessage([&] { c.Check(); }),
+              HasSubstr("MotorRippleConfig.continuous_torque[2] = 0"));
+  c = {};
+  c.harmonics = {1, 0, 6};
+  EXPECT_THAT(InputErrorMessage([&] { c.Check(); }),
+              HasSubstr("MotorRippleConfig.harmonics[1] = 0"));
+  c = {};
+  c.amplitude_rel = {0.03, NAN, 0.01};
+  EXPECT_THAT(InputErrorMessage([&] { c.Check(); }),
+              HasSubstr("MotorRippleConfig.amplitude_rel[1]"));
+  c = {};
+  c.amplitude_rel.pop_back();
+  EXPECT_THAT(InputErrorMessage([&] { MotorRipple(Nominal().params().j2mp, c); }),
+              HasSubstr("MotorRippleConfig.harmonics (3) and amplitude_rel (2)"));
+
+  RippleIdOptions o;
+  o.table_size = 48;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("RippleIdOptions.table_size = 48"));
+  o = {};
+  o.rpm = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("RippleIdOptions.rpm"));
+  o = {};
+  o.revolutions = 0.5;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("RippleIdOptions.revolutions = 0.5"));
+  o = {};
+  o.home[3] = INFINITY;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("RippleIdOptions.home"));
+  // The bad table size is reported before the (long) identification run.
+  o = {};
+  o.table_size = 100;
+  SimWam sim(Nominal(), SimWamConfig{});
+  EXPECT_THAT(InputErrorMessage([&] {
+                IdentifyMotorRipple(
+                    &sim, Nominal(), [](const WamVector&) { return WamVector::Zero(); }, 0, o);
+              }),
+              HasSubstr("RippleIdOptions.table_size = 100"));
 }
 
 }  // namespace

@@ -22,15 +22,19 @@ WamParams PerturbParams(const WamParams& nominal, double mass_rel, double com_re
   return p;
 }
 
+void SimWamConfig::Check() const {
+  TP_THROW_UNLESS(std::isfinite(mass_rel) && mass_rel >= 0.0 && mass_rel <= 0.9,
+                  "SimWamConfig.mass_rel = " << mass_rel << ": must be in [0, 0.9]");
+  TP_THROW_UNLESS(std::isfinite(com_rel) && com_rel >= 0.0,
+                  "SimWamConfig.com_rel = " << com_rel << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(torque_noise_std) && torque_noise_std >= 0.0,
+                  "SimWamConfig.torque_noise_std = " << torque_noise_std << ": must be >= 0");
+  ValidateFriction(friction, "SimWamConfig.friction");
+}
+
 namespace {
 WamParams TrueParams(const WamModel& nominal, const SimWamConfig& c) {
-  TP_THROW_UNLESS(std::isfinite(c.mass_rel) && c.mass_rel >= 0.0 && c.mass_rel <= 0.9,
-                  "SimWamConfig.mass_rel = " << c.mass_rel << ": must be in [0, 0.9]");
-  TP_THROW_UNLESS(std::isfinite(c.com_rel) && c.com_rel >= 0.0,
-                  "SimWamConfig.com_rel = " << c.com_rel << ": must be >= 0");
-  TP_THROW_UNLESS(std::isfinite(c.torque_noise_std) && c.torque_noise_std >= 0.0,
-                  "SimWamConfig.torque_noise_std = " << c.torque_noise_std << ": must be >= 0");
-  ValidateFriction(c.friction, "SimWamConfig.friction");
+  c.Check();
   WamParams p = PerturbParams(nominal.params(), c.mass_rel, c.com_rel, c.seed);
   if (!c.gravity) p.gravity_in_robot.setZero();
   return p;

@@ -31,6 +31,7 @@ struct SimWamConfig {
   double torque_noise_std = 0.0;    // N m, per joint, >= 0
   SimIntegrator integrator = SimIntegrator::kRk4;
   bool gravity = true;              // false: true arm has zero gravity
+  void Check() const;               // throws tp::InputError naming the field
 };
 
 // Perturbs `nominal` as described above (pure function of the seed).

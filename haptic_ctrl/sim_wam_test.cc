@@ -1,10 +1,14 @@
 #include "haptic_ctrl/sim_wam.h"
 
+#include <cmath>
 #include <cstdio>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "core/check.h"
+#include "core/test_support.h"
+#include "sim/simulated_wam_device.h"
 
 namespace tp::haptic {
 namespace {
@@ -83,6 +87,51 @@ TEST(SimWamTest, HookAndBadInput) {
   bad = SimWamConfig();
   bad.friction[2].band = -1;
   EXPECT_THROW(SimWam(Nominal(), bad), InputError);
+}
+
+// SimWamConfig and the simulation layer's configs (sim/ has no test binary of its own).
+TEST(OptionsCheckTest, SimConfigsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(SimWamConfig().Check());
+  EXPECT_NO_THROW(sim::UserHandConfig().Check());
+  EXPECT_NO_THROW(sim::SimulatedWamDeviceConfig().Check());
+
+  SimWamConfig w;
+  w.mass_rel = 0.95;
+  EXPECT_THAT(InputErrorMessage([&] { w.Check(); }), HasSubstr("SimWamConfig.mass_rel = 0.95"));
+  w = {};
+  w.com_rel = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { w.Check(); }), HasSubstr("SimWamConfig.com_rel"));
+  w = {};
+  w.torque_noise_std = -1;
+  EXPECT_THAT(InputErrorMessage([&] { SimWam s(Nominal(), w); }),
+              HasSubstr("SimWamConfig.torque_noise_std = -1"));
+
+  sim::UserHandConfig h;
+  h.stiffness = -1;
+  EXPECT_THAT(InputErrorMessage([&] { h.Check(); }), HasSubstr("UserHandConfig.stiffness = -1"));
+  h = {};
+  h.damping = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { h.Check(); }), HasSubstr("UserHandConfig.damping"));
+  h = {};
+  h.handle_in_tool.x() = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { h.Check(); }), HasSubstr("UserHandConfig.handle_in_tool"));
+  h = {};
+  h.sensor_noise_torque = -0.1;
+  EXPECT_THAT(InputErrorMessage([&] { sim::UserHand u(h, Eigen::Vector3d::Zero(), {{}}); }),
+              HasSubstr("UserHandConfig.sensor_noise_torque"));
+
+  sim::SimulatedWamDeviceConfig d;
+  d.sim_dt = 0;
+  EXPECT_THAT(InputErrorMessage([&] { d.Check(); }),
+              HasSubstr("SimulatedWamDeviceConfig.sim_dt = 0"));
+  d = {};
+  d.wam.mass_rel = -0.1;
+  EXPECT_THAT(InputErrorMessage([&] { d.Check(); }), HasSubstr("SimWamConfig.mass_rel"));
+  d = {};
+  d.ripple_config.pole_pairs = 0;
+  EXPECT_THAT(InputErrorMessage([&] { sim::SimulatedWamDevice dev(Nominal(), d); }),
+              HasSubstr("MotorRippleConfig.pole_pairs = 0"));
 }
 
 }  // namespace

@@ -27,26 +27,12 @@
 
 #include "core/check.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 constexpr uint8_t kGreenBit = 1;
 constexpr uint8_t kRedBit = 2;
 constexpr uint16_t kNever = 256;  // a threshold no 8-bit value reaches
-
-void ValidateDetectorOptions(const FiducialDetectorOptions& o, const char* context) {
-  TP_THROW_UNLESS(std::isfinite(o.min_chroma) && o.min_chroma >= 0,
-                  context << ": FiducialDetectorOptions.min_chroma = " << o.min_chroma << " must be finite and >= 0");
-  TP_THROW_UNLESS(std::isfinite(o.min_ratio) && o.min_ratio >= 1,
-                  context << ": FiducialDetectorOptions.min_ratio = " << o.min_ratio << " must be finite and >= 1");
-  TP_THROW_UNLESS(o.min_area_px >= 1,
-                  context << ": FiducialDetectorOptions.min_area_px = " << o.min_area_px << " must be >= 1");
-  TP_THROW_UNLESS(o.max_area_px >= o.min_area_px, context << ": FiducialDetectorOptions.max_area_px = "
-                                                          << o.max_area_px << " must be >= min_area_px = "
-                                                          << o.min_area_px);
-  TP_THROW_UNLESS(o.max_candidates >= 1,
-                  context << ": FiducialDetectorOptions.max_candidates = " << o.max_candidates << " must be >= 1");
-}
 
 void CheckImage(const cv::Mat& bgr, const char* context) {
   TP_THROW_UNLESS(!bgr.empty(), context << ": empty image");
@@ -319,11 +305,27 @@ bool IsConvexNegative(const std::array<Eigen::Vector2d, 4>& p) {
 
 }  // namespace
 
+void FiducialDetectorOptions::Check() const {
+  TP_THROW_UNLESS(
+      std::isfinite(min_chroma) && min_chroma >= 0,
+      "FiducialDetectorOptions.min_chroma = " << min_chroma << ": must be finite and >= 0");
+  TP_THROW_UNLESS(
+      std::isfinite(min_ratio) && min_ratio >= 1,
+      "FiducialDetectorOptions.min_ratio = " << min_ratio << ": must be finite and >= 1");
+  TP_THROW_UNLESS(min_area_px >= 1,
+                  "FiducialDetectorOptions.min_area_px = " << min_area_px << ": must be >= 1");
+  TP_THROW_UNLESS(max_area_px >= min_area_px, "FiducialDetectorOptions.max_area_px = "
+                                                  << max_area_px
+                                                  << ": must be >= min_area_px = " << min_area_px);
+  TP_THROW_UNLESS(max_candidates >= 1, "FiducialDetectorOptions.max_candidates = "
+                                           << max_candidates << ": must be >= 1");
+}
+
 void DetectColorBlobs(const cv::Mat& bgr, const cv::Rect& roi, const FiducialDetectorOptions& options,
                       FiducialDetections* out) {
   CheckImage(bgr, "DetectColorBlobs");
   TP_THROW_UNLESS(out != nullptr, "DetectColorBlobs: null output");
-  ValidateDetectorOptions(options, "DetectColorBlobs");
+  options.Check();
   Detect(bgr, roi, options, kGreenBit | kRedBit, out);
 }
 
@@ -380,23 +382,26 @@ const char* TargetStateName(TargetState s) {
   return "unknown";
 }
 
+void TrackerOptions::Check() const {
+  detector.Check();
+  TP_THROW_UNLESS(detector.max_candidates >= 3, "TrackerOptions.detector.max_candidates = "
+                                                    << detector.max_candidates
+                                                    << ": must be >= 3 (three red fiducials)");
+  TP_THROW_UNLESS(std::isfinite(alpha) && alpha > 0 && alpha <= 1,
+                  "TrackerOptions.alpha = " << alpha << ": must be in (0, 1]");
+  TP_THROW_UNLESS(std::isfinite(beta) && beta >= 0 && beta < 2,
+                  "TrackerOptions.beta = " << beta << ": must be in [0, 2)");
+  TP_THROW_UNLESS(max_predicted_frames >= 0, "TrackerOptions.max_predicted_frames = "
+                                                 << max_predicted_frames << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(min_window_px) && min_window_px > 0,
+                  "TrackerOptions.min_window_px = " << min_window_px << ": must be finite and > 0");
+  TP_THROW_UNLESS(std::isfinite(window_velocity_factor) && window_velocity_factor >= 0,
+                  "TrackerOptions.window_velocity_factor = " << window_velocity_factor
+                                                             << ": must be finite and >= 0");
+}
+
 FiducialTracker::FiducialTracker(const TrackerOptions& options) : options_(options) {
-  const char* ctx = "FiducialTracker";
-  ValidateDetectorOptions(options.detector, ctx);
-  TP_THROW_UNLESS(options.detector.max_candidates >= 3,
-                  ctx << ": TrackerOptions.detector.max_candidates = " << options.detector.max_candidates
-                      << " must be >= 3 (three red fiducials)");
-  TP_THROW_UNLESS(std::isfinite(options.alpha) && options.alpha > 0 && options.alpha <= 1,
-                  ctx << ": TrackerOptions.alpha = " << options.alpha << " must be in (0, 1]");
-  TP_THROW_UNLESS(std::isfinite(options.beta) && options.beta >= 0 && options.beta < 2,
-                  ctx << ": TrackerOptions.beta = " << options.beta << " must be in [0, 2)");
-  TP_THROW_UNLESS(options.max_predicted_frames >= 0,
-                  ctx << ": TrackerOptions.max_predicted_frames = " << options.max_predicted_frames << " must be >= 0");
-  TP_THROW_UNLESS(std::isfinite(options.min_window_px) && options.min_window_px > 0,
-                  ctx << ": TrackerOptions.min_window_px = " << options.min_window_px << " must be finite and > 0");
-  TP_THROW_UNLESS(std::isfinite(options.window_velocity_factor) && options.window_velocity_factor >= 0,
-                  ctx << ": TrackerOptions.window_velocity_factor = " << options.window_velocity_factor
-                      << " must be finite and >= 0");
+  options_.Check();
   Reset();
 }
 
@@ -605,4 +610,4 @@ void FiducialTracker::Process(const cv::Mat& bgr, TrackerOutput* out) {
   *out = s;
 }
 
-}  // namespace tp
+}  // namespace tp::station

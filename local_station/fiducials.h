@@ -16,7 +16,7 @@
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
-namespace tp {
+namespace tp::station {
 
 struct FiducialDetectorOptions {
   // A pixel belongs to a colour when its dominant channel exceeds both others by `min_chroma` grey
@@ -26,6 +26,7 @@ struct FiducialDetectorOptions {
   int min_area_px = 4;        // smaller components are noise
   int max_area_px = 40000;    // larger components are not markers
   int max_candidates = 8;     // per colour, the largest components kept
+  void Check() const;         // throws tp::InputError naming the field
 };
 
 struct ColorBlob {
@@ -67,6 +68,7 @@ struct TrackerOptions {
   // from two, translation from one), and that position updates its filter as a measurement would (it
   // still counts as unseen). False: the constant-velocity prediction alone.
   bool predict_unseen_from_measured = true;
+  void Check() const;  // throws tp::InputError naming the field (detector included)
 };
 
 enum class TargetState {
@@ -118,4 +120,4 @@ class FiducialTracker {
   int64_t frame_ = 0;
 };
 
-}  // namespace tp
+}  // namespace tp::station

@@ -16,7 +16,7 @@
 #include "datasets/synthetic/renderer.h"
 #include "local_station/fiducials.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 constexpr int kFirstFrame = 20;
@@ -153,7 +153,7 @@ void BM_OpenCvBgrInRangeContours(benchmark::State& state) {
 BENCHMARK(BM_OpenCvBgrInRangeContours)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station
 
 int main(int argc, char** argv) {
   cv::setNumThreads(1);

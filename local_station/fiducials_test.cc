@@ -11,10 +11,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
+#include "core/stats.h"
 #include "core/test_support.h"
 #include "datasets/synthetic/renderer.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 using ::testing::HasSubstr;
@@ -100,12 +101,6 @@ const std::vector<TruthFrame>& Sequence() {
     return v;
   }();
   return frames;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
 }
 
 // The blob of `list` nearest to `p`, or null.
@@ -838,5 +833,29 @@ TEST(TrackerTest, ReacquiresAfterAJump) {
   EXPECT_LT((out.points[0] - TargetCorners(Eigen::Vector2d(420, 300))[0]).norm(), 0.1);
 }
 
+TEST(OptionsCheckTest, FiducialOptionsNameTheField) {
+  EXPECT_NO_THROW(FiducialDetectorOptions().Check());
+  EXPECT_NO_THROW(TrackerOptions().Check());
+  FiducialDetectorOptions d;
+  d.max_area_px = 2;
+  EXPECT_THAT(InputErrorMessage([&] { d.Check(); }),
+              HasSubstr("FiducialDetectorOptions.max_area_px = 2: must be >= min_area_px = 4"));
+  d = {};
+  d.min_ratio = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { d.Check(); }),
+              HasSubstr("FiducialDetectorOptions.min_ratio"));
+  TrackerOptions t;
+  t.detector.max_candidates = 2;
+  EXPECT_THAT(InputErrorMessage([&] { t.Check(); }),
+              HasSubstr("TrackerOptions.detector.max_candidates = 2"));
+  t = {};
+  t.beta = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { t.Check(); }), HasSubstr("TrackerOptions.beta"));
+  t = {};
+  t.detector.min_area_px = 0;
+  EXPECT_THAT(InputErrorMessage([&] { t.Check(); }),
+              HasSubstr("FiducialDetectorOptions.min_area_px = 0"));
+}
+
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

@@ -5,7 +5,9 @@
 
 #include <Eigen/LU>
 
-namespace tp {
+#include "core/check.h"
+
+namespace tp::station {
 namespace {
 
 bool AllFinite(const std::array<Eigen::Vector2d, 4>& c) {
@@ -151,7 +153,18 @@ std::array<Eigen::Vector3d, 4> RectangleCorners(double side_01, double side_12) 
   return {Eigen::Vector3d(-a, -b, 0), Eigen::Vector3d(a, -b, 0), Eigen::Vector3d(a, b, 0), Eigen::Vector3d(-a, b, 0)};
 }
 
+void FourPointOptions::Check() const {
+  TP_THROW_UNLESS(std::isfinite(side_01_m) && side_01_m >= 0,
+                  "FourPointOptions.side_01_m = " << side_01_m << ": must be >= 0 (0 = unknown)");
+  TP_THROW_UNLESS(std::isfinite(side_12_m) && side_12_m >= 0,
+                  "FourPointOptions.side_12_m = " << side_12_m << ": must be >= 0 (0 = unknown)");
+  TP_THROW_UNLESS(std::isfinite(max_corner_angle_error_rad) && max_corner_angle_error_rad >= 0,
+                  "FourPointOptions.max_corner_angle_error_rad = " << max_corner_angle_error_rad
+                                                                   << ": must be >= 0");
+}
+
 RectanglePose SolveRectangleLinear(const std::array<Eigen::Vector2d, 4>& corners, const FourPointOptions& options) {
+  options.Check();
   if (!AllFinite(corners)) return Fail(PoseStatus::kInvalidInput, "a corner coordinate is NaN or infinite");
   const std::array<Eigen::Vector3d, 4> v = UnitRays(corners);
   if (HasCollinearTriple(v)) return Fail(PoseStatus::kDegenerate, "three corners are collinear in the image");
@@ -167,6 +180,7 @@ RectanglePose SolveRectangleLinear(const std::array<Eigen::Vector2d, 4>& corners
 }
 
 RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners, const FourPointOptions& options) {
+  options.Check();
   if (!AllFinite(corners)) return Fail(PoseStatus::kInvalidInput, "a corner coordinate is NaN or infinite");
   const std::array<Eigen::Vector3d, 4> v = UnitRays(corners);
   if (HasCollinearTriple(v)) return Fail(PoseStatus::kDegenerate, "three corners are collinear in the image");
@@ -226,4 +240,4 @@ RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners,
   return FinishRectangle({v[0], r1 * v[1], r2 * v[2], r3 * v[3]}, options);
 }
 
-}  // namespace tp
+}  // namespace tp::station

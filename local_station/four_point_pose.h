@@ -27,13 +27,14 @@
 
 #include "local_station/pose.h"
 
-namespace tp {
+namespace tp::station {
 
 struct FourPointOptions {
   double side_01_m = 0;  // length of side 0-1 (0 = unknown: scale-free pose, t_0 = 1)
   double side_12_m = 0;  // length of side 1-2 (0 = unknown)
   // A recovered quadrilateral with a corner further than this from 90 degrees is not a rectangle.
   double max_corner_angle_error_rad = 0.25;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 struct RectanglePose {
@@ -42,7 +43,8 @@ struct RectanglePose {
   double max_corner_angle_error_rad = 0;
 };
 
-// `normalized_corners`: the corners on the normalised image plane (x/z, y/z), in order.
+// `normalized_corners`: the corners on the normalised image plane (x/z, y/z), in order. Throws
+// InputError for invalid options (FourPointOptions::Check); bad corners give a status instead.
 RectanglePose SolveRectangleLinear(const std::array<Eigen::Vector2d, 4>& normalized_corners,
                                    const FourPointOptions& options = {});
 RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& normalized_corners,
@@ -51,4 +53,4 @@ RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& normaliz
 // The corners of a w x h rectangle in its object frame, in the order above.
 std::array<Eigen::Vector3d, 4> RectangleCorners(double side_01, double side_12);
 
-}  // namespace tp
+}  // namespace tp::station

@@ -4,7 +4,7 @@
 
 #include <random>
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 // Exact data through a 3x3 solve (or a remainder sequence) on O(1) numbers: the 1e-9 bound
@@ -154,4 +154,4 @@ TEST(FourPointPoseTest, CornersFollowTheObjectFrameConvention) {
 }
 
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

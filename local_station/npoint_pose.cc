@@ -39,7 +39,9 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
-namespace tp {
+#include "core/check.h"
+
+namespace tp::station {
 namespace {
 
 PoseEstimate Fail(PoseStatus status, const std::string& reason) {
@@ -283,9 +285,27 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
 
 }  // namespace
 
+void NPointOptions::Check() const {
+  TP_THROW_UNLESS(
+      std::isfinite(degenerate_tolerance) && degenerate_tolerance >= 0,
+      "NPointOptions.degenerate_tolerance = " << degenerate_tolerance << ": must be >= 0");
+  TP_THROW_UNLESS(
+      std::isfinite(collinear_tolerance) && collinear_tolerance >= 0,
+      "NPointOptions.collinear_tolerance = " << collinear_tolerance << ": must be >= 0");
+  TP_THROW_UNLESS(
+      std::isfinite(coincident_tolerance) && coincident_tolerance >= 0,
+      "NPointOptions.coincident_tolerance = " << coincident_tolerance << ": must be >= 0");
+  TP_THROW_UNLESS(max_refinement_steps >= 0, "NPointOptions.max_refinement_steps = "
+                                                 << max_refinement_steps << ": must be >= 0");
+  TP_THROW_UNLESS(
+      std::isfinite(max_relative_fit_error) && max_relative_fit_error >= 0,
+      "NPointOptions.max_relative_fit_error = " << max_relative_fit_error << ": must be >= 0");
+}
+
 PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_object,
                                const std::vector<Eigen::Vector2d>& normalized_image_points,
                                const NPointOptions& options) {
+  options.Check();
   if (points_in_object.size() != normalized_image_points.size()) {
     std::ostringstream s;
     s << "sizes differ: " << points_in_object.size() << " object points, " << normalized_image_points.size()
@@ -458,4 +478,4 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
   return est;
 }
 
-}  // namespace tp
+}  // namespace tp::station

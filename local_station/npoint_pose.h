@@ -3,7 +3,7 @@
 
 #include "local_station/pose.h"
 
-namespace tp {
+namespace tp::station {
 
 // n-point linear pose (paper §2.5.2; A. Ansar and K. Daniilidis, "Linear pose estimation from points
 // or lines", IEEE PAMI 25(5), 2003). With w_i = t_i p_i (p_i = (x, y, 1) the normalised image point,
@@ -41,9 +41,11 @@ struct NPointOptions {
   // RMS misfit of the rigid fit to the recovered points, over the object's rms size, above which the
   // correspondences are declared inconsistent (kNoSolution); 1 px noise gives ~1e-3.
   double max_relative_fit_error = 0.25;
+  void Check() const;  // throws tp::InputError naming the field
 };
+// Throws InputError for invalid options (NPointOptions::Check); bad data gives a status instead.
 PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_object,
                                const std::vector<Eigen::Vector2d>& normalized_image_points,
                                const NPointOptions& options = {});
 
-}  // namespace tp
+}  // namespace tp::station

@@ -14,7 +14,7 @@
 
 #include "local_station/npoint_pose.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 constexpr double kFocalPx = 800, kCx = 320, kCy = 240;
@@ -88,6 +88,6 @@ BENCHMARK(BM_OpenCvEpnp)->Arg(4)->Arg(6)->Arg(9)->Arg(20);
 BENCHMARK(BM_OpenCvSqpnp)->Arg(4)->Arg(6)->Arg(9)->Arg(20);
 
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station
 
 BENCHMARK_MAIN();

@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 using ::testing::HasSubstr;
@@ -369,4 +369,4 @@ TEST(NPointPoseBadInput, InconsistentCorrespondencesGiveNoPose) {
 }
 
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

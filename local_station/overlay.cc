@@ -1,11 +1,13 @@
 #include "local_station/overlay.h"
 
+#include <cmath>
+
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
 #include "core/check.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 Motion External(const Rigid3d& pose = Rigid3d()) {
@@ -13,6 +15,11 @@ Motion External(const Rigid3d& pose = Rigid3d()) {
   m.type = Motion::Type::kExternal;
   m.pose = pose;
   return m;
+}
+
+bool IsRigid(const Rigid3d& t) {
+  return t.translation.allFinite() && t.rotation.coeffs().allFinite() &&
+         std::abs(t.rotation.norm() - 1) < 1e-6;
 }
 
 }  // namespace
@@ -44,9 +51,33 @@ void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar&
   cv::morphologyEx(*mask, *mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
 }
 
+void OverlayOptions::Check() const {
+  TP_THROW_UNLESS(IsRigid(robot_from_world),
+                  "OverlayOptions.robot_from_world is not a finite rigid "
+                  "transform (unit quaternion, finite translation)");
+  TP_THROW_UNLESS(
+      laptop_size.allFinite() && (laptop_size.array() > 0).all(),
+      "OverlayOptions.laptop_size = (" << laptop_size.transpose() << "): every side must be > 0");
+  TP_THROW_UNLESS(IsRigid(fiducials_from_laptop),
+                  "OverlayOptions.fiducials_from_laptop is not a finite "
+                  "rigid transform (unit quaternion, finite translation)");
+  TP_THROW_UNLESS(std::isfinite(eye_offset_m),
+                  "OverlayOptions.eye_offset_m = " << eye_offset_m << ": must be finite");
+  for (int k = 0; k < 3; ++k) {
+    TP_THROW_UNLESS(std::isfinite(skin_ycrcb_min[k]) && std::isfinite(skin_ycrcb_max[k]) &&
+                        skin_ycrcb_min[k] <= skin_ycrcb_max[k],
+                    "OverlayOptions.skin_ycrcb_min[" << k << "] = " << skin_ycrcb_min[k]
+                                                     << ": must be finite and <= skin_ycrcb_max["
+                                                     << k << "] = " << skin_ycrcb_max[k]);
+  }
+  TP_THROW_UNLESS(std::isfinite(virtual_alpha) && virtual_alpha >= 0 && virtual_alpha <= 1,
+                  "OverlayOptions.virtual_alpha = " << virtual_alpha << ": must be in [0, 1]");
+}
+
 OverlayRenderer::OverlayRenderer(const PinholeCamera& camera, std::vector<SceneObject> remote_objects,
                                  std::vector<SceneObject> robot_objects, const OverlayOptions& options)
     : camera_(camera), options_(options) {
+  options_.Check();
   // Virtual scene: world = the robot frame; "remote" places the remote model, "fiducials" the laptop.
   virtual_scene_ = std::make_unique<Scene>(Scene::Empty("overlay"));
   virtual_scene_->light.shadows = false;
@@ -154,4 +185,4 @@ void OverlayRenderer::Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_
   cv::hconcat(out->left, out->right, out->side_by_side);
 }
 
-}  // namespace tp
+}  // namespace tp::station

@@ -23,7 +23,7 @@
 
 #include "datasets/synthetic/renderer.h"
 
-namespace tp {
+namespace tp::station {
 
 struct OverlayOptions {
   Rigid3d robot_from_world;          // placement of the remote scene in the local workspace
@@ -37,6 +37,7 @@ struct OverlayOptions {
   cv::Scalar skin_ycrcb_min{140, 138, 77};
   cv::Scalar skin_ycrcb_max{255, 173, 127};
   double virtual_alpha = 1.0;        // opacity of the virtual objects
+  void Check() const;                // throws tp::InputError naming the field
 };
 
 struct OverlayFrame {
@@ -49,7 +50,8 @@ struct OverlayFrame {
 class OverlayRenderer {
  public:
   // `remote_objects`: meshes of the remote model in the remote world frame (e.g. copied from the
-  // remote scene). `robot_objects`: meshes of the robot in the tool frame, to be hidden.
+  // remote scene). `robot_objects`: meshes of the robot in the tool frame, to be hidden. Throws
+  // InputError for invalid options (OverlayOptions::Check).
   OverlayRenderer(const PinholeCamera& camera, std::vector<SceneObject> remote_objects,
                   std::vector<SceneObject> robot_objects, const OverlayOptions& options = {});
   ~OverlayRenderer();
@@ -79,4 +81,4 @@ std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std
 // Skin-colour segmentation in a YCrCb box, opened with a 5x5 ellipse: 255 where skin-like.
 void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max, cv::Mat* mask);
 
-}  // namespace tp
+}  // namespace tp::station

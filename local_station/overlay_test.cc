@@ -1,13 +1,17 @@
 #include "local_station/overlay.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
+#include "core/test_support.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 std::string SceneFile(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
@@ -97,5 +101,32 @@ TEST(OverlayTest, RejectsAnImageOfTheWrongSize) {
   EXPECT_THROW(SelectObjects(fx.remote, {"no_such_object"}), InputError);
 }
 
+TEST(OptionsCheckTest, OverlayOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(OverlayOptions().Check());
+  auto with = [](auto change) {
+    OverlayOptions o;
+    change(o);
+    return InputErrorMessage([&] { o.Check(); });
+  };
+  EXPECT_THAT(with([](auto& o) { o.robot_from_world.translation.y() = NAN; }),
+              HasSubstr("OverlayOptions.robot_from_world"));
+  EXPECT_THAT(with([](auto& o) { o.laptop_size.z() = 0; }),
+              HasSubstr("OverlayOptions.laptop_size"));
+  EXPECT_THAT(with([](auto& o) { o.fiducials_from_laptop.rotation.coeffs().setZero(); }),
+              HasSubstr("OverlayOptions.fiducials_from_laptop"));
+  EXPECT_THAT(with([](auto& o) { o.eye_offset_m = INFINITY; }),
+              HasSubstr("OverlayOptions.eye_offset_m"));
+  EXPECT_THAT(with([](auto& o) { o.skin_ycrcb_min[1] = 200; }),
+              HasSubstr("OverlayOptions.skin_ycrcb_min[1] = 200"));
+  EXPECT_THAT(with([](auto& o) { o.virtual_alpha = 1.5; }),
+              HasSubstr("OverlayOptions.virtual_alpha = 1.5"));
+  OverlayOptions bad;
+  bad.virtual_alpha = NAN;
+  EXPECT_THAT(InputErrorMessage(
+                  [&] { OverlayRenderer r(PinholeCamera(64, 48, 60, 60, 32, 24), {}, {}, bad); }),
+              HasSubstr("OverlayOptions.virtual_alpha"));
+}
+
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

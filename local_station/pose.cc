@@ -4,7 +4,7 @@
 
 #include <Eigen/SVD>
 
-namespace tp {
+namespace tp::station {
 
 const char* PoseStatusName(PoseStatus s) {
   switch (s) {
@@ -56,4 +56,4 @@ bool AbsoluteOrientation(const std::vector<Eigen::Vector3d>& points_in_a, const 
   return true;
 }
 
-}  // namespace tp
+}  // namespace tp::station

@@ -12,7 +12,7 @@
 
 #include "calib/rigid_transform.h"
 
-namespace tp {
+namespace tp::station {
 
 enum class PoseStatus {
   kOk = 0,
@@ -40,4 +40,4 @@ struct PoseEstimate {
 bool AbsoluteOrientation(const std::vector<Eigen::Vector3d>& points_in_a, const std::vector<Eigen::Vector3d>& points_in_b,
                          Rigid3d* a_from_b);
 
-}  // namespace tp
+}  // namespace tp::station

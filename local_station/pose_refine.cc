@@ -7,7 +7,7 @@
 
 #include "core/check.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 struct ReprojectionCost {
@@ -43,8 +43,27 @@ double ReprojectionRms(const std::vector<Eigen::Vector3d>& X, const std::vector<
   return X.empty() ? 0 : std::sqrt(sum / X.size());
 }
 
+void RefineOptions::Check() const {
+  TP_THROW_UNLESS(std::isfinite(pixel_scale) && pixel_scale > 0,
+                  "RefineOptions.pixel_scale = " << pixel_scale << ": must be > 0");
+  TP_THROW_UNLESS(
+      std::isfinite(huber_px) && huber_px >= 0,
+      "RefineOptions.huber_px = " << huber_px << ": must be >= 0 (0 = plain least squares)");
+  TP_THROW_UNLESS(max_iterations >= 0,
+                  "RefineOptions.max_iterations = " << max_iterations << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(function_tolerance) && function_tolerance >= 0,
+                  "RefineOptions.function_tolerance = " << function_tolerance << ": must be >= 0");
+}
+
+void FlipOptions::Check() const {
+  refine.Check();
+  TP_THROW_UNLESS(std::isfinite(ambiguity_ratio) && ambiguity_ratio >= 0,
+                  "FlipOptions.ambiguity_ratio = " << ambiguity_ratio << ": must be >= 0");
+}
+
 RefineResult RefinePose(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector2d>& x,
                         const Rigid3d& initial, const RefineOptions& options) {
+  options.Check();
   TP_THROW_UNLESS(X.size() == x.size(), "RefinePose: " << X.size() << " object points but " << x.size()
                                                        << " image points");
   TP_THROW_UNLESS(X.size() >= 3, "RefinePose: needs at least 3 points, got " << X.size());
@@ -115,6 +134,7 @@ Rigid3d FlipCandidate(const Rigid3d& cam_from_object) {
 
 FlipResult ResolvePlanarFlip(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector2d>& x,
                              const Rigid3d& initial, const std::optional<Rigid3d>& previous, const FlipOptions& options) {
+  options.Check();
   FlipResult r;
   const RefineResult a = RefinePose(X, x, initial, options.refine);
   const RefineResult b = RefinePose(X, x, FlipCandidate(initial), options.refine);
@@ -139,4 +159,4 @@ FlipResult ResolvePlanarFlip(const std::vector<Eigen::Vector3d>& X, const std::v
   return r;
 }
 
-}  // namespace tp
+}  // namespace tp::station

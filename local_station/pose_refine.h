@@ -17,13 +17,14 @@
 
 #include "local_station/pose.h"
 
-namespace tp {
+namespace tp::station {
 
 struct RefineOptions {
   double pixel_scale = 600;   // focal length used to express residuals in pixels
   double huber_px = 0;        // Huber loss scale in pixels; 0 = plain least squares
   int max_iterations = 20;
   double function_tolerance = 1e-12;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 struct RefineResult {
@@ -33,8 +34,8 @@ struct RefineResult {
   int iterations = 0;
 };
 
-// Throws InputError for mismatched sizes or fewer than 3 points; a non-finite initial pose gives
-// status kInvalidInput.
+// Throws InputError for invalid options, mismatched sizes or fewer than 3 points; a non-finite
+// initial pose gives status kInvalidInput.
 RefineResult RefinePose(const std::vector<Eigen::Vector3d>& points_in_object,
                         const std::vector<Eigen::Vector2d>& normalized_image_points, const Rigid3d& initial_cam_from_object,
                         const RefineOptions& options = {});
@@ -50,6 +51,7 @@ Rigid3d FlipCandidate(const Rigid3d& cam_from_object);
 struct FlipOptions {
   RefineOptions refine;
   double ambiguity_ratio = 1.5;  // the two fits count as ambiguous when their RMS differ by less
+  void Check() const;            // throws tp::InputError naming the field (refine included)
 };
 
 struct FlipResult {
@@ -62,4 +64,4 @@ FlipResult ResolvePlanarFlip(const std::vector<Eigen::Vector3d>& points_in_objec
                              const std::vector<Eigen::Vector2d>& normalized_image_points, const Rigid3d& initial,
                              const std::optional<Rigid3d>& previous, const FlipOptions& options = {});
 
-}  // namespace tp
+}  // namespace tp::station

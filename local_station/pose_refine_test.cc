@@ -1,15 +1,19 @@
 #include "local_station/pose_refine.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include <opencv2/calib3d.hpp>
 
 #include "core/check.h"
+#include "core/test_support.h"
 #include "local_station/four_point_pose.h"
+#include "local_station/npoint_pose.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 // Levenberg-Marquardt on exact data converges to rounding level; 1e-9 is the bound.
@@ -134,5 +138,75 @@ TEST(PoseRefineTest, BadInput) {
   EXPECT_EQ(RefinePose(X, x, bad).pose.status, PoseStatus::kInvalidInput);
 }
 
+// The pose solvers' options (n-point, four-point, refinement, flip check).
+TEST(OptionsCheckTest, PoseOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(NPointOptions().Check());
+  EXPECT_NO_THROW(FourPointOptions().Check());
+  EXPECT_NO_THROW(RefineOptions().Check());
+  EXPECT_NO_THROW(FlipOptions().Check());
+
+  NPointOptions n;
+  n.degenerate_tolerance = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { n.Check(); }),
+              HasSubstr("NPointOptions.degenerate_tolerance"));
+  n = {};
+  n.collinear_tolerance = -1;
+  EXPECT_THAT(InputErrorMessage([&] { n.Check(); }),
+              HasSubstr("NPointOptions.collinear_tolerance"));
+  n = {};
+  n.coincident_tolerance = INFINITY;
+  EXPECT_THAT(InputErrorMessage([&] { n.Check(); }),
+              HasSubstr("NPointOptions.coincident_tolerance"));
+  n = {};
+  n.max_refinement_steps = -1;
+  EXPECT_THAT(InputErrorMessage([&] { n.Check(); }),
+              HasSubstr("NPointOptions.max_refinement_steps = -1"));
+  n = {};
+  n.max_relative_fit_error = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { SolveNPointLinear({}, {}, n); }),
+              HasSubstr("NPointOptions.max_relative_fit_error"));
+
+  FourPointOptions f;
+  f.side_01_m = -0.2;
+  EXPECT_THAT(InputErrorMessage([&] { f.Check(); }),
+              HasSubstr("FourPointOptions.side_01_m = -0.2"));
+  f = {};
+  f.side_12_m = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { f.Check(); }), HasSubstr("FourPointOptions.side_12_m"));
+  f = {};
+  f.max_corner_angle_error_rad = -1;
+  const std::array<Eigen::Vector2d, 4> corners = {
+      Eigen::Vector2d(-0.1, -0.1), Eigen::Vector2d(0.1, -0.1), Eigen::Vector2d(0.1, 0.1),
+      Eigen::Vector2d(-0.1, 0.1)};
+  EXPECT_THAT(InputErrorMessage([&] { SolveRectangleLinear(corners, f); }),
+              HasSubstr("FourPointOptions.max_corner_angle_error_rad"));
+  EXPECT_THAT(InputErrorMessage([&] { SolveRectanglePaper(corners, f); }),
+              HasSubstr("FourPointOptions.max_corner_angle_error_rad"));
+
+  RefineOptions r;
+  r.pixel_scale = 0;
+  EXPECT_THAT(InputErrorMessage([&] { r.Check(); }), HasSubstr("RefineOptions.pixel_scale = 0"));
+  r = {};
+  r.huber_px = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { r.Check(); }), HasSubstr("RefineOptions.huber_px"));
+  r = {};
+  r.max_iterations = -1;
+  EXPECT_THAT(InputErrorMessage([&] { r.Check(); }),
+              HasSubstr("RefineOptions.max_iterations = -1"));
+  r = {};
+  r.function_tolerance = -1;
+  EXPECT_THAT(InputErrorMessage([&] { RefinePose({}, {}, Rigid3d(), r); }),
+              HasSubstr("RefineOptions.function_tolerance"));
+
+  FlipOptions flip;
+  flip.ambiguity_ratio = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { flip.Check(); }), HasSubstr("FlipOptions.ambiguity_ratio"));
+  flip = {};
+  flip.refine.pixel_scale = -1;
+  EXPECT_THAT(InputErrorMessage([&] { ResolvePlanarFlip({}, {}, Rigid3d(), std::nullopt, flip); }),
+              HasSubstr("RefineOptions.pixel_scale = -1"));
+}
+
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 // A 3x3 SVD and a few products on O(1) coordinates: a few ulps of 1, with margin.
@@ -180,4 +180,4 @@ TEST(PoseStatusName, EveryStatusHasADistinctName) {
 }
 
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

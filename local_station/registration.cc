@@ -1,12 +1,13 @@
 #include "local_station/registration.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "core/check.h"
 #include "core/yaml.h"
 #include "local_station/npoint_pose.h"
 
-namespace tp {
+namespace tp::station {
 
 TargetLayout MakeTargetLayout(const std::array<Eigen::Vector3d, 4>& c, const std::string& context, double tolerance_m) {
   for (const auto& p : c) TP_THROW_UNLESS(p.allFinite(), context << ": a fiducial centre is not finite");
@@ -81,13 +82,24 @@ bool PoseStreamToolSource::RobotFromTool(int64_t frame, double, Rigid3d* out) {
   return false;
 }
 
+void RegistrationOptions::Check() const {
+  tracker.Check();
+  flip.Check();
+  TP_THROW_UNLESS(fiducials_from_tool.translation.allFinite() &&
+                      fiducials_from_tool.rotation.coeffs().allFinite() &&
+                      std::abs(fiducials_from_tool.rotation.norm() - 1) < 1e-6,
+                  "RegistrationOptions.fiducials_from_tool is not a finite rigid transform (unit "
+                  "quaternion, finite translation)");
+}
+
 VisualRegistration::VisualRegistration(const PinholeCamera& camera, const TargetLayout& layout,
                                        const RegistrationOptions& options)
     : camera_(camera), layout_(layout), options_(options), tracker_(options.tracker) {
+  options_.flip.refine.pixel_scale = camera_.fx();  // residuals in pixels of this camera
+  options_.Check();
   const Rigid3d rect_from_fiducials = layout_.fiducials_from_rectangle.Inverse();
   for (const auto& c : layout_.centers) object_points_.push_back(rect_from_fiducials * c);
   normalized_.resize(4);
-  options_.flip.refine.pixel_scale = camera_.fx();  // residuals in pixels of this camera
 }
 
 void VisualRegistration::Process(const cv::Mat& bgr, int64_t frame, double t, ToolPoseSource* tool,
@@ -146,4 +158,4 @@ void VisualRegistration::Process(const cv::Mat& bgr, int64_t frame, double t, To
   out->pose_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
 }
 
-}  // namespace tp
+}  // namespace tp::station

@@ -24,7 +24,7 @@
 #include "local_station/four_point_pose.h"
 #include "local_station/pose_refine.h"
 
-namespace tp {
+namespace tp::station {
 
 // The four fiducial centres of a target in its own frame (`fiducials`), in tracker order.
 struct TargetLayout {
@@ -75,6 +75,7 @@ struct RegistrationOptions {
   bool refine = true;             // Ceres refinement with the temporal flip check
   FlipOptions flip;
   Rigid3d fiducials_from_tool;    // hand-eye (calibration issue); identity until known
+  void Check() const;             // throws tp::InputError naming the field (nested included)
 };
 
 struct RegistrationOutput {
@@ -95,6 +96,7 @@ struct RegistrationOutput {
 
 class VisualRegistration {
  public:
+  // Throws InputError for invalid options (RegistrationOptions::Check).
   VisualRegistration(const PinholeCamera& camera, const TargetLayout& layout, const RegistrationOptions& options = {});
   // `tool` may be null (then only cam_from_fiducials is produced).
   void Process(const cv::Mat& bgr, int64_t frame, double t, ToolPoseSource* tool, RegistrationOutput* out);
@@ -112,4 +114,4 @@ class VisualRegistration {
   std::vector<Eigen::Vector2d> normalized_;
 };
 
-}  // namespace tp
+}  // namespace tp::station

@@ -8,7 +8,7 @@
 #include "core/yaml.h"
 #include "datasets/synthetic/renderer.h"
 
-namespace tp {
+namespace tp::station {
 namespace {
 
 using ::testing::HasSubstr;
@@ -97,5 +97,30 @@ TEST(RegistrationTest, LayoutErrors) {
               HasSubstr("no marker 'fiducial1' in frame 'fiducials'"));
 }
 
+TEST(OptionsCheckTest, RegistrationOptionsNameTheField) {
+  EXPECT_NO_THROW(RegistrationOptions().Check());
+  RegistrationOptions o;
+  o.fiducials_from_tool.translation.x() = NAN;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("RegistrationOptions.fiducials_from_tool"));
+  o = {};
+  o.fiducials_from_tool.rotation.coeffs() << 0, 0, 0, 2;  // not a unit quaternion
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }),
+              HasSubstr("RegistrationOptions.fiducials_from_tool"));
+  // Nested options: the tracker's and the flip check's.
+  o = {};
+  o.tracker.alpha = 2;
+  EXPECT_THAT(InputErrorMessage([&] { o.Check(); }), HasSubstr("TrackerOptions.alpha = 2"));
+  o = {};
+  o.flip.ambiguity_ratio = -1;
+  const std::array<Eigen::Vector3d, 4> c = {
+      Eigen::Vector3d(-0.1, -0.05, 0), Eigen::Vector3d(0.1, -0.05, 0),
+      Eigen::Vector3d(0.1, 0.05, 0), Eigen::Vector3d(-0.1, 0.05, 0)};
+  const PinholeCamera cam(64, 48, 60, 60, 32, 24);
+  EXPECT_THAT(
+      InputErrorMessage([&] { VisualRegistration r(cam, MakeTargetLayout(c, "target"), o); }),
+      HasSubstr("FlipOptions.ambiguity_ratio = -1"));
+}
+
 }  // namespace
-}  // namespace tp
+}  // namespace tp::station

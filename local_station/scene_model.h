@@ -3,7 +3,7 @@
 // background; snapshots of it feed the collision-model builder and the overlay.
 //
 // FRAMES. Received points are in the remote `world` frame (PointRegion::frame_id). The station
-// frame of the haptic controller is that world frame (haptic_ctrl/docking_scenario.h), so points
+// frame of the haptic controller is that world frame (sim/docking_scenario.h), so points
 // are kept as they come; `workspace_min/max` (station = world frame, m) is the box of the local
 // workspace the collision model covers (the room's far walls and floor stay out of it).
 //

@@ -21,7 +21,8 @@
 #include "core/check.h"
 #include "datasets/frame_source.h"
 #include "datasets/synthetic/scene.h"
-#include "haptic_ctrl/docking_scenario.h"
+#include "sim/docking_scenario.h"
+#include "core/stats.h"
 #include "local_station/overlay.h"
 #include "local_station/registration.h"
 #include "local_station/voxel_mesh.h"
@@ -33,35 +34,6 @@ namespace fs = std::filesystem;
 using Vec3 = Eigen::Vector3d;
 
 namespace {
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
-
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0 : s / v.size();
-}
-
-std::string Num(double x) {
-  if (!std::isfinite(x)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.6g", x);
-  return b;
-}
-
-std::string Quote(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o + "\"";
-}
 
 // Rotation angle between two rotations, degrees.
 double AngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
@@ -108,23 +80,23 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
   t0_ = Now();
   if (options_.haptics) {
     wam_ = std::make_unique<haptic::WamModel>(
-        haptic::WamModel::FromYaml(haptic::scenario::DefaultWamConfig()));
-    device_ = std::make_unique<haptic::SimulatedWamDevice>(*wam_, haptic::scenario::TrueArm());
+        haptic::WamModel::FromYaml(sim::DefaultWamConfig()));
+    device_ = std::make_unique<sim::SimulatedWamDevice>(*wam_, sim::TrueArm());
     haptic::HapticControllerConfig cfg;
     cfg.rate_hz = options_.haptic_rate_hz;
-    cfg.contact_config = haptic::LoadContactConfig(haptic::scenario::DefaultContactConfig());
+    cfg.contact_config = haptic::LoadContactConfig(sim::DefaultContactConfig());
     cfg.contact_config.sample_period = 1.0 / cfg.rate_hz;
     cfg.max_pose_age = 0.5;   // the builder refreshes the placement every 10 ms
     cfg.max_model_age = 0.0;  // a lost node leaves the last model in use (issue 8, bad input)
     cfg.null_kd = 0.3;
     controller_ = std::make_unique<haptic::HapticController>(
-        *wam_, haptic::scenario::PerfectCompensation(*device_, *wam_), cfg);
-    const Rigid3d rs = haptic::scenario::RobotFromStation();
-    const Vec3 start = haptic::scenario::DockingStartInStation();
-    std::vector<haptic::HandWaypoint> path =
-        haptic::scenario::ToRobot(haptic::scenario::DockingPathInStation(), rs);
+        *wam_, sim::PerfectCompensation(*device_, *wam_), cfg);
+    const Rigid3d rs = sim::RobotFromStation();
+    const Vec3 start = sim::DockingStartInStation();
+    std::vector<sim::HandWaypoint> path =
+        sim::ToRobot(sim::DockingPathInStation(), rs);
     if (!options_.docking_user) path = {{rs * start, 5.0, "hold"}};
-    hand_ = std::make_unique<haptic::UserHand>(haptic::UserHandConfig(), rs * start, path);
+    hand_ = std::make_unique<sim::UserHand>(sim::UserHandConfig(), rs * start, path);
     device_->Reset(
         haptic::SolveToolPosition(*wam_, rs * start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
     device_->SetHand(hand_.get());
@@ -324,7 +296,7 @@ void Station::PoseThread() {
   sched_param sp{};
   sp.sched_priority = 60;
   pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-  const Rigid3d rs = haptic::scenario::RobotFromStation();
+  const Rigid3d rs = sim::RobotFromStation();
   double last = -1, max_gap = 0;
   while (!stop_) {
     const double now = Now();
@@ -619,7 +591,7 @@ StationReport Station::Report() const {
     r.phase_region_ticks.assign(np, std::array<int, haptic::kNumRegions>{});
     if (n > 0)
       r.final_x_in_station =
-          haptic::scenario::RobotFromStation().Inverse() * trace_[n - 1].x_in_robot.cast<double>();
+          sim::RobotFromStation().Inverse() * trace_[n - 1].x_in_robot.cast<double>();
     for (long k = 0; k < n; ++k) {
       const HapticSample& h = trace_[k];
       if (h.phase < 0) continue;
@@ -636,7 +608,7 @@ void Station::WriteHapticCsv(const std::string& path, int every) const {
   std::ofstream f(path);
   TP_THROW_UNLESS(f.good(), path << ": cannot write");
   f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase\n";
-  const Rigid3d station_from_robot = haptic::scenario::RobotFromStation().Inverse();
+  const Rigid3d station_from_robot = sim::RobotFromStation().Inverse();
   f.precision(6);
   f << std::fixed;
   const long n = trace_n_.load(std::memory_order_acquire);
@@ -673,100 +645,100 @@ void Station::WriteModel(const std::string& ply_path, const std::string& obj_pat
   }
 }
 
-std::string Station::ReportJson() const {
+Json Station::ReportJson() const {
   const StationReport r = Report();
-  std::ostringstream j;
-  auto dist = [&](const std::vector<double>& v, double scale) {
-    std::ostringstream d;
-    d << "{\"n\": " << v.size() << ", \"p50\": " << Num(Percentile(v, 0.5) * scale)
-      << ", \"p95\": " << Num(Percentile(v, 0.95) * scale)
-      << ", \"max\": " << Num(Percentile(v, 1.0) * scale) << ", \"mean\": " << Num(Mean(v) * scale)
-      << "}";
-    return d.str();
+  auto dist = [](const std::vector<double>& v, double scale) { return ToJson(Summarize(v), scale); };
+  auto list = [](const std::vector<double>& v, double scale) {
+    Json a = Json::array();
+    for (double x : v) a.push_back(x * scale);
+    return a;
   };
-  auto list = [&](const std::vector<double>& v, double scale) {
-    std::ostringstream d;
-    d << "[";
-    for (size_t i = 0; i < v.size(); ++i) d << (i ? ", " : "") << Num(v[i] * scale);
-    d << "]";
-    return d.str();
-  };
-  j << "{\"name\": " << Quote(options_.name);
-  j << ", \"scene\": {\"regions_received\": " << r.regions_received
-    << ", \"backgrounds_received\": " << r.backgrounds_received
-    << ", \"removed_received\": " << r.removed_received
-    << ", \"transport_rejected\": " << r.transport_rejected
-    << ", \"model_rejected\": " << r.model_rejected << ", \"model_rejected_by_reason\": {";
-  bool first = true;
-  for (const auto& [k, v] : r.model_rejected_by_reason) {
-    j << (first ? "" : ", ") << Quote(k) << ": " << v;
-    first = false;
-  }
-  j << "}, \"nodes_alive\": {";
-  first = true;
-  for (const auto& [k, v] : r.nodes_alive) {
-    j << (first ? "" : ", ") << Quote(k) << ": " << (v ? "true" : "false");
-    first = false;
-  }
-  j << "}, \"node_capture_to_emit_ms\": {";
-  first = true;
-  for (const auto& [k, v] : r.node_latency_ms) {
-    j << (first ? "" : ", ") << Quote(k) << ": " << Num(v);
-    first = false;
-  }
-  j << "}, \"events\": [";
-  for (size_t i = 0; i < r.node_events.size(); ++i) j << (i ? ", " : "") << Quote(r.node_events[i]);
-  j << "]}";
-  j << ", \"model\": {\"built\": " << r.models_built << ", \"in_use\": " << r.models_in_use
-    << ", \"swapped_in\": " << r.models_swapped << ", \"build_failures\": " << r.build_failures
-    << ", \"triangles\": " << r.model_triangles << ", \"points\": " << r.model_points
-    << ", \"voxels\": " << r.model_voxels << ", \"voxel_m\": " << Num(options_.voxel_m)
-    << ", \"min_points_per_voxel\": " << options_.min_points_per_voxel
-    << ", \"build_ms\": " << dist(r.build_s, 1e3) << ", \"age_ms\": " << dist(r.model_age_s, 1e3)
-    << ", \"station_age_ms\": " << dist(r.station_age_s, 1e3)
-    << ", \"wire_latency_ms\": " << dist(r.wire_latency_s, 1e3)
-    << ", \"age_ms_samples\": " << list(r.model_age_s, 1e3)
-    << ", \"build_ms_samples\": " << list(r.build_s, 1e3) << "}";
-  j << ", \"haptics\": {\"ran\": " << (r.haptics_ran ? "true" : "false")
-    << ", \"ticks\": " << r.loop.ticks << ", \"overruns\": " << r.loop.overruns
-    << ", \"realtime_priority\": " << (r.realtime_priority ? "true" : "false")
-    << ", \"period_mean_us\": " << Num(r.loop.period.mean * 1e6)
-    << ", \"period_max_us\": " << Num(r.loop.period.n ? r.loop.period.max * 1e6 : 0)
-    << ", \"compute_mean_us\": " << Num(r.loop.compute.mean * 1e6)
-    << ", \"compute_max_us\": " << Num(r.loop.compute.n ? r.loop.compute.max * 1e6 : 0)
-    << ", \"faults\": " << Quote(haptic::FaultNames(r.faults)) << ", \"pose_max_gap_ms\": " << Num(r.pose_max_gap_s * 1e3) << ", \"phases\": [";
+  Json j;
+  j["name"] = options_.name;
+  Json& scene = j["scene"];
+  scene["regions_received"] = r.regions_received;
+  scene["backgrounds_received"] = r.backgrounds_received;
+  scene["removed_received"] = r.removed_received;
+  scene["transport_rejected"] = r.transport_rejected;
+  scene["model_rejected"] = r.model_rejected;
+  scene["model_rejected_by_reason"] = Json::object();
+  for (const auto& [k, v] : r.model_rejected_by_reason) scene["model_rejected_by_reason"][k] = v;
+  scene["nodes_alive"] = Json::object();
+  for (const auto& [k, v] : r.nodes_alive) scene["nodes_alive"][k] = v;
+  scene["node_capture_to_emit_ms"] = Json::object();
+  for (const auto& [k, v] : r.node_latency_ms) scene["node_capture_to_emit_ms"][k] = v;
+  scene["events"] = r.node_events;
+
+  Json& model = j["model"];
+  model["built"] = r.models_built;
+  model["in_use"] = r.models_in_use;
+  model["swapped_in"] = r.models_swapped;
+  model["build_failures"] = r.build_failures;
+  model["triangles"] = r.model_triangles;
+  model["points"] = r.model_points;
+  model["voxels"] = r.model_voxels;
+  model["voxel_m"] = options_.voxel_m;
+  model["min_points_per_voxel"] = options_.min_points_per_voxel;
+  model["build_ms"] = dist(r.build_s, 1e3);
+  model["age_ms"] = dist(r.model_age_s, 1e3);
+  model["station_age_ms"] = dist(r.station_age_s, 1e3);
+  model["wire_latency_ms"] = dist(r.wire_latency_s, 1e3);
+  model["age_ms_samples"] = list(r.model_age_s, 1e3);
+  model["build_ms_samples"] = list(r.build_s, 1e3);
+
+  Json& haptics = j["haptics"];
+  haptics["ran"] = r.haptics_ran;
+  haptics["ticks"] = r.loop.ticks;
+  haptics["overruns"] = r.loop.overruns;
+  haptics["realtime_priority"] = r.realtime_priority;
+  haptics["period_mean_us"] = r.loop.period.mean * 1e6;
+  haptics["period_max_us"] = r.loop.period.n ? r.loop.period.max * 1e6 : 0.0;
+  haptics["compute_mean_us"] = r.loop.compute.mean * 1e6;
+  haptics["compute_max_us"] = r.loop.compute.n ? r.loop.compute.max * 1e6 : 0.0;
+  haptics["faults"] = haptic::FaultNames(r.faults);
+  haptics["pose_max_gap_ms"] = r.pose_max_gap_s * 1e3;
+  Json phases = Json::array();
   for (size_t i = 0; i < r.phases.size(); ++i) {
-    j << (i ? ", " : "") << "{\"name\": " << Quote(r.phases[i])
-      << ", \"end_s\": " << Num(r.phase_end_s[i]);
+    Json ph;
+    ph["name"] = r.phases[i];
+    ph["end_s"] = r.phase_end_s[i];
     if (i < r.phase_max_force_n.size()) {
-      j << ", \"max_force_n\": " << Num(r.phase_max_force_n[i])
-        << ", \"contact_ticks\": " << r.phase_contact_ticks[i] << ", \"region_ticks\": {";
+      ph["max_force_n"] = r.phase_max_force_n[i];
+      ph["contact_ticks"] = r.phase_contact_ticks[i];
+      Json& ticks = ph["region_ticks"];
       for (int g = 0; g < haptic::kNumRegions; ++g)
-        j << (g ? ", " : "") << Quote(haptic::RegionName(static_cast<haptic::Region>(g))) << ": "
-          << r.phase_region_ticks[i][g];
-      j << "}";
+        ticks[haptic::RegionName(static_cast<haptic::Region>(g))] = r.phase_region_ticks[i][g];
     }
-    j << "}";
+    phases.push_back(std::move(ph));
   }
-  j << "], \"final_laptop_in_station\": [" << Num(r.final_x_in_station.x()) << ", "
-    << Num(r.final_x_in_station.y()) << ", " << Num(r.final_x_in_station.z()) << "]}";
-  const double vhz = r.vision_seconds > 0 ? r.vision_frames / r.vision_seconds : 0;
-  const double ohz = r.overlay_seconds > 0 ? r.overlay_frames / r.overlay_seconds : 0;
-  j << ", \"vision\": {\"frames\": " << r.vision_frames << ", \"skipped\": " << r.vision_skipped
-    << ", \"last_skip\": " << Quote(r.vision_last_skip) << ", \"tracked\": " << r.vision_tracked
-    << ", \"posed\": " << r.vision_posed << ", \"hz\": " << Num(vhz)
-    << ", \"ms_mean\": " << Num(r.vision_ms_mean) << ", \"ms_p95\": " << Num(r.vision_ms_p95)
-    << ", \"ms_samples\": " << list(r.vision_ms, 1)
-    << ", \"prediction\": {\"stale_mm\": " << dist(r.pred_err_stale_mm, 1)
-    << ", \"predicted_mm\": " << dist(r.pred_err_pred_mm, 1)
-    << ", \"stale_deg\": " << dist(r.pred_err_stale_deg, 1)
-    << ", \"predicted_deg\": " << dist(r.pred_err_pred_deg, 1) << "}}";
-  j << ", \"overlay\": {\"frames\": " << r.overlay_frames << ", \"hz\": " << Num(ohz)
-    << ", \"ms_mean\": " << Num(r.overlay_ms_mean) << ", \"model_rebuilds\": " << r.overlay_rebuilds
-    << ", \"video\": " << Quote(r.video) << ", \"snapshots\": [";
-  for (size_t i = 0; i < r.snapshots.size(); ++i) j << (i ? ", " : "") << Quote(r.snapshots[i]);
-  j << "]}}";
-  return j.str();
+  haptics["phases"] = std::move(phases);
+  haptics["final_laptop_in_station"] = {r.final_x_in_station.x(), r.final_x_in_station.y(),
+                                        r.final_x_in_station.z()};
+
+  Json& vision = j["vision"];
+  vision["frames"] = r.vision_frames;
+  vision["skipped"] = r.vision_skipped;
+  vision["last_skip"] = r.vision_last_skip;
+  vision["tracked"] = r.vision_tracked;
+  vision["posed"] = r.vision_posed;
+  vision["hz"] = r.vision_seconds > 0 ? r.vision_frames / r.vision_seconds : 0.0;
+  vision["ms_mean"] = r.vision_ms_mean;
+  vision["ms_p95"] = r.vision_ms_p95;
+  vision["ms_samples"] = list(r.vision_ms, 1);
+  Json& prediction = vision["prediction"];
+  prediction["stale_mm"] = dist(r.pred_err_stale_mm, 1);
+  prediction["predicted_mm"] = dist(r.pred_err_pred_mm, 1);
+  prediction["stale_deg"] = dist(r.pred_err_stale_deg, 1);
+  prediction["predicted_deg"] = dist(r.pred_err_pred_deg, 1);
+
+  Json& overlay = j["overlay"];
+  overlay["frames"] = r.overlay_frames;
+  overlay["hz"] = r.overlay_seconds > 0 ? r.overlay_frames / r.overlay_seconds : 0.0;
+  overlay["ms_mean"] = r.overlay_ms_mean;
+  overlay["model_rebuilds"] = r.overlay_rebuilds;
+  overlay["video"] = r.video;
+  overlay["snapshots"] = r.snapshots;
+  return j;
 }
 
 }  // namespace tp::station

@@ -4,19 +4,19 @@
 //
 // THREADS (each its own std::thread, all stopped and joined by Stop()):
 //   dds      RegionSubscriber::Poll; regions, removals and backgrounds into the SceneModel
-//   (checked,
-//            bad updates rejected and counted, scene_model.h); node liveliness: a lost node leaves
-//            the model as it is ("keeping the last model" on stderr, stats().node_events), a node
-//            that comes back has its old regions dropped and streams again (DDS rediscovers it).
+//            (checked, bad updates rejected and counted, scene_model.h); node liveliness: a lost
+//            node leaves the model as it is ("keeping the last model" on stderr,
+//            stats().node_events), a node that comes back has its old regions dropped and streams
+//            again (DDS rediscovers it).
 //   builder  when the scene model's version changed: snapshot (points inside the workspace),
-//            CollisionModel::FromPoints (voxel boxes, FCL BVH), HapticController::PublishModel. The
-//            haptic loop swaps it in at its next tick (ModelExchange: no lock, no allocation in the
-//            loop). Also
-//            frees retired models.
+//            voxels with at least min_points_per_voxel points, their exposed faces merged into
+//            rectangles (GreedyVoxelMesh, voxel_mesh.h), CollisionModel::FromMesh (FCL BVH),
+//            HapticController::PublishModel. The haptic loop swaps it in at its next tick
+//            (ModelExchange: no lock, no allocation in the loop). Also frees retired models.
 //   pose     refreshes the station pose (robot_from_station, the fixed placement) every 10 ms for
 //            the controller's watchdog (max_pose_age 0.5 s).
 //   haptic   RtLoop::Run at the controller's rate against the simulated WAM and the simulated user
-//            (the docking path of haptic_ctrl/docking_scenario.h). Its observer (on the loop's
+//            (the docking path of sim/docking_scenario.h). Its observer (on the loop's
 //            thread, no allocation, no lock) writes each tick into a preallocated trace and notes
 //            when a new model was swapped in.
 //   vision   head-camera frames from a FrameSource (recorded dataset; RecordedFrameSource skips and
@@ -48,7 +48,9 @@
 
 #include "calib/rigid_transform.h"
 #include "haptic_ctrl/haptic_controller.h"
+#include "core/json.h"
 #include "haptic_ctrl/haptic_device.h"
+#include "sim/simulated_wam_device.h"
 #include "haptic_ctrl/rt_loop.h"
 #include "local_station/scene_model.h"
 #include "transport/dds_participant.h"
@@ -156,8 +158,9 @@ class Station {
   void Stop();
 
   StationReport Report() const;
-  // The report as JSON (summary statistics, not the raw samples).
-  std::string ReportJson() const;
+  // The report as JSON: summary statistics ({n, mean, min, p50, p95, max}; null where a statistic
+  // has no samples) and the raw model-age, build and vision-time samples.
+  Json ReportJson() const;
   // Fig 9 trace as CSV (t, fx, fy, fz in robot frame, |F|, region, phase), every `every`-th tick.
   void WriteHapticCsv(const std::string& path, int every = 5) const;
   // The scene model's points inside the workspace (PLY), and the collision model's mesh (OBJ).
@@ -181,9 +184,9 @@ class Station {
   SceneModel scene_;
   std::unique_ptr<transport::DdsParticipant> participant_;
   std::unique_ptr<haptic::WamModel> wam_;
-  std::unique_ptr<haptic::SimulatedWamDevice> device_;
+  std::unique_ptr<sim::SimulatedWamDevice> device_;
   std::unique_ptr<haptic::HapticController> controller_;
-  std::unique_ptr<haptic::UserHand> hand_;
+  std::unique_ptr<sim::UserHand> hand_;
   std::unique_ptr<haptic::RtLoop> loop_;
   std::vector<HapticSample> trace_;  // preallocated; written by the haptic thread only
   std::atomic<long> trace_n_{0};

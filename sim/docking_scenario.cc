@@ -1,4 +1,4 @@
-#include "haptic_ctrl/docking_scenario.h"
+#include "sim/docking_scenario.h"
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -6,7 +6,10 @@
 #include "core/check.h"
 #include "datasets/synthetic/scene.h"
 
-namespace tp::haptic::scenario {
+namespace tp::sim {
+
+using haptic::FrictionParams;
+using haptic::RippleTable;
 
 using Vec3 = Eigen::Vector3d;
 
@@ -93,4 +96,4 @@ std::vector<HandWaypoint> FreeSpacePath(const Vec3& s, double scale) {
   };
 }
 
-}  // namespace tp::haptic::scenario
+}  // namespace tp::sim

@@ -1,5 +1,5 @@
-// The docking scenario shared by the tests and tp_eval_haptics (compiled into both; it reads the
-// synthetic scene through tp_datasets, which the tp_haptic_ctrl library itself does not depend on).
+// The docking scenario of the simulations (tp_sim: the tests, tp_eval_haptics and the station). It
+// reads the synthetic scene through tp_datasets, which the controller (tp_haptic_ctrl) never sees.
 //
 // Station frame = the world frame of datasets/synthetic/scenes/docking_remote.yaml (dock at
 // (0, 0.05, 0.75), outer 0.40 x 0.30 x 0.12 m, slot 0.34 x 0.035 m opening towards -y, wall 0.02
@@ -13,9 +13,12 @@
 #include "calib/rigid_transform.h"
 #include "haptic_ctrl/contact.h"
 #include "haptic_ctrl/haptic_controller.h"
-#include "haptic_ctrl/haptic_device.h"
+#include "sim/simulated_wam_device.h"
 
-namespace tp::haptic::scenario {
+namespace tp::sim {
+
+using haptic::Compensation;
+using haptic::TriangleMesh;
 
 // The dock object's triangles in the scene's world frame (the station frame).
 TriangleMesh DockMesh(const std::string& scene_path, const std::string& object = "docking_station");
@@ -44,4 +47,4 @@ std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station,
 // A free-space loop in front of the dock (robot frame), `duration` s, for the transparency test.
 std::vector<HandWaypoint> FreeSpacePath(const Eigen::Vector3d& start_in_robot, double scale = 1.0);
 
-}  // namespace tp::haptic::scenario
+}  // namespace tp::sim

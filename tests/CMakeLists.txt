@@ -41,3 +41,7 @@ if(TP_BUILD_TESTS)
   add_test(NAME tp_eval_stereo_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_eval_stereo_cli_test.sh $<TARGET_FILE:tp_eval_stereo> ${TP_DEFAULT_DATASETS_DIR})
 endif()
+# The layering rule (issue 12): no library includes a header of a higher layer.
+if(TP_BUILD_TESTS)
+  add_test(NAME check_layers COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)
+endif()

@@ -16,11 +16,8 @@
 // to about 7 cm deep), so the received model has no back wall and the "touch_back" phase ends with
 // the laptop at the hand's target (y = 0.09 m) instead of against the wall (y = 0.07 m), with only
 // the slot's drag. The test asserts that, as measured, rather than a force there.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -30,11 +27,11 @@
 #include <functional>
 #include <unordered_set>
 
+#include "core/json.h"
+#include "core/subprocess.h"
 #include "datasets/dataset_io.h"
 #include "haptic_ctrl/contact.h"
 #include "local_station/station.h"
-
-extern char** environ;
 
 namespace tp::station {
 namespace {
@@ -42,52 +39,13 @@ namespace {
 namespace fs = std::filesystem;
 using Vec3 = Eigen::Vector3d;
 
-// A child process, killed (SIGTERM, then SIGKILL) and reaped on destruction.
-class Child {
- public:
-  explicit Child(const std::vector<std::string>& argv, const std::string& log) {
-    std::vector<char*> a;
-    for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-    a.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    if (posix_spawn(&pid_, a[0], &fa, nullptr, a.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  ~Child() { Kill(); }
-  // A crash: SIGKILL, no clean-up in the child.
-  void Crash() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGKILL);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-  int Kill() {
-    if (pid_ <= 0) return -1;
-    kill(pid_, SIGTERM);
-    int status = 0;
-    for (int i = 0; i < 50; ++i) {
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return status;
-      }
-      usleep(100000);
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
-  bool ok() const { return pid_ > 0; }
-
- private:
-  pid_t pid_ = -1;
-};
-
-int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
+// A child process with its output (both streams) in `log`; killed and reaped on destruction.
+tp::Subprocess Child(const std::vector<std::string>& argv, const std::string& log) {
+  tp::SubprocessOptions o;
+  o.stdout_path = log;
+  o.merge_stderr = true;
+  return tp::Subprocess(argv, o);
+}
 
 std::string Dataset(const std::string& scene = "docking_remote", int frames = 10) {
   const fs::path root = fs::path(TP_E2E_DATA_DIR) / scene;
@@ -96,7 +54,7 @@ std::string Dataset(const std::string& scene = "docking_remote", int frames = 10
     const std::string cmd = std::string(TP_SYNTH_BIN) + " --quiet --overwrite --frames " +
                             std::to_string(frames) + " --out " + TP_E2E_DATA_DIR + " " + scene +
                             " > " + TP_E2E_DATA_DIR + "/synth_" + scene + ".log 2>&1";
-    EXPECT_EQ(Shell(cmd), 0) << cmd;
+    EXPECT_EQ(tp::RunShell(cmd), 0) << cmd;
   }
   return root.string();
 }
@@ -183,10 +141,10 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   const std::string partition = "e2e_" + std::to_string(getpid());
   const std::string log =
       std::string(TP_E2E_DATA_DIR) + "/tp_acquire_" + std::to_string(getpid()) + ".log";
-  Child node({TP_ACQUIRE_BIN, "--dataset", dataset, "--publish", "--realtime", "--loop", "--quiet",
+  tp::Subprocess node = Child({TP_ACQUIRE_BIN, "--dataset", dataset, "--publish", "--realtime", "--loop", "--quiet",
               "--domain", std::to_string(domain), "--partition", partition},
              log);
-  ASSERT_TRUE(node.ok());
+  ASSERT_TRUE(node.running());
 
   StationOptions so;
   so.name = "e2e";
@@ -200,9 +158,9 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   for (int i = 0; i < 600 && !station.HapticsDone(); ++i) usleep(100000);
   ASSERT_TRUE(station.HapticsDone());
   station.Stop();
-  node.Kill();
+  node.Terminate();
   const StationReport r = station.Report();
-  std::printf("%s\n", station.ReportJson().c_str());
+  std::printf("%s\n", DumpJson(station.ReportJson()).c_str());
 
   // 1. Coverage of the ground-truth surface (rendered depth of frame 0: the static scene).
   SceneSnapshot snap;
@@ -272,12 +230,12 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   const int domain = 100 + static_cast<int>((getpid() + 50) % 100);
   const std::string partition = "e2e_death_" + std::to_string(getpid());
   auto start = [&](const std::string& tag) {
-    return std::make_unique<Child>(
+    return std::make_unique<tp::Subprocess>(Child(
         std::vector<std::string>{TP_ACQUIRE_BIN, "--dataset", dataset, "--triples", "t1",
                                  "--publish", "--realtime", "--loop", "--quiet", "--domain",
                                  std::to_string(domain), "--partition", partition},
         std::string(TP_E2E_DATA_DIR) + "/tp_acquire_death_" + tag + "_" + std::to_string(getpid()) +
-            ".log");
+            ".log"));
   };
   auto node = start("first");
   StationOptions so;
@@ -292,7 +250,7 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   ASSERT_TRUE(station.WaitForModel(1, 90.0));
   station.StartHaptics();
   ASSERT_TRUE(WaitFor([&] { return station.Report().regions_received > 0; }, 30.0));
-  node->Crash();
+  node->Kill();  // a crash: SIGKILL, no clean-up in the node
   ASSERT_TRUE(
       WaitFor([&] { return HasEvent(station.Report(), "t1 lost: keeping the last model"); }, 15.0));
   const StationReport dead = station.Report();
@@ -305,7 +263,7 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   ASSERT_TRUE(
       WaitFor([&] { return station.Report().regions_received > dead.regions_received; }, 60.0));
   station.Stop();
-  node->Kill();
+  node->Terminate();
   const StationReport r = station.Report();
   EXPECT_TRUE(r.nodes_alive.at("t1"));
   EXPECT_EQ(r.faults, haptic::kFaultNone) << haptic::FaultNames(r.faults);
@@ -318,17 +276,17 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
 TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
   const std::string dataset = Dataset();
   const std::string replay = TP_REPLAY_BIN;
-  EXPECT_EQ(WEXITSTATUS(Shell(replay + " --help > /dev/null")), 0);
-  EXPECT_EQ(WEXITSTATUS(Shell(replay + " --quiet > /dev/null 2>&1")), 2);  // no --dataset
+  EXPECT_EQ(tp::RunShell(replay + " --help > /dev/null"), 0);
+  EXPECT_EQ(tp::RunShell(replay + " --quiet > /dev/null 2>&1"), 2);  // no --dataset
   EXPECT_EQ(
-      WEXITSTATUS(Shell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1")),
+      tp::RunShell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1"),
       3);  // past the end
   const int domain = 100 + static_cast<int>((getpid() + 75) % 100);
   const std::string partition = "e2e_two_" + std::to_string(getpid());
-  Child node({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain",
+  tp::Subprocess node = Child({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain",
               std::to_string(domain), "--partition", partition},
              std::string(TP_E2E_DATA_DIR) + "/tp_replay_" + std::to_string(getpid()) + ".log");
-  ASSERT_TRUE(node.ok());
+  ASSERT_TRUE(node.running());
   StationOptions so;
   so.dds.domain_id = domain;
   so.dds.partition = partition;
@@ -346,7 +304,7 @@ TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
       [&] { return a.Report().regions_received > 10 && b.Report().regions_received > 10; }, 60.0));
   a.Stop();
   b.Stop();
-  node.Kill();
+  node.Terminate();
   const auto ba = a.scene().background_sizes(), bb = b.scene().background_sizes();
   ASSERT_EQ(ba.size(), 3u);
   EXPECT_EQ(ba, bb);

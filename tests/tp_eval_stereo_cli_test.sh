@@ -31,8 +31,17 @@ fi
 grep -q "groundtruth.png" "$tmp/err2.txt" || fail "error does not name the file: $(cat "$tmp/err2.txt")"
 "$ev" --left "$mb/imL.png" --right "$mb/imR.png" --gt "$mb/groundtruth.png" --gt-scale 16 --ndisp 16 \
   --mask "$mb/nonocc.png" --runs 1 --out "$tmp/out" --json > "$tmp/out.json" || fail "pair run exited $?"
+/usr/bin/python3 - "$tmp/out.json" "$tmp/out/eval_stereo.json" <<'PY' || fail "JSON checks: $(cat "$tmp/out.json")"
+import json, sys
+for path in sys.argv[1:]:
+    methods = json.load(open(path))["methods"]
+    for m in ("ours_fast", "ours_quality", "opencv_bm", "opencv_sgbm"):
+        e = methods[m]
+        assert 0 <= e["bad2"] <= e["bad1"] <= 100, (path, m, e)
+        assert 0 < e["density"] <= 1, (path, m, e)
+        assert e["bad2_missing_bad"] >= e["bad2"], (path, m, e)
+PY
 for m in ours_fast ours_quality opencv_bm opencv_sgbm; do
-  grep -q "\"$m\": {\"bad1\"" "$tmp/out.json" || fail "JSON lacks $m: $(cat "$tmp/out.json")"
   [ -s "$tmp/out/$m.png" ] || fail "no disparity image for $m"
   [ -s "$tmp/out/${m}_errors.png" ] || fail "no error image for $m"
 done

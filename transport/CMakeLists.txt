@@ -1,7 +1,7 @@
 # Cyclone DDS transport (issue 4): wire types, the region codec, QoS profiles, the loopback default,
-# publishers and subscribers, tp_listen, tp_publish_synthetic and tp_bench_transport.
+# publishers and subscribers. Its tools (tp_listen, tp_publish_synthetic, tp_bench_transport) are in
+# apps/ (the tests below that run them name those targets; CMake resolves them at generation).
 find_package(CycloneDDS 0.10 REQUIRED)
-find_package(draco REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TP_ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(TP_LZ4 REQUIRED IMPORTED_TARGET liblz4)
@@ -13,19 +13,12 @@ tp_library(NAME tp_region_codec SRCS region_codec.cc synthetic_regions.cc
 tp_test(NAME transport_codec_tests SRCS region_codec_test.cc DEPS tp_region_codec)
 tp_library(NAME tp_transport SRCS dds_participant.cc qos_profiles.cc dds_region_sink.cc region_subscriber.cc synthetic_rig.cc
   DEPS tp_region_codec tp_transport_idl tp_calib CycloneDDS::ddsc)
-tp_binary(NAME tp_publish_synthetic SRCS tools/tp_publish_synthetic.cc DEPS tp_transport)
-tp_binary(NAME tp_listen SRCS tools/tp_listen.cc DEPS tp_transport)
 tp_test(NAME transport_dds_tests SRCS dds_transport_test.cc DEPS tp_transport)
 if(TARGET transport_dds_tests)
   add_dependencies(transport_dds_tests tp_publish_synthetic)
   target_compile_definitions(transport_dds_tests PRIVATE TP_PUBLISH_SYNTHETIC="$<TARGET_FILE:tp_publish_synthetic>")
 endif()
 tp_benchmark(NAME transport_codec_benchmark SRCS region_codec_benchmark.cc DEPS tp_region_codec)
-# Benchmark program (not a test): codec vs raw vs Draco, DDS vs ddsperf; JSON with --json.
-if(TP_BUILD_BENCHMARKS)
-  tp_binary(NAME tp_bench_transport SRCS tools/tp_bench_transport.cc DEPS tp_transport draco::draco)
-  add_dependencies(tp_bench_transport tp_publish_synthetic)
-endif()
 # Three network namespaces (root; skipped otherwise), ~10 s.
 tp_test(NAME transport_multi_host_test SRCS multi_host_test.cc DEPS tp_core)
 if(TARGET transport_multi_host_test)

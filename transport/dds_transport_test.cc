@@ -6,8 +6,6 @@
 // (5-10 s: shared 2-core machines stall) and records the measured time as a test property;
 // tp_bench_transport measures those times.
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -19,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "core/check.h"
+#include "core/subprocess.h"
 #include "core/test_support.h"
 #include "tp_transport.h"
 #include "transport/dds_region_sink.h"
@@ -27,8 +26,6 @@
 #include "transport/synthetic_regions.h"
 #include "transport/synthetic_rig.h"
 #include "transport/wire.h"
-
-extern char** environ;
 
 namespace tp::transport {
 namespace {
@@ -290,30 +287,11 @@ TEST(DdsTransport, SilentStatusCountsMissedDeadlines) {
   EXPECT_TRUE(sub.alive().at("t5"));  // silent is not dead: its participant is still there
 }
 
-// A publisher child process (tp_publish_synthetic), killed or stopped.
-class ChildPublisher {
- public:
-  ChildPublisher(const DdsOptions& opts, const std::string& source) {
-    std::vector<std::string> args = {TP_PUBLISH_SYNTHETIC, "--partition", opts.partition, "--source", source,
-                                     "--rate", "20", "--points", "2000", "--quiet"};
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
-  }
-  ~ChildPublisher() { Stop(SIGKILL); }
-  bool ok() const { return pid_ > 0; }
-  void Stop(int sig) {
-    if (pid_ <= 0) return;
-    kill(pid_, sig);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
+// A publisher child process (tp_publish_synthetic), killed or stopped by the test.
+tp::Subprocess ChildPublisher(const DdsOptions& opts, const std::string& source) {
+  return tp::Subprocess({TP_PUBLISH_SYNTHETIC, "--partition", opts.partition, "--source", source,
+                         "--rate", "20", "--points", "2000", "--quiet"});
+}
 
 class DeadNode : public ::testing::TestWithParam<int> {};
 
@@ -328,14 +306,14 @@ TEST_P(DeadNode, IsNoticedWhileTheOtherKeepsFlowing) {
     if (source == "t1" && !alive && dead_at < 0) dead_at = Now();
   };
   RegionSubscriber sub(sub_participant, {}, scene.Callbacks(chain));
-  ChildPublisher a(opts, "t0"), b(opts, "t1");
-  ASSERT_TRUE(a.ok() && b.ok());
+  tp::Subprocess a = ChildPublisher(opts, "t0"), b = ChildPublisher(opts, "t1");
   ASSERT_TRUE(PollUntil(sub, [&] {
     return sub.alive().count("t0") && sub.alive().count("t1") && scene.regions_received["t0"] > 0 &&
            scene.regions_received["t1"] > 0;
   }));
   const double killed_at = Now();
-  b.Stop(sig);
+  b.Signal(sig);
+  b.Wait();
   ASSERT_TRUE(PollUntil(sub, [&] { return dead_at > 0; }));
   RecordProperty("dead_noticed_ms", std::to_string((dead_at - killed_at) * 1e3));
   EXPECT_FALSE(sub.alive().at("t1"));

@@ -5,10 +5,7 @@
 // arrives, and that SIGKILLing one publisher is noticed while the other keeps flowing.
 // The namespaces are removed in TearDown (also when a check fails) and stale ones of dead test
 // processes at SetUp. Skips, saying why, where namespaces cannot be created (not root, no `ip`).
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -24,9 +21,9 @@
 
 #include <gtest/gtest.h>
 
+#include "core/json.h"
+#include "core/subprocess.h"
 #include "core/test_support.h"
-
-extern char** environ;
 
 namespace {
 
@@ -45,16 +42,23 @@ std::string ReadFile(const std::string& path) {
   return s.str();
 }
 
-// The number after "key": inside the JSON object that follows "\"<object>\": {" (tp_listen's flat output).
-double JsonNumber(const std::string& json, const std::string& object, const std::string& key) {
-  size_t from = 0;
-  if (!object.empty()) {
-    from = json.find("\"" + object + "\": {");
-    if (from == std::string::npos) return NAN;
+// The number at `key` of the first JSON object named `object` (searched depth first; "" = the
+// top level) of a tool's --json summary; NaN when absent, null or not JSON.
+const tp::Json* FindObject(const tp::Json& j, const std::string& name) {
+  if (!j.is_object()) return nullptr;
+  for (const auto& it : j.items()) {
+    if (it.key() == name && it.value().is_object()) return &it.value();
+    if (const tp::Json* r = FindObject(it.value(), name)) return r;
   }
-  const size_t k = json.find("\"" + key + "\": ", from);
-  if (k == std::string::npos) return NAN;
-  return std::atof(json.c_str() + k + key.size() + 4);
+  return nullptr;
+}
+
+double JsonNumber(const std::string& text, const std::string& object, const std::string& key) {
+  const tp::Json j = tp::Json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return NAN;
+  const tp::Json* o = object.empty() ? &j : FindObject(j, object);
+  if (o == nullptr || !o->contains(key) || !(*o)[key].is_number()) return NAN;
+  return (*o)[key].get<double>();
 }
 
 std::string CycloneConfig(const std::string& iface, const std::vector<std::string>& peers) {
@@ -65,36 +69,13 @@ std::string CycloneConfig(const std::string& iface, const std::vector<std::strin
   return x + "</Peers></Discovery></Domain></CycloneDDS>";
 }
 
-class Process {
- public:
-  Process(std::vector<std::string> args, const std::string& out) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&fa, 2, (out + ".err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawnp(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  ~Process() { Kill(); }
-  void Kill() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGKILL);
-    Wait();
-  }
-  int Wait() {
-    int status = 0;
-    if (pid_ > 0) waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
-  bool ok() const { return pid_ > 0; }
-
- private:
-  pid_t pid_ = -1;
-};
+// A tool in a namespace, stdout to `out`, stderr to `out`.err; killed at destruction.
+tp::Subprocess Process(const std::vector<std::string>& args, const std::string& out) {
+  tp::SubprocessOptions o;
+  o.stdout_path = out;
+  o.stderr_path = out + ".err";
+  return tp::Subprocess(args, o);
+}
 
 class MultiHost : public ::testing::Test {
  protected:
@@ -166,10 +147,9 @@ TEST_F(MultiHost, EveryRegionArrivesAndAKilledPublisherIsNoticed) {
   const std::string partition = "tp_mh";
   // The listener is told the sources: under load a best-effort region can arrive before its node's
   // (reliable) rig, and a source is otherwise only known from its rig.
-  Process listener(InNamespace("l", TP_LISTEN, {"--partition", partition, "--sources", "t0,t1", "--duration", "9",
+  tp::Subprocess listener = Process(InNamespace("l", TP_LISTEN, {"--partition", partition, "--sources", "t0,t1", "--duration", "9",
                                                 "--json", "--quiet"}),
                    dir_ + "/listen.json");
-  ASSERT_TRUE(listener.ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::vector<std::string> common = {"--partition", partition, "--rate", "10", "--regions", "3", "--points", "5000",
                                            "--wait", "1.5", "--duration", "5.5", "--json", "--quiet"};
@@ -178,9 +158,8 @@ TEST_F(MultiHost, EveryRegionArrivesAndAKilledPublisherIsNoticed) {
     v.insert(v.end(), {"--source", source});
     return v;
   };
-  Process pub_a(InNamespace("a", TP_PUBLISH_SYNTHETIC, with("t0")), dir_ + "/a.json");
-  Process pub_b(InNamespace("b", TP_PUBLISH_SYNTHETIC, with("t1")), dir_ + "/b.json");
-  ASSERT_TRUE(pub_a.ok() && pub_b.ok());
+  tp::Subprocess pub_a = Process(InNamespace("a", TP_PUBLISH_SYNTHETIC, with("t0")), dir_ + "/a.json");
+  tp::Subprocess pub_b = Process(InNamespace("b", TP_PUBLISH_SYNTHETIC, with("t1")), dir_ + "/b.json");
   std::this_thread::sleep_for(std::chrono::milliseconds(3500));  // both publishing for ~2 s
   const double killed_at = Monotonic();
   pub_b.Kill();

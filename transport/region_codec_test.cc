@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <zstd.h>
 
@@ -201,6 +202,30 @@ TEST(RegionCodec, CorruptZstdStreamIsRejected) {
   e.payload[0] ^= 0xFF;  // magic number
   acq::PointRegion out;
   EXPECT_EQ(Decode(e, &out), DecodeStatus::kBadCodec);
+}
+
+TEST(OptionsCheckTest, SyntheticRegionOptionsNameTheField) {
+  using ::testing::HasSubstr;
+  EXPECT_NO_THROW(SyntheticRegionOptions().Check());
+  auto with = [](auto change) {
+    SyntheticRegionOptions o;
+    change(o);
+    return InputErrorMessage([&] { o.Check(); });
+  };
+  EXPECT_THAT(with([](auto& o) { o.num_points = -1; }),
+              HasSubstr("SyntheticRegionOptions.num_points = -1"));
+  EXPECT_THAT(with([](auto& o) { o.distance_m = 0; }),
+              HasSubstr("SyntheticRegionOptions.distance_m"));
+  EXPECT_THAT(with([](auto& o) { o.focal_px = NAN; }),
+              HasSubstr("SyntheticRegionOptions.focal_px"));
+  EXPECT_THAT(with([](auto& o) { o.depth_noise_m = -1e-3; }),
+              HasSubstr("SyntheticRegionOptions.depth_noise_m"));
+  EXPECT_THAT(with([](auto& o) { o.color_noise = -2; }),
+              HasSubstr("SyntheticRegionOptions.color_noise = -2"));
+  SyntheticRegionOptions bad;
+  bad.focal_px = 0;
+  EXPECT_THAT(InputErrorMessage([&] { MakeSyntheticRegion("t0", 1, 0, bad); }),
+              HasSubstr("SyntheticRegionOptions.focal_px = 0"));
 }
 
 }  // namespace

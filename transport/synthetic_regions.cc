@@ -9,9 +9,22 @@
 
 namespace tp::transport {
 
+void SyntheticRegionOptions::Check() const {
+  TP_THROW_UNLESS(num_points >= 0,
+                  "SyntheticRegionOptions.num_points = " << num_points << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(distance_m) && distance_m > 0,
+                  "SyntheticRegionOptions.distance_m = " << distance_m << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(focal_px) && focal_px > 0,
+                  "SyntheticRegionOptions.focal_px = " << focal_px << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(depth_noise_m) && depth_noise_m >= 0,
+                  "SyntheticRegionOptions.depth_noise_m = " << depth_noise_m << ": must be >= 0");
+  TP_THROW_UNLESS(color_noise >= 0,
+                  "SyntheticRegionOptions.color_noise = " << color_noise << ": must be >= 0");
+}
+
 acq::PointRegion MakeSyntheticRegion(const std::string& source, uint32_t region_id, int64_t frame_index,
                                      const SyntheticRegionOptions& options) {
-  TP_THROW_UNLESS(options.num_points >= 0, "synthetic region: num_points " << options.num_points << " < 0");
+  options.Check();
   acq::PointRegion region;
   region.source = source;
   region.region_id = region_id;

@@ -19,6 +19,7 @@ struct SyntheticRegionOptions {
   double depth_noise_m = 0.001;  // σ of Gaussian noise along the ray (m); stereo-like
   int color_noise = 3;           // uniform colour noise, ± levels
   uint64_t seed = 1;
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 // Region `region_id` of `source` at `frame_index` (the blob moves a little from frame to frame);

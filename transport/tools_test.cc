@@ -1,8 +1,5 @@
 // tp_listen and tp_publish_synthetic as programs: exit codes, and tp_listen's PLY of the received
 // scene (background plus the latest regions) read back.
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -13,16 +10,12 @@
 #include <gtest/gtest.h>
 
 #include "acquisition/point_region.h"
+#include "core/subprocess.h"
 #include "core/test_support.h"
-
-extern char** environ;
 
 namespace {
 
-int ExitCode(const std::string& cmd) {
-  const int status = std::system((cmd + " >/dev/null 2>&1").c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+int ExitCode(const std::string& cmd) { return tp::RunShell(cmd + " >/dev/null 2>&1"); }
 
 TEST(TransportTools, ExitCodes) {
   EXPECT_EQ(ExitCode(std::string(TP_LISTEN) + " --help"), 0);
@@ -40,15 +33,10 @@ TEST(TransportTools, ListenWritesTheReceivedSceneToPly) {
   // Publisher: background of 5000 points and two regions of 1000, every 50 ms, until killed.
   std::vector<std::string> args = {TP_PUBLISH_SYNTHETIC, "--partition", partition, "--rate", "20", "--regions", "2",
                                    "--points", "1000", "--background-points", "5000", "--quiet"};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  ASSERT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+  tp::Subprocess publisher(args);
   const std::string ply = dir + "/scene.ply";
   const int rc = ExitCode(std::string(TP_LISTEN) + " --partition " + partition + " --duration 2.5 --quiet --ply " + ply);
-  kill(pid, SIGKILL);  // killed, not stopped: it does not get to remove its regions
-  waitpid(pid, nullptr, 0);
+  publisher.Kill();  // killed, not stopped: it does not get to remove its regions
   ASSERT_EQ(rc, 0);
   std::vector<Eigen::Vector3f> points;
   std::vector<tp::acq::Rgb8> colors;

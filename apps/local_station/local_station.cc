@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
                      "domain %d, partition '%s'?)\n",
                      wait_model, o.dds.domain_id, o.dds.partition.c_str());
       station.Stop();
-      if (!report.empty()) std::ofstream(report) << station.ReportJson() << "\n";
+      if (!report.empty()) WriteJsonFile(report, station.ReportJson());
       return g_stop ? kExitOk : kExitFailure;
     }
     if (o.haptics) station.StartHaptics();
@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
       }
     }
     station.Stop();
-    const std::string js = station.ReportJson();
+    const Json js = station.ReportJson();
     if (!out.empty()) {
       std::filesystem::create_directories(out);
       if (o.haptics)
@@ -145,12 +145,8 @@ int main(int argc, char** argv) {
       station.WriteModel((std::filesystem::path(out) / (o.name + "_scene.ply")).string(),
                          (std::filesystem::path(out) / (o.name + "_collision.obj")).string());
     }
-    if (!report.empty()) {
-      std::ofstream f(report);
-      f << js << "\n";
-      TP_THROW_UNLESS(f.good(), report << ": cannot write");
-    }
-    if (json) std::printf("%s\n", js.c_str());
+    if (!report.empty()) WriteJsonFile(report, js);
+    if (json) std::printf("%s\n", DumpJson(js).c_str());
     const StationReport r = station.Report();
     if (!o.quiet)
       std::fprintf(stderr,

@@ -21,6 +21,7 @@
 #include "acquisition/point_region.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/yaml.h"
 #include "datasets/frame_source.h"
 #include "datasets/synthetic/scene.h"
@@ -201,9 +202,9 @@ int main(int argc, char** argv) {
                        static_cast<long long>(fr.input), static_cast<long long>(fr.output), ply.c_str());
       }
     }
-    const std::string js = report.ToJson() + "\n";
-    if (!stats_json.empty()) WriteTextFile(stats_json, js);
-    if (json) std::fputs(js.c_str(), stdout);
+    const Json js = report.ToJson();
+    if (!stats_json.empty()) WriteJsonFile(stats_json, js);
+    if (json) std::printf("%s\n", DumpJson(js).c_str());
     if (!quiet) {
       std::fprintf(stderr, "[tp_acquire] %lld frame sets in %.1f s (%.1f rig frames/s), %lld unreadable, sink drops %lld, peak RSS %.0f MB\n",
                    static_cast<long long>(report.frames_read), report.wall_s, report.rig_frames_per_s,

@@ -22,11 +22,7 @@
 //
 //   tp_bench_transport --json > out/bench/transport.json
 //   tp_bench_transport --sizes 1000,10000 --seconds 1 --no-ddsperf
-#include <fcntl.h>
 #include <sched.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -48,6 +44,9 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
+#include "core/stats.h"
+#include "core/subprocess.h"
 #include "tp_transport.h"
 #include "transport/dds_participant.h"
 #include "transport/qos_profiles.h"
@@ -56,8 +55,6 @@
 #include "transport/synthetic_regions.h"
 #include "transport/wire.h"
 
-extern char** environ;
-
 using namespace tp;
 using namespace tp::transport;
 
@@ -65,17 +62,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double Now() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
-}
 
 // With --pin, the measuring side runs on CPU 0 and the echoing side on CPU 1, for ours and for
 // ddsperf alike (`taskset`), so the scheduler cannot put a pair on one core in one run and on two
@@ -95,41 +81,15 @@ std::string SelfPath() {
   return buf;
 }
 
-// A child process with stdout (and stderr) to files; killed at destruction.
-class Child {
- public:
-  Child(std::vector<std::string> args, const std::string& stdout_path) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    if (!stdout_path.empty()) {
-      posix_spawn_file_actions_addopen(&fa, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-    }
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int rc = posix_spawnp(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
+// A child process with stdout to a file and stderr to /dev/null; killed at destruction. A child
+// that cannot be started is a failure of the run (exit 1), as it always was here.
+Subprocess Spawn(const std::vector<std::string>& args, const std::string& stdout_path) {
+  try {
+    return Subprocess(args, SubprocessOptions{stdout_path, "/dev/null", false, true});
+  } catch (const InputError& e) {
+    throw std::runtime_error(e.what());
   }
-  ~Child() { Stop(SIGKILL); }
-  pid_t pid() const { return pid_; }
-  void Stop(int sig) {
-    if (pid_ <= 0) return;
-    kill(pid_, sig);
-    Wait();
-  }
-  int Wait() {
-    if (pid_ <= 0) return 0;
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
+}
 
 std::string ReadFile(const std::string& path) {
   std::ifstream f(path);
@@ -154,7 +114,7 @@ double MedianSeconds(int reps, F&& f) {
     f();
     t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
   }
-  return Median(t);
+  return Percentile(t, 0.5);
 }
 
 CodecRow BenchOurCodec(const acq::PointRegion& region, Codec codec, int reps) {
@@ -355,9 +315,10 @@ struct LatencyResult {
 LatencyResult PingPong(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample, double seconds, int domain,
                        const std::string& partition) {
   const dds_entity_t writer = MakeWriter(p, t.ping), reader = MakeReader(p, t.pong);
-  Child pong(Pinned(1, {SelfPath(), "--role", "pong", "--domain", std::to_string(domain), "--partition", partition,
-                       "--seconds", std::to_string(seconds + 4)}),
-             "/dev/null");
+  Subprocess pong =
+      Spawn(Pinned(1, {SelfPath(), "--role", "pong", "--domain", std::to_string(domain),
+                       "--partition", partition, "--seconds", std::to_string(seconds + 4)}),
+            "/dev/null");
   LatencyResult res;
   if (!WaitMatched(writer, reader, 10)) throw std::runtime_error("ping-pong: the pong process did not match within 10 s");
   const dds_entity_t ws = DdsCheck(dds_create_waitset(p.participant()), "waitset");
@@ -405,9 +366,11 @@ struct ThroughputResult {
 ThroughputResult Flood(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample, double seconds, int domain,
                        const std::string& partition) {
   const std::string out = "/tmp/tp_bench_sink_" + std::to_string(getpid()) + ".txt";
-  Child sink(Pinned(1, {SelfPath(), "--role", "sink", "--domain", std::to_string(domain), "--partition", partition,
-                       "--seconds", std::to_string(seconds), "--out-file", out}),
-             "/dev/null");
+  Subprocess sink =
+      Spawn(Pinned(1, {SelfPath(), "--role", "sink", "--domain", std::to_string(domain),
+                       "--partition", partition, "--seconds", std::to_string(seconds),
+                       "--out-file", out}),
+            "/dev/null");
   const dds_entity_t writer = MakeWriter(p, t.flood, true);
   const double end_match = Now() + 10;
   for (;;) {
@@ -453,11 +416,14 @@ LatencyResult DdsperfLatency(int domain, size_t size, double seconds, const std:
   const int dur = static_cast<int>(std::ceil(seconds)) + 2;
   LatencyResult res;
   {
-    Child pong(Pinned(1, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur + 2), "-u", "pong", mode}), "/dev/null");
+    Subprocess pong = Spawn(Pinned(1, {"ddsperf", "-i", std::to_string(domain), "-D",
+                                       std::to_string(dur + 2), "-u", "pong", mode}),
+                            "/dev/null");
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    Child ping(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "-u", "ping", "size",
-                          std::to_string(size), mode}),
-               ping_out);
+    Subprocess ping = Spawn(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D",
+                                       std::to_string(dur), "-u", "ping", "size",
+                                       std::to_string(size), mode}),
+                            ping_out);
     ping.Wait();
   }
   const std::string text = ReadFile(ping_out);
@@ -475,8 +441,8 @@ LatencyResult DdsperfLatency(int domain, size_t size, double seconds, const std:
     p99.push_back(std::stod((*it)[3]));
     cnt += std::stoll((*it)[4]);
   }
-  res.p50_us = Median(p50);
-  res.p99_us = Median(p99);
+  res.p50_us = Percentile(p50, 0.5);
+  res.p99_us = Percentile(p99, 0.5);
   res.roundtrips = cnt;
   return res;
 }
@@ -486,10 +452,13 @@ ThroughputResult DdsperfThroughput(int domain, size_t size, double seconds) {
   const std::string sub_out = "/tmp/tp_bench_ddsperf_sub_" + std::to_string(getpid()) + ".txt";
   const int dur = static_cast<int>(std::ceil(seconds)) + 2;
   {
-    Child sub(Pinned(1, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur + 1), "sub", "waitset"}), sub_out);
+    Subprocess sub = Spawn(Pinned(1, {"ddsperf", "-i", std::to_string(domain), "-D",
+                                      std::to_string(dur + 1), "sub", "waitset"}),
+                           sub_out);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    Child pub(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "pub", "size", std::to_string(size)}),
-              "/dev/null");
+    Subprocess pub = Spawn(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D",
+                                      std::to_string(dur), "pub", "size", std::to_string(size)}),
+                           "/dev/null");
     pub.Wait();
     sub.Wait();
   }
@@ -507,8 +476,8 @@ ThroughputResult DdsperfThroughput(int domain, size_t size, double seconds) {
     mbps.push_back(std::stod((*it)[4]));
   }
   ThroughputResult r;
-  r.samples_per_s = Median(rate);
-  r.mbytes_per_s = Median(mbps) / 8.0;  // Mb/s -> MB/s
+  r.samples_per_s = Percentile(rate, 0.5);
+  r.mbytes_per_s = Percentile(mbps, 0.5) / 8.0;  // Mb/s -> MB/s
   return r;
 }
 
@@ -536,9 +505,10 @@ std::vector<double> LateJoin(const DdsOptions& base, int runs) {
   for (int r = 0; r < runs; ++r) {
     DdsOptions o = base;
     o.partition = base.partition + "_late" + std::to_string(r);
-    Child pub({publisher, "--domain", std::to_string(o.domain_id), "--partition", o.partition, "--source", "t0",
-               "--background-points", "250000", "--regions", "0", "--quiet"},
-              "/dev/null");
+    Subprocess pub = Spawn({publisher, "--domain", std::to_string(o.domain_id), "--partition",
+                            o.partition, "--source", "t0", "--background-points", "250000",
+                            "--regions", "0", "--quiet"},
+                           "/dev/null");
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the publisher is up and has published
     const double t0 = Now();
     DdsParticipant p(o);
@@ -563,14 +533,14 @@ std::vector<double> DeadNode(const DdsOptions& base, int runs) {
       if (!alive && dead_at < 0) dead_at = Now();
     };
     RegionSubscriber sub(p, {}, cb);
-    Child pub({publisher, "--domain", std::to_string(o.domain_id), "--partition", o.partition, "--source", "t0", "--points",
-               "2000", "--quiet"},
-              "/dev/null");
+    Subprocess pub = Spawn({publisher, "--domain", std::to_string(o.domain_id), "--partition",
+                            o.partition, "--source", "t0", "--points", "2000", "--quiet"},
+                           "/dev/null");
     const double until = Now() + 10;
     while (sub.alive().count("t0") == 0 && Now() < until) sub.Poll(0.01);
     for (int k = 0; k < 20; ++k) sub.Poll(0.01);  // running for a moment
     const double killed = Now();
-    pub.Stop(SIGKILL);
+    pub.Kill();
     while (dead_at < 0 && Now() < killed + 10) sub.Poll(0.01);
     t.push_back(dead_at > 0 ? dead_at - killed : NAN);
   }
@@ -587,15 +557,6 @@ std::vector<int> ParseSizes(const std::string& s) {
     v.push_back(std::stoi(item));
   }
   return v;
-}
-
-std::string Num(double v, int prec = 3) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
 }
 
 }  // namespace
@@ -646,10 +607,14 @@ int main(int argc, char** argv) {
       std::ofstream(config_path) << EmbeddedLoopbackConfig();
       setenv("CYCLONEDDS_URI", ("file://" + config_path).c_str(), 1);
     }
-    std::ostringstream js;
-    js << "{\"machine_cores\": " << std::thread::hardware_concurrency() << ", \"pinned\": " << (g_pin ? "true" : "false")
-       << ", \"rounds\": " << rounds << ", \"seconds\": " << seconds << ", \"throughput_seconds\": " << tput_seconds << ", \"config\": \"" << std::getenv("CYCLONEDDS_URI")
-       << "\", \"codec\": [";
+    Json js;
+    js["machine_cores"] = std::thread::hardware_concurrency();
+    js["pinned"] = g_pin;
+    js["rounds"] = rounds;
+    js["seconds"] = seconds;
+    js["throughput_seconds"] = tput_seconds;
+    js["config"] = std::getenv("CYCLONEDDS_URI");
+    Json codec_json = Json::array();
     std::fprintf(stderr, "codec (1 mm, one core, median of %d): size, codec, B/pt, ratio vs raw, encode ns/pt, decode ns/pt, max err mm\n", reps);
     std::map<int, std::vector<uint8_t>> payloads;
     std::map<int, EncodedHeader> headers;
@@ -662,21 +627,27 @@ int main(int argc, char** argv) {
       std::vector<CodecRow> rows;
       for (Codec c : {Codec::kQuantZstd, Codec::kQuantLz4, Codec::kQuantNone, Codec::kRaw}) rows.push_back(BenchOurCodec(region, c, reps));
       for (int speed : {5, 10}) rows.push_back(BenchDraco(region, 1e-3, speed, std::max(1, reps / 2)));
-      js << (si ? ", " : "") << "{\"points\": " << sizes[si] << ", \"rows\": [";
+      Json rows_json = Json::array();
       for (size_t k = 0; k < rows.size(); ++k) {
         const CodecRow& r = rows[k];
         std::fprintf(stderr, "  %7d %-18s %6.2f %6.2fx %8.2f %8.2f %6.3f\n", sizes[si], r.name.c_str(), r.bytes_per_point,
                      15.0 / r.bytes_per_point, r.encode_ns_per_point, r.decode_ns_per_point, r.max_error_m * 1e3);
-        js << (k ? ", " : "") << "{\"codec\": \"" << r.name << "\", \"bytes_per_point\": " << Num(r.bytes_per_point)
-           << ", \"ratio_vs_raw_float\": " << Num(15.0 / r.bytes_per_point) << ", \"encode_ns_per_point\": " << Num(r.encode_ns_per_point)
-           << ", \"decode_ns_per_point\": " << Num(r.decode_ns_per_point) << ", \"encode_plus_decode_ms\": "
-           << Num((r.encode_ns_per_point + r.decode_ns_per_point) * sizes[si] * 1e-6) << ", \"max_error_mm\": " << Num(r.max_error_m * 1e3, 4) << "}";
+        Json row;
+        row["codec"] = r.name;
+        row["bytes_per_point"] = r.bytes_per_point;
+        row["ratio_vs_raw_float"] = 15.0 / r.bytes_per_point;
+        row["encode_ns_per_point"] = r.encode_ns_per_point;
+        row["decode_ns_per_point"] = r.decode_ns_per_point;
+        row["encode_plus_decode_ms"] =
+            (r.encode_ns_per_point + r.decode_ns_per_point) * sizes[si] * 1e-6;
+        row["max_error_mm"] = r.max_error_m * 1e3;
+        rows_json.push_back(std::move(row));
       }
-      js << "]}";
+      codec_json.push_back(Json{{"points", sizes[si]}, {"rows", std::move(rows_json)}});
       CodecScratch scratch;
       EncodeRegion(region, CodecOptions{}, &headers[sizes[si]], &payloads[sizes[si]], &scratch);
     }
-    js << "]";
+    js["codec"] = std::move(codec_json);
 
     if (!no_dds) {
       DdsOptions o;
@@ -684,7 +655,7 @@ int main(int argc, char** argv) {
       o.partition = "tp_bench_" + std::to_string(getpid());
       DdsParticipant p(o);
       BenchTopics topics(p);
-      js << ", \"dds\": [";
+      Json dds_json = Json::array();
       std::fprintf(stderr, "dds (loopback; latency best-effort, throughput reliable): size, payload B, ours p50/p99 us, ddsperf p50/p99 us, ratio p50; "
                            "throughput ours vs ddsperf samples/s (MB/s)\n");
       for (size_t si = 0; si < sizes.size(); ++si) {
@@ -711,8 +682,8 @@ int main(int argc, char** argv) {
             m.roundtrips += r.roundtrips;
             m.timeouts += r.timeouts;
           }
-          m.p50_us = Median(a);
-          m.p99_us = Median(b);
+          m.p50_us = Percentile(a, 0.5);
+          m.p99_us = Percentile(b, 0.5);
           return m;
         };
         const LatencyResult ours = med(r_ours), peer = med(r_peer), peer_listener = med(r_listener);
@@ -723,32 +694,41 @@ int main(int argc, char** argv) {
                      ours.p50_us, ours.p99_us, peer.p50_us, peer.p99_us, peer_listener.p50_us, peer_listener.p99_us, ours.p50_us / peer.p50_us, ours_tp.samples_per_s,
                      ours_tp.mbytes_per_s, peer_tp.samples_per_s, peer_tp.mbytes_per_s, static_cast<long long>(ours.roundtrips),
                      static_cast<long long>(ours.timeouts));
-        js << (si ? ", " : "") << "{\"points\": " << n << ", \"serialized_bytes\": " << ser
-           << ", \"latency_us\": {\"ours_p50\": " << Num(ours.p50_us, 1) << ", \"ours_p99\": " << Num(ours.p99_us, 1)
-           << ", \"ours_roundtrips\": " << ours.roundtrips << ", \"ours_timeouts\": " << ours.timeouts
-           << ", \"ddsperf_p50\": " << Num(peer.p50_us, 1) << ", \"ddsperf_p99\": " << Num(peer.p99_us, 1)
-           << ", \"ddsperf_listener_p50\": " << Num(peer_listener.p50_us, 1) << ", \"ddsperf_listener_p99\": " << Num(peer_listener.p99_us, 1)
-           << ", \"ratio_p50\": " << Num(ours.p50_us / peer.p50_us) << ", \"ratio_p99\": " << Num(ours.p99_us / peer.p99_us) << "}"
-           << ", \"throughput\": {\"ours_samples_per_s\": " << Num(ours_tp.samples_per_s, 1) << ", \"ours_MB_per_s\": "
-           << Num(ours_tp.mbytes_per_s, 1) << ", \"ours_sent_per_s\": " << Num(ours_tp.sent_per_s, 1)
-           << ", \"ddsperf_samples_per_s\": " << Num(peer_tp.samples_per_s, 1) << ", \"ddsperf_MB_per_s\": " << Num(peer_tp.mbytes_per_s, 1)
-           << ", \"ratio\": " << Num(ours_tp.samples_per_s / peer_tp.samples_per_s) << "}}";
+        Json d;
+        d["points"] = n;
+        d["serialized_bytes"] = ser;
+        Json& lat = d["latency_us"];
+        lat["ours_p50"] = ours.p50_us;
+        lat["ours_p99"] = ours.p99_us;
+        lat["ours_roundtrips"] = ours.roundtrips;
+        lat["ours_timeouts"] = ours.timeouts;
+        lat["ddsperf_p50"] = peer.p50_us;
+        lat["ddsperf_p99"] = peer.p99_us;
+        lat["ddsperf_listener_p50"] = peer_listener.p50_us;
+        lat["ddsperf_listener_p99"] = peer_listener.p99_us;
+        lat["ratio_p50"] = ours.p50_us / peer.p50_us;
+        lat["ratio_p99"] = ours.p99_us / peer.p99_us;
+        Json tput;
+        tput["ours_samples_per_s"] = ours_tp.samples_per_s;
+        tput["ours_MB_per_s"] = ours_tp.mbytes_per_s;
+        tput["ours_sent_per_s"] = ours_tp.sent_per_s;
+        tput["ddsperf_samples_per_s"] = peer_tp.samples_per_s;
+        tput["ddsperf_MB_per_s"] = peer_tp.mbytes_per_s;
+        tput["ratio"] = ours_tp.samples_per_s / peer_tp.samples_per_s;
+        d["throughput"] = std::move(tput);
+        dds_json.push_back(std::move(d));
       }
-      js << "]";
+      js["dds"] = std::move(dds_json);
       const std::vector<double> late = LateJoin(o, 3), dead = DeadNode(o, 3);
       std::fprintf(stderr, "late joiner holds rig + 250k-point background after (s):");
       for (double v : late) std::fprintf(stderr, " %.3f", v);
       std::fprintf(stderr, "\ndead node noticed after SIGKILL (s):");
       for (double v : dead) std::fprintf(stderr, " %.3f", v);
       std::fprintf(stderr, "\n");
-      js << ", \"late_join_s\": [";
-      for (size_t k = 0; k < late.size(); ++k) js << (k ? ", " : "") << Num(late[k]);
-      js << "], \"dead_node_s\": [";
-      for (size_t k = 0; k < dead.size(); ++k) js << (k ? ", " : "") << Num(dead[k]);
-      js << "]";
+      js["late_join_s"] = late;
+      js["dead_node_s"] = dead;
     }
-    js << "}";
-    if (json) std::printf("%s\n", js.str().c_str());
+    if (json) std::printf("%s\n", DumpJson(js, -1).c_str());
     if (!config_path.empty()) std::remove(config_path.c_str());
     return kExitOk;
   });

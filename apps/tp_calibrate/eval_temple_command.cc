@@ -11,9 +11,11 @@
 #include <Eigen/Geometry>
 
 #include "calib/colmap_rig.h"
-#include "calib/tools/commands.h"
+#include "apps/tp_calibrate/commands.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
+#include "core/stats.h"
 #include "core/progress.h"
 #include "core/yaml.h"
 
@@ -114,9 +116,9 @@ int RunEvalTempleCommand(int argc, char** argv) {
       src.col(src.cols() - 1) = it->second->cam_from_world.Inverse().translation;
       dst.col(dst.cols() - 1) = v.cam_from_world.Inverse().translation;
     }
-    std::string unregistered;
+    std::vector<std::string> unregistered;
     for (const PublishedView& v : views)
-      if (!by_name.count(v.name)) unregistered += std::string(unregistered.empty() ? "" : ", ") + "\"" + v.name + "\"";
+      if (!by_name.count(v.name)) unregistered.push_back(v.name);
     TP_THROW_UNLESS(matched.size() >= 3, dataset << ": COLMAP registered only " << matched.size() << " of the "
                                                  << views.size() << " views; see " << log);
     const Eigen::Matrix4d S = Eigen::umeyama(src, dst, true);
@@ -126,7 +128,7 @@ int RunEvalTempleCommand(int argc, char** argv) {
     Eigen::Vector3d centroid = dst.rowwise().mean();
     for (int i = 0; i < dst.cols(); ++i) ring += (dst.col(i) - centroid).norm() / dst.cols();
     std::vector<double> rot_deg, pos_err;
-    std::ostringstream per;
+    Json per = Json::array();
     for (size_t k = 0; k < matched.size(); ++k) {
       const ColmapImage& im = *by_name[matched[k]->name];
       // COLMAP's world -> published world: X_pub = s Rs X + t; so R_cam_pub = R_colmap Rs^T.
@@ -137,13 +139,9 @@ int RunEvalTempleCommand(int argc, char** argv) {
       const double e = (c_est - dst.col(static_cast<int>(k))).norm();
       rot_deg.push_back(angle);
       pos_err.push_back(e);
-      per << (k ? ", " : "") << "{\"image\": \"" << matched[k]->name << "\", \"rotation_error_deg\": " << angle
-          << ", \"position_error\": " << e << "}";
+      per.push_back({{"image", matched[k]->name}, {"rotation_error_deg", angle}, {"position_error", e}});
     }
-    auto median = [](std::vector<double> v) {
-      std::sort(v.begin(), v.end());
-      return v[v.size() / 2];
-    };
+    auto median = [](const std::vector<double>& v) { return Percentile(v, 0.5); };
     auto max = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
     const ColmapCamera& cam = model.cameras.begin()->second;
     const double focal = cam.params.empty() ? 0 : cam.params[0];
@@ -153,15 +151,21 @@ int RunEvalTempleCommand(int argc, char** argv) {
                  "error median %.5f max %.5f (%.2f %% / %.2f %% of the ring radius %.4f); focal %.1f vs published %.1f\n",
                  matched.size(), views.size(), models, median(rot_deg), max(rot_deg), median(pos_err), max(pos_err),
                  100 * median(pos_err) / ring, 100 * max(pos_err) / ring, ring, focal, pub_focal);
-    std::ostringstream js;
-    js.precision(6);
-    js << "{\"registered\": " << matched.size() << ", \"views\": " << views.size() << ", \"models\": " << models
-       << ", \"rotation_error_deg_median\": " << median(rot_deg) << ", \"rotation_error_deg_max\": " << max(rot_deg)
-       << ", \"position_error_median\": " << median(pos_err) << ", \"position_error_max\": " << max(pos_err)
-       << ", \"ring_radius\": " << ring << ", \"focal_px\": " << focal << ", \"published_focal_px\": " << pub_focal
-       << ", \"unregistered\": [" << unregistered << "], \"per_image\": [" << per.str() << "]}\n";
-    WriteTextFile(work + "/eval_temple.json", js.str());
-    if (json) std::fputs(js.str().c_str(), stdout);
+    Json js;
+    js["registered"] = matched.size();
+    js["views"] = views.size();
+    js["models"] = models;
+    js["rotation_error_deg_median"] = median(rot_deg);
+    js["rotation_error_deg_max"] = max(rot_deg);
+    js["position_error_median"] = median(pos_err);
+    js["position_error_max"] = max(pos_err);
+    js["ring_radius"] = ring;
+    js["focal_px"] = focal;
+    js["published_focal_px"] = pub_focal;
+    js["unregistered"] = unregistered;
+    js["per_image"] = std::move(per);
+    WriteJsonFile(work + "/eval_temple.json", js);
+    if (json) std::printf("%s\n", DumpJson(js).c_str());
     return kExitOk;
   });
 }

@@ -6,9 +6,10 @@
 #include <opencv2/calib3d.hpp>
 
 #include "calib/hand_eye.h"
-#include "calib/tools/commands.h"
+#include "apps/tp_calibrate/commands.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/yaml.h"
 #include "datasets/dataset_io.h"
 
@@ -70,25 +71,24 @@ int RunHandEyeCommand(int argc, char** argv) {
     std::fprintf(stderr, "%zu pose pairs, residual RMS %.4f deg / %.3f mm -> %s\n", B.size(),
                  r.rms_rotation_rad * 180 / M_PI, r.rms_translation_m * 1000, out.c_str());
     if (json) {
-      std::ostringstream js;
-      js.precision(9);
-      js << "{\"pairs\": " << B.size() << ", \"rms_rotation_deg\": " << r.rms_rotation_rad * 180 / M_PI
-         << ", \"rms_translation_mm\": " << r.rms_translation_m * 1000 << ", \"tool_from_fiducials_t\": ["
-         << r.tool_from_fiducials.translation.x() << ", " << r.tool_from_fiducials.translation.y() << ", "
-         << r.tool_from_fiducials.translation.z() << "], \"peers\": {";
+      Json js;
+      js["pairs"] = B.size();
+      js["rms_rotation_deg"] = r.rms_rotation_rad * 180 / M_PI;
+      js["rms_translation_mm"] = r.rms_translation_m * 1000;
+      const Eigen::Vector3d& t = r.tool_from_fiducials.translation;
+      js["tool_from_fiducials_t"] = {t.x(), t.y(), t.z()};
       const std::pair<const char*, cv::HandEyeCalibrationMethod> peers[] = {
           {"opencv_tsai", cv::CALIB_HAND_EYE_TSAI}, {"opencv_park", cv::CALIB_HAND_EYE_PARK},
           {"opencv_daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
-      bool first = true;
+      Json& peers_json = js["peers"];
       for (const auto& [name, method] : peers) {
         const Rigid3d p = HandEyeOpenCv(B, C, method);
-        js << (first ? "" : ", ") << "\"" << name << "\": {\"translation_diff_mm\": "
-           << 1000 * (p.translation - r.tool_from_fiducials.translation).norm() << ", \"rotation_diff_deg\": "
-           << RotationAngleBetween(p.rotation, r.tool_from_fiducials.rotation) * 180 / M_PI << "}";
-        first = false;
+        peers_json[name] = {
+            {"translation_diff_mm", 1000 * (p.translation - t).norm()},
+            {"rotation_diff_deg",
+             RotationAngleBetween(p.rotation, r.tool_from_fiducials.rotation) * 180 / M_PI}};
       }
-      js << "}}\n";
-      std::fputs(js.str().c_str(), stdout);
+      std::printf("%s\n", DumpJson(js).c_str());
     }
     return kExitOk;
   });

@@ -4,9 +4,10 @@
 
 #include "calib/intrinsics.h"
 #include "calib/rig.h"
-#include "calib/tools/commands.h"
+#include "apps/tp_calibrate/commands.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/yaml.h"
 
 namespace tp {
@@ -21,14 +22,18 @@ bool ParseBoard(const std::string& text, cv::Size* size) {
   return true;
 }
 
-std::string CameraJson(const PinholeCamera& c, double rms) {
-  std::ostringstream s;
-  s.precision(10);
+Json CameraJson(const PinholeCamera& c, double rms) {
   const auto d = c.distortion();
-  s << "{\"width\": " << c.width() << ", \"height\": " << c.height() << ", \"fx\": " << c.fx() << ", \"fy\": " << c.fy()
-    << ", \"cx\": " << c.cx() << ", \"cy\": " << c.cy() << ", \"distortion\": [" << d.k1 << ", " << d.k2 << ", " << d.p1
-    << ", " << d.p2 << ", " << d.k3 << "], \"rms_px\": " << rms;
-  return s.str();
+  Json j;
+  j["width"] = c.width();
+  j["height"] = c.height();
+  j["fx"] = c.fx();
+  j["fy"] = c.fy();
+  j["cx"] = c.cx();
+  j["cy"] = c.cy();
+  j["distortion"] = {d.k1, d.k2, d.p1, d.p2, d.k3};
+  j["rms_px"] = rms;
+  return j;
 }
 
 }  // namespace
@@ -80,14 +85,12 @@ int RunIntrinsicsCommand(int argc, char** argv) {
     std::fprintf(stderr, "fx %.3f fy %.3f cx %.3f cy %.3f -> %s, %s\n", r.camera.fx(), r.camera.fy(), r.camera.cx(),
                  r.camera.cy(), out.c_str(), info.c_str());
     if (json) {
-      std::string js = CameraJson(r.camera, r.rms_px) + ", \"views_used\": " + std::to_string(r.views_used) + ", \"views\": [";
-      for (size_t i = 0; i < r.views.size(); ++i) {
-        std::ostringstream v;
-        v << (i ? ", " : "") << "{\"image\": \"" << r.views[i].image << "\", \"used\": " << (r.views[i].used ? "true" : "false")
-          << ", \"rms_px\": " << r.views[i].rms_px << "}";
-        js += v.str();
-      }
-      std::printf("%s]}\n", js.c_str());
+      Json js = CameraJson(r.camera, r.rms_px);
+      js["views_used"] = r.views_used;
+      js["views"] = Json::array();
+      for (const auto& v : r.views)
+        js["views"].push_back({{"image", v.image}, {"used", v.used}, {"rms_px", v.rms_px}});
+      std::printf("%s\n", DumpJson(js).c_str());
     }
     return kExitOk;
   });
@@ -135,10 +138,15 @@ int RunStereoCommand(int argc, char** argv) {
     const Eigen::Vector3d t = s.right_from_left.translation;
     std::fprintf(stderr, "%d pairs, RMS %.3f px, baseline %.4f m, rectified epipolar RMS %.3f px -> %s\n", s.pairs_used,
                  s.rms_px, t.norm(), s.rectified_epipolar_rms_px, out.c_str());
-    if (json)
-      std::printf("{\"pairs_used\": %d, \"rms_px\": %.6g, \"right_from_left_t\": [%.9g, %.9g, %.9g], \"baseline_m\": %.9g, "
-                  "\"rectified_epipolar_rms_px\": %.6g}\n",
-                  s.pairs_used, s.rms_px, t.x(), t.y(), t.z(), t.norm(), s.rectified_epipolar_rms_px);
+    if (json) {
+      Json js;
+      js["pairs_used"] = s.pairs_used;
+      js["rms_px"] = s.rms_px;
+      js["right_from_left_t"] = {t.x(), t.y(), t.z()};
+      js["baseline_m"] = t.norm();
+      js["rectified_epipolar_rms_px"] = s.rectified_epipolar_rms_px;
+      std::printf("%s\n", DumpJson(js).c_str());
+    }
     return kExitOk;
   });
 }

@@ -17,9 +17,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "calib/calib_report.h"
-#include "calib/tools/commands.h"
+#include "apps/tp_calibrate/commands.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
+#include "core/yaml.h"
 #include "datasets/dataset_io.h"
 
 namespace fs = std::filesystem;
@@ -74,18 +76,14 @@ int RunReportCommand(int argc, char** argv) {
     }
     const CalibrationReport report = BuildCalibrationReport(rig, report_frames, depth ? &reader.rig() : nullptr, options);
     fs::create_directories(out_dir);
-    const std::string text = CalibrationReportToText(report), js = CalibrationReportToJson(report);
-    {
-      std::ofstream t(fs::path(out_dir) / "report.txt");
-      std::ofstream j(fs::path(out_dir) / "report.json");
-      t << text;
-      j << js << "\n";
-      TP_THROW_UNLESS(t && j, "cannot write the report into '" << out_dir << "'");
-    }
+    const std::string text = CalibrationReportToText(report);
+    const Json js = CalibrationReportToJson(report);
+    WriteTextFile((fs::path(out_dir) / "report.txt").string(), text);
+    WriteJsonFile((fs::path(out_dir) / "report.json").string(), js);
     const std::string png = (fs::path(out_dir) / "report.png").string();
     TP_THROW_UNLESS(cv::imwrite(png, DrawCalibrationReport(report)), "cannot write '" << png << "'");
     if (json) {
-      std::printf("%s\n", js.c_str());
+      std::printf("%s\n", DumpJson(js).c_str());
     } else {
       std::fputs(text.c_str(), stdout);
       std::printf("report: wrote %s/report.{txt,json,png}\n", out_dir.c_str());

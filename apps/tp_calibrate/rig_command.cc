@@ -28,31 +28,15 @@
 #include <vector>
 
 #include "calib/colmap_rig.h"
-#include "calib/tools/commands.h"
+#include "apps/tp_calibrate/commands.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 
 namespace fs = std::filesystem;
 
 namespace tp {
 namespace {
-
-std::string JsonString(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      o += '\\';
-      o += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      o += buf;
-    } else {
-      o += c;
-    }
-  }
-  return o + "\"";
-}
 
 std::vector<std::vector<std::string>> ReadImageList(const std::string& path, int num_cameras) {
   std::ifstream in(path);
@@ -175,33 +159,37 @@ int RunRigCommand(int argc, char** argv) {
     const RigCalibrationReport r = CalibrateRigWithColmap(initial, shots, options);
     WriteRig(r.rig, out_path);
 
-    std::ostringstream text, js;
+    std::ostringstream text;
     text << "rig: " << r.rig.num_cameras() << " cameras, " << shots.size() << " shots, registered "
          << r.registered_images << "/" << r.total_images << " images, " << r.points << " points\n"
          << "rig: COLMAP mean reprojection " << r.colmap_reprojection_px << " px; bundle adjustment rms "
          << r.ba_initial_rms_px << " -> " << r.ba_final_rms_px << " px\n";
-    js.precision(9);
-    js << "{\"rig\": " << JsonString(out_path) << ", \"cameras\": " << r.rig.num_cameras() << ", \"shots\": "
-       << shots.size() << ", \"registered_images\": " << r.registered_images << ", \"total_images\": "
-       << r.total_images << ", \"points\": " << r.points << ", \"colmap_reprojection_px\": "
-       << r.colmap_reprojection_px << ", \"ba_initial_rms_px\": " << r.ba_initial_rms_px
-       << ", \"ba_final_rms_px\": " << r.ba_final_rms_px << ", \"unregistered\": [";
-    for (size_t i = 0; i < r.unregistered.size(); ++i) js << (i ? ", " : "") << JsonString(r.unregistered[i]);
-    js << "], \"log\": " << JsonString(r.log_path) << ", \"camera_centers\": {";
+    Json js;
+    js["rig"] = out_path;
+    js["cameras"] = r.rig.num_cameras();
+    js["shots"] = shots.size();
+    js["registered_images"] = r.registered_images;
+    js["total_images"] = r.total_images;
+    js["points"] = r.points;
+    js["colmap_reprojection_px"] = r.colmap_reprojection_px;
+    js["ba_initial_rms_px"] = r.ba_initial_rms_px;
+    js["ba_final_rms_px"] = r.ba_final_rms_px;
+    js["unregistered"] = r.unregistered;
+    js["log"] = r.log_path;
+    Json& centers = js["camera_centers"];
     for (int c = 0; c < r.rig.num_cameras(); ++c) {
       const RigCamera& rc = r.rig.cameras()[c];
       const Eigen::Vector3d p = rc.center_in_world();
       char buf[160];
       std::snprintf(buf, sizeof buf, "rig: %-8s centre [%.4f, %.4f, %.4f] m\n", rc.name.c_str(), p.x() + 0.0, p.y() + 0.0, p.z() + 0.0);
       text << buf;
-      js << (c ? ", " : "") << JsonString(rc.name) << ": [" << p.x() + 0.0 << ", " << p.y() + 0.0 << ", " << p.z() + 0.0 << "]";
+      centers[rc.name] = {p.x() + 0.0, p.y() + 0.0, p.z() + 0.0};
     }
-    js << "}}";
     for (const auto& u : r.unregistered) text << "rig: unregistered: " << u << "\n";
     text << "rig: wrote " << out_path << "\n";
     if (json) {
       std::fputs(text.str().c_str(), stderr);
-      std::printf("%s\n", js.str().c_str());
+      std::printf("%s\n", DumpJson(js).c_str());
     } else {
       std::fputs(text.str().c_str(), stdout);
     }

@@ -9,7 +9,7 @@
 #include <cstring>
 #include <string>
 
-#include "calib/tools/commands.h"
+#include "apps/tp_calibrate/commands.h"
 #include "core/cli.h"
 
 int main(int argc, char** argv) {

@@ -33,7 +33,9 @@
 
 #include "core/check.h"
 #include "core/cli.h"
-#include "haptic_ctrl/docking_scenario.h"
+#include "core/json.h"
+#include "core/stats.h"
+#include "sim/docking_scenario.h"
 #include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/identification.h"
 #include "haptic_ctrl/rt_loop.h"
@@ -41,42 +43,31 @@
 namespace fs = std::filesystem;
 using namespace tp;
 using namespace tp::haptic;
+using namespace tp::sim;
 using Clock = std::chrono::steady_clock;
 using Vec3 = Eigen::Vector3d;
 
 namespace {
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double idx = q * (v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(idx)), hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (idx - lo) * (v[hi] - v[lo]);
-}
-double Rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return v.empty() ? 0 : std::sqrt(s / v.size());
-}
-std::string Num(double v) {
-  if (!std::isfinite(v)) return "null";
+// A number in a log line (6 significant digits).
+std::string Text(double v) {
   std::ostringstream o;
   o.precision(6);
   o << v;
   return o.str();
 }
-std::string Vec(const Eigen::VectorXd& v) {
-  std::string s = "[";
-  for (int i = 0; i < v.size(); ++i) s += (i ? ", " : "") + Num(v[i]);
-  return s + "]";
+Json Vec(const Eigen::VectorXd& v) {
+  Json a = Json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
 }
-std::string peer_json_ = "null";  // filled by Fig9
+Json peer_json_;  // filled by Fig9 (null until then)
 void Log(const std::string& s) { std::fprintf(stderr, "tp_eval_haptics: %s\n", s.c_str()); }
 
 struct Setup {
-  WamModel nominal = WamModel::FromYaml(scenario::DefaultWamConfig());
-  Rigid3d rs = scenario::RobotFromStation();
-  ContactConfig contact = LoadContactConfig(scenario::DefaultContactConfig());
+  WamModel nominal = WamModel::FromYaml(sim::DefaultWamConfig());
+  Rigid3d rs = sim::RobotFromStation();
+  ContactConfig contact = LoadContactConfig(sim::DefaultContactConfig());
   HapticControllerConfig Controller() const {
     HapticControllerConfig c;
     c.contact_config = contact;
@@ -85,7 +76,7 @@ struct Setup {
     return c;
   }
   std::unique_ptr<CollisionModel> Dock() const {
-    return CollisionModel::FromMesh(scenario::DockMesh(scenario::DefaultScenePath()),
+    return CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()),
                                     "docking_station");
   }
   WamVector StartQ(const Vec3& p_in_station) const {
@@ -96,14 +87,14 @@ struct Setup {
 // ---------------------------------------------------------------- identification
 struct IdResult {
   Compensation comp;
-  std::string json;
+  Json json;
 };
 
 IdResult Identify(const Setup& S) {
-  SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
+  SimulatedWamDevice dev(S.nominal, sim::TrueArm());
   SimWam* sim = &dev.sim();
   IdResult r;
-  std::ostringstream j;
+  Json& j = r.json;
   const auto t0 = Clock::now();
   // Order: the motor ripple (0.44 N m at joint 1 through the 42:1 drive) would bias the static
   // gravity torques and the friction sweeps, so (1) ripple tables with the nominal gravity
@@ -139,20 +130,22 @@ IdResult Identify(const Setup& S) {
     ss += gt.squaredNorm();
     rows += kWamDof;
   }
-  j << "\"gravity\": {\"poses\": " << samples.size() << ", \"rank\": " << basis.rank
-    << ", \"combinations\": [";
-  for (size_t i = 0; i < basis.combinations.size(); ++i)
-    j << (i ? ", " : "") << "\"" << basis.combinations[i] << "\"";
-  j << "], \"beta_identified\": " << Vec(est.beta) << ", \"beta_true\": " << Vec(beta_true)
-    << ", \"beta_nominal\": " << Vec(beta_nom)
-    << ", \"fit_residual_rms_Nm\": " << Num(est.residual_rms)
-    << ", \"condition\": " << Num(est.condition)
-    << ", \"heldout_torque_rms_Nm\": " << Num(std::sqrt(ss / rows))
-    << ", \"heldout_error_identified_rms_Nm\": " << Num(std::sqrt(se_id / rows))
-    << ", \"heldout_error_nominal_rms_Nm\": " << Num(std::sqrt(se_nom / rows)) << "}";
+  Json& g = j["gravity"];
+  g["poses"] = samples.size();
+  g["rank"] = basis.rank;
+  g["combinations"] = Json::array();
+  for (const auto& c : basis.combinations) g["combinations"].push_back(c);
+  g["beta_identified"] = Vec(est.beta);
+  g["beta_true"] = Vec(beta_true);
+  g["beta_nominal"] = Vec(beta_nom);
+  g["fit_residual_rms_Nm"] = est.residual_rms;
+  g["condition"] = est.condition;
+  g["heldout_torque_rms_Nm"] = std::sqrt(ss / rows);
+  g["heldout_error_identified_rms_Nm"] = std::sqrt(se_id / rows);
+  g["heldout_error_nominal_rms_Nm"] = std::sqrt(se_nom / rows);
   Log("gravity: rank " + std::to_string(basis.rank) + ", held-out error " +
-      Num(std::sqrt(se_id / rows)) + " N m (nominal model " + Num(std::sqrt(se_nom / rows)) +
-      ", torque rms " + Num(std::sqrt(ss / rows)) + ")");
+      Text(std::sqrt(se_id / rows)) + " N m (nominal model " + Text(std::sqrt(se_nom / rows)) +
+      ", torque rms " + Text(std::sqrt(ss / rows)) + ")");
   r.comp.gravity_k = est.k_full;
   const GravityFunction id_g = [&](const WamVector& qq) { return est.Predict(S.nominal, qq); };
   // Ripple (Sec. 2.4) again, with the identified gravity.
@@ -165,18 +158,21 @@ IdResult Identify(const Setup& S) {
 
   // Friction (Sec. 2.2).
   const auto fr = IdentifyFriction(sim, S.nominal, id_g_ff, FrictionSweepOptions());
-  j << ", \"friction\": [";
+  j["friction"] = Json::array();
   for (int i = 0; i < kWamDof; ++i) {
     const FrictionParams& t = sim->true_friction()[i];
     r.comp.friction[i] = FrictionParams{fr[i].fit.viscous, fr[i].fit.coulomb, t.band};
-    j << (i ? ", " : "") << "{\"joint\": " << i + 1 << ", \"V\": " << Num(fr[i].fit.viscous)
-      << ", \"V_true\": " << Num(t.viscous) << ", \"S\": " << Num(fr[i].fit.coulomb)
-      << ", \"S_true\": " << Num(t.coulomb) << ", \"residual_rms\": " << Num(fr[i].fit.residual_rms)
-      << "}";
-    Log("friction joint " + std::to_string(i + 1) + ": V " + Num(fr[i].fit.viscous) + " (true " +
-        Num(t.viscous) + "), S " + Num(fr[i].fit.coulomb) + " (true " + Num(t.coulomb) + ")");
+    Json row;
+    row["joint"] = i + 1;
+    row["V"] = fr[i].fit.viscous;
+    row["V_true"] = t.viscous;
+    row["S"] = fr[i].fit.coulomb;
+    row["S_true"] = t.coulomb;
+    row["residual_rms"] = fr[i].fit.residual_rms;
+    j["friction"].push_back(std::move(row));
+    Log("friction joint " + std::to_string(i + 1) + ": V " + Text(fr[i].fit.viscous) + " (true " +
+        Text(t.viscous) + "), S " + Text(fr[i].fit.coulomb) + " (true " + Text(t.coulomb) + ")");
   }
-  j << "]";
 
   std::vector<double> without, with;
   for (const WamVector& qq : RandomPoses(S.nominal, 20000, 5)) {
@@ -187,12 +183,12 @@ IdResult Identify(const Setup& S) {
     }
   }
   const double reduction = 100.0 * (1.0 - Rms(with) / Rms(without));
-  j << ", \"ripple\": {\"joint_rms_without_Nm\": " << Num(Rms(without))
-    << ", \"joint_rms_with_Nm\": " << Num(Rms(with))
-    << ", \"reduction_percent\": " << Num(reduction) << ", \"target_percent\": 70}";
-  j << ", \"seconds\": " << Num(std::chrono::duration<double>(Clock::now() - t0).count());
-  Log("ripple reduction " + Num(reduction) + " %");
-  r.json = j.str();
+  j["ripple"] = {{"joint_rms_without_Nm", Rms(without)},
+                {"joint_rms_with_Nm", Rms(with)},
+                {"reduction_percent", reduction},
+                {"target_percent", 70}};
+  j["seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
+  Log("ripple reduction " + Text(reduction) + " %");
   return r;
 }
 
@@ -225,13 +221,12 @@ std::vector<Tick> RunClosedLoop(HapticController* c, SimulatedWamDevice* dev, Us
   return out;
 }
 
-std::string Transparency(const Setup& S, const Compensation& comp, const fs::path& out,
+Json Transparency(const Setup& S, const Compensation& comp, const fs::path& out,
                          double* ratio) {
   const char* names[4] = {"none", "gravity", "gravity_friction", "all"};
   std::ofstream csv(out / "transparency.csv");
   csv << "condition,t,fx,fy,fz,norm\n";
-  std::ostringstream j;
-  j << "[";
+  Json j = Json::array();
   double rms0 = 0;
   for (int c = 0; c < 4; ++c) {
     HapticControllerConfig cfg = S.Controller();
@@ -244,18 +239,18 @@ std::string Transparency(const Setup& S, const Compensation& comp, const fs::pat
     // moot).
     cfg.null_kp = 20.0;
     cfg.null_kd = 1.0;
-    SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
+    SimulatedWamDevice dev(S.nominal, sim::TrueArm());
     HapticController ctl(S.nominal, comp, cfg);
     ctl.SetStationPose(S.rs, 0.0);
     ctl.PublishModel(S.Dock(), 0.0);
-    const Vec3 start = S.rs * scenario::DockingStartInStation();
-    dev.Reset(S.StartQ(scenario::DockingStartInStation()));
+    const Vec3 start = S.rs * sim::DockingStartInStation();
+    dev.Reset(S.StartQ(sim::DockingStartInStation()));
     UserHandConfig hc;
     hc.stiffness = 2000;  // a firm grip that keeps the arm on the path
     hc.damping = 40;
     // 1 s holding still at the start (settling), then the loop; only the loop is measured.
     std::vector<HandWaypoint> path = {{start, 1.0, "hold"}};
-    for (const auto& w : scenario::FreeSpacePath(start)) path.push_back(w);
+    for (const auto& w : sim::FreeSpacePath(start)) path.push_back(w);
     UserHand hand(hc, start, path);
     dev.SetHand(&hand);
     const double T = 1.0 / cfg.rate_hz;
@@ -273,30 +268,31 @@ std::string Transparency(const Setup& S, const Compensation& comp, const fs::pat
     }
     const double rms = Rms(n);
     if (c == 0) rms0 = rms;
-    j << (c ? ", " : "") << "{\"condition\": \"" << names[c] << "\", \"rms_N\": " << Num(rms)
-      << ", \"peak_N\": " << Num(peak) << ", \"rms_percent_of_none\": " << Num(100 * rms / rms0)
-      << ", \"faults\": \"" << FaultNames(ctl.faults()) << "\"}";
-    Log(std::string("transparency ") + names[c] + ": rms " + Num(rms) + " N, peak " + Num(peak) +
+    j.push_back({{"condition", names[c]},
+                 {"rms_N", rms},
+                 {"peak_N", peak},
+                 {"rms_percent_of_none", 100 * rms / rms0},
+                 {"faults", FaultNames(ctl.faults())}});
+    Log(std::string("transparency ") + names[c] + ": rms " + Text(rms) + " N, peak " + Text(peak) +
         " N");
     if (c == 3) *ratio = rms / rms0;
   }
-  j << "]";
-  return j.str();
+  return j;
 }
 
-std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
+Json Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
                  std::vector<double>* step_us, std::vector<double>* contact_us,
                  double* p99_contact) {
-  SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
+  SimulatedWamDevice dev(S.nominal, sim::TrueArm());
   HapticController ctl(S.nominal, comp, S.Controller());
   ctl.SetStationPose(S.rs, 0.0);
   ctl.PublishModel(S.Dock(), 0.0);
-  dev.Reset(S.StartQ(scenario::DockingStartInStation()));
+  dev.Reset(S.StartQ(sim::DockingStartInStation()));
   UserHandConfig hc;
   hc.sensor_noise_force = 0.05;
   hc.sensor_noise_torque = 0.005;
-  UserHand hand(hc, S.rs * scenario::DockingStartInStation(),
-                scenario::ToRobot(scenario::DockingPathInStation(), S.rs));
+  UserHand hand(hc, S.rs * sim::DockingStartInStation(),
+                sim::ToRobot(sim::DockingPathInStation(), S.rs));
   dev.SetHand(&hand);
   const double T = 1.0 / ctl.config().rate_hz;
   const auto ticks = RunClosedLoop(&ctl, &dev, &hand, static_cast<long>(hand.duration() / T), T);
@@ -337,7 +333,7 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
   // same device positions. One query, where the renderer makes 1-4 per tick; it allocates (Box
   // bound vertices), which the renderer's own set-up avoids.
   {
-    const TriangleMesh mesh = scenario::DockMesh(scenario::DefaultScenePath());
+    const TriangleMesh mesh = sim::DockMesh(sim::DefaultScenePath());
     auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
     std::vector<fcl::Triangle> tris;
     for (const auto& t : mesh.triangles) tris.emplace_back(t[0], t[1], t[2]);
@@ -367,48 +363,53 @@ std::string Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
       mismatch += o != res.isCollision();
       ours_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
     }
-    peer_json_ = "{\"fcl_collide_box_shape_us\": {\"p50\": " + Num(Percentile(peer, 0.5)) +
-                 ", \"p99\": " + Num(Percentile(peer, 0.99)) +
-                 "}, \"ours_BoxProbe_Collides_us\": {\"p50\": " + Num(Percentile(ours_us, 0.5)) +
-                 ", \"p99\": " + Num(Percentile(ours_us, 0.99)) +
-                 "}, \"positions\": " + std::to_string(ticks.size()) +
-                 ", \"overlapping_fcl\": " + std::to_string(hits) +
-                 ", \"overlapping_ours\": " + std::to_string(ours) +
-                 ", \"disagreements\": " + std::to_string(mismatch) + "}";
+    peer_json_ = Json::object();
+    peer_json_["fcl_collide_box_shape_us"] = {{"p50", Percentile(peer, 0.5)},
+                                              {"p99", Percentile(peer, 0.99)}};
+    peer_json_["ours_BoxProbe_Collides_us"] = {{"p50", Percentile(ours_us, 0.5)},
+                                               {"p99", Percentile(ours_us, 0.99)}};
+    peer_json_["positions"] = ticks.size();
+    peer_json_["overlapping_fcl"] = hits;
+    peer_json_["overlapping_ours"] = ours;
+    peer_json_["disagreements"] = mismatch;
   }
   std::ofstream ph(out / "fig9_phases.csv");
   ph << "name,t\n";
   ph << "t1_touch_front," << t_events[0] << "\nt2_inside," << t_events[1] << "\nt3_touch_back,"
      << t_events[2] << "\n";
   const Tick& last = ticks.back();
-  std::ostringstream j;
-  j << "{\"duration_s\": " << Num(hand.duration()) << ", \"t1_touch_front\": " << Num(t_events[0])
-    << ", \"t2_inside\": " << Num(t_events[1]) << ", \"t3_touch_back\": " << Num(t_events[2])
-    << ", \"peak_sensor_force_N\": " << Num(peak) << ", \"final_region\": \""
-    << RegionName(last.region) << "\", \"final_proxy_station\": " << Vec(last.proxy_station)
-    << ", \"faults\": \"" << FaultNames(ctl.faults()) << "\"}";
-  Log("fig9: t1 " + Num(t_events[0]) + " s, t2 " + Num(t_events[1]) + " s, t3 " + Num(t_events[2]) +
-      " s");
-  return j.str();
+  Json j;
+  j["duration_s"] = hand.duration();
+  j["t1_touch_front"] = t_events[0];
+  j["t2_inside"] = t_events[1];
+  j["t3_touch_back"] = t_events[2];
+  j["peak_sensor_force_N"] = peak;
+  j["final_region"] = RegionName(last.region);
+  j["final_proxy_station"] = Vec(last.proxy_station);
+  j["faults"] = FaultNames(ctl.faults());
+  Log("fig9: t1 " + Text(t_events[0]) + " s, t2 " + Text(t_events[1]) + " s, t3 " +
+      Text(t_events[2]) + " s");
+  return j;
 }
 
-std::string Stability(const Setup& S, const Compensation& comp, const fs::path& out,
+Json Stability(const Setup& S, const Compensation& comp, const fs::path& out,
                       bool* stable_at_h) {
   std::ofstream csv(out / "stability.csv");
   csv << "k_scale,k,t,depth\n";
   const PassivityReport p = EvaluatePassivity(S.contact);
-  std::ostringstream j;
-  j << "{\"sample_period_s\": " << Num(S.contact.sample_period) << ", \"k_high\": " << Num(p.k_high)
-    << ", \"k_t_half\": " << Num(p.k_t_half)
-    << ", \"damper_on_high_axes_max\": " << Num(p.b_high_axis)
-    << ", \"b_required_passive_colgate\": " << Num(p.b_required_passive)
-    << ", \"front_face_gillespie_k_max\": "
-    << Num(2 * S.contact.damping[2] / S.contact.sample_period) << ", \"runs\": [";
+  Json j;
+  j["sample_period_s"] = S.contact.sample_period;
+  j["k_high"] = p.k_high;
+  j["k_t_half"] = p.k_t_half;
+  j["damper_on_high_axes_max"] = p.b_high_axis;
+  j["b_required_passive_colgate"] = p.b_required_passive;
+  j["front_face_gillespie_k_max"] = 2 * S.contact.damping[2] / S.contact.sample_period;
+  j["runs"] = Json::array();
   const double scales[5] = {1, 2, 4, 8, 16};
   for (int i = 0; i < 5; ++i) {
     HapticControllerConfig cfg = S.Controller();
     cfg.contact_config.stiffness[3] = p.k_high * scales[i];
-    SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
+    SimulatedWamDevice dev(S.nominal, sim::TrueArm());
     HapticController ctl(S.nominal, comp, cfg);
     ctl.SetStationPose(S.rs, 0.0);
     ctl.PublishModel(S.Dock(), 0.0);
@@ -436,19 +437,19 @@ std::string Stability(const Setup& S, const Compensation& comp, const fs::path& 
     }
     const bool stable = ctl.faults() == kFaultNone && dev_late < 0.1 * dev_early && dev_late < 2e-4;
     if (i == 0) *stable_at_h = stable;
-    j << (i ? ", " : "") << "{\"k\": " << Num(k) << ", \"equilibrium_depth_m\": " << Num(d_eq)
-      << ", \"max_deviation_first_300ms_m\": " << Num(dev_early)
-      << ", \"max_deviation_last_500ms_m\": " << Num(dev_late)
-      << ", \"stable\": " << (stable ? "true" : "false") << ", \"faults\": \""
-      << FaultNames(ctl.faults()) << "\"}";
-    Log("stability K = " + Num(k) + ": " + (stable ? "stable" : "NOT stable") +
-        " (late deviation " + Num(dev_late) + " m)");
+    j["runs"].push_back({{"k", k},
+                         {"equilibrium_depth_m", d_eq},
+                         {"max_deviation_first_300ms_m", dev_early},
+                         {"max_deviation_last_500ms_m", dev_late},
+                         {"stable", stable},
+                         {"faults", FaultNames(ctl.faults())}});
+    Log("stability K = " + Text(k) + ": " + (stable ? "stable" : "NOT stable") +
+        " (late deviation " + Text(dev_late) + " m)");
   }
-  j << "]}";
-  return j.str();
+  return j;
 }
 
-std::string DynamicsTiming(const Setup& S, double* us_per_call) {
+Json DynamicsTiming(const Setup& S, double* us_per_call) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<WamVector> q(1024), qd(1024);
@@ -472,39 +473,44 @@ std::string DynamicsTiming(const Setup& S, double* us_per_call) {
     per_rep.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count() / 1024);
   }
   *us_per_call = Percentile(per_rep, 0.5);
-  std::ostringstream j;
-  j << "{\"dynamics_D_h_c_us_per_call_median\": " << Num(*us_per_call)
-    << ", \"min\": " << Num(*std::min_element(per_rep.begin(), per_rep.end()))
-    << ", \"target_us\": 2, \"checksum\": " << Num(sink) << "}";
-  return j.str();
+  Json j;
+  j["dynamics_D_h_c_us_per_call_median"] = *us_per_call;
+  j["min"] = *std::min_element(per_rep.begin(), per_rep.end());
+  j["target_us"] = 2;
+  j["checksum"] = sink;
+  return j;
 }
 
-std::string LoopRun(const Setup& S, const Compensation& comp, double seconds, LoopStats* st) {
-  SimulatedWamDevice dev(S.nominal, scenario::TrueArm());
+Json LoopRun(const Setup& S, const Compensation& comp, double seconds, LoopStats* st) {
+  SimulatedWamDevice dev(S.nominal, sim::TrueArm());
   HapticController ctl(S.nominal, comp, S.Controller());
   ctl.SetStationPose(S.rs, 0.0);
   ctl.PublishModel(S.Dock(), 0.0);
-  dev.Reset(S.StartQ(scenario::DockingStartInStation()));
-  UserHand hand(UserHandConfig(), S.rs * scenario::DockingStartInStation(),
-                scenario::ToRobot(scenario::DockingPathInStation(), S.rs));
+  dev.Reset(S.StartQ(sim::DockingStartInStation()));
+  UserHand hand(UserHandConfig(), S.rs * sim::DockingStartInStation(),
+                sim::ToRobot(sim::DockingPathInStation(), S.rs));
   dev.SetHand(&hand);
   RtLoop loop(&ctl, &dev);
   // The hand's clock is the device's simulated time; the controller's is the monotonic clock.
   *st = loop.Run(static_cast<long>(seconds * ctl.config().rate_hz));
   auto stats = [](const RunningStats& r) {
-    return "{\"min_us\": " + Num(1e6 * r.min) + ", \"mean_us\": " + Num(1e6 * r.mean) +
-           ", \"max_us\": " + Num(1e6 * r.max) + ", \"std_us\": " + Num(1e6 * r.stddev()) +
-           ", \"n\": " + std::to_string(r.n) + "}";
+    return Json{{"min_us", 1e6 * r.min},
+                {"mean_us", 1e6 * r.mean},
+                {"max_us", 1e6 * r.max},
+                {"std_us", 1e6 * r.stddev()},
+                {"n", r.n}};
   };
-  std::ostringstream j;
-  j << "{\"rate_hz\": " << Num(ctl.config().rate_hz) << ", \"ticks\": " << st->ticks
-    << ", \"overruns\": " << st->overruns << ", \"period\": " << stats(st->period)
-    << ", \"compute\": " << stats(st->compute)
-    << ", \"note\": \"compute = device read + Step + write; the simulated WAM's 5 kHz integration "
-       "runs after it "
-       "inside the same period\", \"faults\": \""
-    << FaultNames(ctl.faults()) << "\"}";
-  return j.str();
+  Json j;
+  j["rate_hz"] = ctl.config().rate_hz;
+  j["ticks"] = st->ticks;
+  j["overruns"] = st->overruns;
+  j["period"] = stats(st->period);
+  j["compute"] = stats(st->compute);
+  j["note"] =
+      "compute = device read + Step + write; the simulated WAM's 5 kHz integration runs after it "
+      "inside the same period";
+  j["faults"] = FaultNames(ctl.faults());
+  return j;
 }
 
 int Main(int argc, char** argv) {
@@ -526,45 +532,51 @@ int Main(int argc, char** argv) {
   Log("identification (gravity, friction, ripple) on the simulated arm ...");
   const IdResult id = Identify(S);
   double transparency_ratio = 0;
-  const std::string tr = Transparency(S, id.comp, out, &transparency_ratio);
+  const Json tr = Transparency(S, id.comp, out, &transparency_ratio);
   std::vector<double> step_us, contact_us;
   double p99_contact = 0;
-  const std::string f9 = Fig9(S, id.comp, out, &step_us, &contact_us, &p99_contact);
+  const Json f9 = Fig9(S, id.comp, out, &step_us, &contact_us, &p99_contact);
   bool stable = false;
-  const std::string stab = Stability(S, id.comp, out, &stable);
+  const Json stab = Stability(S, id.comp, out, &stable);
   double dyn_us = 0;
-  const std::string dyn = DynamicsTiming(S, &dyn_us);
+  const Json dyn = DynamicsTiming(S, &dyn_us);
   LoopStats st;
-  Log("real-time loop for " + Num(rt_seconds) + " s ...");
-  const std::string loop = LoopRun(S, id.comp, rt_seconds, &st);
+  Log("real-time loop for " + Text(rt_seconds) + " s ...");
+  const Json loop = LoopRun(S, id.comp, rt_seconds, &st);
   const double p99_step = Percentile(step_us, 0.99);
 
-  std::ostringstream j;
-  j << "{\n\"identification\": {" << id.json << "},\n\"transparency\": " << tr
-    << ",\n\"fig9\": " << f9 << ",\n\"stability\": " << stab
-    << ",\n\"timing\": {\"dynamics\": " << dyn
-    << ", \"contact_query_us\": {\"p50\": " << Num(Percentile(contact_us, 0.5))
-    << ", \"p99\": " << Num(p99_contact) << ", \"max\": " << Num(Percentile(contact_us, 1.0))
-    << ", \"target_p99\": 20}"
-    << ", \"single_query_vs_fcl_collide\": " << peer_json_
-    << ", \"step_us\": {\"p50\": " << Num(Percentile(step_us, 0.5))
-    << ", \"p99\": " << Num(p99_step) << ", \"max\": " << Num(Percentile(step_us, 1.0))
-    << ", \"target_p99\": 50}},\n\"loop\": " << loop
-    << ",\n\"targets\": {\"dynamics_le_2us\": " << (dyn_us <= 2 ? "true" : "false")
-    << ", \"contact_p99_le_20us\": " << (p99_contact <= 20 ? "true" : "false")
-    << ", \"step_p99_le_50us\": " << (p99_step <= 50 ? "true" : "false")
-    << ", \"free_space_residual_le_10_percent\": "
-    << (transparency_ratio <= 0.10 ? "true" : "false")
-    << ", \"free_space_residual_percent\": " << Num(100 * transparency_ratio)
-    << ", \"contact_stable_at_k_high\": " << (stable ? "true" : "false") << "}\n}\n";
-  std::ofstream(out / "eval_haptics.json") << j.str();
+  Json j;
+  j["identification"] = id.json;
+  j["transparency"] = tr;
+  j["fig9"] = f9;
+  j["stability"] = stab;
+  Json& timing = j["timing"];
+  timing["dynamics"] = dyn;
+  timing["contact_query_us"] = {{"p50", Percentile(contact_us, 0.5)},
+                                {"p99", p99_contact},
+                                {"max", Percentile(contact_us, 1.0)},
+                                {"target_p99", 20}};
+  timing["single_query_vs_fcl_collide"] = peer_json_;
+  timing["step_us"] = {{"p50", Percentile(step_us, 0.5)},
+                       {"p99", p99_step},
+                       {"max", Percentile(step_us, 1.0)},
+                       {"target_p99", 50}};
+  j["loop"] = loop;
+  Json& targets = j["targets"];
+  targets["dynamics_le_2us"] = dyn_us <= 2;
+  targets["contact_p99_le_20us"] = p99_contact <= 20;
+  targets["step_p99_le_50us"] = p99_step <= 50;
+  targets["free_space_residual_le_10_percent"] = transparency_ratio <= 0.10;
+  targets["free_space_residual_percent"] = 100 * transparency_ratio;
+  targets["contact_stable_at_k_high"] = stable;
+  WriteJsonFile((out / "eval_haptics.json").string(), j);
   if (!no_plots) {
     const std::string script = std::string(TP_SOURCE_DIR) + "/haptic_ctrl/scripts/plot_haptics.py";
     const std::string cmd = "/usr/bin/python3 '" + script + "' '" + out.string() + "' 1>&2";
     if (std::system(cmd.c_str()) != 0)
       Log("plots failed (python3 + matplotlib needed); CSVs are written");
   }
-  if (json) std::printf("%s", j.str().c_str());
+  if (json) std::printf("%s\n", DumpJson(j, 2).c_str());
   Log("wrote " + (out / "eval_haptics.json").string());
   const bool all_met = dyn_us <= 2 && p99_contact <= 20 && p99_step <= 50 && transparency_ratio <= 0.10 && stable;
   if (!all_met) Log("a target was missed (see \"targets\" in the JSON)");

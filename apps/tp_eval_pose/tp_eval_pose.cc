@@ -32,7 +32,9 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/progress.h"
+#include "core/stats.h"
 #include "core/yaml.h"
 #include "datasets/synthetic/renderer.h"
 #include "local_station/four_point_pose.h"
@@ -43,21 +45,15 @@
 
 namespace fs = std::filesystem;
 using namespace tp;
+using namespace tp::station;
 using Clock = std::chrono::steady_clock;
 
 namespace {
 
 constexpr double kInch = 0.0254;
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double idx = q * (v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(idx)), hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (idx - lo) * (v[hi] - v[lo]);
-}
-
-std::string Num(double v) {
+// A CSV cell: 6 significant digits, "null" where there is no value (as the CSVs always had).
+std::string CsvNum(double v) {
   if (!std::isfinite(v)) return "null";
   std::ostringstream s;
   s.precision(6);
@@ -137,7 +133,7 @@ struct MethodStats {
 
 using Solver = std::function<bool(const Trial&, Rigid3d*)>;
 
-std::string EvalEpnp(const fs::path& out, int trials, bool quiet) {
+Json EvalEpnp(const fs::path& out, int trials, bool quiet) {
   const cv::Mat K = (cv::Mat_<double>(3, 3) << kF, 0, kCx, 0, kF, kCy, 0, 0, 1);
   auto opencv = [&](int flag) -> Solver {
     return [&, flag](const Trial& t, Rigid3d* pose) {
@@ -211,10 +207,8 @@ std::string EvalEpnp(const fs::path& out, int trials, bool quiet) {
   const std::vector<double> sigmas = {0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5, 5};
   std::ofstream csv(out / "epnp.csv");
   csv << "method,data,n,sigma_px,trials,failures,rot_deg_median,rot_deg_p90,trans_rel_median,trans_rel_p90,us_per_call\n";
-  std::ostringstream js;
-  js << "[";
+  Json js = Json::array();
   Progress progress("tp_eval_pose epnp", static_cast<int64_t>(sigmas.size()), !quiet);
-  bool first = true;
   for (size_t si = 0; si < sigmas.size(); ++si) {
     const double sigma = sigmas[si];
     for (const Config& c : configs) {
@@ -238,21 +232,26 @@ std::string EvalEpnp(const fs::path& out, int trials, bool quiet) {
       const std::string data = c.rectangle ? "rectangle" : "points";
       const double us = 1e6 * st.seconds / std::max(1, st.calls);
       csv << c.name << "," << data << "," << c.n << "," << sigma << "," << trials << "," << st.failures << ","
-          << Num(Percentile(st.rot_deg, 0.5)) << "," << Num(Percentile(st.rot_deg, 0.9)) << ","
-          << Num(Percentile(st.trans_rel, 0.5)) << "," << Num(Percentile(st.trans_rel, 0.9)) << "," << Num(us) << "\n";
-      js << (first ? "" : ", ") << "{\"method\": \"" << c.name << "\", \"data\": \"" << data << "\", \"n\": " << c.n
-         << ", \"sigma_px\": " << sigma << ", \"failures\": " << st.failures
-         << ", \"rot_deg_median\": " << Num(Percentile(st.rot_deg, 0.5))
-         << ", \"rot_deg_p90\": " << Num(Percentile(st.rot_deg, 0.9))
-         << ", \"trans_rel_median\": " << Num(Percentile(st.trans_rel, 0.5))
-         << ", \"trans_rel_p90\": " << Num(Percentile(st.trans_rel, 0.9)) << ", \"us_per_call\": " << Num(us) << "}";
-      first = false;
+          << CsvNum(Percentile(st.rot_deg, 0.5)) << "," << CsvNum(Percentile(st.rot_deg, 0.9))
+          << "," << CsvNum(Percentile(st.trans_rel, 0.5)) << ","
+          << CsvNum(Percentile(st.trans_rel, 0.9)) << "," << CsvNum(us) << "\n";
+      Json row;
+      row["method"] = c.name;
+      row["data"] = data;
+      row["n"] = c.n;
+      row["sigma_px"] = sigma;
+      row["failures"] = st.failures;
+      row["rot_deg_median"] = Percentile(st.rot_deg, 0.5);
+      row["rot_deg_p90"] = Percentile(st.rot_deg, 0.9);
+      row["trans_rel_median"] = Percentile(st.trans_rel, 0.5);
+      row["trans_rel_p90"] = Percentile(st.trans_rel, 0.9);
+      row["us_per_call"] = us;
+      js.push_back(std::move(row));
     }
     progress.Update(static_cast<int64_t>(si + 1));
   }
   progress.Finish();
-  js << "]";
-  return js.str();
+  return js;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -275,13 +274,11 @@ double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame, 
 
 // The paper's Table 1: the head sequence with the eye held at a given distance from the target
 // (the fast lateral head motion and the target's own motion kept), `frames` frames each.
-std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
+Json EvalTable1(const fs::path& out, int frames, bool quiet) {
   std::ofstream csv(out / "table1.csv");
   csv << "distance_in,occluding_hand,frames,tracked,acquired,lost,percent_tracked,mean_distance_in,rot_err_deg_median,"
          "trans_err_mm_median\n";
-  std::ostringstream js;
-  js << "[";
-  bool first = true;
+  Json js = Json::array();
   // The paper's experiment moved the camera randomly with nothing in the way: the other hand is
   // parked out of view for the four distances; a fifth run at 20 in keeps its sweeps over fiducial 1
   // (occlusions longer than three frames lose the target by design, then it is reacquired).
@@ -327,22 +324,27 @@ std::string EvalTable1(const fs::path& out, int frames, bool quiet) {
     }
     progress.Finish();
     const double pct = 100.0 * tracked / frames;
-    double mean_d = 0;
-    for (double d : dist) mean_d += d / dist.size();
+    const double mean_d = Mean(dist);
     csv << inches << "," << (with_hand ? 1 : 0) << "," << frames << "," << tracked << "," << acquired << "," << lost << "," << pct << "," << mean_d << ","
-        << Num(Percentile(rot, 0.5)) << "," << Num(Percentile(trans, 0.5)) << "\n";
-    js << (first ? "" : ", ") << "{\"distance_in\": " << inches << ", \"occluding_hand\": " << (with_hand ? "true" : "false")
-       << ", \"frames\": " << frames << ", \"tracked\": " << tracked
-       << ", \"reacquired\": " << acquired << ", \"lost\": " << lost << ", \"percent_tracked\": " << Num(pct)
-       << ", \"mean_nearest_fiducial_in\": " << Num(mean_d) << ", \"rot_err_deg_median\": " << Num(Percentile(rot, 0.5))
-       << ", \"rot_err_deg_p90\": " << Num(Percentile(rot, 0.9)) << ", \"trans_err_mm_median\": " << Num(Percentile(trans, 0.5))
-       << ", \"trans_err_mm_p90\": " << Num(Percentile(trans, 0.9))
-       << ", \"detect_track_pose_ms_median\": " << Num(Percentile(frame_ms, 0.5))
-       << ", \"detect_track_pose_ms_p99\": " << Num(Percentile(frame_ms, 0.99)) << "}";
-    first = false;
+        << CsvNum(Percentile(rot, 0.5)) << "," << CsvNum(Percentile(trans, 0.5)) << "\n";
+    Json row;
+    row["distance_in"] = inches;
+    row["occluding_hand"] = with_hand;
+    row["frames"] = frames;
+    row["tracked"] = tracked;
+    row["reacquired"] = acquired;
+    row["lost"] = lost;
+    row["percent_tracked"] = pct;
+    row["mean_nearest_fiducial_in"] = mean_d;
+    row["rot_err_deg_median"] = Percentile(rot, 0.5);
+    row["rot_err_deg_p90"] = Percentile(rot, 0.9);
+    row["trans_err_mm_median"] = Percentile(trans, 0.5);
+    row["trans_err_mm_p90"] = Percentile(trans, 0.9);
+    row["detect_track_pose_ms_median"] = Percentile(frame_ms, 0.5);
+    row["detect_track_pose_ms_p99"] = Percentile(frame_ms, 0.99);
+    js.push_back(std::move(row));
   }
-  js << "]";
-  return js.str();
+  return js;
 }
 
 // Largest blue component's chroma-weighted centroid (the cube's fifth marker); false if none.
@@ -379,7 +381,7 @@ bool DetectBlue(const cv::Mat& bgr, Eigen::Vector2d* center) {
 
 // The paper's Fig 8: the fifth cube marker predicted from the four-point pose of the top four, with
 // the four-point solution alone (as in the paper) and after Ceres refinement.
-std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
+Json EvalFig8(const fs::path& out, int frames, bool quiet) {
   Scene scene = LoadScene(SceneFile("headcam_cube"));
   scene.num_frames = frames;
   Renderer renderer(scene);
@@ -428,34 +430,35 @@ std::string EvalFig8(const fs::path& out, int frames, bool quiet) {
     ++used;
   }
   progress.Finish();
-  auto mean = [](const std::vector<double>& v) {
-    double m = 0;
-    for (double x : v) m += x / v.size();
-    return m;
-  };
   std::ofstream csv(out / "fig8.csv");
   csv << "distance_in,frames,mean_pixel_error,median_pixel_error,mean_error_vs_true_projection,refined_mean_pixel_error,"
          "refined_mean_error_vs_true_projection\n";
-  std::ostringstream js;
-  js << "{\"frames\": " << frames << ", \"frames_with_pose_and_marker\": " << used << ", \"by_inch\": [";
-  bool first = true;
+  Json js;
+  js["frames"] = frames;
+  js["frames_with_pose_and_marker"] = used;
+  Json by_inch = Json::array();
   for (const auto& [inch, b] : bins) {
-    csv << inch << "," << b.paper.size() << "," << mean(b.paper) << "," << Percentile(b.paper, 0.5) << ","
-        << mean(b.paper_true) << "," << mean(b.refined) << "," << mean(b.refined_true) << "\n";
-    js << (first ? "" : ", ") << "{\"inch\": " << inch << ", \"n\": " << b.paper.size() << ", \"mean_px\": " << Num(mean(b.paper))
-       << ", \"median_px\": " << Num(Percentile(b.paper, 0.5)) << ", \"mean_px_vs_true_projection\": " << Num(mean(b.paper_true))
-       << ", \"refined_mean_px\": " << Num(mean(b.refined))
-       << ", \"refined_mean_px_vs_true_projection\": " << Num(mean(b.refined_true)) << "}";
-    first = false;
+    csv << inch << "," << b.paper.size() << "," << Mean(b.paper) << "," << Percentile(b.paper, 0.5)
+        << "," << Mean(b.paper_true) << "," << Mean(b.refined) << "," << Mean(b.refined_true)
+        << "\n";
+    Json row;
+    row["inch"] = inch;
+    row["n"] = b.paper.size();
+    row["mean_px"] = Mean(b.paper);
+    row["median_px"] = Percentile(b.paper, 0.5);
+    row["mean_px_vs_true_projection"] = Mean(b.paper_true);
+    row["refined_mean_px"] = Mean(b.refined);
+    row["refined_mean_px_vs_true_projection"] = Mean(b.refined_true);
+    by_inch.push_back(std::move(row));
   }
-  js << "]}";
-  return js.str();
+  js["by_inch"] = std::move(by_inch);
+  return js;
 }
 
 // The paper's Fig 6: a fast roughly circular image motion (the head circling its aim point once
 // every 1.5 s, ~8 px/frame) and the alpha-beta filter's estimates of fiducial 0 against the raw
 // measurements.
-std::string EvalFig6(const fs::path& out, bool quiet) {
+Json EvalFig6(const fs::path& out, bool quiet) {
   Scene scene = LoadScene(SceneFile("headcam_docking"));
   const int frames = 30;
   scene.num_frames = frames;
@@ -514,26 +517,23 @@ std::string EvalFig6(const fs::path& out, bool quiet) {
       noisy_filt_err.push_back((nx - truth).norm());
     }
   }
-  auto rms = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x * x;
-    return v.empty() ? std::nan("") : std::sqrt(s / v.size());
-  };
   if (!quiet) std::fprintf(stderr, "[tp_eval_pose fig6] %d frames\n", frames);
-  std::ostringstream js;
-  js << "{\"frames\": " << frames << ", \"rms_measured_vs_truth_px\": " << Num(rms(raw_err))
-     << ", \"rms_filtered_vs_truth_px\": " << Num(rms(filt_err)) << ", \"added_noise_px\": " << kNoise
-     << ", \"rms_noisy_vs_truth_px\": " << Num(rms(noisy_err))
-     << ", \"rms_noisy_filtered_vs_truth_px\": " << Num(rms(noisy_filt_err)) << "}";
-  return js.str();
+  Json js;
+  js["frames"] = frames;
+  js["rms_measured_vs_truth_px"] = Rms(raw_err);
+  js["rms_filtered_vs_truth_px"] = Rms(filt_err);
+  js["added_noise_px"] = kNoise;
+  js["rms_noisy_vs_truth_px"] = Rms(noisy_err);
+  js["rms_noisy_filtered_vs_truth_px"] = Rms(noisy_filt_err);
+  return js;
 }
 
 // Real images: AprilTag corners by OpenCV aruco; our four-point pose against IPPE_SQUARE.
-std::string EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) {
+Json EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) {
   const fs::path dir = fs::path(datasets) / "apriltag_dt_testset";
   if (!fs::exists(dir / "test_info.yaml")) {
     if (!quiet) std::fprintf(stderr, "[tp_eval_pose apriltag] skipped: %s not found (set TP_DATASETS)\n", dir.c_str());
-    return "{\"skipped\": \"" + dir.string() + " not found; set TP_DATASETS\"}";
+    return Json{{"skipped", dir.string() + " not found; set TP_DATASETS"}};
   }
   const YamlReader info((dir / "test_info.yaml").string());
   const YamlNode root = YamlNode::Root(info);
@@ -613,22 +613,24 @@ std::string EvalAprilTag(const fs::path& out, const std::string& datasets, bool 
       }
     }
   }
-  std::ostringstream js;
-  js << "{\"images\": " << images << ", \"tags\": " << tags << ", \"rotation_diff_deg_median\": " << Num(Percentile(rot_diff, 0.5))
-     << ", \"rotation_diff_deg_max\": " << Num(Percentile(rot_diff, 1.0))
-     << ", \"translation_diff_mm_median\": " << Num(Percentile(trans_diff, 0.5))
-     << ", \"ours_rms_px_median\": " << Num(Percentile(ours_rms, 0.5))
-     << ", \"ippe_square_rms_px_median\": " << Num(Percentile(ippe_rms, 0.5))
-     << ", \"refined_rotation_diff_deg_median\": " << Num(Percentile(ref_rot_diff, 0.5))
-     << ", \"refined_rotation_diff_deg_max\": " << Num(Percentile(ref_rot_diff, 1.0))
-     << ", \"refined_translation_diff_mm_median\": " << Num(Percentile(ref_trans_diff, 0.5))
-     << ", \"ours_refined_rms_px_median\": " << Num(Percentile(ref_rms, 0.5)) << "}";
-  return js.str();
+  Json js;
+  js["images"] = images;
+  js["tags"] = tags;
+  js["rotation_diff_deg_median"] = Percentile(rot_diff, 0.5);
+  js["rotation_diff_deg_max"] = Percentile(rot_diff, 1.0);
+  js["translation_diff_mm_median"] = Percentile(trans_diff, 0.5);
+  js["ours_rms_px_median"] = Percentile(ours_rms, 0.5);
+  js["ippe_square_rms_px_median"] = Percentile(ippe_rms, 0.5);
+  js["refined_rotation_diff_deg_median"] = Percentile(ref_rot_diff, 0.5);
+  js["refined_rotation_diff_deg_max"] = Percentile(ref_rot_diff, 1.0);
+  js["refined_translation_diff_mm_median"] = Percentile(ref_trans_diff, 0.5);
+  js["ours_refined_rms_px_median"] = Percentile(ref_rms, 0.5);
+  return js;
 }
 
 // HMD overlay snapshots: the registered remote dock and virtual laptop over the head camera, from the
 // estimated poses (not ground truth), side-by-side stereo.
-std::string EvalOverlay(const fs::path& out, bool quiet) {
+Json EvalOverlay(const fs::path& out, bool quiet) {
   const Scene head = LoadScene(SceneFile("headcam_docking"));
   const Scene remote = LoadScene(SceneFile("docking_remote"));
   Renderer renderer(head);
@@ -646,8 +648,7 @@ std::string EvalOverlay(const fs::path& out, bool quiet) {
   RegistrationOutput r;
   RenderOutput img;
   OverlayFrame o;
-  std::ostringstream js;
-  js << "[";
+  Json js = Json::array();
   int written = 0;
   for (int f = 0; f < head.num_frames; ++f) {
     const double t = head.TimeOfFrame(f);
@@ -660,11 +661,11 @@ std::string EvalOverlay(const fs::path& out, bool quiet) {
     overlay.Render(img.image, r.cam_from_robot, r.cam_from_fiducials, robot_from_tool_now, &o);
     const std::string name = "overlay_" + std::to_string(f) + ".png";
     TP_THROW_UNLESS(cv::imwrite((out / name).string(), o.side_by_side), (out / name).string() << ": cannot write");
-    js << (written++ ? ", " : "") << "\"" << name << "\"";
+    js.push_back(name);
+    ++written;
   }
   if (!quiet) std::fprintf(stderr, "[tp_eval_pose overlay] %d snapshots\n", written);
-  js << "]";
-  return js.str();
+  return js;
 }
 
 }  // namespace
@@ -692,28 +693,22 @@ int main(int argc, char** argv) {
   auto wanted = [&](const std::string& s) { return only.empty() || ("," + only + ",").find("," + s + ",") != std::string::npos; };
   return RunWithExitCodes("tp_eval_pose", [&]() -> int {
     fs::create_directories(out);
-    std::ostringstream js;
-    js << "{";
-    bool first = true;
-    auto section = [&](const std::string& name, const std::string& body) {
-      js << (first ? "" : ", ") << "\"" << name << "\": " << body;
-      first = false;
-    };
+    Json js = Json::object();
+    auto section = [&](const std::string& name, Json body) { js[name] = std::move(body); };
     if (wanted("epnp")) section("epnp", EvalEpnp(out, trials, quiet));
     if (wanted("fig6")) section("fig6", EvalFig6(out, quiet));
     if (wanted("apriltag")) section("apriltag", EvalAprilTag(out, datasets, quiet));
     if (wanted("overlay")) section("overlay", EvalOverlay(out, quiet));
     if (wanted("fig8")) section("fig8", EvalFig8(out, fig8_frames, quiet));
     if (wanted("table1")) section("table1", EvalTable1(out, frames, quiet));
-    js << "}\n";
-    WriteTextFile((fs::path(out) / "eval_pose.json").string(), js.str());
+    WriteJsonFile((fs::path(out) / "eval_pose.json").string(), js);
     if (!no_plots) {
       const std::string cmd = "/usr/bin/python3 " + std::string(TP_SOURCE_DIR) +
                               "/local_station/scripts/plot_eval_pose.py '" + out + "'";
       if (std::system(cmd.c_str()) != 0)
         std::fprintf(stderr, "tp_eval_pose: warning: plotting failed (%s); the CSV and JSON are written\n", cmd.c_str());
     }
-    if (json) std::fputs(js.str().c_str(), stdout);
+    if (json) std::fputs((DumpJson(js, -1) + "\n").c_str(), stdout);
     return kExitOk;
   });
 }

@@ -36,6 +36,7 @@
 #include "acquisition/stereo_matcher.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/yaml.h"
 #include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
@@ -153,10 +154,15 @@ int RunPair(const std::string& left, const std::string& right, const std::string
       {"opencv_sgbm", [&](cv::Mat* d) { cv::Mat d16; sgbm->compute(L, R, d16); *d = FromOpenCv(d16, 0); }},
   };
   fs::create_directories(out);
-  std::ostringstream js;
-  js << "{\"mode\": \"pair\", \"left\": \"" << left << "\", \"num_disparities\": " << nd
-     << ", \"third\": " << (T.empty() ? "false" : "true") << ", \"threads\": 1, \"runs\": " << runs << ", \"methods\": {";
-  bool first = true;
+  Json js;
+  js["mode"] = "pair";
+  js["left"] = left;
+  js["num_disparities"] = nd;
+  js["third"] = !T.empty();
+  js["threads"] = 1;
+  js["runs"] = runs;
+  Json& methods_json = js["methods"];
+  methods_json = Json::object();
   for (size_t i = 0; i < methods.size(); ++i) {
     if (!only.empty() && ("," + only + ",").find("," + methods[i].name + ",") == std::string::npos) continue;
     cv::Mat disp;
@@ -184,25 +190,28 @@ int RunPair(const std::string& left, const std::string& right, const std::string
     TP_THROW_UNLESS(known > 0, gt_path << ": no pixel with known disparity inside the mask");
     WriteDisparityPng((fs::path(out) / (methods[i].name + ".png")).string(), disp, nd);
     auto pct = [](int64_t a, int64_t b) { return b ? 100.0 * a / b : 0.0; };
-    char buf[512];
-    std::snprintf(buf, sizeof(buf),
-                  "%s\"%s\": {\"bad1\": %.3f, \"bad2\": %.3f, \"bad1_missing_bad\": %.3f, \"bad2_missing_bad\": %.3f, "
-                  "\"density\": %.4f, \"median_ms\": %.3f}",
-                  first ? "" : ", ", methods[i].name.c_str(), pct(bad1, est), pct(bad2, est), pct(bad1 + known - est, known),
-                  pct(bad2 + known - est, known), static_cast<double>(est) / known, ms);
-    js << buf;
+    Json& m = methods_json[methods[i].name];
+    m["bad1"] = pct(bad1, est);
+    m["bad2"] = pct(bad2, est);
+    m["bad1_missing_bad"] = pct(bad1 + known - est, known);
+    m["bad2_missing_bad"] = pct(bad2 + known - est, known);
+    m["density"] = static_cast<double>(est) / known;
+    m["median_ms"] = ms;
     if (methods[i].name.rfind("ours", 0) == 0) {
       const StereoStats& st = (methods[i].name == "ours_fast" ? ours_fast : ours_quality).stats();
-      js << ", \"" << methods[i].name << "_rejections\": {\"texture\": " << st.rejected_texture
-         << ", \"score\": " << st.rejected_score << ", \"ambiguous\": " << st.rejected_ambiguous
-         << ", \"consistency\": " << st.rejected_consistency << ", \"border\": " << st.rejected_border
-         << ", \"speckle\": " << st.rejected_speckle << ", \"noise_sigma\": " << st.noise_sigma << ", \"valid\": " << st.valid << "}";
+      Json& r = methods_json[methods[i].name + "_rejections"];
+      r["texture"] = st.rejected_texture;
+      r["score"] = st.rejected_score;
+      r["ambiguous"] = st.rejected_ambiguous;
+      r["consistency"] = st.rejected_consistency;
+      r["border"] = st.rejected_border;
+      r["speckle"] = st.rejected_speckle;
+      r["noise_sigma"] = st.noise_sigma;
+      r["valid"] = st.valid;
     }
-    first = false;
   }
-  js << "}}\n";
-  WriteTextFile((fs::path(out) / "eval_stereo.json").string(), js.str());
-  if (json) std::fputs(js.str().c_str(), stdout);
+  WriteJsonFile((fs::path(out) / "eval_stereo.json").string(), js);
+  if (json) std::printf("%s\n", DumpJson(js).c_str());
   return kExitOk;
 }
 
@@ -270,10 +279,16 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
       {"opencv_bm_binocular", [&](cv::Mat* d) { cv::Mat d16; bm->compute(grey[0], grey[1], d16); *d = FromOpenCv(d16, min_d); }},
   };
   fs::create_directories(out);
-  std::ostringstream js;
-  js << "{\"mode\": \"synthetic\", \"scene\": \"" << scene.name << "\", \"triple\": \"" << triple_name
-     << "\", \"frame\": " << frame << ", \"min_disparity\": " << min_d << ", \"num_disparities\": " << ndisp
-     << ", \"shift1\": [" << s1.x() << ", " << s1.y() << "], \"methods\": {";
+  Json js;
+  js["mode"] = "synthetic";
+  js["scene"] = scene.name;
+  js["triple"] = triple_name;
+  js["frame"] = frame;
+  js["min_disparity"] = min_d;
+  js["num_disparities"] = ndisp;
+  js["shift1"] = {s1.x(), s1.y()};
+  Json& methods_json = js["methods"];
+  methods_json = Json::object();
   for (size_t i = 0; i < entries.size(); ++i) {
     cv::Mat disp;
     entries[i].run(&disp);
@@ -297,23 +312,19 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
         changed_good += ok && is_changed;
       }
     WriteDisparityPng((fs::path(out) / (entries[i].name + ".png")).string(), disp, min_d + ndisp);
-    char buf[512];
-    std::snprintf(buf, sizeof(buf),
-                  "%s\"%s\": {\"within_1pct\": %.3f, \"within_1pct_of_estimates\": %.3f, \"density\": %.4f, "
-                  "\"changed_completeness\": %.4f, \"changed_within_1pct\": %.3f}",
-                  i ? ", " : "", entries[i].name.c_str(), 100.0 * good / std::max<int64_t>(known, 1),
-                  100.0 * good / std::max<int64_t>(est, 1), static_cast<double>(est) / std::max<int64_t>(known, 1),
-                  static_cast<double>(changed_est) / std::max<int64_t>(changed, 1),
-                  100.0 * changed_good / std::max<int64_t>(changed, 1));
-    js << buf;
+    Json& m = methods_json[entries[i].name];
+    m["within_1pct"] = 100.0 * good / std::max<int64_t>(known, 1);
+    m["within_1pct_of_estimates"] = 100.0 * good / std::max<int64_t>(est, 1);
+    m["density"] = static_cast<double>(est) / std::max<int64_t>(known, 1);
+    m["changed_completeness"] = static_cast<double>(changed_est) / std::max<int64_t>(changed, 1);
+    m["changed_within_1pct"] = 100.0 * changed_good / std::max<int64_t>(changed, 1);
   }
-  js << "}, \"changed_pixels\": ";
   {
     int64_t c = 0;
     for (int v = 0; v < gt_mask.rows; ++v)
       for (int u = 0; u < gt_mask.cols; ++u)
         c += std::find(dynamic_ids.begin(), dynamic_ids.end(), gt_mask.at<uint8_t>(v, u)) != dynamic_ids.end();
-    js << c;
+    js["changed_pixels"] = c;
   }
   // Speed: the issue's comparison at 640x480, one thread, same images.
   StereoOptions f64 = opts(StereoMode::kFast, true);
@@ -330,17 +341,20 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
   const double t_quality = TimeRuns(runs, [&] { mq.Compute(grey[0], grey[1], grey[2], s1, {}, &d); });
   const double t_sgbm = TimeRuns(runs, [&] { sgbm64->compute(grey[0], grey[1], d16); });
   const double t_fast_bino = TimeRuns(runs, [&] { mf.Compute(grey[0], grey[1], cv::Mat(), s1, {}, &d); });
-  char buf[768];
-  std::snprintf(buf, sizeof(buf),
-                ", \"speed\": {\"size\": [%d, %d], \"threads\": 1, \"runs\": %d, "
-                "\"ours_fast_trinocular_64_ms\": %.3f, \"ours_fast_binocular_64_ms\": %.3f, \"opencv_bm_128_ms\": %.3f, "
-                "\"fast_vs_bm_ratio\": %.3f, \"ours_quality_trinocular_64_ms\": %.3f, \"opencv_sgbm_64_ms\": %.3f, "
-                "\"quality_vs_sgbm_ratio\": %.3f, \"matcher_buffer_mb\": %.1f}}\n",
-                grey[0].cols, grey[0].rows, runs, t_fast, t_fast_bino, t_bm, t_fast / t_bm, t_quality, t_sgbm,
-                t_quality / t_sgbm, mq.buffer_bytes() / 1048576.0);
-  js << buf;
-  WriteTextFile((fs::path(out) / "eval_stereo_synthetic.json").string(), js.str());
-  if (json) std::fputs(js.str().c_str(), stdout);
+  Json& speed = js["speed"];
+  speed["size"] = {grey[0].cols, grey[0].rows};
+  speed["threads"] = 1;
+  speed["runs"] = runs;
+  speed["ours_fast_trinocular_64_ms"] = t_fast;
+  speed["ours_fast_binocular_64_ms"] = t_fast_bino;
+  speed["opencv_bm_128_ms"] = t_bm;
+  speed["fast_vs_bm_ratio"] = t_fast / t_bm;
+  speed["ours_quality_trinocular_64_ms"] = t_quality;
+  speed["opencv_sgbm_64_ms"] = t_sgbm;
+  speed["quality_vs_sgbm_ratio"] = t_quality / t_sgbm;
+  speed["matcher_buffer_mb"] = mq.buffer_bytes() / 1048576.0;
+  WriteJsonFile((fs::path(out) / "eval_stereo_synthetic.json").string(), js);
+  if (json) std::printf("%s\n", DumpJson(js).c_str());
   return kExitOk;
 }
 

@@ -15,6 +15,8 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
+#include "core/stats.h"
 #include "transport/region_subscriber.h"
 
 using namespace tp;
@@ -29,13 +31,6 @@ double MonotonicNow() {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
 }
 
 struct SourceLog {
@@ -139,26 +134,38 @@ int main(int argc, char** argv) {
     }
     if (json) {
       const SubscriberStats& st = sub.stats();
-      std::printf("{\"start_s\": %.6f, \"end_s\": %.6f, \"rig_s\": %.6f, \"background_s\": %.6f, \"regions\": %lld, "
-                  "\"removed\": %lld, \"samples_lost\": %lld, \"deadline_missed\": %lld, \"nodes_lost\": %lld, \"rejected\": {",
-                  t_start, MonotonicNow(), rig_t, background_t, static_cast<long long>(st.regions),
-                  static_cast<long long>(st.removed), static_cast<long long>(st.samples_lost),
-                  static_cast<long long>(st.deadline_missed), static_cast<long long>(st.nodes_lost));
+      Json j;
+      j["start_s"] = t_start;
+      j["end_s"] = MonotonicNow();
+      j["rig_s"] = rig_t;
+      j["background_s"] = background_t;
+      j["regions"] = st.regions;
+      j["removed"] = st.removed;
+      j["samples_lost"] = st.samples_lost;
+      j["deadline_missed"] = st.deadline_missed;
+      j["nodes_lost"] = st.nodes_lost;
+      Json& rejected = j["rejected"];
       for (int k = 1; k < kNumDecodeStatus; ++k)
-        std::printf("%s\"%s\": %lld", k > 1 ? ", " : "", DecodeStatusName(static_cast<DecodeStatus>(k)), static_cast<long long>(st.rejected[k]));
-      std::printf("}, \"in_scene\": %zu, \"sources\": {", scene.regions.size());
-      bool first = true;
+        rejected[DecodeStatusName(static_cast<DecodeStatus>(k))] = st.rejected[k];
+      j["in_scene"] = scene.regions.size();
+      Json& sources_json = j["sources"];
+      sources_json = Json::object();
       for (const auto& [source, s] : log) {
-        const auto ids = scene.region_ids_seen.count(source) ? scene.region_ids_seen.at(source).size() : 0;
-        std::printf("%s\"%s\": {\"regions\": %lld, \"distinct_ids\": %zu, \"bytes\": %lld, \"points\": %lld, "
-                    "\"latency_p50_ms\": %.4f, \"latency_p99_ms\": %.4f, \"first_region_s\": %.6f, \"last_region_s\": %.6f, "
-                    "\"alive_s\": %.6f, \"dead_s\": %.6f, \"dead_events\": %d}",
-                    first ? "" : ", ", source.c_str(), static_cast<long long>(s.regions), ids, static_cast<long long>(s.bytes),
-                    static_cast<long long>(s.points), Percentile(s.latency_s, 0.5) * 1e3, Percentile(s.latency_s, 0.99) * 1e3,
-                    s.first_region_t, s.last_region_t, s.alive_t, s.dead_t, s.dead_events);
-        first = false;
+        Json& o = sources_json[source];
+        o["regions"] = s.regions;
+        o["distinct_ids"] =
+            scene.region_ids_seen.count(source) ? scene.region_ids_seen.at(source).size() : 0;
+        o["bytes"] = s.bytes;
+        o["points"] = s.points;
+        o["latency_p50_ms"] = Percentile(s.latency_s, 0.5) * 1e3;
+        o["latency_p99_ms"] = Percentile(s.latency_s, 0.99) * 1e3;
+        o["first_region_s"] = s.first_region_t;
+        o["last_region_s"] = s.last_region_t;
+        o["alive_s"] = s.alive_t;
+        o["dead_s"] = s.dead_t;
+        o["dead_events"] = s.dead_events;
       }
-      std::printf("}}\n");
+      std::printf("%s\n", DumpJson(j).c_str());
     }
     return kExitOk;
   });

@@ -17,6 +17,7 @@
 #include "acquisition/acquisition_node.h"
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/yaml.h"
 #include "datasets/frame_source.h"
 #include "transport/dds_participant.h"
@@ -99,9 +100,9 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, OnSignal);
     const acq::NodeReport report = node.Run();
     g_node = nullptr;
-    const std::string js = report.ToJson() + "\n";
-    if (!stats_json.empty()) WriteTextFile(stats_json, js);
-    if (json) std::fputs(js.c_str(), stdout);
+    const Json js = report.ToJson();
+    if (!stats_json.empty()) WriteJsonFile(stats_json, js);
+    if (json) std::printf("%s\n", DumpJson(js).c_str());
     if (!quiet)
       std::fprintf(
           stderr, "[tp_replay] %lld frame sets in %.1f s, %lld unreadable, sink drops %lld\n",

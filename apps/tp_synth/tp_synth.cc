@@ -14,6 +14,7 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "core/progress.h"
 #include "core/yaml.h"
 #include "datasets/dataset_io.h"
@@ -108,12 +109,12 @@ uint64_t FolderBytes(const fs::path& p) {
   return total;
 }
 
-struct Summary {
-  std::string json;
+struct RenderSummary {
+  Json json;
   std::string text;
 };
 
-Summary RenderScene(const std::string& scene_path, const fs::path& out_root, int frames, int threads, bool depth,
+RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_root, int frames, int threads, bool depth,
                     bool masks, bool overwrite, bool quiet) {
   auto scene = std::make_shared<Scene>(LoadScene(scene_path));
   SyntheticSourceOptions so;
@@ -192,7 +193,7 @@ Summary RenderScene(const std::string& scene_path, const fs::path& out_root, int
   const uint64_t bytes = FolderBytes(root);
   const int64_t views = done * static_cast<int64_t>(scene->cameras.size());
 
-  std::ostringstream text, json;
+  std::ostringstream text;
   text.setf(std::ios::fixed);
   text.precision(1);
   text << "  " << scene->name << ": " << done << " frames x " << scene->cameras.size() << " cameras ("
@@ -201,22 +202,26 @@ Summary RenderScene(const std::string& scene_path, const fs::path& out_root, int
        << source.rays() / 1e6 / std::max(1e-9, seconds) << " Mrays/s), " << bytes / 1e6 << " MB on disk\n";
   text << "    moving-object pixels per view: mean " << 100 * dynamic_fraction.mean() << " %, max "
        << 100 * dynamic_fraction.max << " %\n";
-  json.precision(6);
-  json << "{\"scene\": \"" << scene->name << "\", \"path\": \"" << root.string() << "\", \"frames\": " << done
-       << ", \"cameras\": " << scene->cameras.size() << ", \"seconds\": " << seconds << ", \"bytes\": " << bytes
-       << ", \"rays\": " << source.rays() << ", \"moving_pixel_fraction_mean\": " << dynamic_fraction.mean()
-       << ", \"moving_pixel_fraction_max\": " << dynamic_fraction.max;
+  Json json;
+  json["scene"] = scene->name;
+  json["path"] = root.string();
+  json["frames"] = done;
+  json["cameras"] = scene->cameras.size();
+  json["seconds"] = seconds;
+  json["bytes"] = bytes;
+  json["rays"] = source.rays();
+  json["moving_pixel_fraction_mean"] = dynamic_fraction.mean();
+  json["moving_pixel_fraction_max"] = dynamic_fraction.max;
   if (!scene->markers.empty()) {
     text << "    markers: all " << scene->markers.size() << " visible in " << frames_all_markers << " of "
          << frames_all_markers + frames_some_occluded << " frames; nearest marker " << marker_distance.min / 0.0254
          << " to " << marker_distance.max / 0.0254 << " in from the camera\n";
-    json << ", \"frames_all_markers_visible\": " << frames_all_markers
-         << ", \"frames_some_marker_hidden\": " << frames_some_occluded
-         << ", \"nearest_marker_distance_in_min\": " << marker_distance.min / 0.0254
-         << ", \"nearest_marker_distance_in_max\": " << marker_distance.max / 0.0254;
+    json["frames_all_markers_visible"] = frames_all_markers;
+    json["frames_some_marker_hidden"] = frames_some_occluded;
+    json["nearest_marker_distance_in_min"] = marker_distance.min / 0.0254;
+    json["nearest_marker_distance_in_max"] = marker_distance.max / 0.0254;
   }
-  json << "}";
-  return {json.str(), text.str()};
+  return {std::move(json), text.str()};
 }
 
 }  // namespace
@@ -251,19 +256,20 @@ int main(int argc, char** argv) {
   }
   if (scenes.empty()) scenes.assign(std::begin(kBuiltinScenes), std::end(kBuiltinScenes));
   return RunWithExitCodes("tp_synth", [&]() -> int {
-    std::vector<Summary> summaries;
+    std::vector<RenderSummary> summaries;
     for (const std::string& s : scenes)
       summaries.push_back(RenderScene(ResolveScene(s), out, frames, threads, !no_depth, !no_masks, overwrite, quiet));
-    std::string text = "tp_synth summary:\n", js = "{\"datasets\": [";
-    for (size_t i = 0; i < summaries.size(); ++i) {
-      text += summaries[i].text;
-      js += (i ? ", " : "") + summaries[i].json;
+    std::string text = "tp_synth summary:\n";
+    Json js;
+    js["datasets"] = Json::array();
+    for (RenderSummary& r : summaries) {
+      text += r.text;
+      js["datasets"].push_back(std::move(r.json));
     }
-    js += "]}\n";
-    WriteTextFile((fs::path(out) / "synth_summary.json").string(), js);
+    WriteJsonFile((fs::path(out) / "synth_summary.json").string(), js);
     if (json) {
       std::fputs(text.c_str(), stderr);
-      std::fputs(js.c_str(), stdout);
+      std::printf("%s\n", DumpJson(js).c_str());
     } else {
       std::fputs(text.c_str(), stdout);
     }

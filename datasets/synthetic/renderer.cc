@@ -175,8 +175,15 @@ void Renderer::RenderCamera(const std::string& camera_name, int64_t frame_index,
          options, key, out);
 }
 
+void RenderOptions::Check() const {
+  // <= 0 selects the scene camera's setting; an override obeys the scene files' range 1..8.
+  TP_THROW_UNLESS(antialias <= 8, "RenderOptions.antialias = "
+                                      << antialias << ": must be <= 8 (<= 0 = the camera's)");
+}
+
 void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam, int antialias,
                       const RenderOptions& options, uint64_t noise_key, RenderOutput* out) const {
+  options.Check();
   const int W = camera.width(), H = camera.height();
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const auto rays = impl_->Rays(camera);

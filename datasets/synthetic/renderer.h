@@ -25,6 +25,7 @@ struct RenderOptions {
   bool sensor_effects = true;  // blur and noise from the scene's SensorNoise
   int antialias = -1;        // n x n edge samples; -1 = the scene camera's setting
   int threads = 0;           // 0 = hardware concurrency
+  void Check() const;        // throws tp::InputError naming the field
 };
 
 struct RenderOutput {

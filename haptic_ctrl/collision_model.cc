@@ -1,0 +1,284 @@
+#include "haptic_ctrl/collision_model.h"
+
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/triangle_p.h>
+#include <fcl/geometry/shape/utility.h>
+#include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/detail/convexity_based_algorithm/gjk.h>
+#include <fcl/narrowphase/detail/gjk_solver_indep.h>
+#include <fcl/narrowphase/detail/traversal/collision/mesh_shape_collision_traversal_node.h>
+#include <fcl/narrowphase/detail/traversal/collision_node.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <unordered_set>
+
+#include "core/check.h"
+
+namespace tp::haptic {
+
+using Vec3 = Eigen::Vector3d;
+using Bvh = fcl::BVHModel<fcl::OBBRSSd>;
+using Vector3l = Eigen::Matrix<long, 3, 1>;
+
+struct CollisionModel::Impl {
+  std::shared_ptr<Bvh> bvh;
+  std::unique_ptr<fcl::CollisionObjectd> object;
+};
+
+// FCL's GJKSolver_indep runs EPA (which allocates) on every overlapping box-triangle pair even when
+// no contact information is asked for. The traversal calls the solver's shapeTriangleIntersect by
+// name (a template, not virtual), so this solver hides it with a boolean GJK-only test.
+struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
+  template <typename Shape>
+  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf1, const Vec3& P1,
+                              const Vec3& P2, const Vec3& P3, const fcl::Transform3d& tf2,
+                              Vec3* /*contact_points*/, double* /*penetration_depth*/,
+                              Vec3* /*normal*/) const {
+    fcl::TriangleP<double> tri(P1, P2, P3);
+    fcl::detail::MinkowskiDiff<double> shape;
+    shape.shapes[0] = &s;
+    shape.shapes[1] = &tri;
+    shape.toshape1.noalias() = tf2.linear().transpose() * tf1.linear();
+    shape.toshape0 = tf1.inverse(Eigen::Isometry) * tf2;
+    fcl::detail::GJK<double> gjk(gjk_max_iterations, gjk_tolerance);
+    return gjk.evaluate(shape, -Vec3(1, 0, 0)) == fcl::detail::GJK<double>::Inside;
+  }
+  template <typename Shape>
+  bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf, const Vec3& P1,
+                              const Vec3& P2, const Vec3& P3, Vec3* cp, double* depth,
+                              Vec3* normal) const {
+    return shapeTriangleIntersect(s, tf, P1, P2, P3, fcl::Transform3d::Identity(), cp, depth,
+                                  normal);
+  }
+};
+using Solver = BooleanGjkSolver;
+using BoxNode = fcl::detail::MeshShapeCollisionTraversalNodeOBBRSS<fcl::Boxd, Solver>;
+
+struct BoxProbe::Impl {
+  // Collision: FCL's mesh-vs-box traversal (OBBRSS nodes vs the box's BV, box-triangle GJK at the
+  // leaves), set up here instead of through fcl::collide, whose set-up computes the box's BV from
+  // Box::getBoundVertices (a std::vector per call). The box's BV is computed once at the origin and
+  // translated per query (a pure translation moves OBB and RSS origins only).
+  fcl::Boxd box_shape{1, 1, 1};
+  fcl::OBBRSSd bv0;
+  Solver solver;
+  std::shared_ptr<Bvh> box;  // the box as 12 triangles, for distance queries
+  std::unique_ptr<fcl::CollisionObjectd> object;
+  fcl::CollisionRequestd creq;
+  fcl::CollisionResultd cres;
+  fcl::CollisionRequestd hreq;
+  fcl::CollisionResultd hres;
+  fcl::DistanceRequestd dreq;
+  fcl::DistanceResultd dres;
+};
+
+// ---------------------------------------------------------------- meshes and models
+
+TriangleMesh VoxelBoxMesh(const std::vector<Vec3>& points, double voxel,
+                          const std::string& context) {
+  TP_THROW_UNLESS(!points.empty(), context << ": no points");
+  TP_THROW_UNLESS(std::isfinite(voxel) && voxel > 0,
+                  context << ": voxel size " << voxel << " must be > 0");
+  auto key = [](long x, long y, long z) {
+    return (x & 0x1FFFFF) | ((y & 0x1FFFFF) << 21) | ((z & 0x1FFFFF) << 42);
+  };
+  std::unordered_set<long> occ;
+  std::vector<Vector3l> cells;
+  for (size_t i = 0; i < points.size(); ++i) {
+    TP_THROW_UNLESS(points[i].allFinite(), context << ": point " << i << " is not finite");
+    const Vector3l c(std::lround(points[i].x() / voxel), std::lround(points[i].y() / voxel),
+                     std::lround(points[i].z() / voxel));
+    TP_THROW_UNLESS(c.cwiseAbs().maxCoeff() < (1L << 20),
+                    context << ": point " << i << " too far for voxel " << voxel);
+    if (occ.insert(key(c.x(), c.y(), c.z())).second) cells.push_back(c);
+  }
+  TP_THROW_UNLESS(cells.size() <= (1u << 20),
+                  context << ": " << cells.size() << " voxels (more than 2^20)");
+  TriangleMesh m;
+  const double h = 0.5 * voxel;
+  for (const auto& c : cells) {
+    const Vec3 ctr = c.cast<double>() * voxel;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int sgn = -1; sgn <= 1; sgn += 2) {
+        Vector3l nb = c;
+        nb[axis] += sgn;
+        if (occ.count(key(nb.x(), nb.y(), nb.z()))) continue;  // interior face
+        const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+        Vec3 n = Vec3::Zero(), eu = Vec3::Zero(), ev = Vec3::Zero();
+        n[axis] = sgn;
+        eu[u] = h;
+        ev[v] = h;
+        if (sgn < 0) std::swap(eu, ev);  // keep the winding outward (eu x ev = n)
+        const int base = static_cast<int>(m.vertices.size());
+        const Vec3 fc = ctr + h * n;
+        m.vertices.push_back(fc - eu - ev);
+        m.vertices.push_back(fc + eu - ev);
+        m.vertices.push_back(fc + eu + ev);
+        m.vertices.push_back(fc - eu + ev);
+        m.triangles.emplace_back(base, base + 1, base + 2);
+        m.triangles.emplace_back(base, base + 2, base + 3);
+      }
+    }
+  }
+  return m;
+}
+
+std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mesh,
+                                                         const std::string& context) {
+  TP_THROW_UNLESS(!mesh.triangles.empty(), context << ": mesh has no triangles");
+  const int nv = static_cast<int>(mesh.vertices.size());
+  for (int i = 0; i < nv; ++i)
+    TP_THROW_UNLESS(mesh.vertices[i].allFinite(), context << ": vertex " << i << " is not finite");
+  std::unique_ptr<CollisionModel> m(new CollisionModel());
+  m->mesh_ = mesh;
+  std::vector<fcl::Triangle> tris;
+  tris.reserve(mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& f = mesh.triangles[t];
+    TP_THROW_UNLESS(f.minCoeff() >= 0 && f.maxCoeff() < nv,
+                    context << ": triangle " << t << " has a vertex index outside 0.." << nv - 1);
+    const Vec3 n = (mesh.vertices[f[1]] - mesh.vertices[f[0]])
+                       .cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
+    TP_THROW_UNLESS(n.norm() > 1e-14,
+                    context << ": triangle " << t << " is degenerate (zero area)");
+    m->normals_.push_back(n.normalized());
+    tris.emplace_back(f[0], f[1], f[2]);
+  }
+  m->impl_ = std::make_unique<Impl>();
+  m->impl_->bvh = std::make_shared<Bvh>();
+  m->impl_->bvh->beginModel(static_cast<int>(tris.size()), nv);
+  m->impl_->bvh->addSubModel(mesh.vertices, tris);
+  m->impl_->bvh->endModel();
+  m->impl_->object =
+      std::make_unique<fcl::CollisionObjectd>(m->impl_->bvh, fcl::Transform3d::Identity());
+  return m;
+}
+
+std::unique_ptr<CollisionModel> CollisionModel::FromPoints(const std::vector<Vec3>& points,
+                                                           double voxel,
+                                                           const std::string& context) {
+  return FromMesh(VoxelBoxMesh(points, voxel, context), context);
+}
+
+CollisionModel::~CollisionModel() = default;
+
+Vec3 CollisionModel::centroid(int i) const {
+  const Eigen::Vector3i& f = mesh_.triangles[i];
+  return (mesh_.vertices[f[0]] + mesh_.vertices[f[1]] + mesh_.vertices[f[2]]) / 3.0;
+}
+
+// ---------------------------------------------------------------- probe
+
+BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
+  TP_THROW_UNLESS(size.allFinite() && size.minCoeff() > 0, "BoxProbe: box size must be positive");
+  impl_ = std::make_unique<Impl>();
+  impl_->box_shape = fcl::Boxd(size.x(), size.y(), size.z());
+  fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->bv0);
+  // The box as a 12-triangle BVH (distance queries): FCL's mesh-vs-primitive path allocates
+  // (Box::getBoundVertices returns a std::vector on every query), mesh-vs-mesh (OBBRSS) does not.
+  // Triangle-triangle tests miss only a model triangle lying wholly inside the box, which the
+  // proxy's sub-steps (shorter than the box's smallest side) never let happen from a free start for
+  // any surface larger than a sub-step.
+  const TriangleMesh bm = [&] {
+    TriangleMesh m;
+    const Vec3 h = 0.5 * size;
+    for (int i = 0; i < 8; ++i)
+      m.vertices.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(),
+                              i & 4 ? h.z() : -h.z());
+    const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                          {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+    for (const auto& t : f) m.triangles.emplace_back(t[0], t[1], t[2]);
+    return m;
+  }();
+  std::vector<fcl::Triangle> tris;
+  for (const auto& t : bm.triangles) tris.emplace_back(t[0], t[1], t[2]);
+  impl_->box = std::make_shared<Bvh>();
+  impl_->box->beginModel(12, 8);
+  impl_->box->addSubModel(bm.vertices, tris);
+  impl_->box->endModel();
+  impl_->object = std::make_unique<fcl::CollisionObjectd>(impl_->box, fcl::Transform3d::Identity());
+  impl_->creq.num_max_contacts = 1;
+  impl_->creq.enable_contact = false;
+  impl_->creq.gjk_solver_type =
+      fcl::GST_INDEP;  // FCL's own GJK: no heap allocation (libccd's allocates)
+  // CollisionResult keeps its contacts' capacity across clear(): grow it here, once, so that
+  // queries never allocate.
+  for (int i = 0; i < 16; ++i) impl_->cres.addContact(fcl::Contactd());
+  impl_->cres.clear();
+  impl_->hreq.num_max_contacts = 8;
+  impl_->hreq.enable_contact = false;
+  impl_->hreq.gjk_solver_type = fcl::GST_INDEP;
+  for (int i = 0; i < 16; ++i) impl_->hres.addContact(fcl::Contactd());
+  impl_->hres.clear();
+  impl_->dreq.enable_nearest_points = true;
+  impl_->dreq.gjk_solver_type = fcl::GST_INDEP;
+}
+
+BoxProbe::~BoxProbe() = default;
+
+namespace {
+void BoxQuery(BoxProbe::Impl* im, const CollisionModel& model, const Vec3& c,
+              const fcl::CollisionRequestd& req, fcl::CollisionResultd* res) noexcept {
+  res->clear();
+  const Bvh& m1 = *model.impl().bvh;
+  BoxNode node;
+  node.model1 = &m1;
+  node.tf1.setIdentity();
+  node.model2 = &im->box_shape;
+  node.tf2.setIdentity();
+  node.tf2.translation() = c;
+  node.nsolver = &im->solver;
+  node.model2_bv = im->bv0;
+  node.model2_bv.obb.To += c;
+  node.model2_bv.rss.To += c;
+  node.vertices = m1.vertices;
+  node.tri_indices = m1.tri_indices;
+  node.request = req;
+  node.result = res;
+  node.cost_density = 1;
+  fcl::detail::collide(&node);
+}
+}  // namespace
+
+bool BoxProbe::Collides(const CollisionModel& model, const Vec3& center) noexcept {
+  ++queries_;
+  BoxQuery(impl_.get(), model, center, impl_->creq, &impl_->cres);
+  return impl_->cres.isCollision();
+}
+
+int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int* tris,
+                           int max) noexcept {
+  ++queries_;
+  BoxQuery(impl_.get(), model, center, impl_->hreq, &impl_->hres);
+  const int n = std::min<int>(std::min(max, 8), static_cast<int>(impl_->hres.numContacts()));
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    const fcl::Contactd& c = impl_->hres.getContact(i);
+    // The mesh's primitive id; the box's is NONE (-1).
+    const intptr_t id = c.o1 == model.impl().bvh.get() ? c.b1 : c.b2;
+    if (id >= 0 && id < model.num_triangles()) tris[k++] = static_cast<int>(id);
+  }
+  return k;
+}
+
+bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* distance,
+                       int* triangle, Vec3* p_box, Vec3* p_model) noexcept {
+  ++queries_;
+  impl_->object->setTranslation(center);
+  impl_->dres.clear();
+  fcl::distance(impl_->object.get(), model.impl().object.get(), impl_->dreq, impl_->dres);
+  *distance = impl_->dres.min_distance;
+  const bool mesh_first = impl_->dres.o1 == model.impl().bvh.get();
+  *triangle = static_cast<int>(mesh_first ? impl_->dres.b1 : impl_->dres.b2);
+  *p_box = impl_->dres.nearest_points[mesh_first ? 1 : 0];
+  *p_model = impl_->dres.nearest_points[mesh_first ? 0 : 1];
+  return *triangle >= 0 && *triangle < model.num_triangles();
+}
+
+}  // namespace tp::haptic

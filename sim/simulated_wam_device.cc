@@ -1,0 +1,160 @@
+#include "sim/simulated_wam_device.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/check.h"
+
+namespace tp::sim {
+
+using Vec3 = Eigen::Vector3d;
+
+// ---------------------------------------------------------------- hand
+
+void UserHandConfig::Check() const {
+  TP_THROW_UNLESS(std::isfinite(stiffness) && stiffness >= 0,
+                  "UserHandConfig.stiffness = " << stiffness << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(damping) && damping >= 0,
+                  "UserHandConfig.damping = " << damping << ": must be >= 0");
+  TP_THROW_UNLESS(handle_in_tool.allFinite(), "UserHandConfig.handle_in_tool is not finite");
+  TP_THROW_UNLESS(std::isfinite(sensor_noise_force) && sensor_noise_force >= 0,
+                  "UserHandConfig.sensor_noise_force = " << sensor_noise_force << ": must be >= 0");
+  TP_THROW_UNLESS(
+      std::isfinite(sensor_noise_torque) && sensor_noise_torque >= 0,
+      "UserHandConfig.sensor_noise_torque = " << sensor_noise_torque << ": must be >= 0");
+}
+
+UserHand::UserHand(const UserHandConfig& config, const Vec3& start, std::vector<HandWaypoint> path)
+    : config_(config), start_(start), path_(std::move(path)) {
+  config_.Check();
+  TP_THROW_UNLESS(start.allFinite(), "UserHand: start is not finite");
+  TP_THROW_UNLESS(!path_.empty(), "UserHand: empty path");
+  double t = 0;
+  for (size_t i = 0; i < path_.size(); ++i) {
+    TP_THROW_UNLESS(path_[i].target_in_robot.allFinite(),
+                    "UserHand: waypoint " << i << " is not finite");
+    TP_THROW_UNLESS(std::isfinite(path_[i].duration) && path_[i].duration > 0,
+                    "UserHand: waypoint " << i << " duration must be > 0");
+    t += path_[i].duration;
+    t_end_.push_back(t);
+  }
+}
+
+void UserHand::Target(double t, Vec3* x, Vec3* xd) const noexcept {
+  Vec3 a = start_;
+  double t0 = 0;
+  for (size_t i = 0; i < path_.size(); ++i) {
+    const Vec3& b = path_[i].target_in_robot;
+    if (t < t_end_[i]) {
+      const double T = path_[i].duration, s = std::clamp((t - t0) / T, 0.0, 1.0);
+      // Smooth step 3s^2 - 2s^3: zero velocity at both ends.
+      const double h = s * s * (3 - 2 * s), dh = 6 * s * (1 - s) / T;
+      *x = a + h * (b - a);
+      *xd = dh * (b - a);
+      return;
+    }
+    a = b;
+    t0 = t_end_[i];
+  }
+  *x = a;
+  xd->setZero();
+}
+
+const std::string& UserHand::Phase(double t) const noexcept {
+  for (size_t i = 0; i < path_.size(); ++i)
+    if (t < t_end_[i]) return path_[i].phase;
+  return path_.back().phase;
+}
+
+std::vector<double> UserHand::SegmentEnds() const { return t_end_; }
+double UserHand::duration() const { return t_end_.back(); }
+
+Vec3 UserHand::Force(double t, const Vec3& x, const Vec3& xd) const noexcept {
+  if (!enabled) return Vec3::Zero();
+  Vec3 xh, xdh;
+  Target(t, &xh, &xdh);
+  return config_.stiffness * (xh - x) + config_.damping * (xdh - xd) + push;
+}
+
+// ---------------------------------------------------------------- device
+
+void SimulatedWamDeviceConfig::Check() const {
+  wam.Check();
+  ripple_config.Check();  // MotorRipple is built even when `ripple` is off
+  TP_THROW_UNLESS(std::isfinite(sim_dt) && sim_dt > 0 && sim_dt <= 1e-2,
+                  "SimulatedWamDeviceConfig.sim_dt = " << sim_dt << ": must be in (0, 0.01]");
+}
+
+namespace {
+const SimulatedWamDeviceConfig& Checked(const SimulatedWamDeviceConfig& c) {
+  c.Check();
+  return c;
+}
+}  // namespace
+
+SimulatedWamDevice::SimulatedWamDevice(const WamModel& nominal,
+                                       const SimulatedWamDeviceConfig& config)
+    : config_(Checked(config)),
+      sim_(nominal, config.wam),
+      ripple_(nominal.params().j2mp, config.ripple_config),
+      rng_(config.wam.seed * 7919u + 17u) {
+  sim_.SetExternalTorque(
+      [this](double t, const WamVector& q, const WamVector& qd) { return External(t, q, qd); });
+}
+
+WamVector SimulatedWamDevice::External(double t, const WamVector& q, const WamVector& qd) {
+  WamVector tau = config_.ripple ? ripple_.JointTorques(q) : WamVector::Zero();
+  if (hand_ != nullptr) {
+    const WamModel& m = sim_.true_model();
+    const Eigen::Matrix4d T = m.RobotFromTool(q);
+    const Eigen::Matrix<double, 3, kWamDof> Jv = m.Jacobian(q).topRows<3>();
+    const Vec3 x = T.block<3, 1>(0, 3), xd = Jv * qd;
+    const Vec3 F = hand_->Force(t, x, xd);
+    tau += Jv.transpose() * F;
+    const Eigen::Matrix3d R = T.block<3, 3>(0, 0);
+    const UserHandConfig& hc = hand_->config();
+    sensor_.t = t;
+    sensor_.force_in_robot = F;
+    sensor_.force_in_sensor = R.transpose() * F;
+    sensor_.torque_in_sensor = hc.handle_in_tool.cross(sensor_.force_in_sensor);
+    if (hc.sensor_noise_force > 0)
+      for (int i = 0; i < 3; ++i)
+        sensor_.force_in_sensor[i] += hc.sensor_noise_force * noise_(rng_);
+    if (hc.sensor_noise_torque > 0)
+      for (int i = 0; i < 3; ++i)
+        sensor_.torque_in_sensor[i] += hc.sensor_noise_torque * noise_(rng_);
+  }
+  return tau;
+}
+
+void SimulatedWamDevice::Reset(const WamVector& q, const WamVector& qd) {
+  sim_.Reset(q, qd);
+  tau_.setZero();
+  sensor_ = ForceReading();
+}
+
+bool SimulatedWamDevice::Read(WamVector* q, WamVector* qd) noexcept {
+  if (inject_) {
+    inject_ = false;
+    *q = inj_q_;
+    *qd = inj_qd_;
+    return true;
+  }
+  *q = sim_.q();
+  *qd = sim_.qd();
+  return true;
+}
+
+bool SimulatedWamDevice::Write(const WamVector& tau) noexcept {
+  if (!tau.allFinite()) return false;
+  tau_ = tau;
+  return true;
+}
+
+void SimulatedWamDevice::Advance(double dt) noexcept {
+  const int n = std::max(1, static_cast<int>(std::lround(dt / config_.sim_dt)));
+  const double h = dt / n;
+  for (int i = 0; i < n; ++i) sim_.Step(tau_, h);
+}
+
+}  // namespace tp::sim
