@@ -125,7 +125,8 @@ AcquisitionNode::AcquisitionNode(FrameSource* source, RegionSink* sink, NodeOpti
         if (t.name == name) found = &t;
       std::string names;
       for (const Triple& t : rig.triples()) names += (names.empty() ? "" : ", ") + t.name;
-      TP_THROW_UNLESS(found, "triple '" << name << "' is not in rig " << rig.name() << " (it has: " << names << ")");
+      TP_THROW_UNLESS(found, "triple '" << name << "' is not in rig " << rig.name()
+                                        << " (it has: " << names << ")");
       chosen.push_back(found);
     }
   }
@@ -181,7 +182,8 @@ NodeReport AcquisitionNode::Run() {
           std::lock_guard<std::mutex> lock(w->mu);  // for the reader thread's status
           w->stats_snapshot = w->pipeline->stats();
         }
-        if (w->pipeline->TakeBackgroundUpdate()) sink_->PublishBackground(w->pipeline->background());
+        if (w->pipeline->TakeBackgroundUpdate())
+          sink_->PublishBackground(w->pipeline->background());
         if (!emitted) continue;
         sink_->PublishRegions(out);
         regions_total += static_cast<int64_t>(out.regions.size());
@@ -192,8 +194,10 @@ NodeReport AcquisitionNode::Run() {
         w->t_points.push(t.points_ms);
         w->t_total.push(t.total_ms);
         const ChangeResult& ch = w->pipeline->last_change();
-        w->changed.push(ch.labels.empty() ? 0.0 : static_cast<double>(ch.dilated_pixels) / ch.labels.total());
-        const double latency = std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count();
+        w->changed.push(
+            ch.labels.empty() ? 0.0 : static_cast<double>(ch.dilated_pixels) / ch.labels.total());
+        const double latency =
+            std::chrono::duration<double, std::milli>(Clock::now() - item.read_at).count();
         w->t_latency.push(latency);
         const double prev = w->latency_avg_ms.load();
         w->latency_avg_ms.store(prev == 0 ? latency : 0.9 * prev + 0.1 * latency);
@@ -250,7 +254,9 @@ NodeReport AcquisitionNode::Run() {
       {
         std::unique_lock<std::mutex> lock(w->mu);
         if (!options_.drop_when_full)
-          w->space.wait(lock, [&] { return static_cast<int>(w->queue.size()) < options_.queue_depth || stop_; });
+          w->space.wait(lock, [&] {
+            return static_cast<int>(w->queue.size()) < options_.queue_depth || stop_;
+          });
         if (static_cast<int>(w->queue.size()) >= options_.queue_depth) {
           w->queue.pop_front();  // never block on a slow triple: drop the oldest
           ++w->dropped;
@@ -260,7 +266,8 @@ NodeReport AcquisitionNode::Run() {
       w->cv.notify_one();
     }
     progress.Update(report.frames_read);
-    if (std::chrono::duration<double>(Clock::now() - last_status).count() >= options_.status_period_s) {
+    if (std::chrono::duration<double>(Clock::now() - last_status).count() >=
+        options_.status_period_s) {
       publish_status(false);
       last_status = Clock::now();
     }
@@ -306,7 +313,8 @@ NodeReport AcquisitionNode::Run() {
     min_processed = min_processed < 0 ? t.processed : std::min(min_processed, t.processed);
     report.triples.push_back(t);
   }
-  report.rig_frames_per_s = report.wall_s > 0 ? std::max<int64_t>(min_processed, 0) / report.wall_s : 0;
+  report.rig_frames_per_s =
+      report.wall_s > 0 ? std::max<int64_t>(min_processed, 0) / report.wall_s : 0;
   report.peak_rss_bytes = PeakRssBytes();
   return report;
 }

@@ -23,14 +23,15 @@ namespace tp::acq {
 struct NodeOptions {
   std::vector<std::string> triples;  // names; empty = every triple of the rig
   TriplePipelineOptions pipeline;
-  int queue_depth = 2;               // frame sets waiting per triple; beyond it the oldest is dropped
-  bool drop_when_full = true;        // false: the reader waits instead (offline replay, every frame)
-  int64_t max_frames = -1;           // stop after this many frame sets from the source (-1 = all)
-  std::string record_dir;            // non-empty: record the frame sets seen (dataset format)
-  std::vector<FrameSet> background;  // non-empty: the static background (else learned from the stream)
-  double status_period_s = 1.0;      // NodeStatus to the sink this often
-  bool progress = true;              // progress lines on stderr
-  void Check() const;                // throws tp::InputError naming the field (pipeline included)
+  int queue_depth = 2;         // frame sets waiting per triple; beyond it the oldest is dropped
+  bool drop_when_full = true;  // false: the reader waits instead (offline replay, every frame)
+  int64_t max_frames = -1;     // stop after this many frame sets from the source (-1 = all)
+  std::string record_dir;      // non-empty: record the frame sets seen (dataset format)
+  std::vector<FrameSet>
+      background;                // non-empty: the static background (else learned from the stream)
+  double status_period_s = 1.0;  // NodeStatus to the sink this often
+  bool progress = true;          // progress lines on stderr
+  void Check() const;            // throws tp::InputError naming the field (pipeline included)
 };
 
 struct TripleReport {
@@ -48,12 +49,12 @@ struct TripleReport {
 struct NodeReport {
   std::string source;
   int64_t frames_read = 0;
-  int64_t source_skipped = 0;     // unreadable frame sets (the source's count)
+  int64_t source_skipped = 0;  // unreadable frame sets (the source's count)
   std::string source_last_error;
   int64_t frames_recorded = 0;
   int64_t sink_drops = 0;
   double wall_s = 0;
-  double rig_frames_per_s = 0;    // frame sets fully processed by every triple, per second
+  double rig_frames_per_s = 0;  // frame sets fully processed by every triple, per second
   size_t peak_rss_bytes = 0;
   std::vector<TripleReport> triples;
   Json ToJson() const;

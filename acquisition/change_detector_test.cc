@@ -15,10 +15,9 @@
 #include <vector>
 
 #include "core/check.h"
+#include "core/malloc_counter.h"
 #include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
-
-#include "core/malloc_counter.h"
 
 namespace {
 using tp::testing::g_allocations;

@@ -68,10 +68,10 @@ bool ParsePlyType(const std::string& s, PlyType* t, int* size) {
     int size;
   };
   static const Entry kTypes[] = {
-      {"char", "int8", PlyType::kChar, 1},       {"uchar", "uint8", PlyType::kUChar, 1},
-      {"short", "int16", PlyType::kShort, 2},    {"ushort", "uint16", PlyType::kUShort, 2},
-      {"int", "int32", PlyType::kInt, 4},        {"uint", "uint32", PlyType::kUInt, 4},
-      {"float", "float32", PlyType::kFloat, 4},  {"double", "float64", PlyType::kDouble, 8}};
+      {"char", "int8", PlyType::kChar, 1},      {"uchar", "uint8", PlyType::kUChar, 1},
+      {"short", "int16", PlyType::kShort, 2},   {"ushort", "uint16", PlyType::kUShort, 2},
+      {"int", "int32", PlyType::kInt, 4},       {"uint", "uint32", PlyType::kUInt, 4},
+      {"float", "float32", PlyType::kFloat, 4}, {"double", "float64", PlyType::kDouble, 8}};
   for (const Entry& e : kTypes)
     if (s == e.a || s == e.b) {
       *t = e.t;
@@ -83,14 +83,40 @@ bool ParsePlyType(const std::string& s, PlyType* t, int* size) {
 
 double ReadBinary(const char* p, PlyType t) {
   switch (t) {
-    case PlyType::kChar: return static_cast<int8_t>(*p);
-    case PlyType::kUChar: return static_cast<uint8_t>(*p);
-    case PlyType::kShort: { int16_t v; std::memcpy(&v, p, 2); return v; }
-    case PlyType::kUShort: { uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case PlyType::kInt: { int32_t v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::kUInt: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::kFloat: { float v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::kDouble: { double v; std::memcpy(&v, p, 8); return v; }
+    case PlyType::kChar:
+      return static_cast<int8_t>(*p);
+    case PlyType::kUChar:
+      return static_cast<uint8_t>(*p);
+    case PlyType::kShort: {
+      int16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case PlyType::kUShort: {
+      uint16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case PlyType::kInt: {
+      int32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case PlyType::kUInt: {
+      uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case PlyType::kFloat: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case PlyType::kDouble: {
+      double v;
+      std::memcpy(&v, p, 8);
+      return v;
+    }
   }
   return 0;
 }
@@ -200,7 +226,8 @@ void ReadPly(const std::string& path, std::vector<Eigen::Vector3f>* points,
 
 PlyRegionSink::PlyRegionSink(std::string dir, int every_nth_frame)
     : dir_(std::move(dir)), every_nth_(every_nth_frame) {
-  TP_THROW_UNLESS(every_nth_ >= 1, "PlyRegionSink: every_nth_frame must be >= 1, got " << every_nth_);
+  TP_THROW_UNLESS(every_nth_ >= 1,
+                  "PlyRegionSink: every_nth_frame must be >= 1, got " << every_nth_);
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   TP_THROW_UNLESS(!ec, dir_ << ": cannot create directory: " << ec.message());

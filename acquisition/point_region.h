@@ -6,14 +6,13 @@
 // and the standard library only.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <atomic>
 #include <cstdint>
 #include <mutex>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace tp {
 class Rig;
@@ -25,10 +24,10 @@ using Rgb8 = std::array<uint8_t, 3>;  // red, green, blue
 
 // One connected changed region seen by one triple at one frame.
 struct PointRegion {
-  std::string source;          // the producing node/triple, e.g. "t0"
-  uint32_t region_id = 0;      // unique within (source); stable while the region persists
-  int64_t frame_index = -1;    // the frame set it was computed from
-  double timestamp_s = 0;      // capture time of that frame set (s)
+  std::string source;              // the producing node/triple, e.g. "t0"
+  uint32_t region_id = 0;          // unique within (source); stable while the region persists
+  int64_t frame_index = -1;        // the frame set it was computed from
+  double timestamp_s = 0;          // capture time of that frame set (s)
   std::string frame_id = "world";  // the frame its points are in (ARCHITECTURE.md: world, metres)
   Eigen::Vector3f box_min = Eigen::Vector3f::Zero();  // axis-aligned bounds of `points`
   Eigen::Vector3f box_max = Eigen::Vector3f::Zero();
@@ -53,15 +52,15 @@ struct RegionFrame {
 // Node health, published periodically by an acquisition node.
 struct NodeStatus {
   std::string source;
-  double frames_per_s = 0;        // frame sets processed per second (recent window)
+  double frames_per_s = 0;  // frame sets processed per second (recent window)
   int64_t frames_processed = 0;
-  int64_t frames_skipped = 0;     // unreadable frame sets (source side)
-  int64_t frames_dropped = 0;     // frame sets dropped because processing fell behind
+  int64_t frames_skipped = 0;  // unreadable frame sets (source side)
+  int64_t frames_dropped = 0;  // frame sets dropped because processing fell behind
   int64_t regions_emitted = 0;
-  int64_t sink_drops = 0;         // region frames the sink dropped (slow consumer)
-  double mean_latency_ms = 0;     // capture to emit
+  int64_t sink_drops = 0;      // region frames the sink dropped (slow consumer)
+  double mean_latency_ms = 0;  // capture to emit
   bool healthy = true;
-  std::string message;            // last problem, empty when healthy
+  std::string message;  // last problem, empty when healthy
 };
 
 // Where an acquisition node sends its output. The transport implements it with DDS publishers;

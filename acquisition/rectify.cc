@@ -1,8 +1,7 @@
 #include "acquisition/rectify.h"
 
-#include <cmath>
-
 #include <Eigen/Geometry>
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 
 #include "acquisition/stereo_matcher.h"
@@ -57,8 +56,8 @@ void BuildMaps(const RectifiedTriple& r, const RigCamera& cam, cv::Mat* map_x, c
   }
 }
 
-RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId ids[3], int num_partners,
-                        const RectifyOptions& o) {
+RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId ids[3],
+                        int num_partners, const RectifyOptions& o) {
   o.Check();
   RectifiedTriple r;
   r.name = name;
@@ -69,7 +68,8 @@ RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId 
     TP_THROW_UNLESS(ids[k].value >= 0 && ids[k].value < rig.num_cameras(),
                     "triple " << name << ": camera index " << ids[k].value << " is not in the rig");
     r.camera_names[k] = rig.camera(ids[k]).name;
-    r.source_size[k] = cv::Size(rig.camera(ids[k]).camera.width(), rig.camera(ids[k]).camera.height());
+    r.source_size[k] =
+        cv::Size(rig.camera(ids[k]).camera.width(), rig.camera(ids[k]).camera.height());
   }
   const RigCamera& ref = rig.camera(ids[0]);
   const Eigen::Vector3d c0 = ref.center_in_world();
@@ -92,17 +92,19 @@ RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId 
   }
   if (collinear) {
     Eigen::Vector3d mean_axis = Eigen::Vector3d::Zero();
-    for (int k = 0; k < n; ++k) mean_axis += rig.camera(ids[k]).world_from_cam.RotationMatrix().col(2);
+    for (int k = 0; k < n; ++k)
+      mean_axis += rig.camera(ids[k]).world_from_cam.RotationMatrix().col(2);
     z = mean_axis - mean_axis.dot(x) * x;
-    TP_THROW_UNLESS(z.norm() > 0.2 * n,
-                    "triple " << name << ": degenerate baseline: " << ref.name << " -> "
-                              << r.camera_names[1] << " points along the viewing direction");
+    TP_THROW_UNLESS(z.norm() > 0.2 * n, "triple " << name << ": degenerate baseline: " << ref.name
+                                                  << " -> " << r.camera_names[1]
+                                                  << " points along the viewing direction");
     z.normalize();
   }
   if (z.dot(ref_axis) < 0) z = -z;
   for (int k = 0; k < n; ++k) {
     const RigCamera& c = rig.camera(ids[k]);
-    const double tilt = std::acos(std::min(1.0, z.dot(c.world_from_cam.RotationMatrix().col(2)))) * 180 / kPi;
+    const double tilt =
+        std::acos(std::min(1.0, z.dot(c.world_from_cam.RotationMatrix().col(2)))) * 180 / kPi;
     TP_THROW_UNLESS(tilt <= o.max_tilt_deg,
                     "triple " << name << ": camera " << c.name << " looks " << tilt
                               << " deg away from the rectified axis (max " << o.max_tilt_deg
@@ -133,20 +135,23 @@ RectifiedTriple Rectify(const Rig& rig, const std::string& name, const CameraId 
     }
   }
   r.width = o.width > 0 ? o.width : ref.camera.width();
-  r.height = o.height > 0 ? o.height
-                          : static_cast<int>(std::lround(ref.camera.height() * r.fy / r.fx));
+  r.height =
+      o.height > 0 ? o.height : static_cast<int>(std::lround(ref.camera.height() * r.fy / r.fx));
   // Principal point: centre the reference image's undistorted footprint in the rectified image.
-  const Eigen::Matrix3d rect_from_cam = r.world_from_rect.transpose() * ref.world_from_cam.RotationMatrix();
+  const Eigen::Matrix3d rect_from_cam =
+      r.world_from_rect.transpose() * ref.world_from_cam.RotationMatrix();
   Eigen::Vector2d lo(1e30, 1e30), hi(-1e30, -1e30);
   const int W = ref.camera.width(), H = ref.camera.height();
   for (int i = 0; i <= 16; ++i) {
     const double t = i / 16.0;
-    for (const Eigen::Vector2d& px : {Eigen::Vector2d(t * (W - 1), 0), Eigen::Vector2d(t * (W - 1), H - 1),
-                                      Eigen::Vector2d(0, t * (H - 1)), Eigen::Vector2d(W - 1, t * (H - 1))}) {
+    for (const Eigen::Vector2d& px :
+         {Eigen::Vector2d(t * (W - 1), 0), Eigen::Vector2d(t * (W - 1), H - 1),
+          Eigen::Vector2d(0, t * (H - 1)), Eigen::Vector2d(W - 1, t * (H - 1))}) {
       const Eigen::Vector3d ray = rect_from_cam * ref.camera.Unproject(px);
       TP_THROW_UNLESS(ray.z() > 1e-3, "triple " << name << ": camera " << ref.name
                                                 << " sees behind the rectified plane");
-      const Eigen::Vector2d q((r.fx * ray.x() + r.skew * ray.y()) / ray.z(), r.fy * ray.y() / ray.z());
+      const Eigen::Vector2d q((r.fx * ray.x() + r.skew * ray.y()) / ray.z(),
+                              r.fy * ray.y() / ray.z());
       lo = lo.cwiseMin(q);
       hi = hi.cwiseMax(q);
     }
@@ -186,8 +191,8 @@ RectifiedTriple RectifyTriple(const Rig& rig, const Triple& triple, const Rectif
   return Rectify(rig, triple.name, ids, num_partners, options);
 }
 
-RectifiedTriple RectifyPair(const Rig& rig, const std::string& reference, const std::string& partner,
-                            const RectifyOptions& options) {
+RectifiedTriple RectifyPair(const Rig& rig, const std::string& reference,
+                            const std::string& partner, const RectifyOptions& options) {
   const CameraId ids[3] = {rig.FindCamera(reference, "rectification pair"),
                            rig.FindCamera(partner, "rectification pair"), CameraId{}};
   return Rectify(rig, reference + "+" + partner, ids, 1, options);
@@ -195,8 +200,8 @@ RectifiedTriple RectifyPair(const Rig& rig, const std::string& reference, const 
 
 void RectifyImage(const RectifiedTriple& rect, int k, const cv::Mat& image, cv::Mat* out) {
   TP_THROW_UNLESS(k >= 0 && k <= rect.num_partners, "triple " << rect.name << ": no image " << k);
-  TP_THROW_UNLESS(!image.empty(), "triple " << rect.name << ": camera " << rect.camera_names[k]
-                                            << ": empty image");
+  TP_THROW_UNLESS(!image.empty(),
+                  "triple " << rect.name << ": camera " << rect.camera_names[k] << ": empty image");
   TP_THROW_UNLESS(image.size() == rect.source_size[k],
                   "triple " << rect.name << ": camera " << rect.camera_names[k] << ": image is "
                             << image.cols << "x" << image.rows << ", the rig says "
@@ -208,8 +213,9 @@ void RectifyImage(const RectifiedTriple& rect, int k, const cv::Mat& image, cv::
 }
 
 void RectifyReferenceMask(const RectifiedTriple& rect, const cv::Mat& mask, cv::Mat* out) {
-  TP_THROW_UNLESS(mask.type() == CV_8UC1 && mask.size() == rect.source_size[0], "triple " << rect.name << ": camera " << rect.camera_names[0]
-                                                    << ": mask must be 8-bit single channel of the camera's size");
+  TP_THROW_UNLESS(mask.type() == CV_8UC1 && mask.size() == rect.source_size[0],
+                  "triple " << rect.name << ": camera " << rect.camera_names[0]
+                            << ": mask must be 8-bit single channel of the camera's size");
   cv::remap(mask, *out, rect.ref_map_x, rect.ref_map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
 }
 

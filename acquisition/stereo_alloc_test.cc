@@ -1,11 +1,11 @@
 // The matcher allocates nothing after its first frame of a given size and disparity range (the
 // issue's memory target), in both modes and both kernel families; its buffers are reported.
-#include <cstdio>
-#include <cstdlib>
 #include <execinfo.h>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
+#include <cstdio>
+#include <cstdlib>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -40,7 +40,8 @@ TEST(StereoAllocTest, NoAllocationAfterTheFirstFrame) {
       o.general_path = general;
       TrinocularMatcher m(o);
       cv::Mat disp;
-      const std::vector<cv::Rect> rois = {cv::Rect(200, 100, 160, 120), cv::Rect(40, 300, 300, 100)};
+      const std::vector<cv::Rect> rois = {cv::Rect(200, 100, 160, 120),
+                                          cv::Rect(40, 300, 300, 100)};
       m.Compute(a.ref, a.p0, a.p1, {0, -1}, rois, &disp);  // first frame: buffers sized
       const uchar* data = disp.data;
       int64_t allocations = 0;
@@ -60,10 +61,12 @@ TEST(StereoAllocTest, NoAllocationAfterTheFirstFrame) {
         }
         allocations = counter.count();
       }
-      EXPECT_EQ(allocations, 0) << (mode == StereoMode::kFast ? "fast" : "quality") << (general ? " general" : " lines");
+      EXPECT_EQ(allocations, 0) << (mode == StereoMode::kFast ? "fast" : "quality")
+                                << (general ? " general" : " lines");
       EXPECT_EQ(disp.data, data);
       EXPECT_GT(m.stats().valid, 1000);
-      std::printf("[measured] %s %s: buffers %.1f MB\n", mode == StereoMode::kFast ? "fast" : "quality",
+      std::printf("[measured] %s %s: buffers %.1f MB\n",
+                  mode == StereoMode::kFast ? "fast" : "quality",
                   general ? "phase kernels" : "line kernels", m.buffer_bytes() / 1048576.0);
     }
 }

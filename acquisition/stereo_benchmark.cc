@@ -3,6 +3,7 @@
 // 0 horizontally; pair 1 vertically by the same disparity (what the affine rectification of an
 // L-shaped triple gives: shift1 = (0, -1)) or by 0.8355 of it (square pixels: the general kernels).
 #include <benchmark/benchmark.h>
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -81,7 +82,6 @@ void BM_OpenCvSgbm64(benchmark::State& state) {
 BENCHMARK(BM_OpenCvSgbm64)->Unit(benchmark::kMillisecond);
 
 }  // namespace
-
 
 namespace {
 // The per-frame fixed cost (padding, window statistics, line images) with one tiny ROI, and a

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-
 #include <opencv2/core.hpp>
 
 #include "core/check.h"
@@ -18,7 +17,7 @@
 namespace tp::acq {
 namespace {
 
-constexpr int kPhases = 8;        // 1/8-pixel phases for partner 1
+constexpr int kPhases = 8;           // 1/8-pixel phases for partner 1
 constexpr float kCostScale = 256.f;  // cost units per unit of (1 - score)
 constexpr uint16_t kBigCost = 16000;
 
@@ -26,7 +25,8 @@ int FloorDiv(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
 // Horizontal window sums box[x] = cs[x] + ... + cs[x + w - 1] for n outputs, by doubling (each
 // pass is a vectorised add): tmp and tmp2 need n + w entries.
-TP_KERNEL void WindowSums(const int32_t* cs, int w, int n, int32_t* box, int32_t* tmp, int32_t* tmp2) {
+TP_KERNEL void WindowSums(const int32_t* cs, int w, int n, int32_t* box, int32_t* tmp,
+                          int32_t* tmp2) {
   // s holds sums of 2^k consecutive entries, valid for x < n + w - 2^k.
   const int32_t* src = cs;
   int span = 1, offset = 0, len = n + w - 1;
@@ -118,13 +118,15 @@ TP_KERNEL void PhaseShift(const uint8_t* src, int stride, int width, int height,
     const uint8_t* b = src + std::min(y + 1, height - 1) * stride;
     uint8_t* o = dst + y * dst_stride;
     for (int x = 0; x + 1 < width; ++x)
-      o[x] = static_cast<uint8_t>((w00 * a[x] + w01 * a[x + 1] + w10 * b[x] + w11 * b[x + 1] + 32) >> 6);
+      o[x] = static_cast<uint8_t>(
+          (w00 * a[x] + w01 * a[x + 1] + w10 * b[x] + w11 * b[x + 1] + 32) >> 6);
     o[width - 1] = a[width - 1];
   }
 }
 
 // cs[x] += sign * r[x] * p[x] over n columns.
-TP_KERNEL void AccumulateProducts(const uint8_t* r, const uint8_t* p, int n, int sign, int32_t* cs) {
+TP_KERNEL void AccumulateProducts(const uint8_t* r, const uint8_t* p, int n, int sign,
+                                  int32_t* cs) {
   if (sign > 0) {
     for (int x = 0; x < n; ++x) cs[x] += static_cast<int32_t>(r[x]) * p[x];
   } else {
@@ -133,16 +135,16 @@ TP_KERNEL void AccumulateProducts(const uint8_t* r, const uint8_t* p, int n, int
 }
 
 TP_KERNEL void UpdateProducts(const uint8_t* __restrict r_add, const uint8_t* __restrict p_add,
-                              const uint8_t* __restrict r_sub, const uint8_t* __restrict p_sub, int n,
-                              int32_t* __restrict cs) {
+                              const uint8_t* __restrict r_sub, const uint8_t* __restrict p_sub,
+                              int n, int32_t* __restrict cs) {
   for (int x = 0; x < n; ++x)
     cs[x] += static_cast<int32_t>(r_add[x]) * p_add[x] - static_cast<int32_t>(r_sub[x]) * p_sub[x];
 }
 
 // score[x] = NCC of one pair for n pixels from its window product sums.
 TP_KERNEL void PairScore(const int32_t* __restrict box, int w, const float* __restrict sr,
-                         const float* __restrict srr, const float* __restrict sp, const float* __restrict spp,
-                         int n, float* __restrict score) {
+                         const float* __restrict srr, const float* __restrict sp,
+                         const float* __restrict spp, int n, float* __restrict score) {
   const float nw = static_cast<float>(w * w);
   for (int x = 0; x < n; ++x) {
     const float cov = nw * static_cast<float>(box[x]) - sr[x] * sp[x];
@@ -155,10 +157,12 @@ TP_KERNEL void PairScore(const int32_t* __restrict box, int w, const float* __re
 
 // Mean of the scores of the pairs that see the pixel at every disparity [full_lo, full_hi), so
 // that every hypothesis is scored by the same cameras; the worst score (-1) where no pair does.
-TP_KERNEL void CombineScores(float* __restrict sc, const float* __restrict s1, int n, const int* full_lo,
-                             const int* full_hi) {
-  const int a0 = full_lo[0], b0 = std::max(full_hi[0], a0), a1 = full_lo[1], b1 = std::max(full_hi[1], a1);
-  // Pair 0 only where pair 1 does not see; pair 1 only where pair 0 does not; the mean where both do.
+TP_KERNEL void CombineScores(float* __restrict sc, const float* __restrict s1, int n,
+                             const int* full_lo, const int* full_hi) {
+  const int a0 = full_lo[0], b0 = std::max(full_hi[0], a0), a1 = full_lo[1],
+            b1 = std::max(full_hi[1], a1);
+  // Pair 0 only where pair 1 does not see; pair 1 only where pair 0 does not; the mean where both
+  // do.
   for (int x = 0; x < n; ++x) {
     const bool v0 = x >= a0 && x < b0;
     const bool v1 = x >= a1 && x < b1;
@@ -169,8 +173,8 @@ TP_KERNEL void CombineScores(float* __restrict sc, const float* __restrict s1, i
 }
 
 // Best score per partner-0 pixel xr over disparities, from the left view's row: d at offset shift.
-TP_KERNEL void UpdateRightBest(const float* __restrict sc, int shift, int d, int n, float* __restrict best,
-                                int32_t* __restrict arg) {
+TP_KERNEL void UpdateRightBest(const float* __restrict sc, int shift, int d, int n,
+                               float* __restrict best, int32_t* __restrict arg) {
   for (int xr = 0; xr + shift < n; ++xr) {
     const float v = sc[xr + shift];
     const bool better = v > best[xr];
@@ -180,7 +184,8 @@ TP_KERNEL void UpdateRightBest(const float* __restrict sc, int shift, int d, int
 }
 
 // Running best over disparities, vectorised over x.
-TP_KERNEL void UpdateBest(const float* __restrict sc, int d, int n, float* __restrict best, int32_t* __restrict arg) {
+TP_KERNEL void UpdateBest(const float* __restrict sc, int d, int n, float* __restrict best,
+                          int32_t* __restrict arg) {
   for (int x = 0; x < n; ++x) {
     const bool better = sc[x] > best[x];
     best[x] = better ? sc[x] : best[x];
@@ -190,8 +195,9 @@ TP_KERNEL void UpdateBest(const float* __restrict sc, int d, int n, float* __res
 
 // Best score of another peak: local maxima over d more than one step from the best (a second
 // peak, not the best's own shoulder). prev/next: the rows of d - 1 and d + 1 (nullptr at the ends).
-TP_KERNEL void UpdateSecond(const float* __restrict sc, const float* __restrict prev, const float* __restrict next,
-                            int d, int n, const int32_t* __restrict arg, float* __restrict second) {
+TP_KERNEL void UpdateSecond(const float* __restrict sc, const float* __restrict prev,
+                            const float* __restrict next, int d, int n,
+                            const int32_t* __restrict arg, float* __restrict second) {
   for (int x = 0; x < n; ++x) {
     const int diff = d - arg[x];
     const float p = prev ? prev[x] : -3.f, q = next ? next[x] : -3.f;
@@ -203,8 +209,8 @@ TP_KERNEL void UpdateSecond(const float* __restrict sc, const float* __restrict 
 
 // One step of a semi-global path: L = C + min(Lp, Lp[d+-1] + P1, min Lp + P2) - min Lp.
 // prev has one sentinel on each side (prev[-1], prev[D]); returns min over d of L.
-TP_KERNEL uint16_t PathStep(const uint16_t* cost, const uint16_t* prev, uint16_t prev_min, int D, int p1,
-                            int p2, uint16_t* out, uint16_t* agg) {
+TP_KERNEL uint16_t PathStep(const uint16_t* cost, const uint16_t* prev, uint16_t prev_min, int D,
+                            int p1, int p2, uint16_t* out, uint16_t* agg) {
   const int big = prev_min + p2;
   uint16_t m = 0xFFFF;
   for (int d = 0; d < D; ++d) {
@@ -233,8 +239,8 @@ TP_KERNEL uint16_t PathStart(const uint16_t* cost, int D, uint16_t* out, uint16_
 // Invalidates 4-connected blobs of similar disparity (neighbours within max_diff) smaller than
 // max_size pixels inside rect: isolated wrong matches (as cv::filterSpeckles does for OpenCV's
 // matchers). label and stack are caller-owned scratch (rect-sized), so nothing is allocated.
-void RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max_diff, std::vector<int32_t>* label,
-                    std::vector<int32_t>* stack) {
+void RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max_diff,
+                    std::vector<int32_t>* label, std::vector<int32_t>* stack) {
   const int W = rect.width, H = rect.height;
   const size_t n = static_cast<size_t>(W) * H;
   if (label->size() < n) label->resize(n);
@@ -253,7 +259,8 @@ void RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max
       const int i = (*stack)[count++];
       const int x = i % W, y = i / W;
       const float v = at(i);
-      const int nb[4] = {x > 0 ? i - 1 : -1, x + 1 < W ? i + 1 : -1, y > 0 ? i - W : -1, y + 1 < H ? i + W : -1};
+      const int nb[4] = {x > 0 ? i - 1 : -1, x + 1 < W ? i + 1 : -1, y > 0 ? i - W : -1,
+                         y + 1 < H ? i + W : -1};
       for (int j : nb) {
         if (j < 0 || (*label)[j] != 0) continue;
         const float u = at(j);
@@ -273,7 +280,6 @@ TP_KERNEL void AccumulateLine(int r, const uint8_t* __restrict p, int D, int32_t
   for (int d = 0; d < D; ++d) cs[d] += r * static_cast<int32_t>(p[d]);
 }
 
-
 // box[d] = sum of w column sums (each D long, consecutive).
 TP_KERNEL void InitBox(const int32_t* __restrict cs, int w, int D, int32_t* __restrict box) {
   for (int d = 0; d < D; ++d) box[d] = cs[d];
@@ -281,7 +287,8 @@ TP_KERNEL void InitBox(const int32_t* __restrict cs, int w, int D, int32_t* __re
     for (int d = 0; d < D; ++d) box[d] += cs[k * D + d];
 }
 
-TP_KERNEL void SlideBox(const int32_t* __restrict add, const int32_t* __restrict sub, int D, int32_t* __restrict box) {
+TP_KERNEL void SlideBox(const int32_t* __restrict add, const int32_t* __restrict sub, int D,
+                        int32_t* __restrict box) {
   for (int d = 0; d < D; ++d) box[d] += add[d] - sub[d];
 }
 
@@ -295,9 +302,11 @@ inline int32_t ScoreKey(float score, int d, int mask) {
 }
 
 // Returns the disparity index of the best score (ArgMax's rule) as well.
-TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restrict box1, float nw, float sr, float srr,
-                         const float* __restrict sp0, const float* __restrict spp0, const float* __restrict sp1,
-                         const float* __restrict spp1, bool use0, bool use1, int D, int mask, float* __restrict sc) {
+TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restrict box1, float nw,
+                         float sr, float srr, const float* __restrict sp0,
+                         const float* __restrict spp0, const float* __restrict sp1,
+                         const float* __restrict spp1, bool use0, bool use1, int D, int mask,
+                         float* __restrict sc) {
   const float vr = nw * srr - sr * sr;
   int32_t m = 0;
   if (use0 && use1) {
@@ -331,15 +340,16 @@ TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restri
 }
 
 // The index of the largest score is found with an integer max over keys: the scores (in [-1, 1])
-// shifted to [1, 3] have order-preserving bit patterns, whose low bits are replaced by (mask - d), so
-// one vectorised max finds value and index together (the smallest d among scores within 2^-14).
+// shifted to [1, 3] have order-preserving bit patterns, whose low bits are replaced by (mask - d),
+// so one vectorised max finds value and index together (the smallest d among scores within 2^-14).
 // Best score of another peak (a local maximum more than one step from bd). sc[-1] and sc[D] must
 // be readable sentinels below any score.
 TP_KERNEL float SecondPeak(const float* __restrict sc, int D, int bd) {
   float second = -3.f;
   for (int d = 0; d < D; ++d) {
     const int diff = d - bd;
-    const float ok = static_cast<float>(((diff > 1) | (diff < -1)) & (sc[d] >= sc[d - 1]) & (sc[d] >= sc[d + 1]));
+    const float ok = static_cast<float>(((diff > 1) | (diff < -1)) & (sc[d] >= sc[d - 1]) &
+                                        (sc[d] >= sc[d + 1]));
     second = std::max(second, ok * (sc[d] + 3.f) - 3.f);
   }
   return second;
@@ -347,7 +357,8 @@ TP_KERNEL float SecondPeak(const float* __restrict sc, int D, int bd) {
 
 // Right view, incrementally: rbv[k] / rba[k] is the best score and its d for partner pixel
 // k = x + (D - 1 - d) (relative); sc is pixel x's row, read backwards.
-TP_KERNEL void UpdateRightLine(const float* __restrict sc, int D, float* __restrict rbv, int32_t* __restrict rba) {
+TP_KERNEL void UpdateRightLine(const float* __restrict sc, int D, float* __restrict rbv,
+                               int32_t* __restrict rba) {
   for (int k = 0; k < D; ++k) {
     const int d = D - 1 - k;
     const float v = sc[d];
@@ -365,7 +376,8 @@ TP_KERNEL void LineCosts(const float* __restrict sc, int D, uint16_t* __restrict
 // cost << 10 | d make one vectorised integer min find the value and (smallest) index together.
 TP_KERNEL int ArgMinCost(const uint16_t* __restrict s, int D) {
   uint32_t m = 0xFFFFFFFFu;
-  for (int d = 0; d < D; ++d) m = std::min(m, (static_cast<uint32_t>(s[d]) << 10) | static_cast<uint32_t>(d));
+  for (int d = 0; d < D; ++d)
+    m = std::min(m, (static_cast<uint32_t>(s[d]) << 10) | static_cast<uint32_t>(d));
   return static_cast<int>(m & 0x3FF);
 }
 
@@ -391,20 +403,22 @@ TP_KERNEL void UpdateRightMin(const uint16_t* __restrict s, int D, uint32_t* __r
 // Column-sum update of one row for both pairs: pair 0's samples of column xi start at p0[-xi],
 // pair 1's at p1 + xi * step1 (a, s: the entering and leaving rows).
 TP_KERNEL void UpdateRowLines(const uint8_t* __restrict ref_a, const uint8_t* __restrict ref_s,
-                              const uint8_t* pa0, const uint8_t* ps0, const uint8_t* pa1, const uint8_t* ps1,
-                              size_t step1, int Wc, int D, bool two, int32_t* __restrict cs0,
-                              int32_t* __restrict cs1) {
+                              const uint8_t* pa0, const uint8_t* ps0, const uint8_t* pa1,
+                              const uint8_t* ps1, size_t step1, int Wc, int D, bool two,
+                              int32_t* __restrict cs0, int32_t* __restrict cs1) {
   for (int xi = 0; xi < Wc; ++xi) {
     const int ra = ref_a[xi], rs = ref_s[xi];
     const uint8_t* __restrict a0 = pa0 - xi;
     const uint8_t* __restrict s0 = ps0 - xi;
     int32_t* __restrict c0 = cs0 + static_cast<size_t>(xi) * D;
-    for (int d = 0; d < D; ++d) c0[d] += ra * static_cast<int32_t>(a0[d]) - rs * static_cast<int32_t>(s0[d]);
+    for (int d = 0; d < D; ++d)
+      c0[d] += ra * static_cast<int32_t>(a0[d]) - rs * static_cast<int32_t>(s0[d]);
     if (two) {
       const uint8_t* __restrict a1 = pa1 + xi * step1;
       const uint8_t* __restrict s1 = ps1 + xi * step1;
       int32_t* __restrict c1 = cs1 + static_cast<size_t>(xi) * D;
-      for (int d = 0; d < D; ++d) c1[d] += ra * static_cast<int32_t>(a1[d]) - rs * static_cast<int32_t>(s1[d]);
+      for (int d = 0; d < D; ++d)
+        c1[d] += ra * static_cast<int32_t>(a1[d]) - rs * static_cast<int32_t>(s1[d]);
     }
   }
 }
@@ -424,20 +438,33 @@ inline float Median9(float* p) {
     a = lo;
     b = hi;
   };
-  sort2(p[1], p[2]); sort2(p[4], p[5]); sort2(p[7], p[8]);
-  sort2(p[0], p[1]); sort2(p[3], p[4]); sort2(p[6], p[7]);
-  sort2(p[1], p[2]); sort2(p[4], p[5]); sort2(p[7], p[8]);
-  sort2(p[0], p[3]); sort2(p[5], p[8]); sort2(p[4], p[7]);
-  sort2(p[3], p[6]); sort2(p[1], p[4]); sort2(p[2], p[5]);
-  sort2(p[4], p[7]); sort2(p[4], p[2]); sort2(p[6], p[4]);
+  sort2(p[1], p[2]);
+  sort2(p[4], p[5]);
+  sort2(p[7], p[8]);
+  sort2(p[0], p[1]);
+  sort2(p[3], p[4]);
+  sort2(p[6], p[7]);
+  sort2(p[1], p[2]);
+  sort2(p[4], p[5]);
+  sort2(p[7], p[8]);
+  sort2(p[0], p[3]);
+  sort2(p[5], p[8]);
+  sort2(p[4], p[7]);
+  sort2(p[3], p[6]);
+  sort2(p[1], p[4]);
+  sort2(p[2], p[5]);
+  sort2(p[4], p[7]);
+  sort2(p[4], p[2]);
+  sort2(p[6], p[4]);
   sort2(p[4], p[2]);
   return p[4];
 }
 
 // Median of 9 for n consecutive pixels of three rows (a: above, b: this, c: below, each indexed
 // from the pixel left of the first), and the minimum of the 9 (negative: some neighbour invalid).
-TP_KERNEL void MedianRow(const float* __restrict a, const float* __restrict b, const float* __restrict c, int n,
-                         float* __restrict med, float* __restrict lowest) {
+TP_KERNEL void MedianRow(const float* __restrict a, const float* __restrict b,
+                         const float* __restrict c, int n, float* __restrict med,
+                         float* __restrict lowest) {
   for (int x = 0; x < n; ++x) {
     float p[9] = {a[x], a[x + 1], a[x + 2], b[x], b[x + 1], b[x + 2], c[x], c[x + 1], c[x + 2]};
     float lo = p[0];
@@ -449,7 +476,8 @@ TP_KERNEL void MedianRow(const float* __restrict a, const float* __restrict b, c
 
 // Median of the valid values in a 3x3 neighbourhood, for valid centre pixels. Rows where the
 // whole neighbourhood is valid take the vectorised network; the rest are done one by one.
-void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect, std::vector<float>* scratch) {
+void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect,
+                    std::vector<float>* scratch) {
   if (scratch->size() < static_cast<size_t>(2 * rect.width)) scratch->resize(2 * rect.width);
   float* med = scratch->data();
   float* lowest = med + rect.width;
@@ -458,8 +486,8 @@ void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect, std::
     const bool inner_row = y > rect.y && y + 1 < rect.y + rect.height;
     const int n = rect.width - 2;
     if (inner_row && n > 0) {
-      MedianRow(in.ptr<float>(y - 1) + rect.x, in.ptr<float>(y) + rect.x, in.ptr<float>(y + 1) + rect.x, n, med,
-                lowest);
+      MedianRow(in.ptr<float>(y - 1) + rect.x, in.ptr<float>(y) + rect.x,
+                in.ptr<float>(y + 1) + rect.x, n, med, lowest);
     }
     for (int x = rect.x; x < rect.x + rect.width; ++x) {
       const int i = x - rect.x - 1;
@@ -503,7 +531,8 @@ double EstimateNoiseSigma(const cv::Mat& grey) {
     const uint8_t* b = grey.ptr<uint8_t>(y);
     const uint8_t* c = grey.ptr<uint8_t>(y + 1);
     for (int x = 1; x + 1 < grey.cols; ++x) {
-      const int r = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + c[x - 1] - 2 * c[x] + c[x + 1];
+      const int r = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) +
+                    c[x - 1] - 2 * c[x] + c[x + 1];
       ++hist[std::min(std::abs(r), 4 * 255 * 4)];
       ++count;
     }
@@ -533,13 +562,13 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
                                 const Eigen::Vector2d& shift1) {
   TP_THROW_UNLESS(!ref.empty() && ref.type() == CV_8UC1, "stereo: reference image must be CV_8UC1");
   TP_THROW_UNLESS(p0.type() == CV_8UC1 && p0.size() == ref.size(),
-                  "stereo: partner 0 image must be CV_8UC1 of the reference's size " << ref.cols << "x"
-                                                                                     << ref.rows);
+                  "stereo: partner 0 image must be CV_8UC1 of the reference's size "
+                      << ref.cols << "x" << ref.rows);
   const bool use1 = options_.use_partner1 && !p1.empty();
   if (use1)
     TP_THROW_UNLESS(p1.type() == CV_8UC1 && p1.size() == ref.size(),
-                    "stereo: partner 1 image must be CV_8UC1 of the reference's size " << ref.cols << "x"
-                                                                                       << ref.rows);
+                    "stereo: partner 1 image must be CV_8UC1 of the reference's size "
+                        << ref.cols << "x" << ref.rows);
   if (use1) CheckPartnerShift(shift1);
   num_pairs_ = use1 ? 2 : 1;
   size_ = ref.size();
@@ -589,19 +618,22 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
   auto sums = [&](const cv::Mat& img, cv::Mat* s, cv::Mat* q) {
     s->create(ph, pw, CV_32FC1);
     q->create(ph, pw, CV_32FC1);
-    BoxSums(img.ptr<uint8_t>(), static_cast<int>(img.step), pw, ph, options_.window, s->ptr<float>(),
-            q->ptr<float>(), static_cast<int>(s->step / sizeof(float)), tmp.data(), tmp.data() + pw,
-            tmp.data() + 2 * pw);
+    BoxSums(img.ptr<uint8_t>(), static_cast<int>(img.step), pw, ph, options_.window,
+            s->ptr<float>(), q->ptr<float>(), static_cast<int>(s->step / sizeof(float)), tmp.data(),
+            tmp.data() + pw, tmp.data() + 2 * pw);
   };
-  use_lines_ = !options_.general_path && (num_pairs_ == 1 || (std::abs(shift1.x()) < 1e-9 && std::abs(std::abs(shift1.y()) - 1.0) < 1e-9));
+  use_lines_ = !options_.general_path &&
+               (num_pairs_ == 1 ||
+                (std::abs(shift1.x()) < 1e-9 && std::abs(std::abs(shift1.y()) - 1.0) < 1e-9));
   line_sign_ = num_pairs_ == 2 ? (shift1.y() > 0 ? 1 : -1) : 0;
   pad_into(ref, &ref_pad_);
   sums(ref_pad_, &ref_sum_, &ref_sqsum_);
   const int tw = options_.texture_window > 0 ? options_.texture_window : options_.window;
   tex_sum_.create(ph, pw, CV_32FC1);
   tex_sqsum_.create(ph, pw, CV_32FC1);
-  BoxSums(ref_pad_.ptr<uint8_t>(), static_cast<int>(ref_pad_.step), pw, ph, tw, tex_sum_.ptr<float>(),
-          tex_sqsum_.ptr<float>(), static_cast<int>(tex_sum_.step / sizeof(float)), tmp.data(), tmp.data() + pw,
+  BoxSums(ref_pad_.ptr<uint8_t>(), static_cast<int>(ref_pad_.step), pw, ph, tw,
+          tex_sum_.ptr<float>(), tex_sqsum_.ptr<float>(),
+          static_cast<int>(tex_sum_.step / sizeof(float)), tmp.data(), tmp.data() + pw,
           tmp.data() + 2 * pw);
   for (int k = 0; k < num_pairs_; ++k) {
     const size_t np = phase_key_[k].size();
@@ -645,9 +677,9 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
   }
 }
 
-void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, const cv::Mat& partner1,
-                                const Eigen::Vector2d& shift1, const std::vector<cv::Rect>& rois,
-                                cv::Mat* disparity) {
+void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0,
+                                const cv::Mat& partner1, const Eigen::Vector2d& shift1,
+                                const std::vector<cv::Rect>& rois, cv::Mat* disparity) {
   Prepare(ref, partner0, partner1, shift1);
   stats_ = StereoStats{};
   noise_sigma_ = options_.texture_noise_factor > 0 ? EstimateNoiseSigma(ref) : 0.0;
@@ -678,8 +710,8 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0, con
       int64_t before = 0, after = 0;
       for (int y = c.y; y < c.y + c.height; ++y)
         for (int x = c.x; x < c.x + c.width; ++x) before += disparity->at<float>(y, x) >= 0;
-      RemoveSpeckles(disparity, c, options_.speckle_size, static_cast<float>(options_.speckle_range), &speckle_label_,
-                     &speckle_stack_);
+      RemoveSpeckles(disparity, c, options_.speckle_size,
+                     static_cast<float>(options_.speckle_range), &speckle_label_, &speckle_stack_);
       for (int y = c.y; y < c.y + c.height; ++y)
         for (int x = c.x; x < c.x + c.width; ++x) after += disparity->at<float>(y, x) >= 0;
       stats_.rejected_speckle += before - after;
@@ -716,7 +748,8 @@ void TrinocularMatcher::SizeRectBuffers(int Wr, int Hr, int D, bool quality) {
 
 // The textureless threshold on the window variance (grey levels squared).
 float TrinocularMatcher::MinTextureVariance() const {
-  const double min_std = std::max(options_.min_texture, options_.texture_noise_factor * noise_sigma_);
+  const double min_std =
+      std::max(options_.min_texture, options_.texture_noise_factor * noise_sigma_);
   return static_cast<float>(min_std * min_std);
 }
 
@@ -768,14 +801,16 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
   for (int k = 0; k < num_pairs_; ++k)
     for (int d = 0; d < D; ++d) {
       int32_t* cs = &colsum_[(static_cast<size_t>(k) * D + d) * Wc];
-      for (int j = y0 - h; j <= y0 + h; ++j) AccumulateProducts(ref_row(j), partner_row(k, d, j), Wc, 1, cs);
+      for (int j = y0 - h; j <= y0 + h; ++j)
+        AccumulateProducts(ref_row(j), partner_row(k, d, j), Wc, 1, cs);
     }
   for (int y = y0; y < y0 + Hr; ++y) {
     if (y > y0)
       for (int k = 0; k < num_pairs_; ++k)
         for (int d = 0; d < D; ++d)
           UpdateProducts(ref_row(y + h), partner_row(k, d, y + h), ref_row(y - h - 1),
-                         partner_row(k, d, y - h - 1), Wc, &colsum_[(static_cast<size_t>(k) * D + d) * Wc]);
+                         partner_row(k, d, y - h - 1), Wc,
+                         &colsum_[(static_cast<size_t>(k) * D + d) * Wc]);
     const float* sr = ref_sum_.ptr<float>(y + P) + P + x0;
     const float* srr = ref_sqsum_.ptr<float>(y + P) + P + x0;
     // Per pair, the pixels whose partner window is inside the partner image at every disparity
@@ -786,7 +821,8 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
         const int ox = d_ox_[k][d], oy = d_oy_[k][d];
         const bool row_ok = y + oy - h >= 0 && y + oy + h < size_.height;
         full_lo[k] = std::max(full_lo[k], row_ok ? std::clamp(h - ox - x0, 0, Wr) : Wr);
-        full_hi[k] = std::min(full_hi[k], row_ok ? std::clamp(size_.width - h - ox - x0, 0, Wr) : 0);
+        full_hi[k] =
+            std::min(full_hi[k], row_ok ? std::clamp(size_.width - h - ox - x0, 0, Wr) : 0);
       }
     for (int d = 0; d < D; ++d) {
       float* sc = &score_row_[static_cast<size_t>(d) * Wr];
@@ -795,8 +831,8 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
         const int ph = d_phase_[k][d], ox = d_ox_[k][d], oy = d_oy_[k][d];
         const float* sp = phase_sum_[k][ph].ptr<float>(y + P + oy) + P + x0 + ox;
         const float* spp = phase_sqsum_[k][ph].ptr<float>(y + P + oy) + P + x0 + ox;
-        WindowSums(&colsum_[(static_cast<size_t>(k) * D + d) * Wc], w, Wr, box_.data(), box_.data() + Wc,
-                   box_.data() + 2 * Wc);
+        WindowSums(&colsum_[(static_cast<size_t>(k) * D + d) * Wc], w, Wr, box_.data(),
+                   box_.data() + Wc, box_.data() + 2 * Wc);
         PairScore(box_.data(), w, sr, srr, sp, spp, Wr, k == 0 ? sc : s1);
       }
       if (num_pairs_ == 1) {
@@ -818,7 +854,8 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
       for (int d = 0; d < D; ++d) {
         const float* sc = &score_row_[static_cast<size_t>(d) * Wr];
         for (int x = 0; x < Wr; ++x)
-          cv[static_cast<size_t>(x) * D + d] = static_cast<uint16_t>((1.f - sc[x]) * kCostScale + 0.5f);
+          cv[static_cast<size_t>(x) * D + d] =
+              static_cast<uint16_t>((1.f - sc[x]) * kCostScale + 0.5f);
       }
       continue;
     }
@@ -827,15 +864,17 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
     std::fill(right_best_.begin(), right_best_.begin() + Wr, -2.f);
     // Right view: for partner-0 pixel xr (relative x - dmin - d), the best score over d.
     for (int d = 0; d < D; ++d)
-      UpdateRightBest(&score_row_[static_cast<size_t>(d) * Wr], dmin + d, d, Wr, right_best_.data(), right_arg_.data());
+      UpdateRightBest(&score_row_[static_cast<size_t>(d) * Wr], dmin + d, d, Wr, right_best_.data(),
+                      right_arg_.data());
     std::fill(best_.begin(), best_.begin() + Wr, -3.f);
     std::fill(second_.begin(), second_.begin() + Wr, -3.f);
     std::fill(best_arg_.begin(), best_arg_.begin() + Wr, 0);
-    for (int d = 0; d < D; ++d) UpdateBest(&score_row_[static_cast<size_t>(d) * Wr], d, Wr, best_.data(), best_arg_.data());
+    for (int d = 0; d < D; ++d)
+      UpdateBest(&score_row_[static_cast<size_t>(d) * Wr], d, Wr, best_.data(), best_arg_.data());
     for (int d = 0; d < D; ++d) {
       const float* row = &score_row_[static_cast<size_t>(d) * Wr];
-      UpdateSecond(row, d > 0 ? row - Wr : nullptr, d + 1 < D ? row + Wr : nullptr, d, Wr, best_arg_.data(),
-                   second_.data());
+      UpdateSecond(row, d > 0 ? row - Wr : nullptr, d + 1 < D ? row + Wr : nullptr, d, Wr,
+                   best_arg_.data(), second_.data());
     }
     for (int x = 0; x < Wr; ++x) {
       ++stats_.computed;
@@ -847,11 +886,13 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
       const float best = best_[x];
       const int bd = best_arg_[x];
       const int xr = x - dmin - bd;
-      if (AcceptFastMatch(best, bd, [&] { return second_[x]; }, xr >= 0 ? right_arg_[xr] : -1)) {
-        const float delta = bd > 0 && bd + 1 < D
-                                ? ParabolaOffset(score_row_[static_cast<size_t>(bd - 1) * Wr + x], best,
-                                                 score_row_[static_cast<size_t>(bd + 1) * Wr + x], true)
-                                : 0.f;
+      if (AcceptFastMatch(
+              best, bd, [&] { return second_[x]; }, xr >= 0 ? right_arg_[xr] : -1)) {
+        const float delta =
+            bd > 0 && bd + 1 < D
+                ? ParabolaOffset(score_row_[static_cast<size_t>(bd - 1) * Wr + x], best,
+                                 score_row_[static_cast<size_t>(bd + 1) * Wr + x], true)
+                : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
       }
     }
@@ -907,9 +948,10 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
   for (int y = y0; y < y0 + Hr; ++y) {
     if (y > y0) {
       const int xs = x0 - h;
-      UpdateRowLines(ref_pad_.ptr<uint8_t>(y + h + P) + xs + P, ref_pad_.ptr<uint8_t>(y - h - 1 + P) + xs + P,
-                     p0(line0_, y + h, xs), p0(line0_, y - h - 1, xs), two ? p1(line1_, y + h, xs) : nullptr,
-                     two ? p1(line1_, y - h - 1, xs) : nullptr, line1_.step[0], Wc, D, two, cs0, cs1);
+      UpdateRowLines(
+          ref_pad_.ptr<uint8_t>(y + h + P) + xs + P, ref_pad_.ptr<uint8_t>(y - h - 1 + P) + xs + P,
+          p0(line0_, y + h, xs), p0(line0_, y - h - 1, xs), two ? p1(line1_, y + h, xs) : nullptr,
+          two ? p1(line1_, y - h - 1, xs) : nullptr, line1_.step[0], Wc, D, two, cs0, cs1);
     }
     // Pair 1 takes part only where its window stays inside partner 1 at every disparity.
     const bool row1 = two && (s1 < 0 ? (y + dmin - h >= 0 && y + dmin + D - 1 + h <= H - 1)
@@ -925,16 +967,20 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
     for (int xo = 0; xo < Wr; ++xo) {
       const int x = x0 + xo;
       if (xo > 0) {
-        SlideBox(cs0 + static_cast<size_t>(xo + w - 1) * D, cs0 + static_cast<size_t>(xo - 1) * D, D, box0);
-        if (two) SlideBox(cs1 + static_cast<size_t>(xo + w - 1) * D, cs1 + static_cast<size_t>(xo - 1) * D, D, box1);
+        SlideBox(cs0 + static_cast<size_t>(xo + w - 1) * D, cs0 + static_cast<size_t>(xo - 1) * D,
+                 D, box0);
+        if (two)
+          SlideBox(cs1 + static_cast<size_t>(xo + w - 1) * D, cs1 + static_cast<size_t>(xo - 1) * D,
+                   D, box1);
       }
       const bool col0 = x - dmin - (D - 1) - h >= 0 && x - dmin + h <= W - 1;
       float* sc = &score_row_[row_stride * xo + 1];
-      const int bd = LineScores(box0, box1, nw, sr[xo], srr[xo], reinterpret_cast<const float*>(p0(line0_sum_, y, x)),
-                                reinterpret_cast<const float*>(p0(line0_sqsum_, y, x)),
-                                two ? reinterpret_cast<const float*>(p1(line1_sum_, y, x)) : nullptr,
-                                two ? reinterpret_cast<const float*>(p1(line1_sqsum_, y, x)) : nullptr, col0, row1, D,
-                                d_mask, sc);
+      const int bd = LineScores(
+          box0, box1, nw, sr[xo], srr[xo], reinterpret_cast<const float*>(p0(line0_sum_, y, x)),
+          reinterpret_cast<const float*>(p0(line0_sqsum_, y, x)),
+          two ? reinterpret_cast<const float*>(p1(line1_sum_, y, x)) : nullptr,
+          two ? reinterpret_cast<const float*>(p1(line1_sqsum_, y, x)) : nullptr, col0, row1, D,
+          d_mask, sc);
       tex[xo] = (tss[xo] * (tw * tw) - ts[xo] * ts[xo]) * inv_n2 >= min_var;
       if (quality) {
         LineCosts(sc, D, &cost_vol_[(static_cast<size_t>(y - y0) * Wr + xo) * D]);
@@ -961,8 +1007,10 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
       // complete only if every left pixel that sees it lies in the rect.
       const int k = xo + D - 1 - bd;
       const bool lr_known = k >= D - 1 && k < Wr;
-      if (AcceptFastMatch(best, bd, [&] { return SecondPeak(sc, D, bd); }, lr_known ? right_arg_[k] : -1)) {
-        const float delta = bd > 0 && bd + 1 < D ? ParabolaOffset(sc[bd - 1], best, sc[bd + 1], true) : 0.f;
+      if (AcceptFastMatch(
+              best, bd, [&] { return SecondPeak(sc, D, bd); }, lr_known ? right_arg_[k] : -1)) {
+        const float delta =
+            bd > 0 && bd + 1 < D ? ParabolaOffset(sc[bd - 1], best, sc[bd + 1], true) : 0.f;
         out[xo] = static_cast<float>(dmin + bd) + delta;
       }
     }
@@ -980,7 +1028,8 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
   const int p2 = static_cast<int>(std::lround(o.sgm_p2 * kCostScale));
   std::fill(agg_vol_.begin(), agg_vol_.begin() + static_cast<size_t>(Wr) * Hr * D, 0);
   const int npaths = o.sgm_paths / 2;  // per pass
-  const size_t slot = static_cast<size_t>(D) + 3;  // [-1] sentinel, [0, D) values, [D] sentinel, [D+1] min
+  const size_t slot =
+      static_cast<size_t>(D) + 3;  // [-1] sentinel, [0, D) values, [D] sentinel, [D+1] min
   const size_t row_len = static_cast<size_t>(Wr + 2) * slot;
   for (int k = 0; k < npaths; ++k) {
     if (path_prev_[k].size() < row_len) {
@@ -988,7 +1037,8 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
       path_cur_[k].resize(row_len);
     }
   }
-  // Path directions per pass (dx, dy) relative to the predecessor: forward uses x-1 / y-1 neighbours.
+  // Path directions per pass (dx, dy) relative to the predecessor: forward uses x-1 / y-1
+  // neighbours.
   const int dirs[4][2] = {{-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
   for (int pass = 0; pass < 2; ++pass) {
     const int sgn = pass == 0 ? 1 : -1;
@@ -1013,14 +1063,16 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
             m = PathStart(c, D, cur, a);
           } else {
             const bool same_row = py == y;
-            const uint16_t* prev = same_row ? &path_cur_[k][static_cast<size_t>(px + 1) * slot + 1]
-                                            : &path_prev_[k][static_cast<size_t>(px + 1) * slot + 1];
+            const uint16_t* prev = same_row
+                                       ? &path_cur_[k][static_cast<size_t>(px + 1) * slot + 1]
+                                       : &path_prev_[k][static_cast<size_t>(px + 1) * slot + 1];
             // Intensity-adaptive large-jump penalty (Hirschmuller 2008): jumps are cheaper across
             // an intensity edge, where depth discontinuities are.
             int p2_here = p2;
             if (o.sgm_edge_grey > 0) {
-              const int g = std::abs(static_cast<int>(ref_pad_.at<uint8_t>(y0 + y + P, x0 + x + P)) -
-                                     static_cast<int>(ref_pad_.at<uint8_t>(y0 + py + P, x0 + px + P)));
+              const int g =
+                  std::abs(static_cast<int>(ref_pad_.at<uint8_t>(y0 + y + P, x0 + x + P)) -
+                           static_cast<int>(ref_pad_.at<uint8_t>(y0 + py + P, x0 + px + P)));
               p2_here = std::max(p1 + 1, p2 * o.sgm_edge_grey / (o.sgm_edge_grey + g));
             }
             m = PathStep(c, prev, prev[D + 1], D, p1, p2_here, cur, a);
@@ -1040,7 +1092,8 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
     const uint8_t* tex = &texture_ok_[static_cast<size_t>(yi) * Wr];
     // Right view: the best d per partner pixel k = x + D - 1 - d (relative), incrementally.
     std::fill(right_min_.begin(), right_min_.begin() + Wr + D, 0xFFFFFFFFu);
-    for (int x = 0; x < Wr; ++x) UpdateRightMin(arow + static_cast<size_t>(x) * D, D, &right_min_[x]);
+    for (int x = 0; x < Wr; ++x)
+      UpdateRightMin(arow + static_cast<size_t>(x) * D, D, &right_min_[x]);
     for (int x = 0; x < Wr; ++x) {
       ++stats_.computed;
       out[x] = kInvalidDisparity;
@@ -1062,7 +1115,8 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
                  std::abs(static_cast<int>(right_min_[k] & 0x3FF) - bd) > o.max_lr_diff) {
         ++stats_.rejected_consistency;
       } else {
-        const float delta = bd > 0 && bd + 1 < D ? ParabolaOffset(s[bd - 1], s[bd], s[bd + 1], false) : 0.f;
+        const float delta =
+            bd > 0 && bd + 1 < D ? ParabolaOffset(s[bd - 1], s[bd], s[bd + 1], false) : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
         ++stats_.valid;
       }

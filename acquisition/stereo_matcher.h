@@ -20,11 +20,10 @@
 // After the first frame of a given size, Compute() does not allocate.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
+#include <cstdint>
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 namespace tp::acq {
 
@@ -35,30 +34,31 @@ enum class StereoMode { kFast, kQuality };
 struct StereoOptions {
   StereoMode mode = StereoMode::kFast;
   int min_disparity = 0;
-  int num_disparities = 64;      // 2..1024
+  int num_disparities = 64;  // 2..1024
   // Defaults are the fast mode's; Defaults(kQuality) gives the quality mode's. Both were chosen by
   // sweeps on Middlebury Tsukuba and Venus (tp_eval_stereo's options; README, stereo results).
-  int window = 7;               // odd, 3..31
-  double min_texture = 1.0;     // reference window standard deviation (grey levels) below which a
-                                // pixel is rejected as textureless
-  int texture_window = 0;           // window of the texture test (odd; 0 = the matching window)
+  int window = 7;            // odd, 3..31
+  double min_texture = 1.0;  // reference window standard deviation (grey levels) below which a
+                             // pixel is rejected as textureless
+  int texture_window = 0;    // window of the texture test (odd; 0 = the matching window)
   double texture_noise_factor = 0;  // > 0: also reject windows whose std is under this many times
                                     // the image's noise sigma (EstimateNoiseSigma), i.e. texture
                                     // that cannot be told from sensor noise
-  double min_score = 0.5;       // fast mode: best mean NCC below which the match is rejected
-  double uniqueness = 0.03;     // fast: the best must beat the best other peak by this (score units);
-                                // quality: relative margin on the aggregated cost
-  int max_lr_diff = 1;          // consistency check tolerance (pixels); < 0 disables it
-  bool median = true;           // 3x3 median over valid neighbours
-  int speckle_size = 60;        // blobs of similar disparity smaller than this are removed (0 = off)
-  double speckle_range = 1.0;   // neighbours within this disparity belong to one blob
-  bool use_partner1 = true;     // false: ignore the third camera (binocular on pair 0)
-  bool general_path = false;    // force the any-shift kernels (phases) even where the line kernels apply
+  double min_score = 0.5;           // fast mode: best mean NCC below which the match is rejected
+  double uniqueness = 0.03;  // fast: the best must beat the best other peak by this (score units);
+                             // quality: relative margin on the aggregated cost
+  int max_lr_diff = 1;       // consistency check tolerance (pixels); < 0 disables it
+  bool median = true;        // 3x3 median over valid neighbours
+  int speckle_size = 60;     // blobs of similar disparity smaller than this are removed (0 = off)
+  double speckle_range = 1.0;  // neighbours within this disparity belong to one blob
+  bool use_partner1 = true;    // false: ignore the third camera (binocular on pair 0)
+  bool general_path =
+      false;  // force the any-shift kernels (phases) even where the line kernels apply
   // Semi-global aggregation, in units of the matching cost 1 - score (range 0..2).
-  int sgm_paths = 8;            // 4 or 8
+  int sgm_paths = 8;  // 4 or 8
   double sgm_p1 = 0.8;
   double sgm_p2 = 12;
-  int sgm_edge_grey = 4;        // > 0: P2 scaled by T / (T + |grey step|) with T this many levels
+  int sgm_edge_grey = 4;  // > 0: P2 scaled by T / (T + |grey step|) with T this many levels
 
   void Check() const;  // throws tp::InputError naming the field
 
@@ -76,7 +76,7 @@ struct StereoOptions {
 };
 
 struct StereoStats {
-  int64_t computed = 0;         // pixels evaluated
+  int64_t computed = 0;  // pixels evaluated
   int64_t valid = 0;
   int64_t rejected_texture = 0;
   int64_t rejected_score = 0;
@@ -84,7 +84,8 @@ struct StereoStats {
   int64_t rejected_consistency = 0;
   int64_t rejected_border = 0;
   int64_t rejected_speckle = 0;
-  double noise_sigma = 0;       // the reference's estimated noise (grey levels), when used  // no full window in a partner at the best disparity
+  double noise_sigma = 0;  // the reference's estimated noise (grey levels), when used  // no full
+                           // window in a partner at the best disparity
 };
 
 // Sensor noise standard deviation (grey levels) of an 8-bit image, after Immerkaer ("Fast noise
@@ -105,7 +106,8 @@ class TrinocularMatcher {
   // reference to compute (empty = the whole image). disparity: CV_32FC1, kInvalidDisparity where
   // rejected or not computed; reused between calls. Throws InputError naming the image at fault.
   void Compute(const cv::Mat& ref, const cv::Mat& partner0, const cv::Mat& partner1,
-               const Eigen::Vector2d& shift1, const std::vector<cv::Rect>& rois, cv::Mat* disparity);
+               const Eigen::Vector2d& shift1, const std::vector<cv::Rect>& rois,
+               cv::Mat* disparity);
 
   const StereoOptions& options() const { return options_; }
   const StereoStats& stats() const { return stats_; }
@@ -114,10 +116,12 @@ class TrinocularMatcher {
 
  private:
   struct PairImage;  // one partner at one 1/8-pixel phase, padded, with window sums
-  void Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv::Mat& p1, const Eigen::Vector2d& shift1);
-  void ComputeRect(const cv::Rect& rect, cv::Mat* disparity);      // any partner-1 shift (phases)
-  void ComputeRectLines(const cv::Rect& rect, cv::Mat* disparity);  // binocular or shift1 = (0, +-1)
-  void SemiGlobal(const cv::Rect& rect, cv::Mat* disparity);        // quality: aggregate, select
+  void Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv::Mat& p1,
+               const Eigen::Vector2d& shift1);
+  void ComputeRect(const cv::Rect& rect, cv::Mat* disparity);  // any partner-1 shift (phases)
+  void ComputeRectLines(const cv::Rect& rect,
+                        cv::Mat* disparity);                  // binocular or shift1 = (0, +-1)
+  void SemiGlobal(const cv::Rect& rect, cv::Mat* disparity);  // quality: aggregate, select
   void SizeRectBuffers(int width, int height, int num_disparities, bool quality);
   float MinTextureVariance() const;
   template <typename SecondFn>
@@ -140,13 +144,13 @@ class TrinocularMatcher {
   int line_sign_ = 0;
   cv::Mat line0_, line0_sum_, line0_sqsum_, line1_, line1_sum_, line1_sqsum_, line_tmp_;
   // Row work buffers.
-  std::vector<int32_t> colsum_;      // [pair][d][x]
-  std::vector<float> score_row_;     // [d][x] mean score
-  std::vector<float> pair1_row_;     // [x] partner 1's score at one d
-  std::vector<int32_t> box_;         // window sums and their doubling scratch
+  std::vector<int32_t> colsum_;   // [pair][d][x]
+  std::vector<float> score_row_;  // [d][x] mean score
+  std::vector<float> pair1_row_;  // [x] partner 1's score at one d
+  std::vector<int32_t> box_;      // window sums and their doubling scratch
   std::vector<float> best_, second_;
   std::vector<int32_t> best_arg_;
-  std::vector<float> right_best_;    // per x, best score seen from partner 0's side
+  std::vector<float> right_best_;  // per x, best score seen from partner 0's side
   std::vector<int32_t> right_arg_;
   std::vector<uint32_t> right_min_;  // quality mode: right view's (cost << 10 | d)
   // Quality mode: cost volume and aggregated volume [y][x][d], and path buffers.

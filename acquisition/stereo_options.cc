@@ -38,10 +38,10 @@ void StereoOptions::Check() const {
 }
 
 void CheckPartnerShift(const Eigen::Vector2d& shift1) {
-  TP_THROW_UNLESS(std::isfinite(shift1.x()) && std::isfinite(shift1.y()) && shift1.norm() > 1e-3 &&
-                      shift1.norm() < 20,
-                  "stereo: partner 1 shift (" << shift1.x() << ", " << shift1.y()
-                                              << ") is degenerate");
+  TP_THROW_UNLESS(
+      std::isfinite(shift1.x()) && std::isfinite(shift1.y()) && shift1.norm() > 1e-3 &&
+          shift1.norm() < 20,
+      "stereo: partner 1 shift (" << shift1.x() << ", " << shift1.y() << ") is degenerate");
 }
 
 }  // namespace tp::acq

@@ -1,14 +1,14 @@
 // Known answers for rectification and the trinocular matcher, on scenes rendered by the Embree
 // ground-truth renderer (datasets/synthetic): a fronto-parallel plane at a known depth, a slanted
 // plane, a textureless patch; binocular versus trinocular on the same images.
-#include <cmath>
-#include <cstdlib>
-#include <string>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "acquisition/rectify.h"
 #include "acquisition/stereo_matcher.h"
@@ -35,7 +35,8 @@ objects:
      texture: {type: noise, color: [0.25, 0.30, 0.40], color2: [0.90, 0.85, 0.75], scale: 0.01, seed: 3}}
 )";
   if (blank_patch)
-    s += R"(  - {name: blank, id: 2, shape: quad, size: [0.25, 0.25], pose: {translation: [0.05, PATCH_Y, 1.0], rpy_deg: [90, 0, 0]},
+    s +=
+        R"(  - {name: blank, id: 2, shape: quad, size: [0.25, 0.25], pose: {translation: [0.05, PATCH_Y, 1.0], rpy_deg: [90, 0, 0]},
      texture: {type: solid, color: [0.5, 0.5, 0.5]}}
 )";
   s += R"(cameras:
@@ -49,7 +50,8 @@ triples:
   - {name: t, reference: c0, partners: [c1, c2]}
 )";
   auto replace = [&](const std::string& key, const std::string& value) {
-    for (size_t p = s.find(key); p != std::string::npos; p = s.find(key)) s.replace(p, key.size(), value);
+    for (size_t p = s.find(key); p != std::string::npos; p = s.find(key))
+      s.replace(p, key.size(), value);
   };
   replace("WALL_Y", std::to_string(wall_y));
   replace("PATCH_Y", std::to_string(wall_y - 0.02));
@@ -118,7 +120,8 @@ PlaneErrors CompareWithPlane(const RectifiedTriple& rect, const cv::Mat& disp, c
 void Dump(const std::string& tag, const Rendered& r, const cv::Mat& disp) {
   const char* dir = std::getenv("TP_STEREO_DUMP");
   if (!dir) return;
-  for (int k = 0; k < 3; ++k) cv::imwrite(std::string(dir) + "/" + tag + "_rect" + std::to_string(k) + ".png", r.grey[k]);
+  for (int k = 0; k < 3; ++k)
+    cv::imwrite(std::string(dir) + "/" + tag + "_rect" + std::to_string(k) + ".png", r.grey[k]);
   cv::Mat d8;
   disp.convertTo(d8, CV_8U, 1.5, -100);
   cv::imwrite(std::string(dir) + "/" + tag + "_disp.png", d8);
@@ -161,7 +164,8 @@ TEST(RectifyTest, LShapedTripleGeometry) {
     ASSERT_TRUE(rt->ProjectWorld(X, &p, &d));
     for (int k = 1; k <= 2; ++k) {
       const RigCamera& cam = r.rig.camera(rt->cameras[k]);
-      const Eigen::Vector2d pk = rt->PixelOf(rt->world_from_rect.transpose() * (X - cam.center_in_world()));
+      const Eigen::Vector2d pk =
+          rt->PixelOf(rt->world_from_rect.transpose() * (X - cam.center_in_world()));
       EXPECT_LT((pk - (p - d * rt->shift[k - 1])).norm(), 1e-9) << "partner " << k;
     }
   }
@@ -182,9 +186,11 @@ TEST(RectifyTest, BadTriplesNameTheCamera) {
   Rig rig = scene.MakeRig();
   // Partner on top of the reference: degenerate baseline.
   Rig bad = rig;
-  bad.mutable_camera(bad.FindCamera("c1")).world_from_cam = bad.camera(bad.FindCamera("c0")).world_from_cam;
-  EXPECT_THAT(InputErrorMessage([&] { RectifyTriple(bad, bad.triples()[0]); }),
-              ::testing::AllOf(::testing::HasSubstr("degenerate baseline"), ::testing::HasSubstr("c1")));
+  bad.mutable_camera(bad.FindCamera("c1")).world_from_cam =
+      bad.camera(bad.FindCamera("c0")).world_from_cam;
+  EXPECT_THAT(
+      InputErrorMessage([&] { RectifyTriple(bad, bad.triples()[0]); }),
+      ::testing::AllOf(::testing::HasSubstr("degenerate baseline"), ::testing::HasSubstr("c1")));
   // Baseline along the viewing direction (camera centres' plane contains the optical axis).
   Rig along = rig;
   Rigid3d c1 = along.camera(along.FindCamera("c1")).world_from_cam;
@@ -200,7 +206,8 @@ TEST(RectifyTest, BadTriplesNameTheCamera) {
   EXPECT_THAT(InputErrorMessage([&] { RectifyImage(rect, 1, small, &out); }),
               ::testing::AllOf(::testing::HasSubstr("c1"), ::testing::HasSubstr("320x240")));
   cv::Mat wrong_type(480, 640, CV_16UC1, cv::Scalar(0));
-  EXPECT_THAT(InputErrorMessage([&] { RectifyImage(rect, 2, wrong_type, &out); }), ::testing::HasSubstr("c2"));
+  EXPECT_THAT(InputErrorMessage([&] { RectifyImage(rect, 2, wrong_type, &out); }),
+              ::testing::HasSubstr("c2"));
 }
 
 class PlaneTest : public ::testing::TestWithParam<StereoMode> {};
@@ -212,7 +219,8 @@ TEST_P(PlaneTest, FrontoParallelPlaneDepthWithinHalfPercent) {
   matcher.Compute(r.grey[0], r.grey[1], r.grey[2], r.rect.shift[1], {}, &disp);
   Dump("plane", r, disp);
   const cv::Rect area(kAreaX, 40, 600 - kAreaX, 400);  // away from the rectified border
-  const PlaneErrors e = CompareWithPlane(r.rect, disp, area, Eigen::Vector3d(0, 1, 0), 1.0, kPlaneDepthTol);
+  const PlaneErrors e =
+      CompareWithPlane(r.rect, disp, area, Eigen::Vector3d(0, 1, 0), 1.0, kPlaneDepthTol);
   // Density: the wall fills the view and is fully textured.
   EXPECT_GT(e.valid, 0.9 * area.area()) << "valid " << e.valid;
   EXPECT_EQ(e.within, e.valid) << "worst relative depth error " << e.max_rel;
@@ -250,16 +258,20 @@ TEST_P(PlaneTest, TexturelessPatchIsRejectedNotGuessed) {
   ASSERT_TRUE(r.rect.ProjectWorld(Eigen::Vector3d(0.05 - 0.125, 0.98, 1.0 + 0.125), &a, &da));
   ASSERT_TRUE(r.rect.ProjectWorld(Eigen::Vector3d(0.05 + 0.125, 0.98, 1.0 - 0.125), &b, &db));
   const int margin = 9;
-  const cv::Rect interior(cv::Point(static_cast<int>(a.x()) + margin, static_cast<int>(a.y()) + margin),
-                          cv::Point(static_cast<int>(b.x()) - margin, static_cast<int>(b.y()) - margin));
+  const cv::Rect interior(
+      cv::Point(static_cast<int>(a.x()) + margin, static_cast<int>(a.y()) + margin),
+      cv::Point(static_cast<int>(b.x()) - margin, static_cast<int>(b.y()) - margin));
   ASSERT_GT(interior.area(), 100 * 100);
   const int guessed = cv::countNonZero(disp(interior) > 0);
   EXPECT_EQ(guessed, 0) << "of " << interior.area() << " textureless pixels";
   EXPECT_GT(matcher.stats().rejected_texture, interior.area());
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, PlaneTest, ::testing::Values(StereoMode::kFast, StereoMode::kQuality),
-                         [](const auto& info) { return info.param == StereoMode::kFast ? "Fast" : "Quality"; });
+INSTANTIATE_TEST_SUITE_P(Modes, PlaneTest,
+                         ::testing::Values(StereoMode::kFast, StereoMode::kQuality),
+                         [](const auto& info) {
+                           return info.param == StereoMode::kFast ? "Fast" : "Quality";
+                         });
 
 TEST(StereoTest, ThirdCameraLowersTheError) {
   // The slanted wall, binocular (pair 0 only) and trinocular, same matcher, same images.
@@ -291,7 +303,8 @@ TEST(StereoTest, ThirdCameraLowersTheError) {
     ASSERT_GT(count, 0.5 * area.area());
     mean_err[third] = sum / count;
   }
-  EXPECT_LT(mean_err[1], mean_err[0]) << "binocular " << mean_err[0] << " trinocular " << mean_err[1];
+  EXPECT_LT(mean_err[1], mean_err[0])
+      << "binocular " << mean_err[0] << " trinocular " << mean_err[1];
 }
 
 TEST(StereoTest, RoisLimitTheWorkAndMatchTheFullImage) {
@@ -308,22 +321,43 @@ TEST(StereoTest, RoisLimitTheWorkAndMatchTheFullImage) {
   double mx;
   cv::minMaxLoc(diff, nullptr, &mx);
   EXPECT_LT(mx, 1e-6);
-  EXPECT_EQ(cv::countNonZero(part != kInvalidDisparity) - cv::countNonZero(part(roi) != kInvalidDisparity), 0);
+  EXPECT_EQ(cv::countNonZero(part != kInvalidDisparity) -
+                cv::countNonZero(part(roi) != kInvalidDisparity),
+            0);
 }
 
 TEST(StereoTest, BadInputsAreNamed) {
-  EXPECT_THAT(InputErrorMessage([] { StereoOptions o; o.window = 4; TrinocularMatcher m(o); }),
+  EXPECT_THAT(InputErrorMessage([] {
+                StereoOptions o;
+                o.window = 4;
+                TrinocularMatcher m(o);
+              }),
               ::testing::HasSubstr("window"));
-  EXPECT_THAT(InputErrorMessage([] { StereoOptions o; o.num_disparities = 0; TrinocularMatcher m(o); }),
+  EXPECT_THAT(InputErrorMessage([] {
+                StereoOptions o;
+                o.num_disparities = 0;
+                TrinocularMatcher m(o);
+              }),
               ::testing::HasSubstr("num_disparities"));
   TrinocularMatcher m(StereoOptions{});
-  cv::Mat a(100, 120, CV_8UC1, cv::Scalar(1)), b(90, 120, CV_8UC1, cv::Scalar(1)), c(100, 120, CV_8UC3), out;
-  EXPECT_THAT(InputErrorMessage([&] { m.Compute(a, b, cv::Mat(), {0, 1}, {}, &out); }),
+  cv::Mat a(100, 120, CV_8UC1, cv::Scalar(1)), b(90, 120, CV_8UC1, cv::Scalar(1)),
+      c(100, 120, CV_8UC3), out;
+  EXPECT_THAT(InputErrorMessage([&] {
+                m.Compute(a, b, cv::Mat(), {0, 1}, {}, &out);
+              }),
               ::testing::HasSubstr("partner 0"));
-  EXPECT_THAT(InputErrorMessage([&] { m.Compute(a, a, c, {0, 1}, {}, &out); }), ::testing::HasSubstr("partner 1"));
-  EXPECT_THAT(InputErrorMessage([&] { m.Compute(c, a, cv::Mat(), {0, 1}, {}, &out); }),
+  EXPECT_THAT(InputErrorMessage([&] {
+                m.Compute(a, a, c, {0, 1}, {}, &out);
+              }),
+              ::testing::HasSubstr("partner 1"));
+  EXPECT_THAT(InputErrorMessage([&] {
+                m.Compute(c, a, cv::Mat(), {0, 1}, {}, &out);
+              }),
               ::testing::HasSubstr("reference"));
-  EXPECT_THAT(InputErrorMessage([&] { m.Compute(a, a, a, {0, 0}, {}, &out); }), ::testing::HasSubstr("degenerate"));
+  EXPECT_THAT(InputErrorMessage([&] {
+                m.Compute(a, a, a, {0, 0}, {}, &out);
+              }),
+              ::testing::HasSubstr("degenerate"));
   // A NaN shift must not slip through (the matcher's own file is compiled with finite-math flags).
   const Eigen::Vector2d nan_shift(std::nan(""), 1.0);
   EXPECT_THAT(InputErrorMessage([&] { m.Compute(a, a, a, nan_shift, {}, &out); }),
@@ -388,7 +422,8 @@ struct MiddleburyCase {
 
 TEST(StereoMiddleburyTest, BinocularBadPixelsWithinMeasuredBounds) {
   TP_REQUIRE_DATASET(root, "middlebury2001_tsukuba_venus");
-  for (const MiddleburyCase& c : {MiddleburyCase{"tsukuba", 16, 16, 3.41, 2.16}, MiddleburyCase{"venus", 8, 32, 1.88, 0.66}}) {
+  for (const MiddleburyCase& c : {MiddleburyCase{"tsukuba", 16, 16, 3.41, 2.16},
+                                  MiddleburyCase{"venus", 8, 32, 1.88, 0.66}}) {
     const std::string dir = root + "/" + c.folder + "/";
     const cv::Mat L = cv::imread(dir + "imL.png", cv::IMREAD_GRAYSCALE);
     const cv::Mat R = cv::imread(dir + "imR.png", cv::IMREAD_GRAYSCALE);
@@ -404,13 +439,14 @@ TEST(StereoMiddleburyTest, BinocularBadPixelsWithinMeasuredBounds) {
       int est = 0, bad = 0;
       for (int y = 0; y < L.rows; ++y)
         for (int x = 0; x < L.cols; ++x) {
-          if (G.at<uint8_t>(y, x) == 0 || M.at<uint8_t>(y, x) != 255 || disp.at<float>(y, x) < 0) continue;
+          if (G.at<uint8_t>(y, x) == 0 || M.at<uint8_t>(y, x) != 255 || disp.at<float>(y, x) < 0)
+            continue;
           ++est;
           bad += std::abs(disp.at<float>(y, x) - G.at<uint8_t>(y, x) / c.scale) > 2.0;
         }
       const double pct = 100.0 * bad / std::max(est, 1);
-      std::printf("[measured] %s %s: bad-2.0 %.2f %% of %d\n", c.folder, mode == StereoMode::kFast ? "fast" : "quality",
-                  pct, est);
+      std::printf("[measured] %s %s: bad-2.0 %.2f %% of %d\n", c.folder,
+                  mode == StereoMode::kFast ? "fast" : "quality", pct, est);
       EXPECT_GT(est, 0.7 * cv::countNonZero((M == 255) & (G > 0))) << c.folder;
       EXPECT_LT(pct, mode == StereoMode::kFast ? c.fast_bound : c.quality_bound) << c.folder;
     }
@@ -427,7 +463,8 @@ TEST(RectifyTest, CollinearAndGeneralTriples) {
     const char* name;
     Eigen::Vector3d partner1_centre;
   };
-  for (const Case& k : {Case{"collinear", Eigen::Vector3d(0.36, 0, 1.0)}, Case{"general", Eigen::Vector3d(0.07, 0, 1.13)}}) {
+  for (const Case& k : {Case{"collinear", Eigen::Vector3d(0.36, 0, 1.0)},
+                        Case{"general", Eigen::Vector3d(0.07, 0, 1.13)}}) {
     Rig r = rig;
     Rigid3d pose = r.camera(c2).world_from_cam;
     pose.translation = k.partner1_centre;
@@ -450,7 +487,8 @@ TEST(RectifyTest, CollinearAndGeneralTriples) {
       ASSERT_TRUE(rect.ProjectWorld(X, &p, &d));
       for (int j = 1; j <= 2; ++j) {
         const RigCamera& cam = r.camera(rect.cameras[j]);
-        const Eigen::Vector2d pj = rect.PixelOf(rect.world_from_rect.transpose() * (X - cam.center_in_world()));
+        const Eigen::Vector2d pj =
+            rect.PixelOf(rect.world_from_rect.transpose() * (X - cam.center_in_world()));
         EXPECT_LT((pj - (p - d * rect.shift[j - 1])).norm(), 1e-9) << k.name << " partner " << j;
       }
       EXPECT_LT((rect.WorldPoint(p.x(), p.y(), d) - X).norm(), 1e-9) << k.name;

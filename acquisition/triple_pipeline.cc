@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
@@ -69,8 +68,8 @@ bool TriplePipeline::TakeBackgroundUpdate() {
 }
 
 size_t TriplePipeline::buffer_bytes() const {
-  size_t b = matcher_.buffer_bytes() + disparity_.total() * 4 + labels_rect_.total() * 4 + mask_rect_.total() +
-             colour_ref_.total() * 3;
+  size_t b = matcher_.buffer_bytes() + disparity_.total() * 4 + labels_rect_.total() * 4 +
+             mask_rect_.total() + colour_ref_.total() * 3;
   for (int k = 0; k < 3; ++k) b += grey_[k].total() + grey_src_[k].total();
   return b;
 }
@@ -85,15 +84,17 @@ bool TriplePipeline::Rectify(const FrameSet& frames) {
     } else if (f->image.empty()) {
       why = "camera " + cam + ": empty image";
     } else if (f->image.size() != rect_.source_size[k]) {
-      why = "camera " + cam + ": image is " + std::to_string(f->image.cols) + "x" + std::to_string(f->image.rows) +
-            ", the rig says " + std::to_string(rect_.source_size[k].width) + "x" +
+      why = "camera " + cam + ": image is " + std::to_string(f->image.cols) + "x" +
+            std::to_string(f->image.rows) + ", the rig says " +
+            std::to_string(rect_.source_size[k].width) + "x" +
             std::to_string(rect_.source_size[k].height);
     } else if (f->image.type() != CV_8UC3 && f->image.type() != CV_8UC1) {
       why = "camera " + cam + ": image must be 8-bit BGR or grey";
     }
     if (!why.empty()) {
       ++stats_.frames_skipped;
-      stats_.last_skip_reason = "triple " + rect_.name + ", frame " + std::to_string(frames.index) + ": " + why;
+      stats_.last_skip_reason =
+          "triple " + rect_.name + ", frame " + std::to_string(frames.index) + ": " + why;
       return false;
     }
     if (f->image.channels() == 3) {
@@ -111,8 +112,8 @@ void TriplePipeline::ComputeBackground(int64_t frame_index, double timestamp) {
   // Whole-image depth of the first frame set (the static scene), once, in the background mode.
   TrinocularMatcher matcher(options_.background_stereo);
   cv::Mat disp;
-  matcher.Compute(bg_grey_[0], bg_grey_[1], rect_.num_partners > 1 ? bg_grey_[2] : cv::Mat(), rect_.shift[1], {},
-                  &disp);
+  matcher.Compute(bg_grey_[0], bg_grey_[1], rect_.num_partners > 1 ? bg_grey_[2] : cv::Mat(),
+                  rect_.shift[1], {}, &disp);
   background_.points.clear();
   background_.colors.clear();
   const int s = options_.background_stride;
@@ -139,7 +140,8 @@ void TriplePipeline::ComputeBackground(int64_t frame_index, double timestamp) {
 }
 
 void TriplePipeline::SetBackground(const std::vector<FrameSet>& background) {
-  TP_THROW_UNLESS(!background.empty(), "triple " << rect_.name << ": empty background frame set list");
+  TP_THROW_UNLESS(!background.empty(),
+                  "triple " << rect_.name << ": empty background frame set list");
   std::vector<cv::Mat> refs;
   for (size_t i = 0; i < background.size(); ++i) {
     const int64_t skipped = stats_.frames_skipped;
@@ -186,7 +188,8 @@ bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out) {
       for (int k = 0; k <= rect_.num_partners; ++k) grey_[k].copyTo(bg_grey_[k]);
       colour_ref_.copyTo(bg_colour_);
     }
-    if (detector_.LearnBackground(ref_bgr) && options_.background_points) ComputeBackground(frames.index, frames.timestamp_s);
+    if (detector_.LearnBackground(ref_bgr) && options_.background_points)
+      ComputeBackground(frames.index, frames.timestamp_s);
     out->regions.resize(0);
     times_.total_ms = MsSince(t0);
     return false;
@@ -230,8 +233,8 @@ bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out) {
   times_.change_ms = MsSince(t1);
   const auto t2 = std::chrono::steady_clock::now();
   if (num_rois > 0) {
-    matcher_.Compute(grey_[0], grey_[1], rect_.num_partners > 1 ? grey_[2] : cv::Mat(), rect_.shift[1], rois_,
-                     &disparity_);
+    matcher_.Compute(grey_[0], grey_[1], rect_.num_partners > 1 ? grey_[2] : cv::Mat(),
+                     rect_.shift[1], rois_, &disparity_);
     stats_.last_stereo = matcher_.stats();
   }
   times_.stereo_ms = MsSince(t2);

@@ -8,10 +8,9 @@
 #pragma once
 
 #include <cstdint>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "acquisition/change_detector.h"
 #include "acquisition/point_region.h"
@@ -28,7 +27,7 @@ struct TriplePipelineOptions {
   ChangeDetectorOptions change;
   RegionTrackerOptions tracker;
   RectifyOptions rectify;
-  double min_depth_m = 0.2;   // points outside [min, max] depth (rectified z) are dropped
+  double min_depth_m = 0.2;  // points outside [min, max] depth (rectified z) are dropped
   double max_depth_m = 6.0;
   int point_stride = 1;       // keep every n-th pixel in x and y (1 = all)
   bool emit_dilated = false;  // false: points of changed pixels only; true: of the dilated region
@@ -44,8 +43,8 @@ struct StageTimes {
 
 struct TriplePipelineStats {
   int64_t frames_processed = 0;
-  int64_t frames_skipped = 0;     // frame sets without a usable image of this triple's cameras
-  int64_t learning_frames = 0;    // frames spent learning the background
+  int64_t frames_skipped = 0;   // frame sets without a usable image of this triple's cameras
+  int64_t learning_frames = 0;  // frames spent learning the background
   int64_t regions_emitted = 0;
   int64_t points_emitted = 0;
   std::string last_skip_reason;
@@ -57,9 +56,10 @@ struct TriplePipelineStats {
 constexpr int kDefaultMinDisparity = 40;
 constexpr int kDefaultNumDisparities = 128;
 
-// Pipeline options with `mode` for the changed regions and the same disparity search [min, min + num)
-// for the regions and the background (-1 / 0: the defaults above).
-TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity = -1, int num_disparities = 0);
+// Pipeline options with `mode` for the changed regions and the same disparity search [min, min +
+// num) for the regions and the background (-1 / 0: the defaults above).
+TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity = -1,
+                                         int num_disparities = 0);
 
 class TriplePipeline {
  public:

@@ -1,17 +1,19 @@
-// The per-triple chain on the rendered docking scene (datasets/synthetic/scenes/docking_remote.yaml),
-// against the renderer's ground truth: static frames emit nothing; when the arm moves in, regions
-// are emitted only where the image changed, and their points lie on the true surfaces; a frame set
-// with a missing or malformed image is skipped, counted and named, and the stream goes on.
-#include <cmath>
-#include <cstdio>
-#include <memory>
+// The per-triple chain on the rendered docking scene
+// (datasets/synthetic/scenes/docking_remote.yaml), against the renderer's ground truth: static
+// frames emit nothing; when the arm moves in, regions are emitted only where the image changed, and
+// their points lie on the true surfaces; a frame set with a missing or malformed image is skipped,
+// counted and named, and the stream goes on.
+#include "acquisition/triple_pipeline.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 
 #include "acquisition/acquisition_node.h"
-#include "acquisition/triple_pipeline.h"
 #include "core/test_support.h"
 #include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
@@ -22,8 +24,8 @@ namespace {
 const char* kScene = TP_SOURCE_DIR "/datasets/synthetic/scenes/docking_remote.yaml";
 
 // Renders every camera of `triple` at time t with noise realisation `noise_frame`.
-FrameSet RenderFrameSet(const Scene& scene, Renderer* renderer, const RectifiedTriple& rect, double t,
-                        int64_t noise_frame, int64_t index) {
+FrameSet RenderFrameSet(const Scene& scene, Renderer* renderer, const RectifiedTriple& rect,
+                        double t, int64_t noise_frame, int64_t index) {
   renderer->SetTime(t);
   FrameSet fs;
   fs.index = index;
@@ -74,7 +76,8 @@ TEST_F(TriplePipelineTest, StaticFramesEmitNothingAndTheBackgroundIsComputedOnce
   RegionFrame out;
   int emitted_regions = 0, updates = 0;
   for (int i = 0; i < 7; ++i) {
-    const FrameSet fs = RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, i, i);
+    const FrameSet fs =
+        RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, i, i);
     const bool processed = p.Process(fs, &out);
     EXPECT_EQ(processed, i >= 3) << "frame " << i;  // 3 learning frames
     emitted_regions += static_cast<int>(out.regions.size());
@@ -97,8 +100,8 @@ TEST_F(TriplePipelineTest, StaticFramesEmitNothingAndTheBackgroundIsComputedOnce
     ++checked;
     within += std::abs(1.0 / t - 1.0) < 0.01;  // depth within 1 %
   }
-  std::printf("[measured] background: %d points, %d of %d sampled within 1 %% of the true depth\n", bg.num_points(),
-              within, checked);
+  std::printf("[measured] background: %d points, %d of %d sampled within 1 %% of the true depth\n",
+              bg.num_points(), within, checked);
   // Background mode is the quality matcher; most of the view is well textured.
   // Measured 0.905 (2026-12-14); the bound leaves room for another CPU's kernel clone.
   EXPECT_GT(within, 0.85 * checked) << within << " of " << checked;
@@ -110,7 +113,8 @@ TEST_F(TriplePipelineTest, MovedObjectEmitsRegionsOnlyWhereItMovedOnTheTrueSurfa
   for (int i = 0; i < 3; ++i)
     p.Process(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, i, i), &out);
   ASSERT_TRUE(p.background_ready());
-  const FrameSet moved = RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kArmTime, 10, 10);
+  const FrameSet moved =
+      RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kArmTime, 10, 10);
   ASSERT_TRUE(p.Process(moved, &out));
   ASSERT_FALSE(out.regions.empty());
   // Where the image truly changed: noise-free renders of the background and of this frame, in the
@@ -137,19 +141,23 @@ TEST_F(TriplePipelineTest, MovedObjectEmitsRegionsOnlyWhereItMovedOnTheTrueSurfa
     EXPECT_GT(r.region_id, 0u);
     for (int i = 0; i < r.num_points(); ++i) {
       const Eigen::Vector3d x = r.points[i].cast<double>();
-      EXPECT_TRUE((r.points[i].array() >= r.box_min.array()).all() && (r.points[i].array() <= r.box_max.array()).all());
+      EXPECT_TRUE((r.points[i].array() >= r.box_min.array()).all() &&
+                  (r.points[i].array() <= r.box_max.array()).all());
       Eigen::Vector2d px;
       ASSERT_TRUE(cam.camera.ProjectChecked(cam.cam_from_world() * x, &px));
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      const int u = static_cast<int>(std::lround(px.x())),
+                v = static_cast<int>(std::lround(px.y()));
       ++total;
-      if (u < 0 || v < 0 || u >= changed.cols || v >= changed.rows || !changed.at<uint8_t>(v, u)) ++outside;
+      if (u < 0 || v < 0 || u >= changed.cols || v >= changed.rows || !changed.at<uint8_t>(v, u))
+        ++outside;
       int id = 0;
       const double t = renderer_->CastRay(cam.center_in_world(), x - cam.center_in_world(), &id);
       on_surface += std::isfinite(t) && std::abs(1.0 / t - 1.0) < 0.01;
     }
   }
-  std::printf("[measured] %d points in %zu regions: %d outside the true change, %d on the surface (1 %%)\n", total,
-              out.regions.size(), outside, on_surface);
+  std::printf(
+      "[measured] %d points in %zu regions: %d outside the true change, %d on the surface (1 %%)\n",
+      total, out.regions.size(), outside, on_surface);
   ASSERT_GT(total, 2000);
   // Only where it moved: at most 1 % of the points outside the true change (dilation margin,
   // median filter at the mask's edge).
@@ -174,7 +182,8 @@ TEST_F(TriplePipelineTest, BadFrameSetsAreSkippedCountedAndNamed) {
   FrameSet small = good;
   cv::resize(good.frames[2].image, small.frames[2].image, cv::Size(320, 240));
   EXPECT_FALSE(p.Process(small, &out));
-  EXPECT_THAT(p.stats().last_skip_reason, ::testing::AllOf(::testing::HasSubstr("cam1"), ::testing::HasSubstr("320x240")));
+  EXPECT_THAT(p.stats().last_skip_reason,
+              ::testing::AllOf(::testing::HasSubstr("cam1"), ::testing::HasSubstr("320x240")));
   FrameSet empty = good;
   empty.frames[0].image = cv::Mat();
   EXPECT_FALSE(p.Process(empty, &out));
@@ -189,15 +198,18 @@ TEST_F(TriplePipelineTest, GivenBackgroundFrameSetsReplaceLearning) {
   TriplePipeline p(rig_, rig_.triples()[0], TestOptions());
   std::vector<FrameSet> background;
   for (int i = 0; i < 2; ++i)
-    background.push_back(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 100 + i, i));
+    background.push_back(
+        RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 100 + i, i));
   p.SetBackground(background);
   EXPECT_TRUE(p.background_ready());
   EXPECT_TRUE(p.TakeBackgroundUpdate());
   RegionFrame out;
   // The very first stream frame is processed (no learning), and a static one emits nothing.
-  EXPECT_TRUE(p.Process(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 7, 7), &out));
+  EXPECT_TRUE(p.Process(
+      RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 7, 7), &out));
   EXPECT_TRUE(out.regions.empty());
-  EXPECT_TRUE(p.Process(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kArmTime, 8, 8), &out));
+  EXPECT_TRUE(
+      p.Process(RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kArmTime, 8, 8), &out));
   EXPECT_FALSE(out.regions.empty());
   EXPECT_EQ(p.stats().learning_frames, 0);
   // A background frame set lacking a camera is named.
@@ -205,7 +217,8 @@ TEST_F(TriplePipelineTest, GivenBackgroundFrameSetsReplaceLearning) {
   broken.frames.pop_back();
   TriplePipeline q(rig_, rig_.triples()[0], TestOptions());
   EXPECT_THAT(InputErrorMessage([&] { q.SetBackground({broken}); }),
-              ::testing::AllOf(::testing::HasSubstr("background frame set 0"), ::testing::HasSubstr("cam1")));
+              ::testing::AllOf(::testing::HasSubstr("background frame set 0"),
+                               ::testing::HasSubstr("cam1")));
 }
 
 TEST(TriplePipelineErrors, TripleNotInRig) {
@@ -219,7 +232,8 @@ TEST(TriplePipelineErrors, TripleNotInRig) {
 // A source that serves pre-rendered frame sets, as fast as asked.
 class VectorSource : public FrameSource {
  public:
-  VectorSource(Rig rig, std::vector<FrameSet> sets) : rig_(std::move(rig)), sets_(std::move(sets)) {}
+  VectorSource(Rig rig, std::vector<FrameSet> sets)
+      : rig_(std::move(rig)), sets_(std::move(sets)) {}
   const Rig& rig() const override { return rig_; }
   double fps() const override { return 10; }
   bool Next(FrameSet* out) override {
@@ -299,7 +313,7 @@ TEST_F(TriplePipelineTest, NodeRunsTriplesAndNamesUnknownTriples) {
   EXPECT_EQ(sink.rigs, 1);
   EXPECT_EQ(sink.frames.size(), 2u);  // frame 3 from each triple
   EXPECT_GT(sink.regions, 0);
-  EXPECT_GE(sink.statuses, 2);        // the final status of each triple
+  EXPECT_GE(sink.statuses, 2);  // the final status of each triple
   NodeOptions bad = no;
   bad.triples = {"t9"};
   VectorSource s2(rig_, {});

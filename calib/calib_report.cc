@@ -3,12 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <sstream>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "core/check.h"
 #include "core/stats.h"
@@ -47,8 +46,8 @@ Json StatsJson(const RobustStats& s) {
 
 std::string StatsText(const RobustStats& s) {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "n %6d  median %7.3f  p90 %7.3f  mean %7.3f px  <=2px %5.1f%%", s.count, s.median,
-                s.p90, s.mean, 100 * s.within_2px);
+  std::snprintf(buf, sizeof buf, "n %6d  median %7.3f  p90 %7.3f  mean %7.3f px  <=2px %5.1f%%",
+                s.count, s.median, s.p90, s.mean, 100 * s.within_2px);
   return buf;
 }
 
@@ -71,7 +70,8 @@ RobustStats ComputeRobustStats(std::vector<double> v) {
   for (double x : v) sum += x;
   s.mean = sum / v.size();
   s.max = v.back();
-  s.within_2px = static_cast<double>(std::upper_bound(v.begin(), v.end(), 2.0) - v.begin()) / v.size();
+  s.within_2px =
+      static_cast<double>(std::upper_bound(v.begin(), v.end(), 2.0) - v.begin()) / v.size();
   return s;
 }
 
@@ -84,8 +84,9 @@ void CalibReportOptions::Check() const {
                   "CalibReportOptions.gate_px = " << gate_px << ": must be >= 0");
 }
 
-void MeasurePair(const Rig& rig, CameraId reference, CameraId partner, const cv::Mat& reference_image,
-                 const cv::Mat& partner_image, const CalibReportOptions& options, PairReport* pair) {
+void MeasurePair(const Rig& rig, CameraId reference, CameraId partner,
+                 const cv::Mat& reference_image, const cv::Mat& partner_image,
+                 const CalibReportOptions& options, PairReport* pair) {
   options.Check();
   const RigCamera& a = rig.camera(reference);
   const RigCamera& b = rig.camera(partner);
@@ -125,8 +126,8 @@ void MeasurePair(const Rig& rig, CameraId reference, CameraId partner, const cv:
 
   // Rectified residual across the baseline.
   cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(Ka, Da, Kb, Db, cv::Size(a.camera.width(), a.camera.height()), R, T, R1, R2, P1, P2, Q,
-                    cv::CALIB_ZERO_DISPARITY, -1);
+  cv::stereoRectify(Ka, Da, Kb, Db, cv::Size(a.camera.width(), a.camera.height()), R, T, R1, R2, P1,
+                    P2, Q, cv::CALIB_ZERO_DISPARITY, -1);
   pair->vertical = std::abs(P2.at<double>(1, 3)) > std::abs(P2.at<double>(0, 3));
   std::vector<cv::Point2f> ra, rb;
   cv::undistortPoints(pa, ra, Ka, Da, R1, P1);
@@ -147,13 +148,15 @@ void MeasurePair(const Rig& rig, CameraId reference, CameraId partner, const cv:
     const Eigen::Vector3d x1(ua[i].x, ua[i].y, 1), x2(ub[i].x, ub[i].y, 1);
     const Eigen::Vector3d Fx1 = F * x1, Ftx2 = F.transpose() * x2;
     const double e = x2.dot(Fx1);
-    const double den = Fx1.x() * Fx1.x() + Fx1.y() * Fx1.y() + Ftx2.x() * Ftx2.x() + Ftx2.y() * Ftx2.y();
+    const double den =
+        Fx1.x() * Fx1.x() + Fx1.y() * Fx1.y() + Ftx2.x() * Ftx2.x() + Ftx2.y() * Ftx2.y();
     if (den > 0) pair->sampson_values.push_back(std::abs(e) / std::sqrt(den));
   }
 }
 
 CalibrationReport BuildCalibrationReport(const Rig& rig, const std::vector<ReportFrame>& frames,
-                                         const Rig* reference_rig, const CalibReportOptions& options) {
+                                         const Rig* reference_rig,
+                                         const CalibReportOptions& options) {
   options.Check();
   CalibrationReport report;
   report.rig_name = rig.name();
@@ -191,7 +194,8 @@ CalibrationReport BuildCalibrationReport(const Rig& rig, const std::vector<Repor
         const RigCamera& s = rig.camera(*src);
         const RigCamera& sr = reference_rig->camera(*src_ref);
         CheckSize(sr, depth, "depth");
-        TP_THROW_UNLESS(depth.type() == CV_32FC1, "camera " << src_name << ": depth is not CV_32FC1");
+        TP_THROW_UNLESS(depth.type() == CV_32FC1,
+                        "camera " << src_name << ": depth is not CV_32FC1");
         for (int j = 0; j < rig.num_cameras(); ++j) {
           if (j == src->value) continue;
           const RigCamera& d = rig.cameras()[j];
@@ -207,9 +211,12 @@ CalibrationReport BuildCalibrationReport(const Rig& rig, const std::vector<Repor
               if (!(z > 0) || !std::isfinite(z)) continue;
               const Eigen::Vector2d px(x, y);
               Eigen::Vector2d u_true, u_rep;
-              if (!dr.camera.ProjectChecked(dr_from_sr * sr.camera.UnprojectDepth(px, z), &u_true, 1e-3)) continue;
+              if (!dr.camera.ProjectChecked(dr_from_sr * sr.camera.UnprojectDepth(px, z), &u_true,
+                                            1e-3))
+                continue;
               if (!dr.camera.InImage(u_true)) continue;
-              if (!d.camera.ProjectChecked(d_from_s * s.camera.UnprojectDepth(px, z), &u_rep, 1e-3)) continue;
+              if (!d.camera.ProjectChecked(d_from_s * s.camera.UnprojectDepth(px, z), &u_rep, 1e-3))
+                continue;
               reproj[j].push_back((u_rep - u_true).norm());
             }
           }
@@ -245,29 +252,37 @@ std::string CalibrationReportToText(const CalibrationReport& r) {
     << "pairs (SIFT ratio-test matches, no RANSAC; robust statistics):\n";
   char buf[256];
   for (const PairReport& p : r.pairs) {
-    std::snprintf(buf, sizeof buf, "  %-4s %-6s-%-6s %-10s rectified %s\n", p.triple.c_str(), p.reference.c_str(),
-                  p.partner.c_str(), p.vertical ? "(vertical)" : "(horiz.)", StatsText(p.rectified_px).c_str());
+    std::snprintf(buf, sizeof buf, "  %-4s %-6s-%-6s %-10s rectified %s\n", p.triple.c_str(),
+                  p.reference.c_str(), p.partner.c_str(), p.vertical ? "(vertical)" : "(horiz.)",
+                  StatsText(p.rectified_px).c_str());
     o << buf;
-    std::snprintf(buf, sizeof buf, "  %-4s %-13s %-10s gated     %s\n", "", "", "", StatsText(p.rectified_gated_px).c_str());
+    std::snprintf(buf, sizeof buf, "  %-4s %-13s %-10s gated     %s\n", "", "", "",
+                  StatsText(p.rectified_gated_px).c_str());
     o << buf;
-    std::snprintf(buf, sizeof buf, "  %-4s %-13s %-10s sampson   %s\n", "", "", "", StatsText(p.sampson_px).c_str());
+    std::snprintf(buf, sizeof buf, "  %-4s %-13s %-10s sampson   %s\n", "", "", "",
+                  StatsText(p.sampson_px).c_str());
     o << buf;
   }
   o << "\ncameras (pooled over the pairs that involve each camera):\n";
   for (const CameraReport& c : r.cameras) {
-    std::snprintf(buf, sizeof buf, "  %-6s rectified    %s\n", c.camera.c_str(), StatsText(c.rectified_px).c_str());
+    std::snprintf(buf, sizeof buf, "  %-6s rectified    %s\n", c.camera.c_str(),
+                  StatsText(c.rectified_px).c_str());
     o << buf;
     std::snprintf(buf, sizeof buf, "  %-6s sampson      %s\n", "", StatsText(c.sampson_px).c_str());
     o << buf;
     if (c.has_reprojection) {
-      std::snprintf(buf, sizeof buf, "  %-6s reprojection %s\n", "", StatsText(c.reprojection_px).c_str());
+      std::snprintf(buf, sizeof buf, "  %-6s reprojection %s\n", "",
+                    StatsText(c.reprojection_px).c_str());
       o << buf;
     }
   }
   if (r.has_reprojection)
-    o << "\nreprojection: depth pixels of the depth cameras projected with this rig vs the dataset's rig\n";
-  o << "rectified: |y_ref - y_partner| after cv::stereoRectify (|x_ref - x_partner| for vertical pairs);\n"
-    << "gated: the rectified residuals <= the gate (10 px by default), i.e. without the false matches\n";
+    o << "\nreprojection: depth pixels of the depth cameras projected with this rig vs the "
+         "dataset's rig\n";
+  o << "rectified: |y_ref - y_partner| after cv::stereoRectify (|x_ref - x_partner| for vertical "
+       "pairs);\n"
+    << "gated: the rectified residuals <= the gate (10 px by default), i.e. without the false "
+       "matches\n";
   return o.str();
 }
 
@@ -308,15 +323,19 @@ cv::Mat DrawCalibrationReport(const CalibrationReport& r) {
     cv::Scalar color;
   };
   std::vector<Bar> bars;
-  for (const PairReport& p : r.pairs) bars.push_back({p.reference + "-" + p.partner, p.rectified_gated_px, {200, 120, 40}});
+  for (const PairReport& p : r.pairs)
+    bars.push_back({p.reference + "-" + p.partner, p.rectified_gated_px, {200, 120, 40}});
   for (const CameraReport& c : r.cameras)
     if (c.has_reprojection) bars.push_back({c.camera + " rp", c.reprojection_px, {40, 140, 220}});
-  const int W = std::max(400, 60 + 90 * static_cast<int>(bars.size())), H = 420, top = 50, bottom = 360;
+  const int W = std::max(400, 60 + 90 * static_cast<int>(bars.size())), H = 420, top = 50,
+            bottom = 360;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   double vmax = 1.0;
   for (const Bar& b : bars) vmax = std::max(vmax, b.s.p90);
   vmax *= 1.1;
-  auto ypix = [&](double v) { return static_cast<int>(bottom - (bottom - top) * std::min(v, vmax) / vmax); };
+  auto ypix = [&](double v) {
+    return static_cast<int>(bottom - (bottom - top) * std::min(v, vmax) / vmax);
+  };
   cv::putText(img, "calibration report: " + r.rig_name + "  (bar: median, tick: p90, px)", {10, 25},
               cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
   cv::line(img, {50, bottom}, {W - 10, bottom}, {0, 0, 0});
@@ -325,7 +344,8 @@ cv::Mat DrawCalibrationReport(const CalibrationReport& r) {
     const double v = vmax * k / 4;
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.2f", v);
-    cv::putText(img, buf, {5, ypix(v) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::putText(img, buf, {5, ypix(v) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0}, 1,
+                cv::LINE_AA);
     cv::line(img, {48, ypix(v)}, {W - 10, ypix(v)}, {220, 220, 220});
   }
   for (size_t i = 0; i < bars.size(); ++i) {
@@ -334,11 +354,14 @@ cv::Mat DrawCalibrationReport(const CalibrationReport& r) {
     cv::line(img, {x0 - 5, ypix(bars[i].s.p90)}, {x1 + 5, ypix(bars[i].s.p90)}, {0, 0, 200}, 2);
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.2f", bars[i].s.median);
-    cv::putText(img, buf, {x0, ypix(bars[i].s.median) - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
-    cv::putText(img, bars[i].label, {x0 - 10, bottom + 18 + 14 * static_cast<int>(i % 2)}, cv::FONT_HERSHEY_SIMPLEX,
-                0.4, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::putText(img, buf, {x0, ypix(bars[i].s.median) - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                {0, 0, 0}, 1, cv::LINE_AA);
+    cv::putText(img, bars[i].label, {x0 - 10, bottom + 18 + 14 * static_cast<int>(i % 2)},
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
   }
-  cv::putText(img, "blue: rectified cross-baseline residual per pair (gated); orange: depth reprojection per camera",
+  cv::putText(img,
+              "blue: rectified cross-baseline residual per pair (gated); orange: depth "
+              "reprojection per camera",
               {10, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {60, 60, 60}, 1, cv::LINE_AA);
   return img;
 }

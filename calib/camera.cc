@@ -1,8 +1,7 @@
 #include "calib/camera.h"
 
-#include <cmath>
-
 #include <Eigen/LU>
+#include <cmath>
 
 #include "core/check.h"
 
@@ -20,7 +19,8 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
   const char* names[5] = {"k1", "k2", "p1", "p2", "k3"};
   const std::array<double, 5> d = distortion.ToArray();
   for (int i = 0; i < 5; ++i) {
-    TP_THROW_UNLESS(std::isfinite(d[i]), context << ": distortion " << names[i] << " must be finite, got " << d[i]);
+    TP_THROW_UNLESS(std::isfinite(d[i]),
+                    context << ": distortion " << names[i] << " must be finite, got " << d[i]);
   }
 }
 
@@ -36,7 +36,8 @@ Eigen::Vector2d PinholeCamera::Distort(const Eigen::Vector2d& xy) const {
   const double x2 = x * x, y2 = y * y, xy2 = 2 * x * y;
   const double r2 = x2 + y2;
   const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-  return {x * radial + d.p1 * xy2 + d.p2 * (r2 + 2 * x2), y * radial + d.p1 * (r2 + 2 * y2) + d.p2 * xy2};
+  return {x * radial + d.p1 * xy2 + d.p2 * (r2 + 2 * x2),
+          y * radial + d.p1 * (r2 + 2 * y2) + d.p2 * xy2};
 }
 
 namespace {
@@ -59,11 +60,13 @@ Eigen::Matrix2d DistortJacobian(const Distortion& d, const Eigen::Vector2d& xy) 
 
 Eigen::Vector2d PinholeCamera::Project(const Eigen::Vector3d& p_in_cam) const {
   TP_DCHECK(p_in_cam.z() > 0);
-  const Eigen::Vector2d xd = Distort(Eigen::Vector2d(p_in_cam.x() / p_in_cam.z(), p_in_cam.y() / p_in_cam.z()));
+  const Eigen::Vector2d xd =
+      Distort(Eigen::Vector2d(p_in_cam.x() / p_in_cam.z(), p_in_cam.y() / p_in_cam.z()));
   return {fx_ * xd.x() + cx_, fy_ * xd.y() + cy_};
 }
 
-bool PinholeCamera::ProjectChecked(const Eigen::Vector3d& p_in_cam, Eigen::Vector2d* pixel, double min_depth) const {
+bool PinholeCamera::ProjectChecked(const Eigen::Vector3d& p_in_cam, Eigen::Vector2d* pixel,
+                                   double min_depth) const {
   if (!(p_in_cam.z() > min_depth)) return false;  // also rejects NaN depth
   *pixel = Project(p_in_cam);
   return true;
@@ -83,7 +86,8 @@ Eigen::Matrix<double, 2, 3> PinholeCamera::ProjectJacobian(const Eigen::Vector3d
   return J;
 }
 
-Eigen::Vector2d PinholeCamera::Undistort(const Eigen::Vector2d& xy_distorted, int max_iterations) const {
+Eigen::Vector2d PinholeCamera::Undistort(const Eigen::Vector2d& xy_distorted,
+                                         int max_iterations) const {
   if (distortion_.IsZero()) return xy_distorted;
   // Newton / Gauss-Newton on the square 2x2 system Distort(xy) = xy_distorted, started at the
   // distorted point (exact for zero distortion). Keeps the iterate with the smallest residual, so a
@@ -112,7 +116,8 @@ Eigen::Vector2d PinholeCamera::Undistort(const Eigen::Vector2d& xy_distorted, in
 }
 
 Eigen::Vector3d PinholeCamera::Unproject(const Eigen::Vector2d& pixel) const {
-  const Eigen::Vector2d xy = Undistort(Eigen::Vector2d((pixel.x() - cx_) / fx_, (pixel.y() - cy_) / fy_));
+  const Eigen::Vector2d xy =
+      Undistort(Eigen::Vector2d((pixel.x() - cx_) / fx_, (pixel.y() - cy_) / fy_));
   return {xy.x(), xy.y(), 1.0};
 }
 
@@ -122,14 +127,16 @@ Eigen::Vector2d PinholeCamera::UndistortPixel(const Eigen::Vector2d& pixel) cons
 }
 
 PinholeCamera PinholeCamera::Scaled(double factor) const {
-  TP_THROW_UNLESS(std::isfinite(factor) && factor > 0, "PinholeCamera::Scaled: factor must be positive, got " << factor);
+  TP_THROW_UNLESS(std::isfinite(factor) && factor > 0,
+                  "PinholeCamera::Scaled: factor must be positive, got " << factor);
   const int w = static_cast<int>(std::lround(width_ * factor));
   const int h = static_cast<int>(std::lround(height_ * factor));
-  TP_THROW_UNLESS(w > 0 && h > 0, "PinholeCamera::Scaled: factor " << factor << " gives an empty image from "
-                                                                   << width_ << "x" << height_);
+  TP_THROW_UNLESS(w > 0 && h > 0, "PinholeCamera::Scaled: factor "
+                                      << factor << " gives an empty image from " << width_ << "x"
+                                      << height_);
   // Pixel centres are at integers, so the image edge is at -0.5: scale about that point.
-  return PinholeCamera(w, h, fx_ * factor, fy_ * factor, (cx_ + 0.5) * factor - 0.5, (cy_ + 0.5) * factor - 0.5,
-                       distortion_, "scaled camera");
+  return PinholeCamera(w, h, fx_ * factor, fy_ * factor, (cx_ + 0.5) * factor - 0.5,
+                       (cy_ + 0.5) * factor - 0.5, distortion_, "scaled camera");
 }
 
 }  // namespace tp

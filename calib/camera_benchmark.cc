@@ -1,13 +1,13 @@
 // Camera-model benchmarks against OpenCV on the same points (Google Benchmark; items = points):
 //  - BM_ProjectOurs vs BM_ProjectOpenCv (cv::projectPoints)
 //  - BM_UndistortOurs vs BM_UndistortOpenCv (cv::undistortPoints, converged: 200 iterations,
-//    eps 1e-16, the setting that matches ours to 1e-9 px) and BM_UndistortOpenCvDefault (5 iterations).
+//    eps 1e-16, the setting that matches ours to 1e-9 px) and BM_UndistortOpenCvDefault (5
+//    iterations).
 #include <benchmark/benchmark.h>
 
+#include <opencv2/calib3d.hpp>
 #include <random>
 #include <vector>
-
-#include <opencv2/calib3d.hpp>
 
 #include "calib/camera.h"
 
@@ -17,7 +17,8 @@ namespace {
 constexpr int kPoints = 4096;
 
 const PinholeCamera& Camera() {
-  static const PinholeCamera cam(640, 480, 620, 618, 321.5, 238.2, Distortion{-0.12, 0.05, 0.0005, -0.0004, 0.01});
+  static const PinholeCamera cam(640, 480, 620, 618, 321.5, 238.2,
+                                 Distortion{-0.12, 0.05, 0.0005, -0.0004, 0.01});
   return cam;
 }
 
@@ -42,7 +43,8 @@ std::vector<cv::Point2d> Pixels() {
 }
 
 cv::Mat K() {
-  return (cv::Mat_<double>(3, 3) << Camera().fx(), 0, Camera().cx(), 0, Camera().fy(), Camera().cy(), 0, 0, 1);
+  return (cv::Mat_<double>(3, 3) << Camera().fx(), 0, Camera().cx(), 0, Camera().fy(),
+          Camera().cy(), 0, 0, 1);
 }
 cv::Mat D() {
   const auto d = Camera().distortion();
@@ -53,7 +55,8 @@ void BM_ProjectOurs(benchmark::State& state) {
   const auto pts = Points();
   std::vector<Eigen::Vector2d> out(pts.size());
   for (auto _ : state) {
-    for (size_t i = 0; i < pts.size(); ++i) out[i] = Camera().Project(Eigen::Vector3d(pts[i].x, pts[i].y, pts[i].z));
+    for (size_t i = 0; i < pts.size(); ++i)
+      out[i] = Camera().Project(Eigen::Vector3d(pts[i].x, pts[i].y, pts[i].z));
     benchmark::DoNotOptimize(out.data());
   }
   state.SetItemsProcessed(state.iterations() * kPoints);
@@ -63,7 +66,8 @@ BENCHMARK(BM_ProjectOurs);
 void BM_ProjectOpenCv(benchmark::State& state) {
   const auto pts = Points();
   std::vector<cv::Point2d> out;
-  const cv::Mat rvec = cv::Mat::zeros(3, 1, CV_64F), tvec = cv::Mat::zeros(3, 1, CV_64F), k = K(), d = D();
+  const cv::Mat rvec = cv::Mat::zeros(3, 1, CV_64F), tvec = cv::Mat::zeros(3, 1, CV_64F), k = K(),
+                d = D();
   for (auto _ : state) {
     cv::projectPoints(pts, rvec, tvec, k, d, out);
     benchmark::DoNotOptimize(out.data());
@@ -76,7 +80,8 @@ void BM_UndistortOurs(benchmark::State& state) {
   const auto px = Pixels();
   std::vector<Eigen::Vector3d> out(px.size());
   for (auto _ : state) {
-    for (size_t i = 0; i < px.size(); ++i) out[i] = Camera().Unproject(Eigen::Vector2d(px[i].x, px[i].y));
+    for (size_t i = 0; i < px.size(); ++i)
+      out[i] = Camera().Unproject(Eigen::Vector2d(px[i].x, px[i].y));
     benchmark::DoNotOptimize(out.data());
   }
   state.SetItemsProcessed(state.iterations() * kPoints);

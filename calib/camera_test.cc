@@ -1,16 +1,16 @@
 #include "calib/camera.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core.hpp>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -37,9 +37,9 @@ constexpr int kNumCameras = 10;
 constexpr int kPointsPerCamera = 2000;
 
 // A realistic random camera: 4:3 image, focal 0.8-1.4 x width, principal point near the centre,
-// |k1| < 0.3, |k2| < 0.1, |k3| < 0.02, |p| < 3e-3. Rejects draws whose radial map r -> r*radial(r) is
-// not clearly monotonic (derivative < 0.3) out to 1.6 x the undistorted image corner, so the model
-// is invertible over the whole image (and OpenCV's fixed-point iteration converges).
+// |k1| < 0.3, |k2| < 0.1, |k3| < 0.02, |p| < 3e-3. Rejects draws whose radial map r -> r*radial(r)
+// is not clearly monotonic (derivative < 0.3) out to 1.6 x the undistorted image corner, so the
+// model is invertible over the whole image (and OpenCV's fixed-point iteration converges).
 PinholeCamera RandomCamera(std::mt19937_64& rng) {
   std::uniform_int_distribution<int> width_dist(4, 12);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -86,10 +86,12 @@ cv::Mat CvD(const PinholeCamera& cam) {
 }
 
 // Many iterations and a tiny epsilon: OpenCV's default (5 iterations) is far from converged.
-const cv::TermCriteria kCvUndistortCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-16);
+const cv::TermCriteria kCvUndistortCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200,
+                                            1e-16);
 
 // Random points in front of the camera whose ideal (pinhole) projection lies in the image.
-std::vector<Eigen::Vector3d> RandomPointsInView(const PinholeCamera& cam, std::mt19937_64& rng, int n) {
+std::vector<Eigen::Vector3d> RandomPointsInView(const PinholeCamera& cam, std::mt19937_64& rng,
+                                                int n) {
   std::uniform_real_distribution<double> u(-0.5, cam.width() - 0.5);
   std::uniform_real_distribution<double> v(-0.5, cam.height() - 0.5);
   std::uniform_real_distribution<double> depth(0.2, 20.0);
@@ -131,21 +133,24 @@ TEST(PinholeCameraTest, ConstructorValidation) {
               AllOf(HasSubstr("cam3"), HasSubstr("fy must be positive, got 0")));
   EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, 480, NAN, 500, 320, 240, {}, "cam3"); }),
               AllOf(HasSubstr("cam3"), HasSubstr("fx must be positive")));
-  EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, 480, INFINITY, 500, 320, 240, {}, "cam3"); }),
-              HasSubstr("fx must be positive"));
+  EXPECT_THAT(
+      InputErrorMessage([] { PinholeCamera(640, 480, INFINITY, 500, 320, 240, {}, "cam3"); }),
+      HasSubstr("fx must be positive"));
   EXPECT_THAT(InputErrorMessage([] { PinholeCamera(0, 480, 500, 500, 320, 240, {}, "cam3"); }),
               AllOf(HasSubstr("cam3"), HasSubstr("image_width must be positive, got 0")));
   EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, -2, 500, 500, 320, 240, {}, "cam3"); }),
               AllOf(HasSubstr("cam3"), HasSubstr("image_height must be positive, got -2")));
   EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, 480, 500, 500, NAN, 240, {}, "cam3"); }),
               AllOf(HasSubstr("cam3"), HasSubstr("cx must be finite")));
-  EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, 480, 500, 500, 320, INFINITY, {}, "cam3"); }),
-              AllOf(HasSubstr("cam3"), HasSubstr("cy must be finite")));
+  EXPECT_THAT(
+      InputErrorMessage([] { PinholeCamera(640, 480, 500, 500, 320, INFINITY, {}, "cam3"); }),
+      AllOf(HasSubstr("cam3"), HasSubstr("cy must be finite")));
   EXPECT_THAT(InputErrorMessage([] {
                 PinholeCamera(640, 480, 500, 500, 320, 240, Distortion{0, 0, 0, NAN, 0}, "cam3");
               }),
               AllOf(HasSubstr("cam3"), HasSubstr("p2 must be finite")));
-  EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, 480, -1, 500, 320, 240); }), HasSubstr("camera: fx"));
+  EXPECT_THAT(InputErrorMessage([] { PinholeCamera(640, 480, -1, 500, 320, 240); }),
+              HasSubstr("camera: fx"));
 }
 
 TEST(PinholeCameraTest, ZeroDistortionKnownAnswer) {
@@ -202,7 +207,8 @@ TEST(PinholeCameraTest, ProjectMatchesOpenCv) {
       const Eigen::Vector2d px = cam.Project(pts[i]);
       const double err = (px - Eigen::Vector2d(cv_px[i].x, cv_px[i].y)).norm();
       worst = std::max(worst, err);
-      ASSERT_LT(err, kOpenCvPixelTol) << "camera " << c << " point " << i << " " << pts[i].transpose();
+      ASSERT_LT(err, kOpenCvPixelTol)
+          << "camera " << c << " point " << i << " " << pts[i].transpose();
     }
   }
   RecordProperty("worst_project_error_px", FormatSci(worst));
@@ -211,23 +217,28 @@ TEST(PinholeCameraTest, ProjectMatchesOpenCv) {
 TEST(PinholeCameraTest, UndistortMatchesOpenCv) {
   std::mt19937_64 rng(777);
   double worst = 0;
-  double max_shift = 0;  // largest distortion correction seen, to show the test exercises distortion
+  double max_shift =
+      0;  // largest distortion correction seen, to show the test exercises distortion
   for (int c = 0; c < kNumCameras; ++c) {
     const PinholeCamera cam = RandomCamera(rng);
     const std::vector<Eigen::Vector2d> px = RandomPixels(cam, rng, kPointsPerCamera);
     std::vector<cv::Point2d> cv_src;
     for (const auto& p : px) cv_src.emplace_back(p.x(), p.y());
     std::vector<cv::Point2d> cv_norm, cv_pix;
-    cv::undistortPoints(cv_src, cv_norm, CvK(cam), CvD(cam), cv::noArray(), cv::noArray(), kCvUndistortCriteria);
-    cv::undistortPoints(cv_src, cv_pix, CvK(cam), CvD(cam), cv::noArray(), CvK(cam), kCvUndistortCriteria);
+    cv::undistortPoints(cv_src, cv_norm, CvK(cam), CvD(cam), cv::noArray(), cv::noArray(),
+                        kCvUndistortCriteria);
+    cv::undistortPoints(cv_src, cv_pix, CvK(cam), CvD(cam), cv::noArray(), CvK(cam),
+                        kCvUndistortCriteria);
     ASSERT_EQ(cv_norm.size(), px.size());
     ASSERT_EQ(cv_pix.size(), px.size());
     for (size_t i = 0; i < px.size(); ++i) {
       const Eigen::Vector3d ray = cam.Unproject(px[i]);
       EXPECT_EQ(ray.z(), 1.0);
       // Normalised coordinates compared in pixel units.
-      ASSERT_NEAR(ray.x() * cam.fx(), cv_norm[i].x * cam.fx(), kOpenCvPixelTol) << "camera " << c << " pixel " << i;
-      ASSERT_NEAR(ray.y() * cam.fy(), cv_norm[i].y * cam.fy(), kOpenCvPixelTol) << "camera " << c << " pixel " << i;
+      ASSERT_NEAR(ray.x() * cam.fx(), cv_norm[i].x * cam.fx(), kOpenCvPixelTol)
+          << "camera " << c << " pixel " << i;
+      ASSERT_NEAR(ray.y() * cam.fy(), cv_norm[i].y * cam.fy(), kOpenCvPixelTol)
+          << "camera " << c << " pixel " << i;
       const Eigen::Vector2d ideal = cam.UndistortPixel(px[i]);
       worst = std::max(worst, (ideal - Eigen::Vector2d(cv_pix[i].x, cv_pix[i].y)).norm());
       max_shift = std::max(max_shift, (ideal - px[i]).norm());
@@ -250,7 +261,8 @@ TEST(PinholeCameraTest, OpenCvDefaultUndistortIsNotConverged) {
   const Eigen::Vector2d ours = cam.UndistortPixel(Eigen::Vector2d(0, 0));
   EXPECT_GT((ours - Eigen::Vector2d(dst[0].x, dst[0].y)).norm(), 1e-6);
   // Ours reproduces the observed pixel.
-  EXPECT_LT((cam.Project(cam.Unproject(Eigen::Vector2d(0, 0))) - Eigen::Vector2d(0, 0)).norm(), kOpenCvPixelTol);
+  EXPECT_LT((cam.Project(cam.Unproject(Eigen::Vector2d(0, 0))) - Eigen::Vector2d(0, 0)).norm(),
+            kOpenCvPixelTol);
 }
 
 TEST(PinholeCameraTest, DistortUndistortRoundTrip) {
@@ -302,7 +314,9 @@ TEST(PinholeCameraTest, ProjectJacobianMatchesFiniteDifferences) {
         fd.col(k) = (cam.Project(plus) - cam.Project(minus)) / (2 * h);
       }
       const double scale = J.cwiseAbs().maxCoeff();
-      ASSERT_LT((J - fd).cwiseAbs().maxCoeff(), kJacobianRelTol * scale) << "J\n" << J << "\nfd\n" << fd;
+      ASSERT_LT((J - fd).cwiseAbs().maxCoeff(), kJacobianRelTol * scale) << "J\n"
+                                                                         << J << "\nfd\n"
+                                                                         << fd;
     }
   }
 }
@@ -312,7 +326,8 @@ TEST(PinholeCameraTest, ProjectJacobianZeroDistortionKnownAnswer) {
   // d u / d(X, Y, Z) = fx (1/Z, 0, -X/Z^2), d v = fy (0, 1/Z, -Y/Z^2) at (0.1, -0.2, 2).
   Eigen::Matrix<double, 2, 3> expected;
   expected << 250, 0, -12.5, 0, 260, 26;
-  EXPECT_LT((cam.ProjectJacobian(Eigen::Vector3d(0.1, -0.2, 2)) - expected).cwiseAbs().maxCoeff(), kKnownAnswerTol);
+  EXPECT_LT((cam.ProjectJacobian(Eigen::Vector3d(0.1, -0.2, 2)) - expected).cwiseAbs().maxCoeff(),
+            kKnownAnswerTol);
 }
 
 TEST(PinholeCameraTest, ProjectChecked) {

@@ -2,17 +2,16 @@
 // COLMAP. The full chain on rendered images is tests/rig_calibration_test.cc.
 #include "calib/colmap_rig.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -22,9 +21,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-void Write(const std::string& path, const std::string& text) {
-  std::ofstream(path) << text;
-}
+void Write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
 void WriteModel(const std::string& dir, const std::string& images_txt) {
   Write(dir + "/cameras.txt",
@@ -75,7 +72,8 @@ TEST(ColmapTextModel, ParsesCamerasImagesAndPoints) {
   const ColmapImage& b = m.images.at(2);
   EXPECT_TRUE(b.xy.empty());
   // QW QX QY QZ = cam_from_world: 90 degrees about y maps x to -z.
-  EXPECT_TRUE((b.cam_from_world.rotation * Eigen::Vector3d::UnitX()).isApprox(-Eigen::Vector3d::UnitZ(), 1e-12));
+  EXPECT_TRUE((b.cam_from_world.rotation * Eigen::Vector3d::UnitX())
+                  .isApprox(-Eigen::Vector3d::UnitZ(), 1e-12));
   EXPECT_EQ(m.images.at(3).name, "cam 2/shot1.png");
   ASSERT_EQ(m.points.size(), 2u);
   EXPECT_DOUBLE_EQ(m.points.at(9).xyz.z(), 4.0);
@@ -89,16 +87,19 @@ TEST(ColmapTextModel, ErrorsNameTheFileAndLine) {
   WriteModel(dir, "1 1 0 0 0 0 0 0 5 a.png\n1 2 7\n");
   EXPECT_THAT(InputErrorMessage([&] { ReadColmapTextModel(dir); }), HasSubstr("unknown camera 5"));
   WriteModel(dir, "1 1 0 0 0 0 0 0 1 a.png\n1 2 8\n");
-  EXPECT_THAT(InputErrorMessage([&] { ReadColmapTextModel(dir); }), HasSubstr("unknown 3D point 8"));
+  EXPECT_THAT(InputErrorMessage([&] { ReadColmapTextModel(dir); }),
+              HasSubstr("unknown 3D point 8"));
   WriteModel(dir, "1 2 0 0 0 0 0 0 1 a.png\n\n");
   EXPECT_THAT(InputErrorMessage([&] { ReadColmapTextModel(dir); }), HasSubstr("quaternion norm"));
-  EXPECT_THAT(InputErrorMessage([&] { ReadColmapTextModel(dir + "/nowhere"); }), HasSubstr("cameras.txt"));
+  EXPECT_THAT(InputErrorMessage([&] { ReadColmapTextModel(dir + "/nowhere"); }),
+              HasSubstr("cameras.txt"));
 }
 
 Rig TwoCameraRig() {
   Rig rig("r");
   RigCamera a{"camA", PinholeCamera(64, 48, 60, 60, 32, 24), Rigid3d::Identity()};
-  RigCamera b{"camB", PinholeCamera(64, 48, 60, 60, 32, 24), Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0, 0))};
+  RigCamera b{"camB", PinholeCamera(64, 48, 60, 60, 32, 24),
+              Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0, 0))};
   rig.AddCamera(a);
   rig.AddCamera(b);
   return rig;
@@ -119,17 +120,24 @@ TEST(CalibrateRigWithColmap, RejectsBadImagesBeforeRunningColmap) {
   });
   EXPECT_THAT(missing, HasSubstr("missing.png"));
   EXPECT_THAT(missing, HasSubstr("camB"));
-  const std::string size = InputErrorMessage([&] { CalibrateRigWithColmap(rig, {{good, good}, {small, good}}, o); });
+  const std::string size = InputErrorMessage([&] {
+    CalibrateRigWithColmap(rig, {{good, good}, {small, good}}, o);
+  });
   EXPECT_THAT(size, HasSubstr("small.png"));
   EXPECT_THAT(size, HasSubstr("camA"));
   EXPECT_THAT(size, HasSubstr("64x40"));
-  EXPECT_THAT(InputErrorMessage([&] { CalibrateRigWithColmap(rig, {{good}}, o); }), HasSubstr("2 cameras"));
+  EXPECT_THAT(InputErrorMessage([&] { CalibrateRigWithColmap(rig, {{good}}, o); }),
+              HasSubstr("2 cameras"));
   // Valid images, but no COLMAP: a clear error naming the executable.
-  const std::string exe = InputErrorMessage([&] { CalibrateRigWithColmap(rig, {{good, good}}, o); });
+  const std::string exe = InputErrorMessage([&] {
+    CalibrateRigWithColmap(rig, {{good, good}}, o);
+  });
   EXPECT_THAT(exe, HasSubstr("colmap not found"));
   EXPECT_THAT(exe, HasSubstr("no_such_colmap"));
   o.colmap = "tp_no_such_colmap_on_path";
-  EXPECT_THAT(InputErrorMessage([&] { CalibrateRigWithColmap(rig, {{good, good}}, o); }),
+  EXPECT_THAT(InputErrorMessage([&] {
+                CalibrateRigWithColmap(rig, {{good, good}}, o);
+              }),
               HasSubstr("tp_no_such_colmap_on_path"));
 }
 
@@ -142,11 +150,16 @@ std::string WriteFakeColmap(const std::string& dir, const std::string& models) {
   Write(path,
         "#!/bin/bash\n"
         "cmd=$1; shift; in=; out=\n"
-        "while [ $# -gt 0 ]; do case $1 in --input_path) in=$2; shift;; --output_path) out=$2; shift;; esac; shift; done\n"
+        "while [ $# -gt 0 ]; do case $1 in --input_path) in=$2; shift;; --output_path) out=$2; "
+        "shift;; esac; shift; done\n"
         "case $cmd in\n"
-        "  mapper) for m in '" + models + "'/*; do mkdir -p \"$out/$(basename $m)\"; done;;\n"
-        "  model_converter) cp '" + models + "'/$(basename \"$in\")/*.txt \"$out\"/;;\n"
-        "esac\n");
+        "  mapper) for m in '" +
+            models +
+            "'/*; do mkdir -p \"$out/$(basename $m)\"; done;;\n"
+            "  model_converter) cp '" +
+            models +
+            "'/$(basename \"$in\")/*.txt \"$out\"/;;\n"
+            "esac\n");
   chmod(path.c_str(), 0755);
   return path;
 }
@@ -157,10 +170,11 @@ struct SyntheticModel {
   std::string dir, models;
 };
 
-// Three cameras, two shots; images.txt/points3D.txt from exact projections (COLMAP's pixel convention)
-// in a COLMAP frame that is a similarity (scale 2.5) of the world. `register_mask[s][c]` = false drops an
-// image from the model.
-SyntheticModel MakeSyntheticModel(const std::string& name, std::vector<std::vector<bool>> register_mask = {}) {
+// Three cameras, two shots; images.txt/points3D.txt from exact projections (COLMAP's pixel
+// convention) in a COLMAP frame that is a similarity (scale 2.5) of the world.
+// `register_mask[s][c]` = false drops an image from the model.
+SyntheticModel MakeSyntheticModel(const std::string& name,
+                                  std::vector<std::vector<bool>> register_mask = {}) {
   SyntheticModel m;
   m.dir = testing::MakeTempDir(name);
   m.models = m.dir + "/models";
@@ -180,7 +194,8 @@ SyntheticModel MakeSyntheticModel(const std::string& name, std::vector<std::vect
               Eigen::Vector3d(0.2, -0.1, 0.05))};
   // COLMAP's frame: colmap = s * R * world + t.
   const double s = 2.5;
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Vector3d t(1, -2, 0.5);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> ux(-1.2, 1.2), uz(2.2, 4.0);
@@ -203,13 +218,16 @@ SyntheticModel MakeSyntheticModel(const std::string& name, std::vector<std::vect
       const Rigid3d cam_from_world = (world_from_shot[sh] * rc.world_from_cam).Inverse();
       // cam_from_colmap = cam_from_world * world_from_colmap; world = R^T (colmap - t) / s.
       const Eigen::Matrix3d Rc = cam_from_world.RotationMatrix() * R.transpose();
-      const Eigen::Vector3d center_colmap = s * (R * (-(cam_from_world.rotation.conjugate() * cam_from_world.translation))) + t;
+      const Eigen::Vector3d center_colmap =
+          s * (R * (-(cam_from_world.rotation.conjugate() * cam_from_world.translation))) + t;
       const Eigen::Quaterniond q(Rc);
       const Eigen::Vector3d tc = -(Rc * center_colmap);
-      imgs << ++id << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " " << tc.x() << " " << tc.y()
-           << " " << tc.z() << " " << c + 1 << " " << rc.name << "/shot" << sh << ".png\n";
+      imgs << ++id << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " " << tc.x()
+           << " " << tc.y() << " " << tc.z() << " " << c + 1 << " " << rc.name << "/shot" << sh
+           << ".png\n";
       for (size_t k = 0; k < points.size(); ++k) {
-        const Eigen::Vector2d uv = rc.camera.Project(cam_from_world * points[k]) + Eigen::Vector2d(0.5, 0.5);
+        const Eigen::Vector2d uv =
+            rc.camera.Project(cam_from_world * points[k]) + Eigen::Vector2d(0.5, 0.5);
         imgs << uv.x() << " " << uv.y() << " " << k << " ";
       }
       imgs << "\n";
@@ -231,7 +249,8 @@ TEST(CalibrateRigWithColmap, AlignsAndAdjustsAnExactModel) {
   o.colmap = WriteFakeColmap(m.dir, m.models);
   o.work_dir = m.dir + "/work";
   o.verbose = false;
-  for (const RigCamera& c : m.truth.cameras()) o.known_centers.emplace_back(c.name, c.center_in_world());
+  for (const RigCamera& c : m.truth.cameras())
+    o.known_centers.emplace_back(c.name, c.center_in_world());
   Rig initial("synthetic");
   for (RigCamera c : m.truth.cameras()) {
     c.world_from_cam = Rigid3d::Identity();  // ignored
@@ -246,7 +265,8 @@ TEST(CalibrateRigWithColmap, AlignsAndAdjustsAnExactModel) {
     const RigCamera& est = r.rig.cameras()[c];
     const RigCamera& gt = m.truth.cameras()[c];
     EXPECT_LT((est.center_in_world() - gt.center_in_world()).norm(), 1e-6) << gt.name;
-    EXPECT_LT(RotationAngleBetween(est.world_from_cam.rotation, gt.world_from_cam.rotation), 1e-6) << gt.name;
+    EXPECT_LT(RotationAngleBetween(est.world_from_cam.rotation, gt.world_from_cam.rotation), 1e-6)
+        << gt.name;
     EXPECT_DOUBLE_EQ(est.camera.fx(), gt.camera.fx());
   }
 
@@ -254,23 +274,27 @@ TEST(CalibrateRigWithColmap, AlignsAndAdjustsAnExactModel) {
   o.known_centers.clear();
   o.distance_camera_a = "camA";
   o.distance_camera_b = "camB";
-  o.distance_m = (m.truth.cameras()[0].center_in_world() - m.truth.cameras()[1].center_in_world()).norm();
+  o.distance_m =
+      (m.truth.cameras()[0].center_in_world() - m.truth.cameras()[1].center_in_world()).norm();
   const RigCalibrationReport d = CalibrateRigWithColmap(initial, m.images, o);
   const Rigid3d a_from_world = m.truth.cameras()[0].cam_from_world();
   for (int c = 0; c < 3; ++c) {
     const Rigid3d expected = a_from_world * m.truth.cameras()[c].world_from_cam;
     EXPECT_LT((d.rig.cameras()[c].world_from_cam.translation - expected.translation).norm(), 1e-6);
-    EXPECT_LT(RotationAngleBetween(d.rig.cameras()[c].world_from_cam.rotation, expected.rotation), 1e-6);
+    EXPECT_LT(RotationAngleBetween(d.rig.cameras()[c].world_from_cam.rotation, expected.rotation),
+              1e-6);
   }
 }
 
 TEST(CalibrateRigWithColmap, NamesUnregisteredImagesAndDisconnectedModels) {
-  const SyntheticModel m = MakeSyntheticModel("colmap_rig_unreg", {{true, true, true}, {true, false, true}});
+  const SyntheticModel m =
+      MakeSyntheticModel("colmap_rig_unreg", {{true, true, true}, {true, false, true}});
   RigCalibrationOptions o;
   o.colmap = WriteFakeColmap(m.dir, m.models);
   o.work_dir = m.dir + "/work";
   o.verbose = false;
-  for (const RigCamera& c : m.truth.cameras()) o.known_centers.emplace_back(c.name, c.center_in_world());
+  for (const RigCamera& c : m.truth.cameras())
+    o.known_centers.emplace_back(c.name, c.center_in_world());
   const std::string msg = InputErrorMessage([&] { CalibrateRigWithColmap(m.truth, m.images, o); });
   EXPECT_THAT(msg, HasSubstr("registered 5 of 6"));
   EXPECT_THAT(msg, HasSubstr(m.images[1][1]));
@@ -280,14 +304,16 @@ TEST(CalibrateRigWithColmap, NamesUnregisteredImagesAndDisconnectedModels) {
   const RigCalibrationReport r = CalibrateRigWithColmap(m.truth, m.images, o);
   ASSERT_EQ(r.unregistered.size(), 1u);
   EXPECT_EQ(r.unregistered[0], m.images[1][1]);
-  EXPECT_LT((r.rig.cameras()[1].center_in_world() - m.truth.cameras()[1].center_in_world()).norm(), 1e-6);
+  EXPECT_LT((r.rig.cameras()[1].center_in_world() - m.truth.cameras()[1].center_in_world()).norm(),
+            1e-6);
 
   // A second model: the error counts them and names the images of each.
   std::filesystem::create_directories(m.models + "/1");
   for (const char* f : {"cameras.txt", "points3D.txt"})
     std::filesystem::copy_file(m.models + "/0/" + f, m.models + "/1/" + f);
   Write(m.models + "/1/images.txt", "1 1 0 0 0 0 0 0 2 camB/shot1.png\n\n");
-  const std::string split = InputErrorMessage([&] { CalibrateRigWithColmap(m.truth, m.images, o); });
+  const std::string split =
+      InputErrorMessage([&] { CalibrateRigWithColmap(m.truth, m.images, o); });
   EXPECT_THAT(split, HasSubstr("COLMAP produced 2 disconnected models"));
   EXPECT_THAT(split, HasSubstr(m.images[1][1]));
   EXPECT_THAT(split, HasSubstr(m.images[0][0]));

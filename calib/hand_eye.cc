@@ -3,9 +3,8 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
-#include <cmath>
-
 #include <Eigen/SVD>
+#include <cmath>
 #include <opencv2/calib3d.hpp>
 
 #include "core/check.h"
@@ -41,7 +40,8 @@ struct PoseCost {
     const T B_aa[3] = {T(b_aa.x()), T(b_aa.y()), T(b_aa.z())};
     const T B_t[3] = {T(B_.translation.x()), T(B_.translation.y()), T(B_.translation.z())};
     const T C_aa[3] = {T(c_aa.x()), T(c_aa.y()), T(c_aa.z())};
-    const T C_t[3] = {T(C_inv_.translation.x()), T(C_inv_.translation.y()), T(C_inv_.translation.z())};
+    const T C_t[3] = {T(C_inv_.translation.x()), T(C_inv_.translation.y()),
+                      T(C_inv_.translation.z())};
     T bx_aa[3], bx_t[3], ybx_aa[3], ybx_t[3], e_aa[3], e_t[3];
     Compose(B_aa, B_t, x_aa, x_t, bx_aa, bx_t);
     Compose(y_aa, y_t, bx_aa, bx_t, ybx_aa, ybx_t);
@@ -69,13 +69,15 @@ void HandEyeOptions::Check() const {
       "HandEyeOptions.min_rotation_spread_rad = " << min_rotation_spread_rad << ": must be >= 0");
 }
 
-HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>& C, const HandEyeOptions& options) {
+HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>& C,
+                               const HandEyeOptions& options) {
   options.Check();
-  TP_THROW_UNLESS(B.size() == C.size(), "hand-eye: " << B.size() << " arm poses but " << C.size() << " camera poses");
+  TP_THROW_UNLESS(B.size() == C.size(),
+                  "hand-eye: " << B.size() << " arm poses but " << C.size() << " camera poses");
   TP_THROW_UNLESS(B.size() >= 3, "hand-eye: needs at least 3 pose pairs, got " << B.size());
   for (size_t i = 0; i < B.size(); ++i)
-    TP_THROW_UNLESS(B[i].translation.allFinite() && B[i].rotation.coeffs().allFinite() && C[i].translation.allFinite() &&
-                        C[i].rotation.coeffs().allFinite(),
+    TP_THROW_UNLESS(B[i].translation.allFinite() && B[i].rotation.coeffs().allFinite() &&
+                        C[i].translation.allFinite() && C[i].rotation.coeffs().allFinite(),
                     "hand-eye: pose pair " << i << " is not finite");
   // Relative motions against pose 0 and consecutive ones: A_k X = X B_k.
   std::vector<Rigid3d> As, Bs;
@@ -93,10 +95,11 @@ HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<
     spread += a * a.transpose();
   }
   const Eigen::JacobiSVD<Eigen::Matrix3d> spread_svd(spread);
-  TP_THROW_UNLESS(std::sqrt(spread_svd.singularValues()(1) / As.size()) >= options.min_rotation_spread_rad,
-                  "hand-eye: the arm's rotations span fewer than two axes (second singular value "
-                      << std::sqrt(spread_svd.singularValues()(1) / As.size())
-                      << " rad); rotate the target about at least two different axes");
+  TP_THROW_UNLESS(
+      std::sqrt(spread_svd.singularValues()(1) / As.size()) >= options.min_rotation_spread_rad,
+      "hand-eye: the arm's rotations span fewer than two axes (second singular value "
+          << std::sqrt(spread_svd.singularValues()(1) / As.size())
+          << " rad); rotate the target about at least two different axes");
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
@@ -128,12 +131,17 @@ HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<
 
   // Joint refinement over all poses.
   Eigen::Vector3d x_aa = Log(X0.rotation), y_aa = Log(Y0.rotation);
-  double xa[3] = {x_aa.x(), x_aa.y(), x_aa.z()}, xt[3] = {X0.translation.x(), X0.translation.y(), X0.translation.z()};
-  double ya[3] = {y_aa.x(), y_aa.y(), y_aa.z()}, yt[3] = {Y0.translation.x(), Y0.translation.y(), Y0.translation.z()};
+  double xa[3] = {x_aa.x(), x_aa.y(), x_aa.z()},
+         xt[3] = {X0.translation.x(), X0.translation.y(), X0.translation.z()};
+  double ya[3] = {y_aa.x(), y_aa.y(), y_aa.z()},
+         yt[3] = {Y0.translation.x(), Y0.translation.y(), Y0.translation.z()};
   ceres::Problem problem;
   for (size_t i = 0; i < B.size(); ++i) {
-    auto* cost = new ceres::AutoDiffCostFunction<PoseCost, 6, 3, 3, 3, 3>(new PoseCost(B[i], C[i], options.rotation_weight_m));
-    problem.AddResidualBlock(cost, options.huber_m > 0 ? new ceres::HuberLoss(options.huber_m) : nullptr, xa, xt, ya, yt);
+    auto* cost = new ceres::AutoDiffCostFunction<PoseCost, 6, 3, 3, 3, 3>(
+        new PoseCost(B[i], C[i], options.rotation_weight_m));
+    problem.AddResidualBlock(cost,
+                             options.huber_m > 0 ? new ceres::HuberLoss(options.huber_m) : nullptr,
+                             xa, xt, ya, yt);
   }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
@@ -147,8 +155,9 @@ HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<
   auto to_rigid = [](const double* aa, const double* t) {
     const Eigen::Vector3d w(aa[0], aa[1], aa[2]);
     const double a = w.norm();
-    return Rigid3d(a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity(),
-                   Eigen::Vector3d(t[0], t[1], t[2]));
+    return Rigid3d(
+        a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity(),
+        Eigen::Vector3d(t[0], t[1], t[2]));
   };
   out.tool_from_fiducials = to_rigid(xa, xt);
   out.cam_from_robot = to_rigid(ya, yt);
@@ -164,7 +173,8 @@ HandEyeResult CalibrateHandEye(const std::vector<Rigid3d>& B, const std::vector<
 }
 
 Rigid3d HandEyeOpenCv(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>& C, int method) {
-  TP_THROW_UNLESS(B.size() == C.size() && B.size() >= 3, "hand-eye (OpenCV): needs at least 3 pose pairs of equal count");
+  TP_THROW_UNLESS(B.size() == C.size() && B.size() >= 3,
+                  "hand-eye (OpenCV): needs at least 3 pose pairs of equal count");
   std::vector<cv::Mat> Rg, tg, Rt, tt;
   auto mat = [](const Eigen::Matrix3d& R) {
     cv::Mat m(3, 3, CV_64F);
@@ -172,7 +182,9 @@ Rigid3d HandEyeOpenCv(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>&
       for (int j = 0; j < 3; ++j) m.at<double>(i, j) = R(i, j);
     return m;
   };
-  auto vec = [](const Eigen::Vector3d& t) { return cv::Mat((cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z())); };
+  auto vec = [](const Eigen::Vector3d& t) {
+    return cv::Mat((cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z()));
+  };
   for (size_t i = 0; i < B.size(); ++i) {
     const Rigid3d tool_from_robot = B[i].Inverse();
     Rg.push_back(mat(tool_from_robot.RotationMatrix()));
@@ -185,7 +197,8 @@ Rigid3d HandEyeOpenCv(const std::vector<Rigid3d>& B, const std::vector<Rigid3d>&
   Eigen::Matrix3d Re;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) Re(i, j) = R.at<double>(i, j);
-  const Rigid3d robot_from_cam(Re, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)));
+  const Rigid3d robot_from_cam(Re,
+                               Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)));
   return B[0].Inverse() * robot_from_cam * C[0];
 }
 

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -54,19 +53,21 @@ void ChessboardOptions::Check() const {
                   "ChessboardOptions.min_views = " << min_views << ": must be >= 3");
 }
 
-bool FindChessboard(const std::string& image, const ChessboardOptions& options, std::vector<cv::Point2f>* corners,
-                    cv::Size* image_size) {
+bool FindChessboard(const std::string& image, const ChessboardOptions& options,
+                    std::vector<cv::Point2f>* corners, cv::Size* image_size) {
   const cv::Mat g = LoadGray(image);
   *image_size = g.size();
-  const bool found = cv::findChessboardCorners(g, options.inner_corners, *corners,
-                                               cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+  const bool found =
+      cv::findChessboardCorners(g, options.inner_corners, *corners,
+                                cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
   if (!found) return false;
   cv::cornerSubPix(g, *corners, cv::Size(11, 11), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-4));
   return true;
 }
 
-IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, const ChessboardOptions& options,
+IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images,
+                                     const ChessboardOptions& options,
                                      const std::string& camera_name) {
   options.Check();
   TP_THROW_UNLESS(!images.empty(), camera_name << ": no images given");
@@ -78,8 +79,9 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, con
     cv::Size s;
     v.board_found = FindChessboard(path, options, &v.corners, &s);
     if (size.area() == 0) size = s;
-    TP_THROW_UNLESS(s == size, path << ": image is " << s.width << "x" << s.height << " but " << images.front()
-                                    << " is " << size.width << "x" << size.height << " (one camera per calibration)");
+    TP_THROW_UNLESS(s == size, path << ": image is " << s.width << "x" << s.height << " but "
+                                    << images.front() << " is " << size.width << "x" << size.height
+                                    << " (one camera per calibration)");
     if (!v.board_found) v.rejected_reason = "board not found";
     result.views.push_back(v);
   }
@@ -89,11 +91,13 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, con
   if (active.empty()) {
     std::string names;
     for (const std::string& p : images) names += (names.empty() ? "" : ", ") + p;
-    TP_THROW(camera_name << ": no " << options.inner_corners.width << "x" << options.inner_corners.height
+    TP_THROW(camera_name << ": no " << options.inner_corners.width << "x"
+                         << options.inner_corners.height
                          << " chessboard found in any image: " << names);
   }
   TP_THROW_UNLESS(static_cast<int>(active.size()) >= options.min_views,
-                  camera_name << ": the board was found in only " << active.size() << " images, need " << options.min_views);
+                  camera_name << ": the board was found in only " << active.size()
+                              << " images, need " << options.min_views);
   const std::vector<cv::Point3f> board = BoardPoints(options);
   int flags = 0;
   if (options.fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;
@@ -106,10 +110,12 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, con
     for (int i : active) img.push_back(result.views[i].corners);
     K = cv::Mat::eye(3, 3, CV_64F);
     D = cv::Mat::zeros(1, 5, CV_64F);
-    result.rms_px = cv::calibrateCamera(obj, img, size, K, D, rvecs, tvecs, std_intr, std_extr, per_view, flags,
-                                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+    result.rms_px = cv::calibrateCamera(
+        obj, img, size, K, D, rvecs, tvecs, std_intr, std_extr, per_view, flags,
+        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
     std::vector<double> errs;
-    for (size_t k = 0; k < active.size(); ++k) errs.push_back(per_view.at<double>(static_cast<int>(k)));
+    for (size_t k = 0; k < active.size(); ++k)
+      errs.push_back(per_view.at<double>(static_cast<int>(k)));
     std::vector<double> sorted = errs;
     std::sort(sorted.begin(), sorted.end());
     const double median = sorted[sorted.size() / 2];
@@ -126,22 +132,28 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images, con
     if (errs[worst] <= limit || static_cast<int>(active.size()) - 1 < options.min_views) break;
     ChessboardView& bad = result.views[active[worst]];
     bad.used = false;
-    bad.rejected_reason = "reprojection RMS " + std::to_string(errs[worst]) + " px above " + std::to_string(limit) + " px";
+    bad.rejected_reason = "reprojection RMS " + std::to_string(errs[worst]) + " px above " +
+                          std::to_string(limit) + " px";
     active.erase(active.begin() + worst);
   }
-  const Distortion d{D.at<double>(0), D.at<double>(1), D.at<double>(2), D.at<double>(3), D.at<double>(4)};
-  result.camera = PinholeCamera(size.width, size.height, K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2),
-                                K.at<double>(1, 2), d, camera_name);
+  const Distortion d{D.at<double>(0), D.at<double>(1), D.at<double>(2), D.at<double>(3),
+                     D.at<double>(4)};
+  result.camera = PinholeCamera(size.width, size.height, K.at<double>(0, 0), K.at<double>(1, 1),
+                                K.at<double>(0, 2), K.at<double>(1, 2), d, camera_name);
   result.views_used = static_cast<int>(active.size());
-  for (int i = 0; i < std::min(9, std_intr.rows); ++i) result.std_dev.push_back(std_intr.at<double>(i));
+  for (int i = 0; i < std::min(9, std_intr.rows); ++i)
+    result.std_dev.push_back(std_intr.at<double>(i));
   return result;
 }
 
-StereoResult CalibrateStereo(const std::vector<std::string>& left_images, const std::vector<std::string>& right_images,
-                             const PinholeCamera& left, const PinholeCamera& right, const ChessboardOptions& options) {
+StereoResult CalibrateStereo(const std::vector<std::string>& left_images,
+                             const std::vector<std::string>& right_images,
+                             const PinholeCamera& left, const PinholeCamera& right,
+                             const ChessboardOptions& options) {
   options.Check();
   TP_THROW_UNLESS(left_images.size() == right_images.size(),
-                  "stereo: " << left_images.size() << " left images but " << right_images.size() << " right images");
+                  "stereo: " << left_images.size() << " left images but " << right_images.size()
+                             << " right images");
   const std::vector<cv::Point3f> board = BoardPoints(options);
   std::vector<std::vector<cv::Point3f>> obj;
   std::vector<std::vector<cv::Point2f>> pl, pr;
@@ -151,14 +163,16 @@ StereoResult CalibrateStereo(const std::vector<std::string>& left_images, const 
     const bool fa = FindChessboard(left_images[i], options, &a, &sa);
     const bool fb = FindChessboard(right_images[i], options, &b, &sb);
     TP_THROW_UNLESS(sa == cv::Size(left.width(), left.height()),
-                    left_images[i] << ": image is " << sa.width << "x" << sa.height << ", the left camera is "
-                                   << left.width() << "x" << left.height());
+                    left_images[i] << ": image is " << sa.width << "x" << sa.height
+                                   << ", the left camera is " << left.width() << "x"
+                                   << left.height());
     TP_THROW_UNLESS(sb == cv::Size(right.width(), right.height()),
-                    right_images[i] << ": image is " << sb.width << "x" << sb.height << ", the right camera is "
-                                    << right.width() << "x" << right.height());
+                    right_images[i] << ": image is " << sb.width << "x" << sb.height
+                                    << ", the right camera is " << right.width() << "x"
+                                    << right.height());
     if (!fa || !fb) continue;
-    // The detector may number a rectangular board from either end (a 180 degree ambiguity) in the two
-    // images of a pair; for cameras side by side, matching corners lie on nearly the same row.
+    // The detector may number a rectangular board from either end (a 180 degree ambiguity) in the
+    // two images of a pair; for cameras side by side, matching corners lie on nearly the same row.
     double dy = 0, dy_reversed = 0;
     for (size_t k = 0; k < a.size(); ++k) {
       dy += std::fabs(a[k].y - b[k].y);
@@ -169,8 +183,9 @@ StereoResult CalibrateStereo(const std::vector<std::string>& left_images, const 
     pl.push_back(a);
     pr.push_back(b);
   }
-  TP_THROW_UNLESS(obj.size() >= 3, "stereo: the board was found in both images of only " << obj.size()
-                                       << " pairs (need 3), first pair " << left_images.front() << " / " << right_images.front());
+  TP_THROW_UNLESS(obj.size() >= 3, "stereo: the board was found in both images of only "
+                                       << obj.size() << " pairs (need 3), first pair "
+                                       << left_images.front() << " / " << right_images.front());
   // (cv::Mat(...) around the comma initialiser: returning the initialiser itself would dangle.)
   auto K = [](const PinholeCamera& c) {
     return cv::Mat((cv::Mat_<double>(3, 3) << c.fx(), 0, c.cx(), 0, c.fy(), c.cy(), 0, 0, 1));
@@ -182,14 +197,17 @@ StereoResult CalibrateStereo(const std::vector<std::string>& left_images, const 
   cv::Mat K1 = K(left), D1 = D(left), K2 = K(right), D2 = D(right), R, T, E, F;
   const cv::Size size(left.width(), left.height());
   StereoResult out;
-  out.rms_px = cv::stereoCalibrate(obj, pl, pr, K1, D1, K2, D2, size, R, T, E, F, cv::CALIB_FIX_INTRINSIC,
-                                   cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+  out.rms_px = cv::stereoCalibrate(
+      obj, pl, pr, K1, D1, K2, D2, size, R, T, E, F, cv::CALIB_FIX_INTRINSIC,
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
   out.pairs_used = static_cast<int>(obj.size());
-  out.right_from_left = FromRvecTvec([&] {
-    cv::Mat rv;
-    cv::Rodrigues(R, rv);
-    return rv;
-  }(), T);
+  out.right_from_left = FromRvecTvec(
+      [&] {
+        cv::Mat rv;
+        cv::Rodrigues(R, rv);
+        return rv;
+      }(),
+      T);
   // Epipolar check after rectification: matched corners share a row.
   cv::Mat R1, R2, P1, P2, Q;
   cv::stereoRectify(K1, D1, K2, D2, size, R, T, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0);

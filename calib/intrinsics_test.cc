@@ -6,7 +6,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
 #include <opencv2/imgcodecs.hpp>
 
 #include "calib/calib_report.h"
@@ -60,7 +59,8 @@ TEST(IntrinsicsTest, StereoPairsGiveAConsistentExtrinsic) {
   const ChessboardOptions opts;
   const IntrinsicsResult l = CalibrateIntrinsics(Images(dir, "left"), opts, "left");
   const IntrinsicsResult r = CalibrateIntrinsics(Images(dir, "right"), opts, "right");
-  const StereoResult s = CalibrateStereo(Images(dir, "left"), Images(dir, "right"), l.camera, r.camera, opts);
+  const StereoResult s =
+      CalibrateStereo(Images(dir, "left"), Images(dir, "right"), l.camera, r.camera, opts);
   EXPECT_GE(s.pairs_used, 10);
   EXPECT_LT(s.rms_px, 1.0);
   // A side-by-side pair: the baseline is mostly along x, the cameras nearly parallel.
@@ -82,15 +82,21 @@ TEST(IntrinsicsTest, BadInputNamesTheImages) {
   // No board anywhere: every image is named.
   cv::imwrite(dir + "/grey1.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
   cv::imwrite(dir + "/grey2.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)));
-  EXPECT_THAT(InputErrorMessage([&] { CalibrateIntrinsics({dir + "/grey1.png", dir + "/grey2.png"}, {}, "cam3"); }),
-              AllOf(HasSubstr("cam3: no 9x6 chessboard found in any image"), HasSubstr("grey1.png"), HasSubstr("grey2.png")));
+  EXPECT_THAT(InputErrorMessage([&] {
+                CalibrateIntrinsics({dir + "/grey1.png", dir + "/grey2.png"}, {}, "cam3");
+              }),
+              AllOf(HasSubstr("cam3: no 9x6 chessboard found in any image"), HasSubstr("grey1.png"),
+                    HasSubstr("grey2.png")));
   // Mismatched sizes.
   cv::imwrite(dir + "/small.png", cv::Mat(240, 320, CV_8UC1, cv::Scalar(128)));
-  EXPECT_THAT(InputErrorMessage([&] { CalibrateIntrinsics({dir + "/grey1.png", dir + "/small.png"}, {}); }),
+  EXPECT_THAT(InputErrorMessage([&] {
+                CalibrateIntrinsics({dir + "/grey1.png", dir + "/small.png"}, {});
+              }),
               AllOf(HasSubstr("small.png: image is 320x240"), HasSubstr("640x480")));
   ChessboardOptions bad;
   bad.square_m = 0;
-  EXPECT_THAT(InputErrorMessage([&] { CalibrateIntrinsics({dir + "/grey1.png"}, bad); }), HasSubstr("square size"));
+  EXPECT_THAT(InputErrorMessage([&] { CalibrateIntrinsics({dir + "/grey1.png"}, bad); }),
+              HasSubstr("square size"));
 }
 
 // Every calib options struct validates itself, naming the struct and the field.

@@ -22,8 +22,8 @@ CameraId Rig::AddCamera(RigCamera camera) {
   return CameraId{static_cast<int>(cameras_.size()) - 1};
 }
 
-void Rig::AddTriple(const std::string& name, const std::string& reference, const std::string& partner0,
-                    const std::string& partner1) {
+void Rig::AddTriple(const std::string& name, const std::string& reference,
+                    const std::string& partner0, const std::string& partner1) {
   const std::string context = "triple '" + name + "'";
   TP_THROW_UNLESS(!name.empty(), "rig '" << name_ << "': triple name is empty");
   for (const Triple& t : triples_) {
@@ -34,9 +34,10 @@ void Rig::AddTriple(const std::string& name, const std::string& reference, const
   t.reference = FindCamera(reference, context);
   t.partners[0] = FindCamera(partner0, context);
   t.partners[1] = FindCamera(partner1, context);
-  TP_THROW_UNLESS(t.reference != t.partners[0] && t.reference != t.partners[1] && t.partners[0] != t.partners[1],
-                  context << ": cameras must be distinct, got reference '" << reference << "', partners '"
-                          << partner0 << "', '" << partner1 << "'");
+  TP_THROW_UNLESS(t.reference != t.partners[0] && t.reference != t.partners[1] &&
+                      t.partners[0] != t.partners[1],
+                  context << ": cameras must be distinct, got reference '" << reference
+                          << "', partners '" << partner0 << "', '" << partner1 << "'");
   triples_.push_back(std::move(t));
 }
 
@@ -61,9 +62,9 @@ CameraId Rig::FindCamera(const std::string& name, const std::string& context) co
   if (auto id = TryFindCamera(name)) return *id;
   std::ostringstream known;
   for (int i = 0; i < num_cameras(); ++i) known << (i ? ", " : "") << cameras_[i].name;
-  TP_THROW((context.empty() ? "" : context + ": ") << "unknown camera '" << name << "' (rig '" << name_
-                                                   << "' has: " << (num_cameras() ? known.str() : "no cameras")
-                                                   << ")");
+  TP_THROW((context.empty() ? "" : context + ": ")
+           << "unknown camera '" << name << "' (rig '" << name_
+           << "' has: " << (num_cameras() ? known.str() : "no cameras") << ")");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -105,9 +106,11 @@ std::string FormatMatrixRowMajor(const Eigen::MatrixBase<Derived>& m) {
 std::string FormatName(const std::string& s) {
   bool plain = !s.empty() && (std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_');
   for (char c : s) {
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) plain = false;
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
+      plain = false;
   }
-  for (const char* reserved : {"true", "false", "True", "False", "yes", "no", "null", "Null", "NULL", "on", "off"}) {
+  for (const char* reserved :
+       {"true", "false", "True", "False", "yes", "no", "null", "Null", "NULL", "on", "off"}) {
     if (s == reserved) plain = false;
   }
   if (plain) return s;
@@ -126,9 +129,11 @@ PinholeCamera CameraFromK(const Eigen::MatrixXd& K, const YamlNode& field, int w
   TP_THROW_UNLESS(K(0, 1) == 0, field.Location() << ": K has nonzero skew K(0,1) = " << K(0, 1)
                                                  << "; the camera model has no skew");
   TP_THROW_UNLESS(K(1, 0) == 0 && K(2, 0) == 0 && K(2, 1) == 0 && K(2, 2) == 1,
-                  field.Location() << ": K must have the form [fx 0 cx; 0 fy cy; 0 0 1], got rows 2-3 ["
-                                   << K.row(1) << "; " << K.row(2) << "]");
-  return PinholeCamera(width, height, K(0, 0), K(1, 1), K(0, 2), K(1, 2), distortion, camera_context);
+                  field.Location()
+                      << ": K must have the form [fx 0 cx; 0 fy cy; 0 0 1], got rows 2-3 ["
+                      << K.row(1) << "; " << K.row(2) << "]");
+  return PinholeCamera(width, height, K(0, 0), K(1, 1), K(0, 2), K(1, 2), distortion,
+                       camera_context);
 }
 
 // Reads `distortion` as 4 (k3 = 0) or 5 OpenCV-order coefficients.
@@ -138,15 +143,18 @@ Distortion ReadDistortion(const YamlNode& node) {
     const int rows = node.GetInt("rows");
     const int cols = node.GetInt("cols");
     TP_THROW_UNLESS((rows == 1 || cols == 1) && (rows * cols == 4 || rows * cols == 5),
-                    node.Location() << ": distortion must have 4 or 5 coefficients (k1 k2 p1 p2 [k3]), got a "
-                                    << rows << "x" << cols << " matrix");
+                    node.Location()
+                        << ": distortion must have 4 or 5 coefficients (k1 k2 p1 p2 [k3]), got a "
+                        << rows << "x" << cols << " matrix");
     const Eigen::MatrixXd m = node.AsMatrix(rows, cols);
     for (int i = 0; i < m.size(); ++i) d.push_back(m(i));
   } else {
     d = node.AsDoubles();
   }
-  TP_THROW_UNLESS(d.size() == 4 || d.size() == 5,
-                  node.Location() << ": distortion must have 4 or 5 coefficients (k1 k2 p1 p2 [k3]), got " << d.size());
+  TP_THROW_UNLESS(
+      d.size() == 4 || d.size() == 5,
+      node.Location() << ": distortion must have 4 or 5 coefficients (k1 k2 p1 p2 [k3]), got "
+                      << d.size());
   std::array<double, 5> a{0, 0, 0, 0, 0};
   for (size_t i = 0; i < d.size(); ++i) a[i] = d[i];
   return Distortion::FromArray(a);
@@ -159,12 +167,15 @@ Rigid3d ReadPose(const YamlNode& node) {
     rows = node.GetInt("rows");
     const int cols = node.GetInt("cols");
     TP_THROW_UNLESS((rows == 3 || rows == 4) && cols == 4,
-                    node.Location() << ": expected a 3x4 [R|t] or 4x4 matrix, got " << rows << "x" << cols);
+                    node.Location()
+                        << ": expected a 3x4 [R|t] or 4x4 matrix, got " << rows << "x" << cols);
   } else {
-    TP_THROW_UNLESS(node.IsSeq(), node.Location() << ": expected a list of 12 (3x4 [R|t]) or 16 (4x4) numbers");
+    TP_THROW_UNLESS(node.IsSeq(), node.Location()
+                                      << ": expected a list of 12 (3x4 [R|t]) or 16 (4x4) numbers");
     const int n = node.size();
-    TP_THROW_UNLESS(n == 12 || n == 16, node.Location() << ": matrix has " << n
-                                                        << " values, expected 12 (3x4 [R|t]) or 16 (4x4)");
+    TP_THROW_UNLESS(n == 12 || n == 16, node.Location()
+                                            << ": matrix has " << n
+                                            << " values, expected 12 (3x4 [R|t]) or 16 (4x4)");
     rows = n / 4;
   }
   return RigidFromMatrix(node.AsMatrix(rows, 4), node.Location());
@@ -182,7 +193,8 @@ void WithLocation(const std::string& location, F&& f) {
 
 Rig ParseRigDocument(const YamlReader& reader) {
   const YamlNode root = YamlNode::Root(reader);
-  TP_THROW_UNLESS(root.node.isMap(), reader.path() << ": expected a map with 'rig_name', 'cameras', 'triples'");
+  TP_THROW_UNLESS(root.node.isMap(),
+                  reader.path() << ": expected a map with 'rig_name', 'cameras', 'triples'");
   Rig rig(root.GetString("rig_name", ""));
   const YamlNode cameras = root.Required("cameras");
   TP_THROW_UNLESS(cameras.IsSeq(), cameras.Location() << ": expected a list of cameras");
@@ -195,10 +207,12 @@ Rig ParseRigDocument(const YamlReader& reader) {
     const int width = c.GetInt("image_width");
     const int height = c.GetInt("image_height");
     TP_THROW_UNLESS(width > 0, camera_context << ": image_width must be positive, got " << width);
-    TP_THROW_UNLESS(height > 0, camera_context << ": image_height must be positive, got " << height);
+    TP_THROW_UNLESS(height > 0,
+                    camera_context << ": image_height must be positive, got " << height);
     const YamlNode k_node = c.Required("K");
     const Eigen::MatrixXd K = k_node.AsMatrix(3, 3);
-    const Distortion distortion = c.Has("distortion") ? ReadDistortion(c["distortion"]) : Distortion{};
+    const Distortion distortion =
+        c.Has("distortion") ? ReadDistortion(c["distortion"]) : Distortion{};
     rc.camera = CameraFromK(K, k_node, width, height, distortion, camera_context);
     rc.world_from_cam = ReadPose(c.Required("world_from_cam"));
     WithLocation(c.Location(), [&] { rig.AddCamera(std::move(rc)); });
@@ -212,9 +226,10 @@ Rig ParseRigDocument(const YamlReader& reader) {
       const std::string reference = t.GetString("reference");
       const YamlNode partners = t.Required("partners");
       TP_THROW_UNLESS(partners.IsSeq() && partners.size() == 2,
-                      partners.Location() << ": expected a list of exactly 2 partner camera names, got "
-                                          << (partners.IsSeq() ? std::to_string(partners.size()) + " entries"
-                                                               : std::string("a non-list")));
+                      partners.Location()
+                          << ": expected a list of exactly 2 partner camera names, got "
+                          << (partners.IsSeq() ? std::to_string(partners.size()) + " entries"
+                                               : std::string("a non-list")));
       const std::vector<std::string> p = partners.AsStrings();
       WithLocation(t.Location(), [&] { rig.AddTriple(name, reference, p[0], p[1]); });
     }
@@ -248,7 +263,8 @@ std::string RigToYaml(const Rig& rig) {
           << "    image_height: " << cam.height() << "\n"
           << "    K: " << FormatMatrixRowMajor(cam.K()) << "\n"
           << "    distortion: " << FormatList(d.data(), 5) << "\n"
-          << "    world_from_cam: " << FormatMatrixRowMajor(rc.world_from_cam.ToMatrix3x4()) << "\n";
+          << "    world_from_cam: " << FormatMatrixRowMajor(rc.world_from_cam.ToMatrix3x4())
+          << "\n";
     }
   }
   if (rig.triples().empty()) {
@@ -299,7 +315,8 @@ std::string CameraInfoToYaml(const std::string& camera_name, const PinholeCamera
   return out.str();
 }
 
-void WriteCameraInfo(const std::string& camera_name, const PinholeCamera& camera, const std::string& path) {
+void WriteCameraInfo(const std::string& camera_name, const PinholeCamera& camera,
+                     const std::string& path) {
   WriteTextFile(path, CameraInfoToYaml(camera_name, camera));
 }
 
@@ -308,15 +325,17 @@ PinholeCamera ReadCameraInfo(const std::string& path, std::string* name) {
   const YamlNode root = YamlNode::Root(reader);
   TP_THROW_UNLESS(root.node.isMap(), path << ": expected a ROS camera_info map");
   const std::string camera_name = root.GetString("camera_name", "");
-  const std::string camera_context = path + (camera_name.empty() ? "" : " (camera '" + camera_name + "')");
+  const std::string camera_context =
+      path + (camera_name.empty() ? "" : " (camera '" + camera_name + "')");
   const int width = root.GetInt("image_width");
   const int height = root.GetInt("image_height");
   TP_THROW_UNLESS(width > 0, camera_context << ": image_width must be positive, got " << width);
   TP_THROW_UNLESS(height > 0, camera_context << ": image_height must be positive, got " << height);
   const YamlNode model = root.Required("distortion_model");
   const std::string model_name = model.AsString();
-  TP_THROW_UNLESS(model_name == "plumb_bob", model.Location() << ": unsupported distortion_model '" << model_name
-                                                              << "'; only plumb_bob is supported");
+  TP_THROW_UNLESS(model_name == "plumb_bob", model.Location()
+                                                 << ": unsupported distortion_model '" << model_name
+                                                 << "'; only plumb_bob is supported");
   const YamlNode k_node = root.Required("camera_matrix");
   const Eigen::MatrixXd K = k_node.AsMatrix(3, 3);
   const Distortion distortion = ReadDistortion(root.Required("distortion_coefficients"));

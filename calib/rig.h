@@ -90,7 +90,8 @@ void WriteRig(const Rig& rig, const std::string& path);
 std::string RigToYaml(const Rig& rig);
 
 // ROS camera_info YAML for one camera (pose is not part of camera_info).
-void WriteCameraInfo(const std::string& camera_name, const PinholeCamera& camera, const std::string& path);
+void WriteCameraInfo(const std::string& camera_name, const PinholeCamera& camera,
+                     const std::string& path);
 std::string CameraInfoToYaml(const std::string& camera_name, const PinholeCamera& camera);
 // Returns the camera and stores its camera_name in *name if given.
 PinholeCamera ReadCameraInfo(const std::string& path, std::string* name = nullptr);

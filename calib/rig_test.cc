@@ -1,13 +1,13 @@
 #include "calib/rig.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <functional>
 #include <random>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -57,7 +57,10 @@ TEST(RigTest, AddAndFindCameras) {
   EXPECT_EQ(rig.FindCamera("right"), b);
   EXPECT_EQ(rig.camera(b).name, "right");
   EXPECT_EQ(rig.camera(b).center_in_world(), Eigen::Vector3d(0.12, 0, 0));
-  EXPECT_LT((rig.camera(b).cam_from_world() * Eigen::Vector3d(0.12, 0, 1) - Eigen::Vector3d(0, 0, 1)).norm(), 1e-15);
+  EXPECT_LT(
+      (rig.camera(b).cam_from_world() * Eigen::Vector3d(0.12, 0, 1) - Eigen::Vector3d(0, 0, 1))
+          .norm(),
+      1e-15);
   EXPECT_EQ(rig.TryFindCamera("left"), a);
   EXPECT_FALSE(rig.TryFindCamera("middle").has_value());
   rig.mutable_camera(a).world_from_cam.translation = Eigen::Vector3d(1, 2, 3);
@@ -68,7 +71,8 @@ TEST(RigTest, AddAndFindCameras) {
 
 TEST(RigTest, AddCameraRejectsEmptyAndDuplicateNames) {
   Rig rig = ThreeCameraRig();
-  EXPECT_THAT(InputErrorMessage([&] { rig.AddCamera(MakeRigCamera("")); }), HasSubstr("camera name is empty"));
+  EXPECT_THAT(InputErrorMessage([&] { rig.AddCamera(MakeRigCamera("")); }),
+              HasSubstr("camera name is empty"));
   EXPECT_THAT(InputErrorMessage([&] { rig.AddCamera(MakeRigCamera("cam1")); }),
               HasSubstr("duplicate camera name 'cam1'"));
   EXPECT_EQ(rig.num_cameras(), 3);
@@ -108,8 +112,10 @@ TEST(RigTest, AddTripleErrors) {
               HasSubstr("triple 't1': unknown camera 'cam9'"));
   EXPECT_THAT(InputErrorMessage([&] { rig.AddTriple("t1", "cam0", "cam1", "cam0"); }),
               AllOf(HasSubstr("triple 't1'"), HasSubstr("distinct")));
-  EXPECT_THAT(InputErrorMessage([&] { rig.AddTriple("t1", "cam0", "cam1", "cam1"); }), HasSubstr("distinct"));
-  EXPECT_THAT(InputErrorMessage([&] { rig.AddTriple("", "cam0", "cam1", "cam2"); }), HasSubstr("empty"));
+  EXPECT_THAT(InputErrorMessage([&] { rig.AddTriple("t1", "cam0", "cam1", "cam1"); }),
+              HasSubstr("distinct"));
+  EXPECT_THAT(InputErrorMessage([&] { rig.AddTriple("", "cam0", "cam1", "cam2"); }),
+              HasSubstr("empty"));
   rig.AddTriple("t1", "cam0", "cam1", "cam2");
   EXPECT_THAT(InputErrorMessage([&] { rig.AddTriple("t1", "cam1", "cam0", "cam2"); }),
               HasSubstr("duplicate triple name"));
@@ -159,8 +165,11 @@ void ExpectHandWrittenRig(const Rig& rig) {
   EXPECT_EQ(c0.camera.fy(), 505.5);
   EXPECT_EQ(c0.camera.cx(), 319.5);
   EXPECT_EQ(c0.camera.cy(), 239.25);
-  EXPECT_EQ(c0.camera.distortion().ToArray(), (std::array<double, 5>{-0.1, 0.02, 0.001, -0.002, 0.003}));
-  EXPECT_LT((c0.world_from_cam.RotationMatrix() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), kParseTol);
+  EXPECT_EQ(c0.camera.distortion().ToArray(),
+            (std::array<double, 5>{-0.1, 0.02, 0.001, -0.002, 0.003}));
+  EXPECT_LT(
+      (c0.world_from_cam.RotationMatrix() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
+      kParseTol);
   EXPECT_EQ(c0.world_from_cam.translation, Eigen::Vector3d(0.5, -0.25, 2));
 
   const RigCamera& c1 = rig.cameras()[1];
@@ -175,7 +184,8 @@ void ExpectHandWrittenRig(const Rig& rig) {
   EXPECT_LT((c1.world_from_cam.RotationMatrix() - rz90).cwiseAbs().maxCoeff(), kParseTol);
   EXPECT_EQ(c1.world_from_cam.translation, Eigen::Vector3d(1, 2, 3));
   // Camera x axis points along world y.
-  EXPECT_LT((c1.world_from_cam * Eigen::Vector3d(1, 0, 0) - Eigen::Vector3d(1, 3, 3)).norm(), kParseTol);
+  EXPECT_LT((c1.world_from_cam * Eigen::Vector3d(1, 0, 0) - Eigen::Vector3d(1, 3, 3)).norm(),
+            kParseTol);
 
   const RigCamera& c2 = rig.cameras()[2];
   EXPECT_EQ(c2.camera.fx(), 400);
@@ -188,11 +198,15 @@ void ExpectHandWrittenRig(const Rig& rig) {
   EXPECT_EQ(rig.triples()[0].partners[1].value, 2);
 }
 
-TEST(RigYamlTest, ParsesHandWrittenYaml) { ExpectHandWrittenRig(ParseRig(kHandWrittenRig, "hand.yaml")); }
+TEST(RigYamlTest, ParsesHandWrittenYaml) {
+  ExpectHandWrittenRig(ParseRig(kHandWrittenRig, "hand.yaml"));
+}
 
 TEST(RigYamlTest, AcceptsYamlHeaders) {
-  ExpectHandWrittenRig(ParseRig(std::string("%YAML:1.0\n") + kHandWrittenRig, "opencv_header.yaml"));
-  ExpectHandWrittenRig(ParseRig(std::string("%YAML 1.2\n---\n") + kHandWrittenRig, "std_header.yaml"));
+  ExpectHandWrittenRig(
+      ParseRig(std::string("%YAML:1.0\n") + kHandWrittenRig, "opencv_header.yaml"));
+  ExpectHandWrittenRig(
+      ParseRig(std::string("%YAML 1.2\n---\n") + kHandWrittenRig, "std_header.yaml"));
 }
 
 TEST(RigYamlTest, ReadsFromFile) {
@@ -233,8 +247,9 @@ Rig RandomRig(std::mt19937_64& rng) {
     // Awkward values: non-terminating decimals, tiny and large magnitudes.
     c.camera = PinholeCamera(641, 479, 1000.0 / 3.0 + 400 * (u(rng) + 1), 1e3 * M_PI / 3,
                              319.5 + u(rng) / 7, 239.5 + 1e-13 * u(rng), d, name);
-    c.world_from_cam = Rigid3d(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)),
-                               Eigen::Vector3d(u(rng), 1e-20 * u(rng), 12345.678901234567 * u(rng)));
+    c.world_from_cam =
+        Rigid3d(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)),
+                Eigen::Vector3d(u(rng), 1e-20 * u(rng), 12345.678901234567 * u(rng)));
     rig.AddCamera(c);
   }
   rig.AddTriple("t0", "cam0", "cam_1", "Cam-2");
@@ -258,7 +273,9 @@ void ExpectRigsEqual(const Rig& a, const Rig& b) {
     EXPECT_EQ(ca.camera.cy(), cb.camera.cy());
     EXPECT_EQ(ca.camera.distortion().ToArray(), cb.camera.distortion().ToArray());
     EXPECT_EQ(ca.world_from_cam.translation, cb.world_from_cam.translation);
-    EXPECT_LT((ca.world_from_cam.RotationMatrix() - cb.world_from_cam.RotationMatrix()).cwiseAbs().maxCoeff(),
+    EXPECT_LT((ca.world_from_cam.RotationMatrix() - cb.world_from_cam.RotationMatrix())
+                  .cwiseAbs()
+                  .maxCoeff(),
               kPoseRoundTripTol)
         << ca.name;
   }
@@ -350,7 +367,8 @@ std::string ParseError(const std::string& text) {
 
 TEST(RigYamlErrorTest, MissingFile) {
   const std::string path = "/nonexistent/dir/rig.yaml";
-  EXPECT_THAT(InputErrorMessage([&] { ReadRig(path); }), AllOf(HasSubstr(path), HasSubstr("not found")));
+  EXPECT_THAT(InputErrorMessage([&] { ReadRig(path); }),
+              AllOf(HasSubstr(path), HasSubstr("not found")));
 }
 
 TEST(RigYamlErrorTest, InvalidYaml) {
@@ -359,31 +377,42 @@ TEST(RigYamlErrorTest, InvalidYaml) {
 
 TEST(RigYamlErrorTest, MissingFields) {
   EXPECT_EQ(ParseError("rig_name: x\n"), "bad_rig.yaml: missing field 'cameras'");
-  EXPECT_EQ(ParseError(Mutated("    K: {rows: 3, cols: 3, data: [400, 0, 320, 0, 400, 240, 0, 0, 1]}\n", "")),
+  EXPECT_EQ(ParseError(Mutated(
+                "    K: {rows: 3, cols: 3, data: [400, 0, 320, 0, 400, 240, 0, 0, 1]}\n", "")),
             "bad_rig.yaml: missing field 'cameras[2].K'");
-  EXPECT_EQ(ParseError(Mutated("    image_width: 1280\n", "")), "bad_rig.yaml: missing field 'cameras[1].image_width'");
+  EXPECT_EQ(ParseError(Mutated("    image_width: 1280\n", "")),
+            "bad_rig.yaml: missing field 'cameras[1].image_width'");
   EXPECT_EQ(ParseError(Mutated("  - name: cam0\n", "  - nome: cam0\n")),
             "bad_rig.yaml: missing field 'cameras[0].name'");
-  EXPECT_EQ(ParseError(Mutated("    world_from_cam: [1, 0, 0, 0.5, 0, 1, 0, -0.25, 0, 0, 1, 2]\n", "")),
-            "bad_rig.yaml: missing field 'cameras[0].world_from_cam'");
-  EXPECT_EQ(ParseError(Mutated("    partners: [cam1, cam2]\n", "")), "bad_rig.yaml: missing field 'triples[0].partners'");
-  EXPECT_EQ(ParseError(Mutated("    reference: cam0\n", "")), "bad_rig.yaml: missing field 'triples[0].reference'");
+  EXPECT_EQ(
+      ParseError(Mutated("    world_from_cam: [1, 0, 0, 0.5, 0, 1, 0, -0.25, 0, 0, 1, 2]\n", "")),
+      "bad_rig.yaml: missing field 'cameras[0].world_from_cam'");
+  EXPECT_EQ(ParseError(Mutated("    partners: [cam1, cam2]\n", "")),
+            "bad_rig.yaml: missing field 'triples[0].partners'");
+  EXPECT_EQ(ParseError(Mutated("    reference: cam0\n", "")),
+            "bad_rig.yaml: missing field 'triples[0].reference'");
 }
 
 TEST(RigYamlErrorTest, MissingFieldInFileNamesThePath) {
   const std::string dir = testing::MakeTempDir("rig_missing_field");
   const std::string path = dir + "/broken_rig.yaml";
-  WriteTextFile(path, Mutated("    K: {rows: 3, cols: 3, data: [400, 0, 320, 0, 400, 240, 0, 0, 1]}\n", ""));
+  WriteTextFile(
+      path, Mutated("    K: {rows: 3, cols: 3, data: [400, 0, 320, 0, 400, 240, 0, 0, 1]}\n", ""));
   EXPECT_EQ(InputErrorMessage([&] { ReadRig(path); }), path + ": missing field 'cameras[2].K'");
   std::filesystem::remove_all(dir);
 }
 
 TEST(RigYamlErrorTest, WrongMatrixSize) {
-  EXPECT_THAT(ParseError(Mutated("K: [500, 0, 319.5, 0, 505.5, 239.25, 0, 0, 1]", "K: [500, 0, 319.5, 0, 505.5, 239.25]")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[0].K"), HasSubstr("6 values"), HasSubstr("3x3")));
-  EXPECT_THAT(ParseError(Mutated("      rows: 3\n      cols: 3\n      dt: d\n      data: [1000, 0, 640, 0, 1000, 480, 0, 0, 1]",
-                                 "      rows: 2\n      cols: 3\n      dt: d\n      data: [1000, 0, 640, 0, 1000, 480]")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[1].K"), HasSubstr("2x3"), HasSubstr("3x3")));
+  EXPECT_THAT(
+      ParseError(Mutated("K: [500, 0, 319.5, 0, 505.5, 239.25, 0, 0, 1]",
+                         "K: [500, 0, 319.5, 0, 505.5, 239.25]")),
+      AllOf(HasSubstr("bad_rig.yaml: cameras[0].K"), HasSubstr("6 values"), HasSubstr("3x3")));
+  EXPECT_THAT(
+      ParseError(Mutated(
+          "      rows: 3\n      cols: 3\n      dt: d\n      data: [1000, 0, 640, 0, 1000, 480, 0, "
+          "0, 1]",
+          "      rows: 2\n      cols: 3\n      dt: d\n      data: [1000, 0, 640, 0, 1000, 480]")),
+      AllOf(HasSubstr("bad_rig.yaml: cameras[1].K"), HasSubstr("2x3"), HasSubstr("3x3")));
   EXPECT_THAT(ParseError(Mutated("world_from_cam: [1, 0, 0, 0.5, 0, 1, 0, -0.25, 0, 0, 1, 2]",
                                  "world_from_cam: [1, 0, 0, 0.5, 0, 1, 0, -0.25, 0]")),
               AllOf(HasSubstr("bad_rig.yaml: cameras[0].world_from_cam"), HasSubstr("9 values")));
@@ -392,33 +421,40 @@ TEST(RigYamlErrorTest, WrongMatrixSize) {
 TEST(RigYamlErrorTest, MalformedK) {
   EXPECT_THAT(ParseError(Mutated("K: [500, 0, 319.5,", "K: [500, 0.5, 319.5,")),
               AllOf(HasSubstr("bad_rig.yaml: cameras[0].K"), HasSubstr("skew")));
-  EXPECT_THAT(ParseError(Mutated("239.25, 0, 0, 1]", "239.25, 0, 0, 2]")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[0].K"), HasSubstr("[fx 0 cx; 0 fy cy; 0 0 1]")));
+  EXPECT_THAT(
+      ParseError(Mutated("239.25, 0, 0, 1]", "239.25, 0, 0, 2]")),
+      AllOf(HasSubstr("bad_rig.yaml: cameras[0].K"), HasSubstr("[fx 0 cx; 0 fy cy; 0 0 1]")));
   EXPECT_THAT(ParseError(Mutated("239.25, 0, 0, 1]", "239.25, 0.1, 0, 1]")),
               AllOf(HasSubstr("bad_rig.yaml: cameras[0].K"), HasSubstr("0 0 1")));
 }
 
 TEST(RigYamlErrorTest, NonPositiveFocalNamesTheCamera) {
-  EXPECT_THAT(ParseError(Mutated("data: [1000, 0, 640, 0, 1000, 480", "data: [-1000, 0, 640, 0, 1000, 480")),
-              AllOf(HasSubstr("bad_rig.yaml"), HasSubstr("cam1"), HasSubstr("fx must be positive, got -1000")));
-  EXPECT_THAT(ParseError(Mutated("505.5", "0")),
-              AllOf(HasSubstr("bad_rig.yaml"), HasSubstr("cam0"), HasSubstr("fy must be positive, got 0")));
+  EXPECT_THAT(ParseError(Mutated("data: [1000, 0, 640, 0, 1000, 480",
+                                 "data: [-1000, 0, 640, 0, 1000, 480")),
+              AllOf(HasSubstr("bad_rig.yaml"), HasSubstr("cam1"),
+                    HasSubstr("fx must be positive, got -1000")));
+  EXPECT_THAT(ParseError(Mutated("505.5", "0")), AllOf(HasSubstr("bad_rig.yaml"), HasSubstr("cam0"),
+                                                       HasSubstr("fy must be positive, got 0")));
 }
 
 TEST(RigYamlErrorTest, BadDistortionLength) {
   EXPECT_THAT(ParseError(Mutated("distortion: [0.1, -0.01, 0, 0]", "distortion: [0.1, -0.01, 0]")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[1].distortion"), HasSubstr("4 or 5"), HasSubstr("got 3")));
-  EXPECT_THAT(ParseError(Mutated("distortion: [0.1, -0.01, 0, 0]", "distortion: [0.1, -0.01, 0, 0, 0, 0.2, 0, 0]")),
+              AllOf(HasSubstr("bad_rig.yaml: cameras[1].distortion"), HasSubstr("4 or 5"),
+                    HasSubstr("got 3")));
+  EXPECT_THAT(ParseError(Mutated("distortion: [0.1, -0.01, 0, 0]",
+                                 "distortion: [0.1, -0.01, 0, 0, 0, 0.2, 0, 0]")),
               AllOf(HasSubstr("bad_rig.yaml: cameras[1].distortion"), HasSubstr("got 8")));
 }
 
 TEST(RigYamlErrorTest, NonOrthonormalRotation) {
-  EXPECT_THAT(ParseError(Mutated("world_from_cam: [1, 0, 0, 0.5,", "world_from_cam: [1.01, 0, 0, 0.5,")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[0].world_from_cam"), HasSubstr("not orthonormal"),
-                    HasSubstr("|R^T R - I| = 0.0201")));
+  EXPECT_THAT(
+      ParseError(Mutated("world_from_cam: [1, 0, 0, 0.5,", "world_from_cam: [1.01, 0, 0, 0.5,")),
+      AllOf(HasSubstr("bad_rig.yaml: cameras[0].world_from_cam"), HasSubstr("not orthonormal"),
+            HasSubstr("|R^T R - I| = 0.0201")));
   // A reflection (det = -1) is orthonormal but not a rotation.
-  EXPECT_THAT(ParseError(Mutated("world_from_cam: [1, 0, 0, 0.5,", "world_from_cam: [-1, 0, 0, 0.5,")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[0].world_from_cam"), HasSubstr("reflection")));
+  EXPECT_THAT(
+      ParseError(Mutated("world_from_cam: [1, 0, 0, 0.5,", "world_from_cam: [-1, 0, 0, 0.5,")),
+      AllOf(HasSubstr("bad_rig.yaml: cameras[0].world_from_cam"), HasSubstr("reflection")));
   EXPECT_THAT(ParseError(Mutated("0, 0, 1, 3, 0, 0, 0, 1]", "0, 0, 1, 3, 0, 0, 1, 1]")),
               AllOf(HasSubstr("bad_rig.yaml: cameras[1].world_from_cam"), HasSubstr("last row")));
 }
@@ -428,17 +464,20 @@ TEST(RigYamlErrorTest, NonPositiveImageSize) {
               AllOf(HasSubstr("bad_rig.yaml: cameras[1]"), HasSubstr("cam1"),
                     HasSubstr("image_width must be positive, got 0")));
   EXPECT_THAT(ParseError(Mutated("image_height: 480", "image_height: -480")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[0]"), HasSubstr("image_height must be positive, got -480")));
+              AllOf(HasSubstr("bad_rig.yaml: cameras[0]"),
+                    HasSubstr("image_height must be positive, got -480")));
 }
 
 TEST(RigYamlErrorTest, DuplicateCameraName) {
-  EXPECT_THAT(ParseError(Mutated("  - name: cam2\n", "  - name: cam0\n")),
-              AllOf(HasSubstr("bad_rig.yaml: cameras[2]"), HasSubstr("duplicate camera name 'cam0'")));
+  EXPECT_THAT(
+      ParseError(Mutated("  - name: cam2\n", "  - name: cam0\n")),
+      AllOf(HasSubstr("bad_rig.yaml: cameras[2]"), HasSubstr("duplicate camera name 'cam0'")));
 }
 
 TEST(RigYamlErrorTest, UnknownCameraInTriple) {
   EXPECT_THAT(ParseError(Mutated("partners: [cam1, cam2]", "partners: [cam1, cam9]")),
-              AllOf(HasSubstr("bad_rig.yaml: triples[0]"), HasSubstr("triple 't0': unknown camera 'cam9'")));
+              AllOf(HasSubstr("bad_rig.yaml: triples[0]"),
+                    HasSubstr("triple 't0': unknown camera 'cam9'")));
   EXPECT_THAT(ParseError(Mutated("reference: cam0", "reference: camX")),
               AllOf(HasSubstr("bad_rig.yaml"), HasSubstr("triple 't0': unknown camera 'camX'")));
   EXPECT_THAT(ParseError(Mutated("partners: [cam1, cam2]", "partners: [cam1, cam0]")),
@@ -452,14 +491,16 @@ TEST(RigYamlErrorTest, WrongTypes) {
               AllOf(HasSubstr("bad_rig.yaml: cameras[0].image_width"), HasSubstr("integer")));
   EXPECT_THAT(ParseError(Mutated("image_width: 640", "image_width: 640.5")),
               AllOf(HasSubstr("bad_rig.yaml: cameras[0].image_width"), HasSubstr("integer")));
-  EXPECT_THAT(ParseError("rig_name: x\ncameras: 3\n"), AllOf(HasSubstr("bad_rig.yaml: cameras"), HasSubstr("list")));
+  EXPECT_THAT(ParseError("rig_name: x\ncameras: 3\n"),
+              AllOf(HasSubstr("bad_rig.yaml: cameras"), HasSubstr("list")));
 }
 
 // ---------------------------------------------------------------------------------------------
 // ROS camera_info
 
 TEST(CameraInfoTest, ExactRosLayout) {
-  const PinholeCamera cam(640, 480, 500, 505.5, 319.5, 239.25, Distortion{-0.1, 0.02, 0.001, -0.002, 0.003});
+  const PinholeCamera cam(640, 480, 500, 505.5, 319.5, 239.25,
+                          Distortion{-0.1, 0.02, 0.001, -0.002, 0.003});
   const std::string expected =
       "image_width: 640\n"
       "image_height: 480\n"
@@ -490,9 +531,10 @@ TEST(CameraInfoTest, WriteReadRoundTrip) {
   const std::string dir = testing::MakeTempDir("camera_info");
   ASSERT_FALSE(dir.empty());
   for (int i = 0; i < 20; ++i) {
-    const PinholeCamera cam(1280 + i, 720 - i, 900 + 100 * u(rng), 900 + 100 * u(rng), 640 + u(rng) / 3,
-                            360 + u(rng) / 7,
-                            Distortion{0.3 * u(rng), 0.1 * u(rng), 1e-3 * u(rng), 1e-3 * u(rng), 1e-2 * u(rng)});
+    const PinholeCamera cam(
+        1280 + i, 720 - i, 900 + 100 * u(rng), 900 + 100 * u(rng), 640 + u(rng) / 3,
+        360 + u(rng) / 7,
+        Distortion{0.3 * u(rng), 0.1 * u(rng), 1e-3 * u(rng), 1e-3 * u(rng), 1e-2 * u(rng)});
     const std::string path = dir + "/cam" + std::to_string(i) + ".yaml";
     const std::string name = i % 2 ? "cam_" + std::to_string(i) : "camera " + std::to_string(i);
     WriteCameraInfo(name, cam, path);
@@ -546,7 +588,8 @@ TEST(CameraInfoTest, ReadsRosFile) {
   EXPECT_EQ(cam.fy(), 430.60723);
   EXPECT_EQ(cam.cx(), 311.71413);
   EXPECT_EQ(cam.cy(), 221.06668);
-  EXPECT_EQ(cam.distortion().ToArray(), (std::array<double, 5>{-0.337232, 0.11117, 0.000999, -0.000166, 0.0}));
+  EXPECT_EQ(cam.distortion().ToArray(),
+            (std::array<double, 5>{-0.337232, 0.11117, 0.000999, -0.000166, 0.0}));
   std::filesystem::remove_all(dir);
 }
 

@@ -1,12 +1,12 @@
 #include "calib/rigid_transform.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <functional>
 #include <random>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "calib/camera.h"
 #include "core/check.h"
@@ -29,7 +29,9 @@ Rigid3d RandomRigid(std::mt19937_64& rng) {
   return Rigid3d(q, Eigen::Vector3d(n(rng), n(rng), n(rng)));
 }
 
-Eigen::Matrix3d RotZ(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
+Eigen::Matrix3d RotZ(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
 
 TEST(Rigid3dTest, DefaultIsIdentity) {
   const Rigid3d t;
@@ -67,25 +69,36 @@ TEST(Rigid3dTest, CompositionAndInverseIdentities) {
     const Rigid3d c_from_d = RandomRigid(rng);
     const Eigen::Vector3d p_in_c(n(rng), n(rng), n(rng));
     // Composition applies right to left.
-    EXPECT_LT(((a_from_b * b_from_c) * p_in_c - a_from_b * (b_from_c * p_in_c)).norm(), kComposeTol);
+    EXPECT_LT(((a_from_b * b_from_c) * p_in_c - a_from_b * (b_from_c * p_in_c)).norm(),
+              kComposeTol);
     // Associativity.
-    EXPECT_LT((((a_from_b * b_from_c) * c_from_d).ToMatrix4() - (a_from_b * (b_from_c * c_from_d)).ToMatrix4())
+    EXPECT_LT((((a_from_b * b_from_c) * c_from_d).ToMatrix4() -
+               (a_from_b * (b_from_c * c_from_d)).ToMatrix4())
                   .cwiseAbs()
                   .maxCoeff(),
               kComposeTol);
     // T * T^-1 = T^-1 * T = I.
-    EXPECT_LT(((a_from_b * a_from_b.Inverse()).ToMatrix4() - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff(),
+    EXPECT_LT(((a_from_b * a_from_b.Inverse()).ToMatrix4() - Eigen::Matrix4d::Identity())
+                  .cwiseAbs()
+                  .maxCoeff(),
               kComposeTol);
-    EXPECT_LT(((a_from_b.Inverse() * a_from_b).ToMatrix4() - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff(),
+    EXPECT_LT(((a_from_b.Inverse() * a_from_b).ToMatrix4() - Eigen::Matrix4d::Identity())
+                  .cwiseAbs()
+                  .maxCoeff(),
               kComposeTol);
     // (AB)^-1 = B^-1 A^-1.
-    EXPECT_LT(((a_from_b * b_from_c).Inverse().ToMatrix4() - (b_from_c.Inverse() * a_from_b.Inverse()).ToMatrix4())
+    EXPECT_LT(((a_from_b * b_from_c).Inverse().ToMatrix4() -
+               (b_from_c.Inverse() * a_from_b.Inverse()).ToMatrix4())
                   .cwiseAbs()
                   .maxCoeff(),
               kComposeTol);
     // Inverse matches the matrix inverse; the matrix form composes like the transform.
-    EXPECT_LT((a_from_b.Inverse().ToMatrix4() - a_from_b.ToMatrix4().inverse()).cwiseAbs().maxCoeff(), kComposeTol);
-    EXPECT_LT(((a_from_b * b_from_c).ToMatrix4() - a_from_b.ToMatrix4() * b_from_c.ToMatrix4()).cwiseAbs().maxCoeff(),
+    EXPECT_LT(
+        (a_from_b.Inverse().ToMatrix4() - a_from_b.ToMatrix4().inverse()).cwiseAbs().maxCoeff(),
+        kComposeTol);
+    EXPECT_LT(((a_from_b * b_from_c).ToMatrix4() - a_from_b.ToMatrix4() * b_from_c.ToMatrix4())
+                  .cwiseAbs()
+                  .maxCoeff(),
               kComposeTol);
     // Round trip of a point.
     EXPECT_LT((a_from_b.Inverse() * (a_from_b * p_in_c) - p_in_c).norm(), kComposeTol);
@@ -114,14 +127,15 @@ TEST(CheckRotationMatrixTest, MessageNamesContextAndDeviation) {
   R(0, 0) = 1.01;  // (R^T R)(0,0) - 1 = 0.0201
   const std::string msg =
       InputErrorMessage([&] { CheckRotationMatrix(R, "rig.yaml: cameras[1].world_from_cam"); });
-  EXPECT_THAT(msg, AllOf(HasSubstr("rig.yaml: cameras[1].world_from_cam"), HasSubstr("not orthonormal"),
-                         HasSubstr("|R^T R - I| = 0.0201")));
+  EXPECT_THAT(msg, AllOf(HasSubstr("rig.yaml: cameras[1].world_from_cam"),
+                         HasSubstr("not orthonormal"), HasSubstr("|R^T R - I| = 0.0201")));
   EXPECT_NO_THROW(CheckRotationMatrix(RotZ(1.0), "ok"));
 }
 
 TEST(CheckRotationMatrixTest, RejectsReflection) {
   const Eigen::Matrix3d reflection = Eigen::Vector3d(-1, 1, 1).asDiagonal();
-  const std::string msg = InputErrorMessage([&] { CheckRotationMatrix(reflection, "cam.yaml: R"); });
+  const std::string msg =
+      InputErrorMessage([&] { CheckRotationMatrix(reflection, "cam.yaml: R"); });
   EXPECT_THAT(msg, AllOf(HasSubstr("cam.yaml: R"), HasSubstr("reflection"), HasSubstr("det = -1")));
 }
 
@@ -139,8 +153,9 @@ TEST(RigidFromMatrixTest, Errors) {
   m(3, 0) = 0.5;
   EXPECT_THAT(InputErrorMessage([&] { RigidFromMatrix(m, "pose.yaml: T"); }),
               AllOf(HasSubstr("pose.yaml: T"), HasSubstr("last row"), HasSubstr("[0 0 0 1]")));
-  EXPECT_THAT(InputErrorMessage([&] { RigidFromMatrix(Eigen::Matrix3d::Identity(), "pose.yaml: T"); }),
-              AllOf(HasSubstr("pose.yaml: T"), HasSubstr("3x3")));
+  EXPECT_THAT(
+      InputErrorMessage([&] { RigidFromMatrix(Eigen::Matrix3d::Identity(), "pose.yaml: T"); }),
+      AllOf(HasSubstr("pose.yaml: T"), HasSubstr("3x3")));
   Eigen::Matrix<double, 3, 4> bad = Eigen::Matrix<double, 3, 4>::Zero();
   bad.leftCols<3>() = 1.1 * Eigen::Matrix3d::Identity();
   EXPECT_THAT(InputErrorMessage([&] { RigidFromMatrix(bad, "pose.yaml: T"); }),
@@ -148,7 +163,8 @@ TEST(RigidFromMatrixTest, Errors) {
   Eigen::Matrix<double, 3, 4> inf = Eigen::Matrix<double, 3, 4>::Zero();
   inf.leftCols<3>().setIdentity();
   inf(1, 3) = INFINITY;
-  EXPECT_THAT(InputErrorMessage([&] { RigidFromMatrix(inf, "pose.yaml: T"); }), HasSubstr("non-finite"));
+  EXPECT_THAT(InputErrorMessage([&] { RigidFromMatrix(inf, "pose.yaml: T"); }),
+              HasSubstr("non-finite"));
 }
 
 TEST(RotationAngleBetweenTest, KnownAngles) {
@@ -156,7 +172,8 @@ TEST(RotationAngleBetweenTest, KnownAngles) {
   EXPECT_NEAR(RotationAngleBetween(a, a), 0.0, kExactTol);
   // q and -q are the same rotation.
   EXPECT_NEAR(RotationAngleBetween(a, Eigen::Quaterniond(-a.coeffs())), 0.0, kExactTol);
-  const Eigen::Quaterniond b = a * Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0, 1, 1).normalized()));
+  const Eigen::Quaterniond b =
+      a * Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0, 1, 1).normalized()));
   EXPECT_NEAR(RotationAngleBetween(a, b), 0.7, 1e-14);
   EXPECT_NEAR(RotationAngleBetween(b, a), 0.7, 1e-14);
   const Eigen::Quaterniond half_turn(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
@@ -167,8 +184,10 @@ TEST(RotationAngleBetweenTest, KnownAngles) {
 }
 
 TEST(LookAtTest, KnownAnswerAlongWorldX) {
-  // Looking along world +x with world z up: camera x (right) = world -y, camera y (down) = world -z.
-  const Rigid3d world_from_cam = LookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(5, 0, 0), Eigen::Vector3d(0, 0, 1));
+  // Looking along world +x with world z up: camera x (right) = world -y, camera y (down) = world
+  // -z.
+  const Rigid3d world_from_cam =
+      LookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(5, 0, 0), Eigen::Vector3d(0, 0, 1));
   Eigen::Matrix3d expected;
   expected.col(0) = Eigen::Vector3d(0, -1, 0);
   expected.col(1) = Eigen::Vector3d(0, 0, -1);
@@ -212,7 +231,8 @@ TEST(LookAtTest, TargetOnOpticalAxisAndUpIsImageUp) {
 TEST(LookAtTest, RightIsImageRight) {
   // Camera at the origin looking along world +y with z up: right = forward x up = (1, 0, 0), so a
   // point displaced along world +x appears right of the principal point.
-  const Rigid3d world_from_cam = LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 3, 0), Eigen::Vector3d::UnitZ());
+  const Rigid3d world_from_cam =
+      LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 3, 0), Eigen::Vector3d::UnitZ());
   const PinholeCamera cam(640, 480, 500, 500, 320, 240);
   const Eigen::Vector2d px = cam.Project(world_from_cam.Inverse() * Eigen::Vector3d(0.1, 3, 0));
   EXPECT_GT(px.x(), cam.cx());
@@ -220,13 +240,22 @@ TEST(LookAtTest, RightIsImageRight) {
 }
 
 TEST(LookAtTest, ThrowsOnDegenerateInput) {
-  EXPECT_THAT(InputErrorMessage([] { LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 2), Eigen::Vector3d(0, 0, 1)); }),
+  EXPECT_THAT(InputErrorMessage([] {
+                LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 2), Eigen::Vector3d(0, 0, 1));
+              }),
               HasSubstr("parallel"));
-  EXPECT_THAT(InputErrorMessage([] { LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 2), Eigen::Vector3d(0, 0, -3)); }),
+  EXPECT_THAT(InputErrorMessage([] {
+                LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 2),
+                       Eigen::Vector3d(0, 0, -3));
+              }),
               HasSubstr("parallel"));
-  EXPECT_THAT(InputErrorMessage([] { LookAt(Eigen::Vector3d::Ones(), Eigen::Vector3d::Ones(), Eigen::Vector3d(0, 0, 1)); }),
+  EXPECT_THAT(InputErrorMessage([] {
+                LookAt(Eigen::Vector3d::Ones(), Eigen::Vector3d::Ones(), Eigen::Vector3d(0, 0, 1));
+              }),
               HasSubstr("coincide"));
-  EXPECT_THAT(InputErrorMessage([] { LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d::Zero()); }),
+  EXPECT_THAT(InputErrorMessage([] {
+                LookAt(Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d::Zero());
+              }),
               HasSubstr("zero"));
 }
 

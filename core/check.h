@@ -1,8 +1,10 @@
 // Error handling used by every module.
 //
 // Three kinds of checks, used deliberately (docs/STYLE.md):
-//  - TP_THROW_UNLESS(cond, msg): bad caller or user input. Throws tp::InputError with a message that
-//    names the file, field, camera or frame at fault. Messages are streamed: `"rig.yaml: field 'K'" << x`.
+//  - TP_THROW_UNLESS(cond, msg): bad caller or user input. Throws tp::InputError with a message
+//  that
+//    names the file, field, camera or frame at fault. Messages are streamed: `"rig.yaml: field 'K'"
+//    << x`.
 //  - TP_CHECK(cond): a broken internal invariant. Prints file:line and aborts.
 //  - TP_DCHECK(cond): hot-path precondition, checked in debug builds only.
 #pragma once
@@ -23,19 +25,19 @@ class InputError : public std::runtime_error {
 
 }  // namespace tp
 
-#define TP_THROW_UNLESS(cond, msg)                       \
-  do {                                                   \
-    if (!(cond)) {                                       \
-      std::ostringstream tp_throw_stream_;               \
-      tp_throw_stream_ << msg; /* NOLINT */              \
-      throw ::tp::InputError(tp_throw_stream_.str());    \
-    }                                                    \
+#define TP_THROW_UNLESS(cond, msg)                    \
+  do {                                                \
+    if (!(cond)) {                                    \
+      std::ostringstream tp_throw_stream_;            \
+      tp_throw_stream_ << msg; /* NOLINT */           \
+      throw ::tp::InputError(tp_throw_stream_.str()); \
+    }                                                 \
   } while (false)
 
 #define TP_THROW(msg) TP_THROW_UNLESS(false, msg)
 
-#define TP_CHECK(cond)                                   \
-  do {                                                   \
+#define TP_CHECK(cond)                                              \
+  do {                                                              \
     if (!(cond)) ::tp::AbortWithMessage(__FILE__, __LINE__, #cond); \
   } while (false)
 

@@ -1,10 +1,10 @@
 #include "core/cli.h"
 
-#include "core/check.h"
-
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
+
+#include "core/check.h"
 
 namespace tp {
 
@@ -38,14 +38,16 @@ void ArgParser::AddString(const std::string& name, std::string* value, const std
                       }});
 }
 
-void ArgParser::AddInt(const std::string& name, int* value, const std::string& metavar, const std::string& help) {
-  options_.push_back({name, metavar, help, std::to_string(*value), true, [value](const std::string& v) {
-                        char* end = nullptr;
-                        const long x = std::strtol(v.c_str(), &end, 10);
-                        if (v.empty() || *end != '\0') return false;
-                        *value = static_cast<int>(x);
-                        return true;
-                      }});
+void ArgParser::AddInt(const std::string& name, int* value, const std::string& metavar,
+                       const std::string& help) {
+  options_.push_back(
+      {name, metavar, help, std::to_string(*value), true, [value](const std::string& v) {
+         char* end = nullptr;
+         const long x = std::strtol(v.c_str(), &end, 10);
+         if (v.empty() || *end != '\0') return false;
+         *value = static_cast<int>(x);
+         return true;
+       }});
 }
 
 void ArgParser::AddDouble(const std::string& name, double* value, const std::string& metavar,
@@ -107,12 +109,14 @@ int ArgParser::Parse(int argc, char** argv) {
       for (const Option& o : options_)
         if (o.name == arg) opt = &o;
       if (!opt) {
-        std::fprintf(stderr, "%s: unknown option '%s' (see --help)\n", program_.c_str(), arg.c_str());
+        std::fprintf(stderr, "%s: unknown option '%s' (see --help)\n", program_.c_str(),
+                     arg.c_str());
         return kExitUsage;
       }
       if (opt->takes_value && !has_inline) {
         if (i + 1 >= argc) {
-          std::fprintf(stderr, "%s: option '%s' needs a value %s\n", program_.c_str(), arg.c_str(), opt->metavar.c_str());
+          std::fprintf(stderr, "%s: option '%s' needs a value %s\n", program_.c_str(), arg.c_str(),
+                       opt->metavar.c_str());
           return kExitUsage;
         }
         value = argv[++i];
@@ -122,13 +126,15 @@ int ArgParser::Parse(int argc, char** argv) {
         return kExitUsage;
       }
       if (!opt->set(value)) {
-        std::fprintf(stderr, "%s: bad value '%s' for option '%s'\n", program_.c_str(), value.c_str(), arg.c_str());
+        std::fprintf(stderr, "%s: bad value '%s' for option '%s'\n", program_.c_str(),
+                     value.c_str(), arg.c_str());
         return kExitUsage;
       }
     } else if (positional_) {
       positional_->push_back(arg);
     } else {
-      std::fprintf(stderr, "%s: unexpected argument '%s' (see --help)\n", program_.c_str(), arg.c_str());
+      std::fprintf(stderr, "%s: unexpected argument '%s' (see --help)\n", program_.c_str(),
+                   arg.c_str());
       return kExitUsage;
     }
   }

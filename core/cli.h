@@ -33,11 +33,15 @@ class ArgParser {
   ArgParser(std::string program, std::string description);
 
   void AddFlag(const std::string& name, bool* value, const std::string& help);
-  void AddString(const std::string& name, std::string* value, const std::string& metavar, const std::string& help);
-  void AddInt(const std::string& name, int* value, const std::string& metavar, const std::string& help);
-  void AddDouble(const std::string& name, double* value, const std::string& metavar, const std::string& help);
+  void AddString(const std::string& name, std::string* value, const std::string& metavar,
+                 const std::string& help);
+  void AddInt(const std::string& name, int* value, const std::string& metavar,
+              const std::string& help);
+  void AddDouble(const std::string& name, double* value, const std::string& metavar,
+                 const std::string& help);
   // Remaining non-flag arguments go here (if not set, they are a usage error).
-  void AddPositional(std::vector<std::string>* values, const std::string& metavar, const std::string& help);
+  void AddPositional(std::vector<std::string>* values, const std::string& metavar,
+                     const std::string& help);
   void AddEpilog(const std::string& text) { epilog_ += text; }
 
   // Returns -1 to go on, kExitOk after printing --help, kExitUsage after a usage error (printed).

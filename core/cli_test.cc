@@ -62,10 +62,14 @@ TEST(ArgParserTest, UsageErrorsReturnExitCode2AndHelpReturns0) {
 TEST(RunWithExitCodesTest, MapsExceptionsToExitCodes) {
   EXPECT_EQ(RunWithExitCodes("prog", [] { return 7; }), 7);
   ::testing::internal::CaptureStderr();
-  EXPECT_EQ(RunWithExitCodes("prog", []() -> int { throw InputError("data.yaml: missing field 'x'"); }), kExitBadInput);
-  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "prog: error: data.yaml: missing field 'x'\n");
+  EXPECT_EQ(
+      RunWithExitCodes("prog", []() -> int { throw InputError("data.yaml: missing field 'x'"); }),
+      kExitBadInput);
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(),
+            "prog: error: data.yaml: missing field 'x'\n");
   ::testing::internal::CaptureStderr();
-  EXPECT_EQ(RunWithExitCodes("prog", []() -> int { throw std::runtime_error("disk full"); }), kExitFailure);
+  EXPECT_EQ(RunWithExitCodes("prog", []() -> int { throw std::runtime_error("disk full"); }),
+            kExitFailure);
   EXPECT_EQ(::testing::internal::GetCapturedStderr(), "prog: failure: disk full\n");
 }
 

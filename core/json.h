@@ -28,10 +28,12 @@ std::string DumpJson(const Json& j, int indent = 2);
 // reader never sees half a report. Throws tp::InputError naming the path when it cannot be written.
 void WriteJsonFile(const std::string& path, const Json& j, int indent = 2);
 
-// Reads and parses `path`. Throws tp::InputError naming the path, and the byte where parsing failed.
+// Reads and parses `path`. Throws tp::InputError naming the path, and the byte where parsing
+// failed.
 Json ReadJsonFile(const std::string& path);
 
-// {"n", "mean", "min", "p50", "p95", "max"}, each value multiplied by `scale` (e.g. 1e3 for s -> ms).
+// {"n", "mean", "min", "p50", "p95", "max"}, each value multiplied by `scale` (e.g. 1e3 for s ->
+// ms).
 Json ToJson(const Summary& s, double scale = 1.0);
 
 }  // namespace tp

@@ -18,7 +18,8 @@ inline std::atomic<int64_t> g_allocations{0};
 inline void (*g_on_allocation)() = nullptr;
 inline void CountAllocation() {
   if (g_on_allocation && g_count_allocations.load(std::memory_order_relaxed)) g_on_allocation();
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_count_allocations.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 
 class MallocCounter {

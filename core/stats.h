@@ -1,10 +1,10 @@
 // Summary statistics of samples (timings, errors, forces) for reports and benchmarks.
 //
 // Percentile(v, q) interpolates linearly between order statistics: with the sorted sample
-// x_0 <= ... <= x_{n-1}, h = q (n - 1), it returns x_floor(h) + (h - floor(h)) (x_ceil(h) - x_floor(h))
-// (Hyndman and Fan's type 7, numpy's default). q = 0 is the minimum, q = 1 the maximum. An empty
-// sample has no percentile: NaN (a report writes it as null). Non-finite samples are the caller's
-// to filter; they are not skipped here.
+// x_0 <= ... <= x_{n-1}, h = q (n - 1), it returns x_floor(h) + (h - floor(h)) (x_ceil(h) -
+// x_floor(h)) (Hyndman and Fan's type 7, numpy's default). q = 0 is the minimum, q = 1 the maximum.
+// An empty sample has no percentile: NaN (a report writes it as null). Non-finite samples are the
+// caller's to filter; they are not skipped here.
 #pragma once
 
 #include <cstddef>

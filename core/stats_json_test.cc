@@ -39,8 +39,8 @@ TEST(StatsTest, MeanRmsStdAndSummary) {
   EXPECT_DOUBLE_EQ(s.mean, 5.0);
   EXPECT_DOUBLE_EQ(s.min, 2.0);
   EXPECT_DOUBLE_EQ(s.max, 9.0);
-  EXPECT_DOUBLE_EQ(s.p50, 4.5);                // h = 3.5 between 4 and 5
-  EXPECT_DOUBLE_EQ(s.p95, 7.0 + 0.65 * 2.0);   // h = 6.65 between 7 and 9
+  EXPECT_DOUBLE_EQ(s.p50, 4.5);               // h = 3.5 between 4 and 5
+  EXPECT_DOUBLE_EQ(s.p95, 7.0 + 0.65 * 2.0);  // h = 6.65 between 7 and 9
   const Summary e = Summarize({});
   EXPECT_EQ(e.n, 0u);
   EXPECT_TRUE(std::isnan(e.mean) && std::isnan(e.p95));
@@ -77,12 +77,11 @@ TEST(JsonTest, SummaryWithScale) {
   EXPECT_EQ(j["n"], 3);
   EXPECT_DOUBLE_EQ(j["p50"].get<double>(), 2.0);
   EXPECT_DOUBLE_EQ(j["max"].get<double>(), 3.0);
-  EXPECT_EQ(std::vector<std::string>({"n", "mean", "min", "p50", "p95", "max"}),
-            [&] {
-              std::vector<std::string> k;
-              for (const auto& it : j.items()) k.push_back(it.key());
-              return k;
-            }());
+  EXPECT_EQ(std::vector<std::string>({"n", "mean", "min", "p50", "p95", "max"}), [&] {
+    std::vector<std::string> k;
+    for (const auto& it : j.items()) k.push_back(it.key());
+    return k;
+  }());
 }
 
 TEST(JsonTest, FilesRoundTripAndErrorsNameThePath) {

@@ -2,7 +2,8 @@
 // as ddsperf): started with posix_spawn, its output optionally sent to files, stopped politely or
 // killed, and always reaped. The one launcher of the project (tests, tp_bench_transport).
 //
-//   tp::Subprocess node({tp_acquire, "--dataset", dir}, {.stdout_path = log, .merge_stderr = true});
+//   tp::Subprocess node({tp_acquire, "--dataset", dir}, {.stdout_path = log, .merge_stderr =
+//   true});
 //   ...
 //   const tp::ExitStatus st = node.Terminate();   // SIGTERM, then SIGKILL after the grace period
 //   EXPECT_TRUE(st.exited && st.code == 0);

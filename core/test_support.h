@@ -26,9 +26,9 @@ std::string MakeTempDir(const std::string& prefix);
 }  // namespace tp::testing
 
 // Skips the current gtest with a message naming the variable when `relative` is not present.
-#define TP_REQUIRE_DATASET(var, relative)                                                    \
-  const std::string var = ::tp::testing::FindDataset(relative);                             \
-  if (var.empty()) {                                                                         \
-    GTEST_SKIP() << "third-party data '" << (relative) << "' not found under "               \
+#define TP_REQUIRE_DATASET(var, relative)                                                       \
+  const std::string var = ::tp::testing::FindDataset(relative);                                 \
+  if (var.empty()) {                                                                            \
+    GTEST_SKIP() << "third-party data '" << (relative) << "' not found under "                  \
                  << ::tp::testing::DatasetsDir() << "; set TP_DATASETS to the datasets folder"; \
   }

@@ -2,9 +2,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
 #include <opencv2/core.hpp>
+#include <sstream>
 
 #include "core/check.h"
 
@@ -160,7 +159,7 @@ Eigen::MatrixXd YamlNode::AsMatrix(int rows, int cols) const {
     const int r = (*this).GetInt("rows");
     const int c = (*this).GetInt("cols");
     TP_THROW_UNLESS(r == rows && c == cols, Location() << ": matrix is " << r << "x" << c
-                                                        << ", expected " << rows << "x" << cols);
+                                                       << ", expected " << rows << "x" << cols);
     data = Required("data").AsDoubles();
   } else {
     data = AsDoubles();

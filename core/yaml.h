@@ -6,11 +6,10 @@
 // a value of the wrong type or a matrix of the wrong size.
 #pragma once
 
+#include <Eigen/Core>
 #include <opencv2/core/persistence.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace tp {
 
@@ -55,8 +54,8 @@ struct YamlNode {
   bool AsBool() const;  // accepts true/false, 1/0
   std::vector<double> AsDoubles() const;
   std::vector<std::string> AsStrings() const;
-  // A rows x cols matrix given as an opencv-matrix, a flat list of rows*cols numbers, or a ROS-style
-  // map {rows, cols, data}. Throws naming the field when the size differs.
+  // A rows x cols matrix given as an opencv-matrix, a flat list of rows*cols numbers, or a
+  // ROS-style map {rows, cols, data}. Throws naming the field when the size differs.
   Eigen::MatrixXd AsMatrix(int rows, int cols) const;
 
   double GetDouble(const std::string& key) const { return Required(key).AsDouble(); }

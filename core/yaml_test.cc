@@ -3,11 +3,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "core/check.h"
-#include "core/test_support.h"
-
 #include <filesystem>
 #include <functional>
+
+#include "core/check.h"
+#include "core/test_support.h"
 
 namespace tp {
 namespace {
@@ -16,8 +16,10 @@ using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 TEST(YamlTest, ReadsPlainYamlWithOrWithoutTheOpenCvHeader) {
-  for (const std::string& header : {std::string(""), std::string("%YAML:1.0\n---\n"), std::string("%YAML 1.2\n---\n")}) {
-    const YamlReader r = YamlReader::FromString(header + "a: 3\nb: [1.5, 2]\nc: {d: hello}\n", "mem.yaml");
+  for (const std::string& header :
+       {std::string(""), std::string("%YAML:1.0\n---\n"), std::string("%YAML 1.2\n---\n")}) {
+    const YamlReader r =
+        YamlReader::FromString(header + "a: 3\nb: [1.5, 2]\nc: {d: hello}\n", "mem.yaml");
     const YamlNode root = YamlNode::Root(r);
     EXPECT_EQ(root.GetInt("a"), 3) << header;
     EXPECT_EQ(root["b"].AsDoubles(), (std::vector<double>{1.5, 2.0}));
@@ -40,18 +42,23 @@ TEST(YamlTest, MatricesInThreeSpellings) {
   EXPECT_EQ(root["cv"].AsMatrix(2, 3), expected);
   EXPECT_THAT(InputErrorMessage([&] { root["flat"].AsMatrix(3, 3); }),
               AllOf(HasSubstr("m.yaml: flat"), HasSubstr("6 values, expected 3x3")));
-  EXPECT_THAT(InputErrorMessage([&] { root["ros"].AsMatrix(3, 2); }), AllOf(HasSubstr("m.yaml: ros"), HasSubstr("2x3, expected 3x2")));
-  EXPECT_THAT(InputErrorMessage([&] { root["cv"].AsMatrix(1, 6); }), AllOf(HasSubstr("m.yaml: cv"), HasSubstr("expected 1x6")));
+  EXPECT_THAT(InputErrorMessage([&] { root["ros"].AsMatrix(3, 2); }),
+              AllOf(HasSubstr("m.yaml: ros"), HasSubstr("2x3, expected 3x2")));
+  EXPECT_THAT(InputErrorMessage([&] { root["cv"].AsMatrix(1, 6); }),
+              AllOf(HasSubstr("m.yaml: cv"), HasSubstr("expected 1x6")));
 }
 
 TEST(YamlTest, ErrorsNameTheFileAndTheField) {
-  const YamlReader r = YamlReader::FromString("cams:\n  - {name: a, f: x}\n  - {name: b}\n", "rig.yaml");
+  const YamlReader r =
+      YamlReader::FromString("cams:\n  - {name: a, f: x}\n  - {name: b}\n", "rig.yaml");
   const YamlNode root = YamlNode::Root(r);
-  EXPECT_THAT(InputErrorMessage([&] { root["cams"].At(1).GetDouble("f"); }), HasSubstr("rig.yaml: missing field 'cams[1].f'"));
+  EXPECT_THAT(InputErrorMessage([&] { root["cams"].At(1).GetDouble("f"); }),
+              HasSubstr("rig.yaml: missing field 'cams[1].f'"));
   EXPECT_THAT(InputErrorMessage([&] { root["cams"].At(0).GetDouble("f"); }),
               AllOf(HasSubstr("rig.yaml: cams[0].f"), HasSubstr("expected a number")));
   EXPECT_THAT(InputErrorMessage([&] { root["cams"].At(5); }), HasSubstr("no element 5"));
-  EXPECT_THAT(InputErrorMessage([] { YamlReader("/nonexistent/x.yaml"); }), HasSubstr("/nonexistent/x.yaml: file not found"));
+  EXPECT_THAT(InputErrorMessage([] { YamlReader("/nonexistent/x.yaml"); }),
+              HasSubstr("/nonexistent/x.yaml: file not found"));
   EXPECT_THAT(InputErrorMessage([] { YamlReader::FromString("a: [1, 2\n", "broken.yaml"); }),
               AllOf(HasSubstr("broken.yaml"), HasSubstr("not valid YAML")));
 }

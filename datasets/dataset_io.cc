@@ -7,13 +7,12 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 #include <system_error>
 #include <utility>
-
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/check.h"
 #include "core/yaml.h"
@@ -33,7 +32,9 @@ constexpr size_t kMaxYamlStringLength = 4000;
 // Largest PFM side accepted; guards the size computation against absurd headers.
 constexpr int64_t kMaxPfmSide = 1 << 20;
 
-std::string JoinPath(const std::string& a, const std::string& b) { return (fs::path(a) / b).string(); }
+std::string JoinPath(const std::string& a, const std::string& b) {
+  return (fs::path(a) / b).string();
+}
 
 std::string FrameFileName(int64_t index, const char* ext) {
   char buf[32];
@@ -47,7 +48,9 @@ std::string FormatDouble(double v) {
   return buf;
 }
 
-std::string SizeString(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
+std::string SizeString(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+}
 
 std::string TypeName(int type) { return cv::typeToString(type); }
 
@@ -56,12 +59,23 @@ std::string YamlQuote(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default: out += c;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        out += c;
     }
   }
   return out + "\"";
@@ -120,7 +134,8 @@ template <typename Where>
 void ValidateInfo(const DatasetInfo& info, const Where& where) {
   auto check_length = [&](const std::string& s, const std::string& field) {
     TP_THROW_UNLESS(YamlQuote(s).size() <= kMaxYamlStringLength,
-                    where(field) << ": text of " << s.size() << " characters is too long for dataset.yaml (at most about "
+                    where(field) << ": text of " << s.size()
+                                 << " characters is too long for dataset.yaml (at most about "
                                  << kMaxYamlStringLength << ")");
   };
   check_length(info.name, "name");
@@ -129,30 +144,38 @@ void ValidateInfo(const DatasetInfo& info, const Where& where) {
     check_length(info.objects[i].name, "objects[" + std::to_string(i) + "].name");
   TP_THROW_UNLESS(std::isfinite(info.fps) && info.fps > 0,
                   where("fps") << ": must be a positive number, got " << info.fps);
-  TP_THROW_UNLESS(info.num_frames >= 0, where("num_frames") << ": must be >= 0, got " << info.num_frames);
+  TP_THROW_UNLESS(info.num_frames >= 0, where("num_frames")
+                                            << ": must be >= 0, got " << info.num_frames);
   TP_THROW_UNLESS(!info.cameras.empty(), where("cameras") << ": must list at least one camera");
   std::set<std::string> cams;
   for (size_t i = 0; i < info.cameras.size(); ++i) {
     const std::string& c = info.cameras[i];
     const std::string field = "cameras[" + std::to_string(i) + "]";
-    TP_THROW_UNLESS(IsValidPathComponent(c) && c != "poses",
-                    where(field) << ": camera name '" << c
-                                 << "' cannot be a folder name (empty, starts with '.', contains '/', or is 'poses')");
-    TP_THROW_UNLESS(cams.insert(c).second, where(field) << ": camera '" << c << "' is listed twice");
+    TP_THROW_UNLESS(
+        IsValidPathComponent(c) && c != "poses",
+        where(field)
+            << ": camera name '" << c
+            << "' cannot be a folder name (empty, starts with '.', contains '/', or is 'poses')");
+    TP_THROW_UNLESS(cams.insert(c).second, where(field)
+                                               << ": camera '" << c << "' is listed twice");
   }
   std::set<int> ids;
   for (size_t i = 0; i < info.objects.size(); ++i) {
     const DatasetObject& o = info.objects[i];
     const std::string field = "objects[" + std::to_string(i) + "].id";
-    TP_THROW_UNLESS(o.id >= 1 && o.id <= 255, where(field) << ": object id " << o.id << " is not in 1..255");
-    TP_THROW_UNLESS(ids.insert(o.id).second, where(field) << ": object id " << o.id << " is used twice");
+    TP_THROW_UNLESS(o.id >= 1 && o.id <= 255, where(field)
+                                                  << ": object id " << o.id << " is not in 1..255");
+    TP_THROW_UNLESS(ids.insert(o.id).second, where(field)
+                                                 << ": object id " << o.id << " is used twice");
   }
   std::set<std::string> streams;
   for (size_t i = 0; i < info.pose_streams.size(); ++i) {
     const std::string& s = info.pose_streams[i];
     const std::string field = "pose_streams[" + std::to_string(i) + "]";
-    TP_THROW_UNLESS(IsValidPathComponent(s), where(field) << ": pose stream name '" << s << "' cannot be a file name");
-    TP_THROW_UNLESS(streams.insert(s).second, where(field) << ": pose stream '" << s << "' is listed twice");
+    TP_THROW_UNLESS(IsValidPathComponent(s),
+                    where(field) << ": pose stream name '" << s << "' cannot be a file name");
+    TP_THROW_UNLESS(streams.insert(s).second, where(field)
+                                                  << ": pose stream '" << s << "' is listed twice");
   }
 }
 
@@ -165,7 +188,8 @@ std::string DatasetInfoToYaml(const DatasetInfo& info) {
   y << "fps: " << FormatDouble(info.fps) << "\n";
   y << "num_frames: " << info.num_frames << "\n";
   y << "cameras: [";
-  for (size_t i = 0; i < info.cameras.size(); ++i) y << (i ? ", " : "") << YamlQuote(info.cameras[i]);
+  for (size_t i = 0; i < info.cameras.size(); ++i)
+    y << (i ? ", " : "") << YamlQuote(info.cameras[i]);
   y << "]\n";
   y << "has_depth: " << (info.has_depth ? "true" : "false") << "\n";
   y << "has_masks: " << (info.has_masks ? "true" : "false") << "\n";
@@ -173,10 +197,12 @@ std::string DatasetInfoToYaml(const DatasetInfo& info) {
     y << "objects: []\n";
   } else {
     y << "objects:\n";
-    for (const DatasetObject& o : info.objects) y << "  - id: " << o.id << "\n    name: " << YamlQuote(o.name) << "\n";
+    for (const DatasetObject& o : info.objects)
+      y << "  - id: " << o.id << "\n    name: " << YamlQuote(o.name) << "\n";
   }
   y << "pose_streams: [";
-  for (size_t i = 0; i < info.pose_streams.size(); ++i) y << (i ? ", " : "") << YamlQuote(info.pose_streams[i]);
+  for (size_t i = 0; i < info.pose_streams.size(); ++i)
+    y << (i ? ", " : "") << YamlQuote(info.pose_streams[i]);
   y << "]\n";
   y << "description: " << YamlQuote(info.description) << "\n";
   return y.str();
@@ -204,14 +230,15 @@ void WritePfm(const std::string& path, const cv::Mat& image_32f) {
   TP_THROW_UNLESS(image_32f.type() == CV_32FC1,
                   path << ": PFM needs a CV_32FC1 image, got " << TypeName(image_32f.type()));
   const bool little = HostIsLittleEndian();
-  std::string data = "Pf\n" + std::to_string(image_32f.cols) + " " + std::to_string(image_32f.rows) + "\n" +
-                     (little ? "-1" : "1") + "\n";
+  std::string data = "Pf\n" + std::to_string(image_32f.cols) + " " +
+                     std::to_string(image_32f.rows) + "\n" + (little ? "-1" : "1") + "\n";
   const size_t header = data.size();
   const size_t row_bytes = static_cast<size_t>(image_32f.cols) * sizeof(float);
   data.resize(header + row_bytes * image_32f.rows);
   for (int r = 0; r < image_32f.rows; ++r) {
     // Bottom row first.
-    std::memcpy(&data[header + row_bytes * (image_32f.rows - 1 - r)], image_32f.ptr<float>(r), row_bytes);
+    std::memcpy(&data[header + row_bytes * (image_32f.rows - 1 - r)], image_32f.ptr<float>(r),
+                row_bytes);
   }
   WriteTextFile(path, data);
 }
@@ -228,25 +255,34 @@ cv::Mat ReadPfm(const std::string& path) {
                     path << ": malformed PFM header: cannot read the " << what);
     return data.substr(start, pos - start);
   };
-  TP_THROW_UNLESS(data.size() >= 2 && data[0] == 'P', path << ": not a PFM file (does not start with 'Pf')");
+  TP_THROW_UNLESS(data.size() >= 2 && data[0] == 'P',
+                  path << ": not a PFM file (does not start with 'Pf')");
   const std::string magic = token("magic");
-  TP_THROW_UNLESS(magic != "PF", path << ": is a 3-channel (colour, 'PF') PFM; only greyscale 'Pf' PFM is supported");
-  TP_THROW_UNLESS(magic == "Pf", path << ": not a PFM file (magic '" << magic << "', expected 'Pf')");
+  TP_THROW_UNLESS(
+      magic != "PF",
+      path << ": is a 3-channel (colour, 'PF') PFM; only greyscale 'Pf' PFM is supported");
+  TP_THROW_UNLESS(magic == "Pf",
+                  path << ": not a PFM file (magic '" << magic << "', expected 'Pf')");
   int64_t w = 0, h = 0;
   const std::string ws = token("width"), hs = token("height");
-  TP_THROW_UNLESS(ParseInt64(ws, &w) && ParseInt64(hs, &h) && w > 0 && h > 0 && w <= kMaxPfmSide && h <= kMaxPfmSide,
-                  path << ": malformed PFM header: size '" << ws << " " << hs << "' (expected positive width and height)");
+  TP_THROW_UNLESS(ParseInt64(ws, &w) && ParseInt64(hs, &h) && w > 0 && h > 0 && w <= kMaxPfmSide &&
+                      h <= kMaxPfmSide,
+                  path << ": malformed PFM header: size '" << ws << " " << hs
+                       << "' (expected positive width and height)");
   const std::string ss = token("scale");
   double scale = 0;
   TP_THROW_UNLESS(ParseDouble(ss, &scale) && std::isfinite(scale) && scale != 0,
-                  path << ": malformed PFM header: scale '" << ss << "' (expected a non-zero number; negative = little endian)");
+                  path << ": malformed PFM header: scale '" << ss
+                       << "' (expected a non-zero number; negative = little endian)");
   ++pos;  // exactly one whitespace character ends the header
   const size_t expected = static_cast<size_t>(w) * static_cast<size_t>(h) * sizeof(float);
   const size_t have = data.size() - pos;
-  TP_THROW_UNLESS(have >= expected, path << ": truncated PFM: header says " << w << "x" << h << " (" << expected
-                                         << " bytes of data) but the file has " << have << " bytes after the header");
+  TP_THROW_UNLESS(have >= expected, path << ": truncated PFM: header says " << w << "x" << h << " ("
+                                         << expected << " bytes of data) but the file has " << have
+                                         << " bytes after the header");
   TP_THROW_UNLESS(have == expected, path << ": malformed PFM: " << (have - expected)
-                                         << " unexpected bytes after the " << w << "x" << h << " image data");
+                                         << " unexpected bytes after the " << w << "x" << h
+                                         << " image data");
   const bool file_little = scale < 0;
   const bool swap = file_little != HostIsLittleEndian();
   cv::Mat out(static_cast<int>(h), static_cast<int>(w), CV_32FC1);
@@ -300,22 +336,28 @@ PoseStream ReadPoseStream(const std::string& path) {
       continue;
     }
     const std::vector<std::string> tok = SplitWhitespace(line);
-    TP_THROW_UNLESS(tok.size() == 9, path << ":" << line_no << ": expected 9 values (frame_index timestamp_s tx ty tz "
-                                                  "qx qy qz qw), got " << tok.size());
+    TP_THROW_UNLESS(tok.size() == 9, path
+                                         << ":" << line_no
+                                         << ": expected 9 values (frame_index timestamp_s tx ty tz "
+                                            "qx qy qz qw), got "
+                                         << tok.size());
     TimedPose tp;
-    TP_THROW_UNLESS(ParseInt64(tok[0], &tp.frame_index) && tp.frame_index >= 0,
-                    path << ":" << line_no << ": frame_index '" << tok[0] << "' is not a non-negative integer");
+    TP_THROW_UNLESS(
+        ParseInt64(tok[0], &tp.frame_index) && tp.frame_index >= 0,
+        path << ":" << line_no << ": frame_index '" << tok[0] << "' is not a non-negative integer");
     double v[8];
     static const char* kNames[8] = {"timestamp_s", "tx", "ty", "tz", "qx", "qy", "qz", "qw"};
     for (int k = 0; k < 8; ++k) {
       TP_THROW_UNLESS(ParseDouble(tok[k + 1], &v[k]) && std::isfinite(v[k]),
-                      path << ":" << line_no << ": " << kNames[k] << " '" << tok[k + 1] << "' is not a finite number");
+                      path << ":" << line_no << ": " << kNames[k] << " '" << tok[k + 1]
+                           << "' is not a finite number");
     }
     tp.timestamp_s = v[0];
     const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);  // (w, x, y, z)
     const double norm_error = std::abs(q.norm() - 1.0);
-    TP_THROW_UNLESS(norm_error <= kUnitQuaternionTolerance,
-                    path << ":" << line_no << ": quaternion is not unit (|q| - 1 = " << q.norm() - 1.0 << ")");
+    TP_THROW_UNLESS(
+        norm_error <= kUnitQuaternionTolerance,
+        path << ":" << line_no << ": quaternion is not unit (|q| - 1 = " << q.norm() - 1.0 << ")");
     // Stored as read (not renormalised) so that a write/read round trip is bit-exact.
     tp.pose.rotation = q;
     tp.pose.translation = Eigen::Vector3d(v[1], v[2], v[3]);
@@ -332,11 +374,12 @@ DatasetInfo ReadDatasetInfo(const std::string& path) {
   const YamlReader reader(path);
   const YamlNode root = YamlNode::Root(reader);
   const std::string format = root.GetString("format");
-  TP_THROW_UNLESS(format == kFormatName,
-                  root["format"].Location() << ": expected '" << kFormatName << "', got '" << format << "'");
+  TP_THROW_UNLESS(format == kFormatName, root["format"].Location() << ": expected '" << kFormatName
+                                                                   << "', got '" << format << "'");
   const int version = root.GetInt("version");
-  TP_THROW_UNLESS(version == kFormatVersion, root["version"].Location() << ": unsupported version " << version
-                                                                         << " (this reader knows " << kFormatVersion << ")");
+  TP_THROW_UNLESS(version == kFormatVersion,
+                  root["version"].Location() << ": unsupported version " << version
+                                             << " (this reader knows " << kFormatVersion << ")");
   DatasetInfo info;
   info.name = root.GetString("name");
   info.fps = root.GetDouble("fps");
@@ -368,7 +411,8 @@ void WriteDatasetInfo(const DatasetInfo& info, const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // DatasetWriter
 
-DatasetWriter::DatasetWriter(const std::string& root, const Rig& rig, DatasetInfo info, bool overwrite)
+DatasetWriter::DatasetWriter(const std::string& root, const Rig& rig, DatasetInfo info,
+                             bool overwrite)
     : root_(root), rig_(rig), info_(std::move(info)) {
   TP_THROW_UNLESS(!root_.empty(), "DatasetWriter: empty root folder");
   ValidateInfo(info_, [&](const std::string& field) { return root_ + ": dataset info " + field; });
@@ -381,10 +425,12 @@ DatasetWriter::DatasetWriter(const std::string& root, const Rig& rig, DatasetInf
   if (fs::exists(root_, ec)) {
     TP_THROW_UNLESS(fs::is_directory(root_, ec), root_ << ": exists and is not a folder");
     if (!fs::is_empty(root_, ec)) {
-      TP_THROW_UNLESS(overwrite, root_ << ": folder is not empty; refusing to write a dataset there "
-                                          "(pass overwrite to replace the dataset in it)");
+      TP_THROW_UNLESS(overwrite, root_
+                                     << ": folder is not empty; refusing to write a dataset there "
+                                        "(pass overwrite to replace the dataset in it)");
       // Remove only what this format owns, never unrelated files.
-      for (const std::string& name : {std::string("dataset.yaml"), std::string("rig.yaml"), std::string("poses")})
+      for (const std::string& name :
+           {std::string("dataset.yaml"), std::string("rig.yaml"), std::string("poses")})
         fs::remove_all(JoinPath(root_, name), ec);
       for (const std::string& cam : info_.cameras) fs::remove_all(JoinPath(root_, cam), ec);
     }
@@ -425,42 +471,56 @@ DatasetWriter::~DatasetWriter() {
 void DatasetWriter::Write(const FrameSet& frames) {
   TP_THROW_UNLESS(!closed_, root_ << ": DatasetWriter::Write after Close");
   const int64_t index = info_.num_frames;
-  TP_THROW_UNLESS(frames.index == index,
-                  root_ << ": frame " << frames.index << ": expected the next frame index, " << index);
+  TP_THROW_UNLESS(frames.index == index, root_ << ": frame " << frames.index
+                                               << ": expected the next frame index, " << index);
   // Validate everything before writing anything, so that a rejected set leaves the dataset intact.
   std::map<std::string, const Frame*> by_camera;
   for (const Frame& f : frames.frames) {
     const std::string& cam = f.camera_name;
     TP_THROW_UNLESS(rig_.TryFindCamera(cam).has_value(),
-                    root_ << ": frame " << index << ", camera '" << cam << "': not in rig '" << rig_.name() << "'");
-    TP_THROW_UNLESS(timestamps_.count(cam) != 0,
-                    root_ << ": frame " << index << ", camera '" << cam << "': not one of the dataset's cameras");
-    TP_THROW_UNLESS(by_camera.emplace(cam, &f).second,
-                    root_ << ": frame " << index << ", camera '" << cam << "': appears twice in the frame set");
+                    root_ << ": frame " << index << ", camera '" << cam << "': not in rig '"
+                          << rig_.name() << "'");
+    TP_THROW_UNLESS(timestamps_.count(cam) != 0, root_ << ": frame " << index << ", camera '" << cam
+                                                       << "': not one of the dataset's cameras");
+    TP_THROW_UNLESS(
+        by_camera.emplace(cam, &f).second,
+        root_ << ": frame " << index << ", camera '" << cam << "': appears twice in the frame set");
     TP_THROW_UNLESS(f.frame_index == -1 || f.frame_index == index,
-                    root_ << ": frame " << index << ", camera '" << cam << "': frame_index is " << f.frame_index);
-    TP_THROW_UNLESS(std::isfinite(f.timestamp_s),
-                    root_ << ": frame " << index << ", camera '" << cam << "': timestamp is not finite");
+                    root_ << ": frame " << index << ", camera '" << cam << "': frame_index is "
+                          << f.frame_index);
+    TP_THROW_UNLESS(std::isfinite(f.timestamp_s), root_ << ": frame " << index << ", camera '"
+                                                        << cam << "': timestamp is not finite");
     const PinholeCamera& pc = rig_.camera(rig_.FindCamera(cam)).camera;
-    auto where = [&] { return root_ + ": frame " + std::to_string(index) + ", camera '" + cam + "': "; };
+    auto where = [&] {
+      return root_ + ": frame " + std::to_string(index) + ", camera '" + cam + "': ";
+    };
     TP_THROW_UNLESS(!f.image.empty(), where() << "image is empty");
-    TP_THROW_UNLESS(f.image.type() == CV_8UC3, where() << "image type is " << TypeName(f.image.type()) << ", expected CV_8UC3");
+    TP_THROW_UNLESS(f.image.type() == CV_8UC3, where()
+                                                   << "image type is " << TypeName(f.image.type())
+                                                   << ", expected CV_8UC3");
     TP_THROW_UNLESS(f.image.cols == pc.width() && f.image.rows == pc.height(),
-                    where() << "image is " << SizeString(f.image) << ", expected " << pc.width() << "x" << pc.height());
+                    where() << "image is " << SizeString(f.image) << ", expected " << pc.width()
+                            << "x" << pc.height());
     if (!f.depth.empty()) {
-      TP_THROW_UNLESS(f.depth.type() == CV_32FC1, where() << "depth type is " << TypeName(f.depth.type()) << ", expected CV_32FC1");
-      TP_THROW_UNLESS(f.depth.size() == f.image.size(),
-                      where() << "depth is " << SizeString(f.depth) << ", expected " << SizeString(f.image));
+      TP_THROW_UNLESS(f.depth.type() == CV_32FC1, where() << "depth type is "
+                                                          << TypeName(f.depth.type())
+                                                          << ", expected CV_32FC1");
+      TP_THROW_UNLESS(
+          f.depth.size() == f.image.size(),
+          where() << "depth is " << SizeString(f.depth) << ", expected " << SizeString(f.image));
     }
     if (!f.mask.empty()) {
-      TP_THROW_UNLESS(f.mask.type() == CV_8UC1, where() << "mask type is " << TypeName(f.mask.type()) << ", expected CV_8UC1");
-      TP_THROW_UNLESS(f.mask.size() == f.image.size(),
-                      where() << "mask is " << SizeString(f.mask) << ", expected " << SizeString(f.image));
+      TP_THROW_UNLESS(f.mask.type() == CV_8UC1, where()
+                                                    << "mask type is " << TypeName(f.mask.type())
+                                                    << ", expected CV_8UC1");
+      TP_THROW_UNLESS(f.mask.size() == f.image.size(), where()
+                                                           << "mask is " << SizeString(f.mask)
+                                                           << ", expected " << SizeString(f.image));
     }
   }
   for (const std::string& cam : info_.cameras) {
-    TP_THROW_UNLESS(by_camera.count(cam) != 0,
-                    root_ << ": frame " << index << ", camera '" << cam << "': missing from the frame set");
+    TP_THROW_UNLESS(by_camera.count(cam) != 0, root_ << ": frame " << index << ", camera '" << cam
+                                                     << "': missing from the frame set");
   }
 
   const std::vector<int> png_params = {cv::IMWRITE_PNG_COMPRESSION, 3};
@@ -477,7 +537,8 @@ void DatasetWriter::Write(const FrameSet& frames) {
       try {
         ok = cv::imwrite(path, m, png_params);
       } catch (const cv::Exception& e) {
-        TP_THROW(path << ": cannot write (camera '" << cam << "', frame " << index << "): " << e.err);
+        TP_THROW(path << ": cannot write (camera '" << cam << "', frame " << index
+                      << "): " << e.err);
       }
       TP_THROW_UNLESS(ok, path << ": cannot write (camera '" << cam << "', frame " << index << ")");
     };
@@ -499,7 +560,8 @@ void DatasetWriter::Write(const FrameSet& frames) {
     std::ofstream& out = timestamps_.at(cam);
     out << index << " " << FormatDouble(by_camera.at(cam)->timestamp_s) << "\n";
     out.flush();
-    TP_THROW_UNLESS(out.good(), JoinPath(JoinPath(root_, cam), "timestamps.txt") << ": write error (frame " << index << ")");
+    TP_THROW_UNLESS(out.good(), JoinPath(JoinPath(root_, cam), "timestamps.txt")
+                                    << ": write error (frame " << index << ")");
   }
   info_.num_frames = index + 1;
   DatasetInfo partial = info_;
@@ -524,7 +586,8 @@ void DatasetWriter::Close() {
   closed_ = true;
   for (auto& [cam, out] : timestamps_) {
     out.close();
-    TP_THROW_UNLESS(!out.fail(), JoinPath(JoinPath(root_, cam), "timestamps.txt") << ": error on close");
+    TP_THROW_UNLESS(!out.fail(), JoinPath(JoinPath(root_, cam), "timestamps.txt")
+                                     << ": error on close");
   }
   if (!poses_.empty()) {
     const std::string dir = JoinPath(root_, "poses");
@@ -548,7 +611,8 @@ DatasetReader::DatasetReader(const std::string& root) : root_(root) {
   rig_ = ReadRig(rig_path);
   for (size_t i = 0; i < info_.cameras.size(); ++i) {
     TP_THROW_UNLESS(rig_.TryFindCamera(info_.cameras[i]).has_value(),
-                    info_path << ": cameras[" << i << "]: camera '" << info_.cameras[i] << "' is not in " << rig_path);
+                    info_path << ": cameras[" << i << "]: camera '" << info_.cameras[i]
+                              << "' is not in " << rig_path);
   }
   for (const std::string& cam : info_.cameras) {
     const std::string path = JoinPath(JoinPath(root_, cam), "timestamps.txt");
@@ -559,20 +623,25 @@ DatasetReader::DatasetReader(const std::string& root) : root_(root) {
       const std::vector<std::string> tok = SplitWhitespace(lines[i]);
       int64_t idx = -1;
       double t = 0;
-      TP_THROW_UNLESS(tok.size() == 2 && ParseInt64(tok[0], &idx) && ParseDouble(tok[1], &t) && std::isfinite(t),
-                      path << ":" << i + 1 << ": expected 'frame_index timestamp_s', got '" << lines[i] << "'");
+      TP_THROW_UNLESS(
+          tok.size() == 2 && ParseInt64(tok[0], &idx) && ParseDouble(tok[1], &t) &&
+              std::isfinite(t),
+          path << ":" << i + 1 << ": expected 'frame_index timestamp_s', got '" << lines[i] << "'");
       TP_THROW_UNLESS(idx == static_cast<int64_t>(ts.size()),
-                      path << ":" << i + 1 << ": frame index " << idx << ", expected " << ts.size() << " (indices must run 0, 1, 2, ...)");
+                      path << ":" << i + 1 << ": frame index " << idx << ", expected " << ts.size()
+                           << " (indices must run 0, 1, 2, ...)");
       ts.push_back(t);
     }
     TP_THROW_UNLESS(static_cast<int64_t>(ts.size()) == info_.num_frames,
-                    path << ": has " << ts.size() << " frames, " << info_path << " says num_frames: " << info_.num_frames);
+                    path << ": has " << ts.size() << " frames, " << info_path
+                         << " says num_frames: " << info_.num_frames);
   }
 }
 
 double DatasetReader::timestamp(int64_t index) const {
-  TP_THROW_UNLESS(index >= 0 && index < info_.num_frames,
-                  root_ << ": frame " << index << " out of range (dataset has " << info_.num_frames << ")");
+  TP_THROW_UNLESS(index >= 0 && index < info_.num_frames, root_ << ": frame " << index
+                                                                << " out of range (dataset has "
+                                                                << info_.num_frames << ")");
   return timestamps_.at(info_.cameras.front())[index];
 }
 
@@ -592,8 +661,9 @@ void DatasetReadOptions::Check() const {}
 
 void DatasetReader::Read(int64_t index, const DatasetReadOptions& options, FrameSet* out) const {
   TP_CHECK(out != nullptr);
-  TP_THROW_UNLESS(index >= 0 && index < info_.num_frames,
-                  root_ << ": frame " << index << " out of range (dataset has " << info_.num_frames << ")");
+  TP_THROW_UNLESS(index >= 0 && index < info_.num_frames, root_ << ": frame " << index
+                                                                << " out of range (dataset has "
+                                                                << info_.num_frames << ")");
   FrameSet set;
   set.index = index;
   set.timestamp_s = timestamp(index);
@@ -606,18 +676,21 @@ void DatasetReader::Read(int64_t index, const DatasetReadOptions& options, Frame
     const PinholeCamera& pc = rig_.camera(f.camera).camera;
     auto check_size = [&](const cv::Mat& m, const std::string& path, const char* what) {
       TP_THROW_UNLESS(m.cols == pc.width() && m.rows == pc.height(),
-                      path << ": camera '" << cam << "', frame " << index << ": " << what << " is " << SizeString(m)
-                           << ", expected " << pc.width() << "x" << pc.height());
+                      path << ": camera '" << cam << "', frame " << index << ": " << what << " is "
+                           << SizeString(m) << ", expected " << pc.width() << "x" << pc.height());
     };
     auto read_png = [&](const std::string& path, int flags, const char* what) {
-      TP_THROW_UNLESS(fs::exists(path), path << ": " << what << " file not found (camera '" << cam << "', frame " << index << ")");
+      TP_THROW_UNLESS(fs::exists(path), path << ": " << what << " file not found (camera '" << cam
+                                             << "', frame " << index << ")");
       cv::Mat m;
       try {
         m = cv::imread(path, flags);
       } catch (const cv::Exception& e) {
-        TP_THROW(path << ": cannot decode " << what << " (camera '" << cam << "', frame " << index << "): " << e.err);
+        TP_THROW(path << ": cannot decode " << what << " (camera '" << cam << "', frame " << index
+                      << "): " << e.err);
       }
-      TP_THROW_UNLESS(!m.empty(), path << ": cannot decode " << what << " (camera '" << cam << "', frame " << index << ")");
+      TP_THROW_UNLESS(!m.empty(), path << ": cannot decode " << what << " (camera '" << cam
+                                       << "', frame " << index << ")");
       return m;
     };
     if (options.images) {
@@ -640,9 +713,9 @@ void DatasetReader::Read(int64_t index, const DatasetReadOptions& options, Frame
       const std::string path = MaskPath(cam, index);
       if (fs::exists(path)) {
         f.mask = read_png(path, cv::IMREAD_UNCHANGED, "mask");
-        TP_THROW_UNLESS(f.mask.type() == CV_8UC1, path << ": camera '" << cam << "', frame " << index
-                                                       << ": mask type is " << TypeName(f.mask.type())
-                                                       << ", expected 8-bit single channel");
+        TP_THROW_UNLESS(f.mask.type() == CV_8UC1,
+                        path << ": camera '" << cam << "', frame " << index << ": mask type is "
+                             << TypeName(f.mask.type()) << ", expected 8-bit single channel");
         check_size(f.mask, path, "mask");
       }
     }
@@ -658,8 +731,9 @@ PoseStream DatasetReader::ReadPoses(const std::string& stream_name) const {
     listed = listed || s == stream_name;
     have += (have.empty() ? "" : ", ") + s;
   }
-  TP_THROW_UNLESS(listed, JoinPath(root_, "dataset.yaml") << ": pose_streams: no stream '" << stream_name
-                                                          << "' (have: " << (have.empty() ? "none" : have) << ")");
+  TP_THROW_UNLESS(listed, JoinPath(root_, "dataset.yaml")
+                              << ": pose_streams: no stream '" << stream_name
+                              << "' (have: " << (have.empty() ? "none" : have) << ")");
   return ReadPoseStream(JoinPath(JoinPath(root_, "poses"), stream_name + ".txt"));
 }
 

@@ -1,12 +1,12 @@
 // The on-disk dataset format (documented in datasets/README.md) and its reader and writer.
 //
-//   <root>/dataset.yaml            name, fps, frame count, camera order, ground-truth flags, objects
-//   <root>/rig.yaml                the rig (calib/rig.h)
-//   <root>/<cam>/timestamps.txt    "frame_index timestamp_s" per line, '#' comments
-//   <root>/<cam>/image/NNNNNN.png  8-bit colour
+//   <root>/dataset.yaml            name, fps, frame count, camera order, ground-truth flags,
+//   objects <root>/rig.yaml                the rig (calib/rig.h) <root>/<cam>/timestamps.txt
+//   "frame_index timestamp_s" per line, '#' comments <root>/<cam>/image/NNNNNN.png  8-bit colour
 //   <root>/<cam>/depth/NNNNNN.pfm  optional: metric depth along the optical axis, 32-bit float PFM
 //   <root>/<cam>/mask/NNNNNN.png   optional: 8-bit object ids (0 = none)
-//   <root>/poses/<a_from_b>.txt    optional: "frame_index timestamp_s tx ty tz qx qy qz qw" per line
+//   <root>/poses/<a_from_b>.txt    optional: "frame_index timestamp_s tx ty tz qx qy qz qw" per
+//   line
 //
 // Errors are tp::InputError and name the file, and the camera and frame where one is at fault.
 #pragma once
@@ -29,8 +29,8 @@ struct DatasetObject {
 
 struct DatasetInfo {
   std::string name;
-  double fps = 0;          // nominal frame rate (> 0)
-  int64_t num_frames = 0;  // frame sets in the dataset
+  double fps = 0;                    // nominal frame rate (> 0)
+  int64_t num_frames = 0;            // frame sets in the dataset
   std::vector<std::string> cameras;  // camera order; every name is in the rig
   bool has_depth = false;
   bool has_masks = false;

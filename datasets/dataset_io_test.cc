@@ -1,5 +1,7 @@
 #include "datasets/dataset_io.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -7,12 +9,10 @@
 #include <functional>
 #include <initializer_list>
 #include <limits>
-#include <random>
-#include <string>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <string>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -28,12 +28,14 @@ namespace fs = std::filesystem;
 constexpr double kRigRotationTolerance = 1e-14;
 
 // Runs `f`, expects an InputError, and checks that its message contains every one of `parts`.
-std::string ExpectInputError(const std::function<void()>& f, std::initializer_list<std::string> parts) {
+std::string ExpectInputError(const std::function<void()>& f,
+                             std::initializer_list<std::string> parts) {
   try {
     f();
   } catch (const InputError& e) {
     const std::string msg = e.what();
-    for (const std::string& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+    for (const std::string& p : parts)
+      EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
     return msg;
   }
   ADD_FAILURE() << "expected tp::InputError";
@@ -56,7 +58,8 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
 // A fresh temporary folder, removed when the test ends.
 class TempDir {
  public:
-  explicit TempDir(const char* name) : path_(testing::MakeTempDir(std::string("tp_datasets_") + name)) {
+  explicit TempDir(const char* name)
+      : path_(testing::MakeTempDir(std::string("tp_datasets_") + name)) {
     EXPECT_FALSE(path_.empty());
   }
   ~TempDir() {
@@ -123,7 +126,8 @@ std::string BigEndianFloat(float f) {
 TEST(Pfm, ReadsHandMadeBigEndianFile) {
   // 3x2, positive scale = big endian, rows bottom to top: stored row 0 is image row 1.
   std::string bytes = "Pf\n3 2\n1.0\n";
-  for (float f : {4.f, -5.f, 6.5f, 1.f, 2.f, std::numeric_limits<float>::infinity()}) bytes += BigEndianFloat(f);
+  for (float f : {4.f, -5.f, 6.5f, 1.f, 2.f, std::numeric_limits<float>::infinity()})
+    bytes += BigEndianFloat(f);
   const TempDir tmp("pfm");
   const std::string path = tmp + "/be.pfm";
   WriteBytes(path, bytes);
@@ -164,7 +168,8 @@ TEST(Pfm, RejectsColourAndMalformedHeaders) {
   WriteBytes(dir + "/scale.pfm", "Pf\n1 1\nabc\n" + std::string(4, '\0'));
   ExpectInputError([&] { ReadPfm(dir + "/scale.pfm"); }, {dir + "/scale.pfm", "scale"});
   ExpectInputError([&] { ReadPfm(dir + "/missing.pfm"); }, {dir + "/missing.pfm"});
-  ExpectInputError([&] { WritePfm(dir + "/w.pfm", cv::Mat(2, 2, CV_8UC1)); }, {dir + "/w.pfm", "CV_32FC1"});
+  ExpectInputError([&] { WritePfm(dir + "/w.pfm", cv::Mat(2, 2, CV_8UC1)); },
+                   {dir + "/w.pfm", "CV_32FC1"});
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -172,7 +177,8 @@ TEST(Pfm, RejectsColourAndMalformedHeaders) {
 
 Rigid3d RandomPose(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
-  return Rigid3d(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)), Eigen::Vector3d(n(rng), n(rng), n(rng)));
+  return Rigid3d(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)),
+                 Eigen::Vector3d(n(rng), n(rng), n(rng)));
 }
 
 void ExpectPoseStreamsIdentical(const PoseStream& a, const PoseStream& b) {
@@ -194,7 +200,9 @@ TEST(PoseStreamFile, RoundTripIsBitExact) {
   const std::string path = tmp + "/hmd_from_fiducials.txt";
   WritePoseStream(path, s);
   const std::string text = ReadTextFile(path);
-  EXPECT_EQ(text.rfind("# hmd_from_fiducials: frame_index timestamp_s tx ty tz qx qy qz qw\n", 0), 0u) << text;
+  EXPECT_EQ(text.rfind("# hmd_from_fiducials: frame_index timestamp_s tx ty tz qx qy qz qw\n", 0),
+            0u)
+      << text;
   ExpectPoseStreamsIdentical(s, ReadPoseStream(path));
 }
 
@@ -284,15 +292,20 @@ TEST(DatasetInfoFile, ValidationErrorsNameFileAndField) {
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "fps"});
   WriteBytes(path, "format: other\nversion: 1\nname: x\nfps: 30\nnum_frames: 2\ncameras: [a]\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "format"});
-  WriteBytes(path, "format: tp-dataset\nversion: 2\nname: x\nfps: 30\nnum_frames: 2\ncameras: [a]\n");
+  WriteBytes(path,
+             "format: tp-dataset\nversion: 2\nname: x\nfps: 30\nnum_frames: 2\ncameras: [a]\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "version"});
-  WriteBytes(path, "format: tp-dataset\nversion: 1\nname: x\nfps: -1\nnum_frames: 2\ncameras: [a]\n");
+  WriteBytes(path,
+             "format: tp-dataset\nversion: 1\nname: x\nfps: -1\nnum_frames: 2\ncameras: [a]\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "fps"});
-  WriteBytes(path, "format: tp-dataset\nversion: 1\nname: x\nfps: 30\nnum_frames: -3\ncameras: [a]\n");
+  WriteBytes(path,
+             "format: tp-dataset\nversion: 1\nname: x\nfps: 30\nnum_frames: -3\ncameras: [a]\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "num_frames"});
-  WriteBytes(path, "format: tp-dataset\nversion: 1\nname: x\nfps: 30\nnum_frames: 2\ncameras: []\n");
+  WriteBytes(path,
+             "format: tp-dataset\nversion: 1\nname: x\nfps: 30\nnum_frames: 2\ncameras: []\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "cameras"});
-  WriteBytes(path, "format: tp-dataset\nversion: 1\nname: x\nfps: 30\nnum_frames: 2\ncameras: [a, a]\n");
+  WriteBytes(path,
+             "format: tp-dataset\nversion: 1\nname: x\nfps: 30\nnum_frames: 2\ncameras: [a, a]\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "cameras[1]", "'a'"});
   WriteBytes(path, base + "objects:\n  - id: 300\n    name: big\n");
   ExpectInputError([&] { ReadDatasetInfo(path); }, {path, "objects[0].id", "300"});
@@ -316,7 +329,8 @@ Rig TestRig() {
   const int sizes[3][2] = {{64, 48}, {64, 48}, {32, 24}};
   for (int i = 0; i < 3; ++i) {
     const int w = sizes[i][0], h = sizes[i][1];
-    RigCamera c{"cam" + std::to_string(i), PinholeCamera(w, h, 50.25 + i, 51.5 + i, (w - 1) / 2.0, (h - 1) / 2.0),
+    RigCamera c{"cam" + std::to_string(i),
+                PinholeCamera(w, h, 50.25 + i, 51.5 + i, (w - 1) / 2.0, (h - 1) / 2.0),
                 RandomPose(rng)};
     rig.AddCamera(c);
   }
@@ -348,7 +362,8 @@ FrameSet MakeFrameSet(const Rig& rig, int64_t index, std::mt19937& rng, bool dep
     f.frame_index = index;
     f.timestamp_s = fs.timestamp_s + 1e-4 * i;
     f.image = RandomImage(rng, rc.camera.width(), rc.camera.height(), CV_8UC3);
-    if (depth && i == 0) f.depth = RandomImage(rng, rc.camera.width(), rc.camera.height(), CV_32FC1);
+    if (depth && i == 0)
+      f.depth = RandomImage(rng, rc.camera.width(), rc.camera.height(), CV_32FC1);
     if (masks) f.mask = RandomImage(rng, rc.camera.width(), rc.camera.height(), CV_8UC1);
     fs.frames.push_back(f);
   }
@@ -366,7 +381,8 @@ void ExpectRigEqual(const Rig& a, const Rig& b) {
     EXPECT_EQ(x.camera.height(), y.camera.height());
     EXPECT_EQ(x.camera.K(), y.camera.K());
     EXPECT_EQ(x.world_from_cam.translation, y.world_from_cam.translation);
-    EXPECT_LT(RotationAngleBetween(x.world_from_cam.rotation, y.world_from_cam.rotation), kRigRotationTolerance);
+    EXPECT_LT(RotationAngleBetween(x.world_from_cam.rotation, y.world_from_cam.rotation),
+              kRigRotationTolerance);
   }
 }
 
@@ -429,7 +445,8 @@ TEST_F(DatasetTest, WriteReadRoundTripIsBitExact) {
       const Frame& w = *sets_[i].Find(g.camera_name);
       EXPECT_EQ(g.timestamp_s, w.timestamp_s);
       EXPECT_TRUE(BitEqual(g.image, w.image)) << g.camera_name << " frame " << i;
-      EXPECT_TRUE(BitEqual(g.depth, w.depth)) << g.camera_name << " frame " << i;  // empty for cam1, cam2
+      EXPECT_TRUE(BitEqual(g.depth, w.depth))
+          << g.camera_name << " frame " << i;  // empty for cam1, cam2
       EXPECT_TRUE(BitEqual(g.mask, w.mask)) << g.camera_name << " frame " << i;
     }
   }
@@ -448,8 +465,9 @@ TEST_F(DatasetTest, LayoutAndFileNames) {
   EXPECT_EQ(r.ImagePath("cam1", 12), root_ + "/cam1/image/000012.png");
   EXPECT_EQ(r.DepthPath("cam0", 3), root_ + "/cam0/depth/000003.pfm");
   EXPECT_EQ(r.MaskPath("cam2", 123456), root_ + "/cam2/mask/123456.png");
-  for (const char* f : {"dataset.yaml", "rig.yaml", "cam0/timestamps.txt", "cam0/image/000000.png",
-                        "cam0/depth/000000.pfm", "cam2/mask/000000.png", "poses/world_from_hmd.txt"})
+  for (const char* f :
+       {"dataset.yaml", "rig.yaml", "cam0/timestamps.txt", "cam0/image/000000.png",
+        "cam0/depth/000000.pfm", "cam2/mask/000000.png", "poses/world_from_hmd.txt"})
     EXPECT_TRUE(fs::exists(root_ + "/" + f)) << f;
   EXPECT_FALSE(fs::exists(root_ + "/cam1/depth"));
   const std::string ts = ReadTextFile(root_ + "/cam1/timestamps.txt");
@@ -483,7 +501,8 @@ TEST_F(DatasetTest, WriterRejectsBadFramesNamingRootFrameAndCamera) {
 
   FrameSet bad = fs;
   bad.frames[0].image = cv::Mat(12, 16, CV_8UC3, cv::Scalar::all(0));  // frames[0] is cam2 (32x24)
-  ExpectInputError([&] { w.Write(bad); }, {root_ + ": frame 0, camera 'cam2': image is 16x12, expected 32x24"});
+  ExpectInputError([&] { w.Write(bad); },
+                   {root_ + ": frame 0, camera 'cam2': image is 16x12, expected 32x24"});
   bad = fs;
   bad.frames[1].image = cv::Mat(48, 64, CV_8UC1, cv::Scalar::all(0));
   ExpectInputError([&] { w.Write(bad); }, {root_, "frame 0", "camera 'cam0'", "CV_8UC3"});
@@ -520,7 +539,8 @@ TEST_F(DatasetTest, WriterRejectsBadFramesNamingRootFrameAndCamera) {
 TEST_F(DatasetTest, WriterRejectsCameraNotInRig) {
   DatasetInfo info = TestInfo();
   info.cameras.push_back("cam9");
-  ExpectInputError([&] { DatasetWriter w(root_, rig_, info); }, {root_, "cameras[3]", "'cam9'", "test_rig"});
+  ExpectInputError([&] { DatasetWriter w(root_, rig_, info); },
+                   {root_, "cameras[3]", "'cam9'", "test_rig"});
   info.cameras = {"poses"};
   ExpectInputError([&] { DatasetWriter w(root_, rig_, info); }, {root_, "cameras[0]", "'poses'"});
   info = TestInfo();
@@ -530,7 +550,8 @@ TEST_F(DatasetTest, WriterRejectsCameraNotInRig) {
 
 TEST_F(DatasetTest, NonEmptyRootIsRefusedUnlessOverwrite) {
   WriteDataset(3);
-  ExpectInputError([&] { DatasetWriter w(root_, rig_, TestInfo()); }, {root_, "not empty", "overwrite"});
+  ExpectInputError([&] { DatasetWriter w(root_, rig_, TestInfo()); },
+                   {root_, "not empty", "overwrite"});
   WriteBytes(root_ + "/notes.txt", "keep me");
   std::mt19937 rng(1);
   {
@@ -567,7 +588,8 @@ TEST_F(DatasetTest, ReaderErrorsNameFileCameraAndFrame) {
     ASSERT_NE(t.find(cams), std::string::npos) << t;
     t.replace(t.find(cams), cams.size(), "cameras: [\"cam0\", \"cam5\"]");
     WriteBytes(info_path, t);
-    ExpectInputError([&] { DatasetReader r(root_); }, {info_path, "cameras[1]", "'cam5'", root_ + "/rig.yaml"});
+    ExpectInputError([&] { DatasetReader r(root_); },
+                     {info_path, "cameras[1]", "'cam5'", root_ + "/rig.yaml"});
   }
   WriteBytes(info_path, info_text);
 
@@ -591,13 +613,15 @@ TEST_F(DatasetTest, ReaderErrorsNameFileCameraAndFrame) {
   // Image replaced by a smaller one.
   const std::string img = r.ImagePath("cam1", 1);
   ASSERT_TRUE(cv::imwrite(img, cv::Mat(10, 20, CV_8UC3, cv::Scalar::all(9))));
-  ExpectInputError([&] { r.Read(1, all, &out); }, {img, "camera 'cam1'", "frame 1", "image is 20x10, expected 64x48"});
+  ExpectInputError([&] { r.Read(1, all, &out); },
+                   {img, "camera 'cam1'", "frame 1", "image is 20x10, expected 64x48"});
   // Missing image.
   fs::remove(img);
   ExpectInputError([&] { r.Read(1, all, &out); }, {img, "camera 'cam1'", "frame 1", "not found"});
   // Unreadable image.
   WriteBytes(img, "not a png");
-  ExpectInputError([&] { r.Read(1, all, &out); }, {img, "camera 'cam1'", "frame 1", "cannot decode"});
+  ExpectInputError([&] { r.Read(1, all, &out); },
+                   {img, "camera 'cam1'", "frame 1", "cannot decode"});
   // Truncated depth.
   const std::string depth = r.DepthPath("cam0", 2);
   const std::string depth_bytes = ReadTextFile(depth);
@@ -605,7 +629,8 @@ TEST_F(DatasetTest, ReaderErrorsNameFileCameraAndFrame) {
   ExpectInputError([&] { r.Read(2, all, &out); }, {depth, "truncated", "camera 'cam0'", "frame 2"});
   // Depth of the wrong size.
   WritePfm(depth, cv::Mat(3, 4, CV_32FC1, cv::Scalar(1)));
-  ExpectInputError([&] { r.Read(2, all, &out); }, {depth, "camera 'cam0'", "frame 2", "depth is 4x3"});
+  ExpectInputError([&] { r.Read(2, all, &out); },
+                   {depth, "camera 'cam0'", "frame 2", "depth is 4x3"});
   // Not asking for depth: the broken file is not touched.
   r.Read(2, DatasetReadOptions{}, &out);
   // Colour mask.

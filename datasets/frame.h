@@ -2,10 +2,9 @@
 #pragma once
 
 #include <cstdint>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "calib/rig.h"
 
@@ -15,10 +14,10 @@ struct Frame {
   CameraId camera;          // index in the rig
   std::string camera_name;  // the rig camera's name
   int64_t frame_index = -1;
-  double timestamp_s = 0;   // capture time, seconds (dataset clock or steady clock for live)
-  cv::Mat image;            // CV_8UC3, BGR (OpenCV order), camera's width x height
-  cv::Mat depth;            // CV_32FC1 metric depth along the optical axis (m), 0 = no surface; may be empty
-  cv::Mat mask;             // CV_8UC1 object id per pixel (see DatasetInfo::objects), 0 = none; may be empty
+  double timestamp_s = 0;  // capture time, seconds (dataset clock or steady clock for live)
+  cv::Mat image;           // CV_8UC3, BGR (OpenCV order), camera's width x height
+  cv::Mat depth;  // CV_32FC1 metric depth along the optical axis (m), 0 = no surface; may be empty
+  cv::Mat mask;   // CV_8UC1 object id per pixel (see DatasetInfo::objects), 0 = none; may be empty
 };
 
 struct FrameSet {

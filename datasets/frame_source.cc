@@ -1,9 +1,8 @@
 #include "datasets/frame_source.h"
 
 #include <cmath>
-#include <thread>
-
 #include <opencv2/videoio.hpp>
+#include <thread>
 
 #include "core/check.h"
 #include "datasets/synthetic/renderer.h"
@@ -17,7 +16,8 @@ void SleepUntil(std::chrono::steady_clock::time_point when) {
 }
 
 std::chrono::steady_clock::duration Seconds(double s) {
-  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(s));
 }
 
 }  // namespace
@@ -41,16 +41,17 @@ RecordedFrameSource::RecordedFrameSource(const std::string& root, RecordedSource
   options_.Check();
   const int64_t n = reader_.num_frames();
   end_ = options_.end_frame < 0 ? n : options_.end_frame;
-  TP_THROW_UNLESS(options_.start_frame >= 0 && options_.start_frame < n && end_ > options_.start_frame && end_ <= n,
-                  root << ": frame range [" << options_.start_frame << ", " << end_ << ") is outside the dataset's "
-                       << n << " frames");
+  TP_THROW_UNLESS(options_.start_frame >= 0 && options_.start_frame < n &&
+                      end_ > options_.start_frame && end_ <= n,
+                  root << ": frame range [" << options_.start_frame << ", " << end_
+                       << ") is outside the dataset's " << n << " frames");
   next_ = options_.start_frame;
 }
 
 void RecordedFrameSource::Seek(int64_t frame) {
   TP_THROW_UNLESS(frame >= options_.start_frame && frame < end_,
-                  reader_.root() << ": cannot seek to frame " << frame << " outside [" << options_.start_frame << ", "
-                                 << end_ << ")");
+                  reader_.root() << ": cannot seek to frame " << frame << " outside ["
+                                 << options_.start_frame << ", " << end_ << ")");
   next_ = frame;
   pace_started_ = false;
 }
@@ -116,7 +117,8 @@ VideoCaptureFrameSource::VideoCaptureFrameSource(Rig rig, VideoSourceOptions opt
     dev->spec = options_.specs[i];
     const std::string& cam = rig_.cameras()[i].name;
     bool opened = false;
-    const bool numeric = !dev->spec.empty() && dev->spec.find_first_not_of("0123456789") == std::string::npos;
+    const bool numeric =
+        !dev->spec.empty() && dev->spec.find_first_not_of("0123456789") == std::string::npos;
     try {
       opened = numeric ? dev->capture.open(std::stoi(dev->spec)) : dev->capture.open(dev->spec);
     } catch (const cv::Exception& e) {
@@ -136,7 +138,8 @@ bool VideoCaptureFrameSource::Next(FrameSet* out) {
   while (failures < options_.max_consecutive_failures) {
     bool grabbed = true;
     for (auto& d : devices_) grabbed = d->capture.grab() && grabbed;
-    const double stamp = std::chrono::duration<double>(std::chrono::steady_clock::now() - origin_).count();
+    const double stamp =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - origin_).count();
     if (!grabbed) {
       // A file at its end stops grabbing for good; count it as the end after a few tries.
       ++failures;
@@ -158,12 +161,14 @@ bool VideoCaptureFrameSource::Next(FrameSet* out) {
       f.depth.release();
       f.mask.release();
       if (!devices_[i]->capture.retrieve(f.image) || f.image.empty()) {
-        stats_.last_error = "camera '" + rc.name + "', frame " + std::to_string(next_index_) + ": no image";
+        stats_.last_error =
+            "camera '" + rc.name + "', frame " + std::to_string(next_index_) + ": no image";
         ok = false;
       } else if (f.image.cols != rc.camera.width() || f.image.rows != rc.camera.height()) {
-        stats_.last_error = "camera '" + rc.name + "', frame " + std::to_string(next_index_) + ": image is " +
-                            std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) + ", expected " +
-                            std::to_string(rc.camera.width()) + "x" + std::to_string(rc.camera.height());
+        stats_.last_error =
+            "camera '" + rc.name + "', frame " + std::to_string(next_index_) + ": image is " +
+            std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) + ", expected " +
+            std::to_string(rc.camera.width()) + "x" + std::to_string(rc.camera.height());
         ok = false;
       } else if (f.image.type() != CV_8UC3) {
         stats_.last_error = "camera '" + rc.name + "': unsupported pixel format";
@@ -184,7 +189,8 @@ bool VideoCaptureFrameSource::Next(FrameSet* out) {
 
 std::string VideoCaptureFrameSource::Describe() const {
   std::string s = "video capture (";
-  for (size_t i = 0; i < devices_.size(); ++i) s += (i ? ", " : "") + rig_.cameras()[i].name + "=" + devices_[i]->spec;
+  for (size_t i = 0; i < devices_.size(); ++i)
+    s += (i ? ", " : "") + rig_.cameras()[i].name + "=" + devices_[i]->spec;
   return s + ")";
 }
 
@@ -195,7 +201,8 @@ std::string VideoCaptureFrameSource::Describe() const {
 // are switches: nothing is out of range today.
 void SyntheticSourceOptions::Check() const {}
 
-SyntheticFrameSource::SyntheticFrameSource(std::shared_ptr<const Scene> scene, SyntheticSourceOptions options)
+SyntheticFrameSource::SyntheticFrameSource(std::shared_ptr<const Scene> scene,
+                                           SyntheticSourceOptions options)
     : scene_(std::move(scene)), options_(options) {
   options_.Check();
   TP_THROW_UNLESS(scene_ != nullptr, "synthetic source: no scene");
@@ -239,8 +246,9 @@ bool SyntheticFrameSource::Next(FrameSet* out) {
 }
 
 std::string SyntheticFrameSource::Describe() const {
-  return "synthetic scene '" + scene_->name + "' from " + scene_->file + " (" + std::to_string(num_frames_) +
-         " frames, " + std::to_string(scene_->cameras.size()) + " cameras)";
+  return "synthetic scene '" + scene_->name + "' from " + scene_->file + " (" +
+         std::to_string(num_frames_) + " frames, " + std::to_string(scene_->cameras.size()) +
+         " cameras)";
 }
 
 }  // namespace tp

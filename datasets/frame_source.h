@@ -19,9 +19,9 @@
 namespace tp {
 
 struct FrameSourceStats {
-  int64_t delivered = 0;  // frame sets returned by Next()
-  int64_t skipped = 0;    // frame sets skipped as unreadable
-  std::string last_error; // why the last one was skipped
+  int64_t delivered = 0;   // frame sets returned by Next()
+  int64_t skipped = 0;     // frame sets skipped as unreadable
+  std::string last_error;  // why the last one was skipped
 };
 
 class FrameSource {
@@ -83,8 +83,9 @@ class RecordedFrameSource : public FrameSource {
 // devices first and then retrieved, so they are as close in time as the hardware allows.
 struct VideoSourceOptions {
   std::vector<std::string> specs;  // one per rig camera
-  int max_consecutive_failures = 30;  // give up (end of stream) after this many failed grabs in a row
-  void Check() const;                 // throws tp::InputError naming the field
+  int max_consecutive_failures =
+      30;              // give up (end of stream) after this many failed grabs in a row
+  void Check() const;  // throws tp::InputError naming the field
 };
 
 class VideoCaptureFrameSource : public FrameSource {

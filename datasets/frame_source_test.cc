@@ -6,7 +6,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -23,7 +22,8 @@ using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 std::shared_ptr<const Scene> SmallScene(int frames) {
-  auto scene = std::make_shared<Scene>(LoadScene(std::string(TP_SCENES_DIR) + "/docking_remote.yaml"));
+  auto scene =
+      std::make_shared<Scene>(LoadScene(std::string(TP_SCENES_DIR) + "/docking_remote.yaml"));
   scene->num_frames = frames;
   return scene;
 }
@@ -78,7 +78,8 @@ TEST(RecordedFrameSourceTest, ReplaysWhatWasRecordedAndSurvivesABadFrame) {
     while (replay.Next(&set)) {
       ASSERT_EQ(set.frames.size(), 7u);
       for (size_t c = 0; c < 7; ++c)
-        EXPECT_EQ(cv::norm(set.frames[c].image, expected[n].frames[c].image, cv::NORM_INF), 0) << n << "/" << c;
+        EXPECT_EQ(cv::norm(set.frames[c].image, expected[n].frames[c].image, cv::NORM_INF), 0)
+            << n << "/" << c;
       ++n;
     }
     EXPECT_EQ(n, 4);
@@ -125,7 +126,8 @@ TEST(VideoCaptureFrameSourceTest, ReadsAVideoFileAndSkipsWrongSizedFrames) {
   {
     cv::VideoWriter writer(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(64, 48));
     ASSERT_TRUE(writer.isOpened()) << "OpenCV cannot write MJPG/AVI here";
-    for (int i = 0; i < 5; ++i) writer.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * i, 100, 200)));
+    for (int i = 0; i < 5; ++i)
+      writer.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * i, 100, 200)));
   }
   Rig rig("video");
   rig.AddCamera({"cam", PinholeCamera(64, 48, 60, 60, 31.5, 23.5), Rigid3d()});
@@ -146,7 +148,8 @@ TEST(VideoCaptureFrameSourceTest, ReadsAVideoFileAndSkipsWrongSizedFrames) {
   VideoCaptureFrameSource mismatched(wrong, {{path}, 3});
   EXPECT_FALSE(mismatched.Next(&set));
   EXPECT_EQ(mismatched.stats().skipped, 3);
-  EXPECT_THAT(mismatched.stats().last_error, AllOf(HasSubstr("cam"), HasSubstr("64x48"), HasSubstr("640x480")));
+  EXPECT_THAT(mismatched.stats().last_error,
+              AllOf(HasSubstr("cam"), HasSubstr("64x48"), HasSubstr("640x480")));
 }
 
 TEST(VideoCaptureFrameSourceTest, ErrorsNameTheCameraAndSpec) {

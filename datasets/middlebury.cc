@@ -3,11 +3,10 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <sstream>
-#include <vector>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <vector>
 
 #include "core/check.h"
 #include "core/yaml.h"
@@ -17,7 +16,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string JoinPath(const std::string& a, const std::string& b) { return (fs::path(a) / b).string(); }
+std::string JoinPath(const std::string& a, const std::string& b) {
+  return (fs::path(a) / b).string();
+}
 
 cv::Mat ReadImage(const std::string& path, int flags, const char* what) {
   TP_THROW_UNLESS(fs::exists(path), path << ": " << what << " not found");
@@ -31,9 +32,11 @@ cv::Mat ReadImage(const std::string& path, int flags, const char* what) {
   return m;
 }
 
-void CheckSameSize(const cv::Mat& m, const cv::Mat& ref, const std::string& path, const std::string& ref_path) {
-  TP_THROW_UNLESS(m.size() == ref.size(), path << ": is " << m.cols << "x" << m.rows << ", but " << ref_path << " is "
-                                               << ref.cols << "x" << ref.rows);
+void CheckSameSize(const cv::Mat& m, const cv::Mat& ref, const std::string& path,
+                   const std::string& ref_path) {
+  TP_THROW_UNLESS(m.size() == ref.size(), path << ": is " << m.cols << "x" << m.rows << ", but "
+                                               << ref_path << " is " << ref.cols << "x"
+                                               << ref.rows);
 }
 
 // info.txt of the LocalExpStereo copy: line 1 = disparity scale, line 2 = search bound.
@@ -43,10 +46,12 @@ void ReadInfoTxt(const std::string& path, double* scale, int* bound) {
   std::getline(in, line1);
   std::getline(in, line2);
   std::istringstream s1(line1), s2(line2);
-  TP_THROW_UNLESS(static_cast<bool>(s1 >> *scale) && std::isfinite(*scale) && *scale > 0,
-                  path << ":1: expected the disparity scale (a positive number), got '" << line1 << "'");
+  TP_THROW_UNLESS(
+      static_cast<bool>(s1 >> *scale) && std::isfinite(*scale) && *scale > 0,
+      path << ":1: expected the disparity scale (a positive number), got '" << line1 << "'");
   TP_THROW_UNLESS(static_cast<bool>(s2 >> *bound) && *bound > 0,
-                  path << ":2: expected the disparity search bound (a positive integer), got '" << line2 << "'");
+                  path << ":2: expected the disparity search bound (a positive integer), got '"
+                       << line2 << "'");
 }
 
 struct Layout {
@@ -61,7 +66,8 @@ Layout FindLayout(const std::string& folder) {
   Layout l;
   if (fs::exists(JoinPath(folder, "imL.png"))) {  // 2001, LocalExpStereo copy
     l.name = fs::path(folder).lexically_normal().filename().string();
-    if (l.name.empty()) l.name = fs::path(folder).lexically_normal().parent_path().filename().string();
+    if (l.name.empty())
+      l.name = fs::path(folder).lexically_normal().parent_path().filename().string();
     l.left = JoinPath(folder, "imL.png");
     l.right = JoinPath(folder, "imR.png");
     l.gt = JoinPath(folder, "groundtruth.png");
@@ -75,10 +81,12 @@ Layout FindLayout(const std::string& folder) {
     for (const char* ext : {"L.jpg", "L.png"})
       if (EndsWith(f, ext) && f.size() > 5 && !EndsWith(f, "GT.png")) candidates.push_back(f);
   }
-  TP_THROW_UNLESS(candidates.size() == 1,
-                  folder << ": not a Middlebury two-view folder: expected imL.png, imR.png, groundtruth.png, info.txt "
-                            "or <name>L.jpg, <name>R.jpg, <name>GT.png ("
-                         << (candidates.empty() ? "found no left image" : "found several left images") << ")");
+  TP_THROW_UNLESS(
+      candidates.size() == 1,
+      folder << ": not a Middlebury two-view folder: expected imL.png, imR.png, groundtruth.png, "
+                "info.txt "
+                "or <name>L.jpg, <name>R.jpg, <name>GT.png ("
+             << (candidates.empty() ? "found no left image" : "found several left images") << ")");
   const std::string& f = candidates.front();
   l.name = f.substr(0, f.size() - 5);
   l.left = JoinPath(folder, f);
@@ -117,7 +125,8 @@ void MiddleburyOptions::Check() const {
                   "MiddleburyOptions.baseline_m = " << baseline_m << ": must be > 0");
 }
 
-MiddleburyPair ImportMiddleburyTwoView(const std::string& folder, const MiddleburyOptions& options) {
+MiddleburyPair ImportMiddleburyTwoView(const std::string& folder,
+                                       const MiddleburyOptions& options) {
   options.Check();
   TP_THROW_UNLESS(fs::is_directory(folder), folder << ": Middlebury folder not found");
   const Layout layout = FindLayout(folder);
@@ -139,7 +148,8 @@ MiddleburyPair ImportMiddleburyTwoView(const std::string& folder, const Middlebu
   for (int r = 0; r < gt8.rows; ++r)
     for (int c = 0; c < gt8.cols; ++c) {
       const uint8_t g = gt8.at<uint8_t>(r, c);
-      pair.gt_disparity.at<float>(r, c) = g == 0 ? nan : static_cast<float>(g / pair.disparity_scale);
+      pair.gt_disparity.at<float>(r, c) =
+          g == 0 ? nan : static_cast<float>(g / pair.disparity_scale);
     }
 
   if (!layout.info.empty()) {
@@ -156,7 +166,8 @@ MiddleburyPair ImportMiddleburyTwoView(const std::string& folder, const Middlebu
   const double f = options.focal_px > 0 ? options.focal_px : static_cast<double>(w);
   const double cx = (w - 1) / 2.0, cy = (h - 1) / 2.0;
   pair.rig = Rig(pair.name);
-  RigCamera lc{"left", PinholeCamera(w, h, f, f, cx, cy, {}, folder + ": left camera"), Rigid3d::Identity()};
+  RigCamera lc{"left", PinholeCamera(w, h, f, f, cx, cy, {}, folder + ": left camera"),
+               Rigid3d::Identity()};
   RigCamera rc{"right", PinholeCamera(w, h, f, f, cx, cy, {}, folder + ": right camera"),
                Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(options.baseline_m, 0, 0))};
   const CameraId left_id = pair.rig.AddCamera(lc);

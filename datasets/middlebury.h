@@ -23,12 +23,12 @@ struct MiddleburyOptions {
 };
 
 struct MiddleburyPair {
-  std::string name;       // folder name, e.g. "tsukuba"
-  FrameSet views;         // two frames, cameras "left" (x_right = x_left - d) and "right"
-  Rig rig;                // two rectified cameras, right at +baseline along x
-  cv::Mat gt_disparity;   // CV_32FC1, left view, pixels; NaN where unknown
-  cv::Mat nonocc_mask;    // CV_8UC1 255 = not occluded; empty if the folder has none
-  cv::Mat all_mask;       // CV_8UC1 255 = evaluated; empty if absent
+  std::string name;            // folder name, e.g. "tsukuba"
+  FrameSet views;              // two frames, cameras "left" (x_right = x_left - d) and "right"
+  Rig rig;                     // two rectified cameras, right at +baseline along x
+  cv::Mat gt_disparity;        // CV_32FC1, left view, pixels; NaN where unknown
+  cv::Mat nonocc_mask;         // CV_8UC1 255 = not occluded; empty if the folder has none
+  cv::Mat all_mask;            // CV_8UC1 255 = evaluated; empty if absent
   double disparity_scale = 1;  // gray level per pixel of disparity in the GT file
   int search_bound = 0;        // disparities lie in [0, search_bound - 1]; 0 if unknown
 
@@ -37,7 +37,9 @@ struct MiddleburyPair {
   double MaxDisparity() const;
 };
 
-// Throws InputError naming the file at fault (missing, unreadable, sizes that differ, bad info.txt).
-MiddleburyPair ImportMiddleburyTwoView(const std::string& folder, const MiddleburyOptions& options = {});
+// Throws InputError naming the file at fault (missing, unreadable, sizes that differ, bad
+// info.txt).
+MiddleburyPair ImportMiddleburyTwoView(const std::string& folder,
+                                       const MiddleburyOptions& options = {});
 
 }  // namespace tp

@@ -1,16 +1,16 @@
 #include "datasets/middlebury.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -128,9 +128,11 @@ TEST(Middlebury, TsukubaGroundTruthAndPaletteTrap) {
   constexpr int kBorder = 18;
   for (int y = 0; y < gray8.rows; ++y)
     for (int x = 0; x < gray8.cols; ++x) {
-      const bool border = x < kBorder || y < kBorder || x >= gray8.cols - kBorder || y >= gray8.rows - kBorder;
+      const bool border =
+          x < kBorder || y < kBorder || x >= gray8.cols - kBorder || y >= gray8.rows - kBorder;
       if (border != std::isnan(p.gt_disparity.at<float>(y, x))) {
-        ADD_FAILURE() << "pixel " << x << "," << y << (border ? " in the border is known" : " inside is unknown");
+        ADD_FAILURE() << "pixel " << x << "," << y
+                      << (border ? " in the border is known" : " inside is unknown");
         y = gray8.rows;
         break;
       }
@@ -139,8 +141,12 @@ TEST(Middlebury, TsukubaGroundTruthAndPaletteTrap) {
   // Masks are expanded too (255, not palette index 1) and match the derived PGMs.
   ASSERT_FALSE(p.nonocc_mask.empty());
   ASSERT_FALSE(p.all_mask.empty());
-  EXPECT_EQ(cv::norm(p.nonocc_mask, cv::imread(dir + "/nonocc_gray8.pgm", cv::IMREAD_UNCHANGED), cv::NORM_INF), 0);
-  EXPECT_EQ(cv::norm(p.all_mask, cv::imread(dir + "/all_gray8.pgm", cv::IMREAD_UNCHANGED), cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(p.nonocc_mask, cv::imread(dir + "/nonocc_gray8.pgm", cv::IMREAD_UNCHANGED),
+                     cv::NORM_INF),
+            0);
+  EXPECT_EQ(
+      cv::norm(p.all_mask, cv::imread(dir + "/all_gray8.pgm", cv::IMREAD_UNCHANGED), cv::NORM_INF),
+      0);
   double mx = 0;
   cv::minMaxLoc(p.all_mask, nullptr, &mx);
   EXPECT_EQ(mx, 255);
@@ -173,7 +179,8 @@ TEST(Middlebury, VenusEighthPixelGroundTruth) {
       const float d = p.gt_disparity.at<float>(y, x);
       if (std::isnan(d)) continue;
       if (d * 8 != std::round(d * 8)) {
-        ADD_FAILURE() << "disparity " << d << " at " << x << "," << y << " is not a multiple of 1/8";
+        ADD_FAILURE() << "disparity " << d << " at " << x << "," << y
+                      << " is not a multiple of 1/8";
         return;
       }
     }
@@ -224,10 +231,12 @@ TEST(Middlebury, ErrorsNameTheFile) {
 
   const std::string dir = tmp + "/tsukuba";
   fs::create_directories(dir);
-  for (const char* f : {"imL.png", "groundtruth.png", "info.txt"}) fs::copy_file(src + "/" + f, dir + "/" + f);
+  for (const char* f : {"imL.png", "groundtruth.png", "info.txt"})
+    fs::copy_file(src + "/" + f, dir + "/" + f);
   // Copies of read-only files are read-only; make them writable so the test can change them.
   for (const auto& e : fs::directory_iterator(dir))
-    fs::permissions(e.path(), fs::perms::owner_read | fs::perms::owner_write, fs::perm_options::add);
+    fs::permissions(e.path(), fs::perms::owner_read | fs::perms::owner_write,
+                    fs::perm_options::add);
   msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/imR.png"), std::string::npos) << msg;
 
@@ -241,9 +250,7 @@ TEST(Middlebury, ErrorsNameTheFile) {
   EXPECT_NO_THROW(ImportMiddleburyTwoView(dir));
 
   // Bad info.txt.
-  {
-    std::ofstream(dir + "/info.txt", std::ios::trunc) << "sixteen\n15\n";
-  }
+  { std::ofstream(dir + "/info.txt", std::ios::trunc) << "sixteen\n15\n"; }
   msg = InputErrorMessage([&] { ImportMiddleburyTwoView(dir); });
   EXPECT_NE(msg.find(dir + "/info.txt:1:"), std::string::npos) << msg;
   fs::remove(dir + "/info.txt");

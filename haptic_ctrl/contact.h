@@ -98,7 +98,8 @@ class ContactRenderer {
              Eigen::Vector3d* proxy) noexcept;
   // The general procedure: up to 4 constrained moves towards x in sub-steps, each ending at a
   // time of impact with a new constraint.
-  void Sweep(const CollisionModel& model, const Eigen::Vector3d& x, Eigen::Vector3d* proxy) noexcept;
+  void Sweep(const CollisionModel& model, const Eigen::Vector3d& x,
+             Eigen::Vector3d* proxy) noexcept;
   // Regions, gains and the spring-damper force for proxy p and device x, xdot (into state_).
   void Force(const Eigen::Vector3d& p, const Eigen::Vector3d& x,
              const Eigen::Vector3d& xdot) noexcept;

@@ -19,7 +19,8 @@ void ValidateFriction(const FrictionParams& p, const std::string& context) {
 }
 
 void ValidateFriction(const WamFriction& p, const std::string& context) {
-  for (int i = 0; i < kWamDof; ++i) ValidateFriction(p[i], context + ": joint " + std::to_string(i));
+  for (int i = 0; i < kWamDof; ++i)
+    ValidateFriction(p[i], context + ": joint " + std::to_string(i));
 }
 
 double FrictionTorque(const FrictionParams& p, double qd) noexcept {

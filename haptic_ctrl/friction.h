@@ -1,5 +1,5 @@
-// Joint friction model of the paper (Sec. 2.2): viscous + Coulomb friction, independent of the joint
-// angle, with a parabolic band of half-width delta around zero velocity to avoid stick-slip.
+// Joint friction model of the paper (Sec. 2.2): viscous + Coulomb friction, independent of the
+// joint angle, with a parabolic band of half-width delta around zero velocity to avoid stick-slip.
 //
 //   F(qd) = V qd + S sign(qd)                                 |qd| >  delta
 //   F(qd) = V qd + S (2 qd / delta - sign(qd) qd^2 / delta^2)  |qd| <= delta   (implemented)
@@ -7,11 +7,11 @@
 // DISCREPANCY WITH THE PAPER. The paper prints the band as
 //   V qd + (S / delta) (sign(qd) qd^2 / delta + 2 qd),
 // which at qd = delta gives V delta + 3 S, not V delta + S: the printed formula jumps by 2 S at
-// |qd| = delta, contradicting the text (a band that joins the Coulomb branch to prevent stick-slip).
-// The implemented band flips the sign of the quadratic term. It is then the parabola through the
-// origin that is odd, equals +-S at qd = +-delta and has zero slope there (dF/dqd = V + 2S/delta
-// (1 - |qd|/delta)), i.e. F and dF/dqd are continuous (C^1). FrictionTorqueAsPrinted keeps the printed
-// formula for comparison only.
+// |qd| = delta, contradicting the text (a band that joins the Coulomb branch to prevent
+// stick-slip). The implemented band flips the sign of the quadratic term. It is then the parabola
+// through the origin that is odd, equals +-S at qd = +-delta and has zero slope there (dF/dqd = V +
+// 2S/delta (1 - |qd|/delta)), i.e. F and dF/dqd are continuous (C^1). FrictionTorqueAsPrinted keeps
+// the printed formula for comparison only.
 #pragma once
 
 #include <array>

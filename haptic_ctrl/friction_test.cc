@@ -32,7 +32,8 @@ TEST(FrictionTest, ContinuousAndC1AtBandEdge) {
 }
 
 TEST(FrictionTest, OddSymmetry) {
-  for (double v = -0.2; v <= 0.2; v += 0.0037) EXPECT_EQ(FrictionTorque(kP, -v), -FrictionTorque(kP, v));
+  for (double v = -0.2; v <= 0.2; v += 0.0037)
+    EXPECT_EQ(FrictionTorque(kP, -v), -FrictionTorque(kP, v));
 }
 
 TEST(FrictionTest, PrintedFormulaIsDiscontinuous) {

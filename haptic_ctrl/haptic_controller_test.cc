@@ -7,8 +7,8 @@
 #include <thread>
 
 #include "core/check.h"
-#include "sim/docking_scenario.h"
 #include "haptic_ctrl/rt_loop.h"
+#include "sim/docking_scenario.h"
 
 namespace tp::haptic {
 namespace {

@@ -1,12 +1,11 @@
 #include "haptic_ctrl/identification.h"
 
+#include <Eigen/QR>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
-
-#include <Eigen/QR>
-#include <Eigen/SVD>
 
 #include "core/check.h"
 
@@ -15,7 +14,8 @@ namespace {
 
 Eigen::MatrixXd Stack(const WamModel& model, const std::vector<WamVector>& q) {
   Eigen::MatrixXd y(kWamDof * static_cast<int>(q.size()), kGravityParams);
-  for (size_t n = 0; n < q.size(); ++n) y.block<kWamDof, kGravityParams>(kWamDof * n, 0) = GravityRegressor(model, q[n]);
+  for (size_t n = 0; n < q.size(); ++n)
+    y.block<kWamDof, kGravityParams>(kWamDof * n, 0) = GravityRegressor(model, q[n]);
   return y;
 }
 
@@ -86,7 +86,8 @@ Eigen::VectorXd GravityBasis::BaseFromFull(const GravityParamVector& k) const {
 }
 
 GravityBasis StructuralGravityBasis(const WamModel& model, int num_poses, unsigned seed) {
-  TP_THROW_UNLESS(num_poses >= 8, "StructuralGravityBasis: num_poses = " << num_poses << " must be >= 8");
+  TP_THROW_UNLESS(num_poses >= 8,
+                  "StructuralGravityBasis: num_poses = " << num_poses << " must be >= 8");
   const Eigen::MatrixXd y = Stack(model, RandomPoses(model, num_poses, seed, 0.0));
   GravityBasis b;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(y);
@@ -98,12 +99,14 @@ GravityBasis StructuralGravityBasis(const WamModel& model, int num_poses, unsign
   qr.setThreshold(1e-9);
   TP_CHECK(qr.rank() == b.rank);
   const auto& perm = qr.colsPermutation().indices();
-  for (int i = 0; i < kGravityParams; ++i) (i < b.rank ? b.base_columns : b.dependent_columns).push_back(perm[i]);
+  for (int i = 0; i < kGravityParams; ++i)
+    (i < b.rank ? b.base_columns : b.dependent_columns).push_back(perm[i]);
   const Eigen::MatrixXd R = qr.matrixR().topRows(b.rank).template triangularView<Eigen::Upper>();
   const Eigen::MatrixXd R11 = R.leftCols(b.rank);
   const Eigen::MatrixXd R12 = R.rightCols(kGravityParams - b.rank);
   b.dependent_map = R11.triangularView<Eigen::Upper>().solve(R12);
-  for (double& v : b.dependent_map.reshaped()) if (std::abs(v) < 1e-9) v = 0.0;
+  for (double& v : b.dependent_map.reshaped())
+    if (std::abs(v) < 1e-9) v = 0.0;
   for (int d : b.dependent_columns)
     if (y.col(d).norm() <= tol) b.zero_columns.push_back(d);
   const auto& names = GravityParameterNames();
@@ -112,7 +115,8 @@ GravityBasis StructuralGravityBasis(const WamModel& model, int num_poses, unsign
     s << names[b.base_columns[i]];
     for (size_t d = 0; d < b.dependent_columns.size(); ++d) {
       const double m = b.dependent_map(i, d);
-      if (m != 0.0) s << (m > 0 ? " + " : " - ") << std::abs(m) << "*" << names[b.dependent_columns[d]];
+      if (m != 0.0)
+        s << (m > 0 ? " + " : " - ") << std::abs(m) << "*" << names[b.dependent_columns[d]];
     }
     b.combinations.push_back(s.str());
   }
@@ -123,16 +127,19 @@ WamVector GravityEstimate::Predict(const WamModel& model, const WamVector& q) co
   return GravityRegressor(model, q) * k_full;
 }
 
-GravityEstimate IdentifyGravity(const WamModel& model, const GravityBasis& basis, const std::vector<WamVector>& q,
+GravityEstimate IdentifyGravity(const WamModel& model, const GravityBasis& basis,
+                                const std::vector<WamVector>& q,
                                 const std::vector<WamVector>& tau) {
-  TP_THROW_UNLESS(q.size() == tau.size(), "IdentifyGravity: " << q.size() << " poses but " << tau.size()
-                                                              << " torque vectors");
+  TP_THROW_UNLESS(q.size() == tau.size(), "IdentifyGravity: " << q.size() << " poses but "
+                                                              << tau.size() << " torque vectors");
   TP_THROW_UNLESS(basis.rank > 0, "IdentifyGravity: empty parameter basis");
   const int n = static_cast<int>(q.size());
-  TP_THROW_UNLESS(kWamDof * n >= basis.rank, "IdentifyGravity: too few poses (" << n << "): " << kWamDof * n
-                                                 << " equations for " << basis.rank << " base parameters");
+  TP_THROW_UNLESS(kWamDof * n >= basis.rank, "IdentifyGravity: too few poses ("
+                                                 << n << "): " << kWamDof * n << " equations for "
+                                                 << basis.rank << " base parameters");
   for (int i = 0; i < n; ++i)
-    TP_THROW_UNLESS(q[i].allFinite() && tau[i].allFinite(), "IdentifyGravity: pose " << i << " is not finite");
+    TP_THROW_UNLESS(q[i].allFinite() && tau[i].allFinite(),
+                    "IdentifyGravity: pose " << i << " is not finite");
   const Eigen::MatrixXd y = Stack(model, q);
   Eigen::MatrixXd yb(y.rows(), basis.rank);
   for (int i = 0; i < basis.rank; ++i) yb.col(i) = y.col(basis.base_columns[i]);
@@ -145,8 +152,9 @@ GravityEstimate IdentifyGravity(const WamModel& model, const GravityBasis& basis
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(yn, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd sv = svd.singularValues();
   const double ratio = sv[sv.size() - 1] / sv[0];
-  TP_THROW_UNLESS(ratio > 1e-8, "IdentifyGravity: degenerate poses: stacked regressor (" << yb.rows() << " x "
-                                    << yb.cols() << ") is rank deficient beyond the structural rank "
+  TP_THROW_UNLESS(ratio > 1e-8, "IdentifyGravity: degenerate poses: stacked regressor ("
+                                    << yb.rows() << " x " << yb.cols()
+                                    << ") is rank deficient beyond the structural rank "
                                     << basis.rank << " (singular value ratio " << ratio << ")");
   GravityEstimate e;
   e.basis = basis;
@@ -177,8 +185,10 @@ void HoldOptions::Check() const {
                   "HoldOptions.window = " << window << ": must be > 0");
 }
 
-std::vector<StaticSample> CollectStaticTorques(SimWam* sim, const WamModel& model, const GravityFunction& g_ff,
-                                               const std::vector<WamVector>& poses, const HoldOptions& opt) {
+std::vector<StaticSample> CollectStaticTorques(SimWam* sim, const WamModel& model,
+                                               const GravityFunction& g_ff,
+                                               const std::vector<WamVector>& poses,
+                                               const HoldOptions& opt) {
   opt.Check();
   std::vector<StaticSample> out;
   out.reserve(poses.size());
@@ -187,7 +197,8 @@ std::vector<StaticSample> CollectStaticTorques(SimWam* sim, const WamModel& mode
     const Gains g = MakeGains(model, qd_target, opt.control);
     sim->Reset(qd_target);
     auto command = [&] {
-      return WamVector(g_ff(sim->q()) + g.kp.cwiseProduct(qd_target - sim->q()) - g.kd.cwiseProduct(sim->qd()));
+      return WamVector(g_ff(sim->q()) + g.kp.cwiseProduct(qd_target - sim->q()) -
+                       g.kd.cwiseProduct(sim->qd()));
     };
     StaticSample s;
     while (sim->time() < opt.t_max) {
@@ -213,7 +224,8 @@ std::vector<StaticSample> CollectStaticTorques(SimWam* sim, const WamModel& mode
 }
 
 ViscousCoulombFit FitViscousCoulomb(const std::vector<double>& v, const std::vector<double>& f) {
-  TP_THROW_UNLESS(v.size() == f.size(), "FitViscousCoulomb: " << v.size() << " velocities, " << f.size() << " torques");
+  TP_THROW_UNLESS(v.size() == f.size(),
+                  "FitViscousCoulomb: " << v.size() << " velocities, " << f.size() << " torques");
   TP_THROW_UNLESS(v.size() >= 2, "FitViscousCoulomb: need >= 2 samples, got " << v.size());
   double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
   for (size_t i = 0; i < v.size(); ++i) {
@@ -228,8 +240,9 @@ ViscousCoulombFit FitViscousCoulomb(const std::vector<double>& v, const std::vec
     b2 += s * f[i];
   }
   const double det = a11 * a22 - a12 * a12;
-  TP_THROW_UNLESS(det > 1e-12 * a11 * a22,
-                  "FitViscousCoulomb: V and S are not separable (all samples at one |velocity|, one sign)");
+  TP_THROW_UNLESS(
+      det > 1e-12 * a11 * a22,
+      "FitViscousCoulomb: V and S are not separable (all samples at one |velocity|, one sign)");
   ViscousCoulombFit fit;
   fit.viscous = (a22 * b1 - a12 * b2) / det;
   fit.coulomb = (a11 * b2 - a12 * b1) / det;
@@ -260,7 +273,8 @@ void FrictionSweepOptions::Check() const {
 }
 
 std::array<JointFrictionId, kWamDof> IdentifyFriction(SimWam* sim, const WamModel& model,
-                                                      const GravityFunction& g_ff, const FrictionSweepOptions& opt) {
+                                                      const GravityFunction& g_ff,
+                                                      const FrictionSweepOptions& opt) {
   opt.Check();
   const double duration = opt.settle + opt.window;
   std::array<JointFrictionId, kWamDof> out;
@@ -274,9 +288,10 @@ std::array<JointFrictionId, kWamDof> IdentifyFriction(SimWam* sim, const WamMode
         const double v = sign * speed;
         WamVector q0 = opt.home;
         q0[i] -= 0.5 * v * duration;
-        TP_THROW_UNLESS(q0[i] >= jp.q_min && q0[i] + v * duration >= jp.q_min && q0[i] <= jp.q_max &&
-                            q0[i] + v * duration <= jp.q_max,
-                        "IdentifyFriction: joint " << i << " sweep at " << v << " rad/s leaves the joint limits");
+        TP_THROW_UNLESS(q0[i] >= jp.q_min && q0[i] + v * duration >= jp.q_min &&
+                            q0[i] <= jp.q_max && q0[i] + v * duration <= jp.q_max,
+                        "IdentifyFriction: joint " << i << " sweep at " << v
+                                                   << " rad/s leaves the joint limits");
         const Gains g = MakeGains(model, q0, opt.control);
         sim->Reset(q0);
         WamVector qd_ref = WamVector::Zero();
@@ -285,7 +300,8 @@ std::array<JointFrictionId, kWamDof> IdentifyFriction(SimWam* sim, const WamMode
         for (int k = 0; k < settle_steps + window_steps; ++k) {
           const WamVector q_ref = q0 + qd_ref * sim->time();
           const WamVector ff = g_ff(sim->q());
-          const WamVector tau = ff + g.kp.cwiseProduct(q_ref - sim->q()) + g.kd.cwiseProduct(qd_ref - sim->qd());
+          const WamVector tau =
+              ff + g.kp.cwiseProduct(q_ref - sim->q()) + g.kd.cwiseProduct(qd_ref - sim->qd());
           if (k >= settle_steps) {
             fs += tau[i] - ff[i] - model.Coriolis(sim->q(), sim->qd())[i];
             vs += sim->qd()[i];

@@ -1,11 +1,11 @@
 #include "haptic_ctrl/identification.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -14,7 +14,8 @@ namespace tp::haptic {
 namespace {
 
 const WamModel& Nominal() {
-  static const WamModel m = WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
+  static const WamModel m =
+      WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
   return m;
 }
 
@@ -61,8 +62,8 @@ TEST(IdentificationTest, GravityThenFriction) {
   const auto t0 = std::chrono::steady_clock::now();
   SimWam sim(Nominal(), TruthConfig());
   const GravityFunction nominal_g = [](const WamVector& q) { return Nominal().Gravity(q); };
-  const std::vector<StaticSample> samples =
-      CollectStaticTorques(&sim, Nominal(), nominal_g, RandomPoses(Nominal(), 30, 21), HoldOptions());
+  const std::vector<StaticSample> samples = CollectStaticTorques(
+      &sim, Nominal(), nominal_g, RandomPoses(Nominal(), 30, 21), HoldOptions());
   std::vector<WamVector> q, tau;
   int settled = 0;
   for (const auto& s : samples) {
@@ -80,12 +81,15 @@ TEST(IdentificationTest, GravityThenFriction) {
     ss += gt.squaredNorm();
     rows += kWamDof;
   }
-  const double rms_t = std::sqrt(ss / rows), rms_id = std::sqrt(se_id / rows), rms_nom = std::sqrt(se_nom / rows);
+  const double rms_t = std::sqrt(ss / rows), rms_id = std::sqrt(se_id / rows),
+               rms_nom = std::sqrt(se_nom / rows);
   const double t1 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("gravity: %d/%zu poses settled, fit residual %.3e N m, cond %.3g\n", settled, samples.size(),
-              est.residual_rms, est.condition);
-  std::printf("held-out RMS: torque %.4f N m, identified err %.3e (%.4f %%), nominal err %.3e (%.3f %%), %.2f s\n",
-              rms_t, rms_id, 100 * rms_id / rms_t, rms_nom, 100 * rms_nom / rms_t, t1);
+  std::printf("gravity: %d/%zu poses settled, fit residual %.3e N m, cond %.3g\n", settled,
+              samples.size(), est.residual_rms, est.condition);
+  std::printf(
+      "held-out RMS: torque %.4f N m, identified err %.3e (%.4f %%), nominal err %.3e (%.3f %%), "
+      "%.2f s\n",
+      rms_t, rms_id, 100 * rms_id / rms_t, rms_nom, 100 * rms_nom / rms_t, t1);
   EXPECT_LT(rms_id, 0.01 * rms_t);
   EXPECT_LT(rms_id, 0.1 * rms_nom);
 
@@ -94,9 +98,11 @@ TEST(IdentificationTest, GravityThenFriction) {
   const double t2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (int i = 0; i < kWamDof; ++i) {
     const FrictionParams& tr = sim.true_friction()[i];
-    std::printf("joint %d: V^ %.5f (true %.3f, %+.3f %%)  S^ %.5f (true %.3f, %+.3f %%)  resid %.2e\n", i + 1,
-                fr[i].fit.viscous, tr.viscous, 100 * (fr[i].fit.viscous / tr.viscous - 1), fr[i].fit.coulomb,
-                tr.coulomb, 100 * (fr[i].fit.coulomb / tr.coulomb - 1), fr[i].fit.residual_rms);
+    std::printf(
+        "joint %d: V^ %.5f (true %.3f, %+.3f %%)  S^ %.5f (true %.3f, %+.3f %%)  resid %.2e\n",
+        i + 1, fr[i].fit.viscous, tr.viscous, 100 * (fr[i].fit.viscous / tr.viscous - 1),
+        fr[i].fit.coulomb, tr.coulomb, 100 * (fr[i].fit.coulomb / tr.coulomb - 1),
+        fr[i].fit.residual_rms);
     // Measured errors <= 0.9 % (V), 0.2 % (S) with 0.005 N m torque noise; 3 % leaves margin.
     EXPECT_NEAR(fr[i].fit.viscous, tr.viscous, 0.03 * tr.viscous);
     EXPECT_NEAR(fr[i].fit.coulomb, tr.coulomb, 0.03 * tr.coulomb);
@@ -117,7 +123,8 @@ TEST(IdentificationTest, BadInput) {
   FrictionSweepOptions o;
   o.speeds = {0.01};
   SimWam sim(Nominal(), TruthConfig());
-  EXPECT_THROW(IdentifyFriction(&sim, Nominal(), [](const WamVector&) { return WamVector::Zero(); }, o),
+  EXPECT_THROW(IdentifyFriction(
+                   &sim, Nominal(), [](const WamVector&) { return WamVector::Zero(); }, o),
                InputError);
 }
 

@@ -1,9 +1,8 @@
 #include "haptic_ctrl/ripple.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <random>
-
-#include <Eigen/LU>
 
 #include "core/check.h"
 
@@ -92,8 +91,9 @@ double RippleTable::operator()(double theta) const noexcept {
 
 RippleTable BuildRippleTable(const std::vector<double>& theta, const std::vector<double>& torque,
                              int table_size, double* mean_out) {
-  TP_THROW_UNLESS(theta.size() == torque.size(),
-                  "BuildRippleTable: " << theta.size() << " angles but " << torque.size() << " torques");
+  TP_THROW_UNLESS(
+      theta.size() == torque.size(),
+      "BuildRippleTable: " << theta.size() << " angles but " << torque.size() << " torques");
   TP_THROW_UNLESS(table_size >= 16 && IsPowerOfTwo(static_cast<std::size_t>(table_size)),
                   "BuildRippleTable: table_size " << table_size << " must be a power of two >= 16");
   const std::int64_t n = table_size;
@@ -109,8 +109,8 @@ RippleTable BuildRippleTable(const std::vector<double>& theta, const std::vector
   }
   double mean = 0.0;
   for (std::int64_t i = 0; i < n; ++i) {
-    TP_THROW_UNLESS(count[i] > 0, "BuildRippleTable: no sample in bin " << i << " of " << n
-                                                                         << " (record at least one revolution)");
+    TP_THROW_UNLESS(count[i] > 0, "BuildRippleTable: no sample in bin "
+                                      << i << " of " << n << " (record at least one revolution)");
     sum[i] /= count[i];
     mean += sum[i];
   }
@@ -137,10 +137,11 @@ void RippleIdOptions::Check() const {
   TP_THROW_UNLESS(home.allFinite(), "RippleIdOptions.home is not finite");
 }
 
-MotorRippleId IdentifyMotorRipple(SimWam* sim, const WamModel& model, const GravityFunction& g_ff, int motor,
-                                  const RippleIdOptions& opt) {
+MotorRippleId IdentifyMotorRipple(SimWam* sim, const WamModel& model, const GravityFunction& g_ff,
+                                  int motor, const RippleIdOptions& opt) {
   TP_THROW_UNLESS(sim != nullptr, "IdentifyMotorRipple: null sim");
-  TP_THROW_UNLESS(motor >= 0 && motor < kWamDof, "IdentifyMotorRipple: motor " << motor << " not in 0..3");
+  TP_THROW_UNLESS(motor >= 0 && motor < kWamDof,
+                  "IdentifyMotorRipple: motor " << motor << " not in 0..3");
   opt.Check();
   const Eigen::Matrix4d& j2mp = model.params().j2mp;
   const Eigen::Matrix4d m2jp = j2mp.inverse();
@@ -153,9 +154,10 @@ MotorRippleId IdentifyMotorRipple(SimWam* sim, const WamModel& model, const Grav
   const WamVector q_end = opt.home + qd_ref * (opt.settle + t_rec);
   for (int i = 0; i < kWamDof; ++i) {
     const auto& jp = model.params().joints[i];
-    TP_THROW_UNLESS(opt.home[i] >= jp.q_min && opt.home[i] <= jp.q_max && q_end[i] >= jp.q_min &&
-                        q_end[i] <= jp.q_max,
-                    "IdentifyMotorRipple: joint " << i << " leaves its limits spinning motor " << motor);
+    TP_THROW_UNLESS(
+        opt.home[i] >= jp.q_min && opt.home[i] <= jp.q_max && q_end[i] >= jp.q_min &&
+            q_end[i] <= jp.q_max,
+        "IdentifyMotorRipple: joint " << i << " leaves its limits spinning motor " << motor);
   }
   const WamMatrix D = model.MassMatrix(opt.home);
   WamVector kp, ki, kd;
@@ -177,7 +179,8 @@ MotorRippleId IdentifyMotorRipple(SimWam* sim, const WamModel& model, const Grav
     const WamVector q_ref = opt.home + qd_ref * t;
     const WamVector e = q_ref - sim->q();
     integ += e * opt.dt;
-    const WamVector pid = kp.cwiseProduct(e) + ki.cwiseProduct(integ) + kd.cwiseProduct(qd_ref - sim->qd());
+    const WamVector pid =
+        kp.cwiseProduct(e) + ki.cwiseProduct(integ) + kd.cwiseProduct(qd_ref - sim->qd());
     if (s >= steps_settle) {
       theta.push_back(j2mp.row(motor).dot(sim->q()));
       torque.push_back(m2jt.row(motor).dot(pid));

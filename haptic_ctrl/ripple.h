@@ -1,40 +1,41 @@
-// Motor torque ripple of the WAM (paper Sec. 2.4): a model for the simulated arm, its identification by
-// spinning each motor slowly under PID, and the lookup-table feed-forward.
+// Motor torque ripple of the WAM (paper Sec. 2.4): a model for the simulated arm, its
+// identification by spinning each motor slowly under PID, and the lookup-table feed-forward.
 //
 // TRANSMISSION. config/wam4.yaml: motor positions = j2mp * joint positions (theta_m = j2mp q). By
-// virtual work, tau_m^T theta_m' = tau_j^T q' for all q', so a motor-shaft torque vector tau_m acts at
-// the joints as tau_j = j2mp^T tau_m, and a joint torque command tau_j needs tau_m = j2mp^-T tau_j.
+// virtual work, tau_m^T theta_m' = tau_j^T q' for all q', so a motor-shaft torque vector tau_m acts
+// at the joints as tau_j = j2mp^T tau_m, and a joint torque command tau_j needs tau_m = j2mp^-T
+// tau_j.
 //
 // MODEL (MotorRipple). Per motor m, a position-periodic torque at the motor shaft
-//     r_m(theta_m) = sum_k a_mk sin(n_k theta_m + phi_mk),    n_k = harmonic_k * pole_pairs (cycles/rev),
-// a_mk = amplitude_rel_k * continuous_torque_m, phi_mk uniform in [0, 2 pi) from the seed. Defaults:
-// harmonics p, 2p, 6p with p = 8, amplitudes 3 %, 1.5 %, 1 % of an ASSUMED continuous torque of 0.35 N m
-// per motor (order of the brushless motors of the WAM; not taken from a datasheet). It enters SimWam as
-// tau_ext through SimWam::SetExternalTorque (ExternalTorque()).
+//     r_m(theta_m) = sum_k a_mk sin(n_k theta_m + phi_mk),    n_k = harmonic_k * pole_pairs
+//     (cycles/rev),
+// a_mk = amplitude_rel_k * continuous_torque_m, phi_mk uniform in [0, 2 pi) from the seed.
+// Defaults: harmonics p, 2p, 6p with p = 8, amplitudes 3 %, 1.5 %, 1 % of an ASSUMED continuous
+// torque of 0.35 N m per motor (order of the brushless motors of the WAM; not taken from a
+// datasheet). It enters SimWam as tau_ext through SimWam::SetExternalTorque (ExternalTorque()).
 //
 // IDENTIFICATION (IdentifyMotorRipple). Motor m is driven at `rpm` (0.25 in the paper) along
-// theta_ref = theta_0 + w t e_m (all other motors held, so q_ref = j2mp^-1 theta_ref) by a joint-space
-// PID plus a caller-supplied gravity feed-forward. After `settle` s, the PID output (command minus
-// gravity feed-forward) mapped to the motors, tau_m = j2mp^-T (tau - g_ff(q)), is recorded with motor
-// m's angle. BuildRippleTable bins the samples at `table_size` motor positions per revolution (sample
-// at theta goes to bin round(theta / Delta) mod N, Delta = 2 pi / N, so entry i is the average around
-// i Delta), averages each bin and subtracts the mean over bins (constant friction and offsets). At
-// 0.25 rpm the torque the PID must supply is -r_m(theta) + const, so the table IS the compensation
-// torque to add (feed-forward = +table).
-// 0.25 rpm means 240 s of simulated time per motor revolution; the default integration/control step
-// for this run is therefore 2 ms (not the 0.2 ms of the 5 kHz loop): the ripple is at most
-// 6p * 0.25 / 60 = 0.2 Hz, far below the PID bandwidth, so the run is quasi-static and the coarser
-// step changes nothing measurable (see ripple_test.cc).
+// theta_ref = theta_0 + w t e_m (all other motors held, so q_ref = j2mp^-1 theta_ref) by a
+// joint-space PID plus a caller-supplied gravity feed-forward. After `settle` s, the PID output
+// (command minus gravity feed-forward) mapped to the motors, tau_m = j2mp^-T (tau - g_ff(q)), is
+// recorded with motor m's angle. BuildRippleTable bins the samples at `table_size` motor positions
+// per revolution (sample at theta goes to bin round(theta / Delta) mod N, Delta = 2 pi / N, so
+// entry i is the average around i Delta), averages each bin and subtracts the mean over bins
+// (constant friction and offsets). At 0.25 rpm the torque the PID must supply is -r_m(theta) +
+// const, so the table IS the compensation torque to add (feed-forward = +table). 0.25 rpm means 240
+// s of simulated time per motor revolution; the default integration/control step for this run is
+// therefore 2 ms (not the 0.2 ms of the 5 kHz loop): the ripple is at most 6p * 0.25 / 60 = 0.2 Hz,
+// far below the PID bandwidth, so the run is quasi-static and the coarser step changes nothing
+// measurable (see ripple_test.cc).
 //
 // FEED-FORWARD (RippleTable::operator(), RippleFeedForward). Linear interpolation between entries,
 // periodic in theta; noexcept, no allocation.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "haptic_ctrl/identification.h"
 #include "haptic_ctrl/sim_wam.h"
@@ -44,8 +45,8 @@ namespace tp::haptic {
 
 struct MotorRippleConfig {
   std::array<double, kWamDof> continuous_torque{0.35, 0.35, 0.35, 0.35};  // N m at the motor, > 0
-  int pole_pairs = 8;                                 // p, >= 1
-  std::vector<int> harmonics{1, 2, 6};                // multiples of p, >= 1
+  int pole_pairs = 8;                                                     // p, >= 1
+  std::vector<int> harmonics{1, 2, 6};                                    // multiples of p, >= 1
   std::vector<double> amplitude_rel{0.03, 0.015, 0.01};  // fraction of continuous torque, in [0, 1]
   std::uint32_t seed = 1;
   void Check() const;  // throws tp::InputError naming the field
@@ -59,7 +60,7 @@ class MotorRipple {
 
   double MotorTorque(int motor, double theta_m) const noexcept;  // r_m(theta_m), N m at the motor
   WamVector MotorTorques(const WamVector& theta_m) const noexcept;
-  WamVector JointTorques(const WamVector& q) const noexcept;     // j2mp^T r(j2mp q)
+  WamVector JointTorques(const WamVector& q) const noexcept;  // j2mp^T r(j2mp q)
   // A copy of this model as a SimWam hook: (t, q, qd) -> JointTorques(q).
   SimWam::ExternalTorque ExternalTorque() const;
 
@@ -81,7 +82,8 @@ class RippleTable {
   // Throws tp::InputError when the size is < 16 or not a power of two, or a sample is not finite.
   explicit RippleTable(std::vector<double> samples);
 
-  // Linear interpolation at theta (rad, any real; wrapped). 0 for an empty table or non-finite theta.
+  // Linear interpolation at theta (rad, any real; wrapped). 0 for an empty table or non-finite
+  // theta.
   double operator()(double theta) const noexcept;
   int size() const { return static_cast<int>(samples_.size()); }
   const std::vector<double>& samples() const { return samples_; }
@@ -91,9 +93,9 @@ class RippleTable {
   std::vector<double> samples_;
 };
 
-// Bins (theta, torque) samples into `table_size` positions per revolution, averages, subtracts the mean.
-// Throws tp::InputError for sizes that differ, a bad table_size (as RippleTable), a non-finite sample,
-// or an empty bin (too few samples / less than one revolution).
+// Bins (theta, torque) samples into `table_size` positions per revolution, averages, subtracts the
+// mean. Throws tp::InputError for sizes that differ, a bad table_size (as RippleTable), a
+// non-finite sample, or an empty bin (too few samples / less than one revolution).
 RippleTable BuildRippleTable(const std::vector<double>& theta, const std::vector<double>& torque,
                              int table_size, double* mean_out = nullptr);
 
@@ -114,8 +116,9 @@ struct MotorRippleId {
   int samples = 0;
 };
 
-// Spins motor `motor` (0..3) of `sim` as described above, starting from opt.home (sim is Reset there).
-// Throws tp::InputError for a bad motor index or option, or if the arm leaves its joint limits.
+// Spins motor `motor` (0..3) of `sim` as described above, starting from opt.home (sim is Reset
+// there). Throws tp::InputError for a bad motor index or option, or if the arm leaves its joint
+// limits.
 MotorRippleId IdentifyMotorRipple(SimWam* sim, const WamModel& model, const GravityFunction& g_ff,
                                   int motor, const RippleIdOptions& opt = {});
 
@@ -123,7 +126,8 @@ struct RippleFeedForward {
   Eigen::Matrix4d j2mp = Eigen::Matrix4d::Identity();
   std::array<RippleTable, kWamDof> tables;
   WamVector MotorTorques(const WamVector& theta_m) const noexcept;
-  WamVector JointTorques(const WamVector& q) const noexcept;  // j2mp^T T(j2mp q): add to the command
+  WamVector JointTorques(
+      const WamVector& q) const noexcept;  // j2mp^T T(j2mp q): add to the command
 };
 
 }  // namespace tp::haptic

@@ -1,13 +1,13 @@
 #include "haptic_ctrl/ripple.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <random>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -18,7 +18,8 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 
 const WamModel& Nominal() {
-  static const WamModel m = WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
+  static const WamModel m =
+      WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
   return m;
 }
 
@@ -31,8 +32,8 @@ TEST(RippleTableTest, InterpolationKnownAnswers) {
   EXPECT_NEAR(t(0.0), 0.0, 1e-12);
   EXPECT_NEAR(t(3 * d), 3.0, 1e-12);
   EXPECT_NEAR(t(3.25 * d), 3.25, 1e-12);
-  EXPECT_NEAR(t(15.5 * d), 7.5, 1e-12);       // halfway between 15 and entry 0
-  EXPECT_NEAR(t(-0.5 * d), 7.5, 1e-12);       // negative angle wraps
+  EXPECT_NEAR(t(15.5 * d), 7.5, 1e-12);  // halfway between 15 and entry 0
+  EXPECT_NEAR(t(-0.5 * d), 7.5, 1e-12);  // negative angle wraps
   EXPECT_NEAR(t(2 * kTwoPi + 4.5 * d), 4.5, 1e-9);
   EXPECT_NEAR(t(-3 * kTwoPi + 4.5 * d), 4.5, 1e-9);
   EXPECT_EQ(t(std::numeric_limits<double>::quiet_NaN()), 0.0);
@@ -123,12 +124,14 @@ TEST(RippleIdentificationTest, RecoversTableAndReducesRipple) {
     }
     double emax = 0;
     for (double e : err) emax = std::max(emax, std::abs(e));
-    std::printf("motor %d: %d samples, mean (friction) %.4g N m, ripple rms %.4g N m, table error rms %.3g "
-                "N m (%.2f %%), max %.3g N m\n",
-                m, id.samples, id.mean_torque, Rms(ref), Rms(err), 100 * Rms(err) / Rms(ref), emax);
-    // Bound: measured 0.25-0.52 % of the ripple rms with 5 mN m joint torque noise (0.11-0.13 % without;
-    // the remainder is noise averaged over ~29 samples per bin). 2 % is ~4x the worst measured value,
-    // margin for other noise seeds; a wrong sign, phase or transmission mapping gives ~100-200 %.
+    std::printf(
+        "motor %d: %d samples, mean (friction) %.4g N m, ripple rms %.4g N m, table error rms %.3g "
+        "N m (%.2f %%), max %.3g N m\n",
+        m, id.samples, id.mean_torque, Rms(ref), Rms(err), 100 * Rms(err) / Rms(ref), emax);
+    // Bound: measured 0.25-0.52 % of the ripple rms with 5 mN m joint torque noise (0.11-0.13 %
+    // without; the remainder is noise averaged over ~29 samples per bin). 2 % is ~4x the worst
+    // measured value, margin for other noise seeds; a wrong sign, phase or transmission mapping
+    // gives ~100-200 %.
     EXPECT_LT(Rms(err), 0.02 * Rms(ref)) << "motor " << m;
   }
 
@@ -147,8 +150,9 @@ TEST(RippleIdentificationTest, RecoversTableAndReducesRipple) {
   }
   const double reduction = 100.0 * (1.0 - Rms(with) / Rms(without));
   for (int j = 0; j < kWamDof; ++j)
-    std::printf("joint %d: ripple rms %.4g N m without, %.4g N m with feed-forward (%.1f %% reduction)\n", j,
-                Rms(wo_j[j]), Rms(w_j[j]), 100.0 * (1.0 - Rms(w_j[j]) / Rms(wo_j[j])));
+    std::printf(
+        "joint %d: ripple rms %.4g N m without, %.4g N m with feed-forward (%.1f %% reduction)\n",
+        j, Rms(wo_j[j]), Rms(w_j[j]), 100.0 * (1.0 - Rms(w_j[j]) / Rms(wo_j[j])));
   std::printf("joint ripple rms reduction: %.2f %%\n", reduction);
   EXPECT_GE(reduction, 70.0);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

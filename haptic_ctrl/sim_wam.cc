@@ -1,14 +1,14 @@
 #include "haptic_ctrl/sim_wam.h"
 
-#include <cmath>
-
 #include <Eigen/Cholesky>
+#include <cmath>
 
 #include "core/check.h"
 
 namespace tp::haptic {
 
-WamParams PerturbParams(const WamParams& nominal, double mass_rel, double com_rel, std::uint32_t seed) {
+WamParams PerturbParams(const WamParams& nominal, double mass_rel, double com_rel,
+                        std::uint32_t seed) {
   WamParams p = nominal;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -42,7 +42,9 @@ WamParams TrueParams(const WamModel& nominal, const SimWamConfig& c) {
 }  // namespace
 
 SimWam::SimWam(const WamModel& nominal, const SimWamConfig& config)
-    : config_(config), true_model_(TrueParams(nominal, config), "SimWam true arm"), rng_(config.seed ^ 0x9e3779b9u) {}
+    : config_(config),
+      true_model_(TrueParams(nominal, config), "SimWam true arm"),
+      rng_(config.seed ^ 0x9e3779b9u) {}
 
 void SimWam::Reset(const WamVector& q, const WamVector& qd) {
   TP_THROW_UNLESS(q.allFinite() && qd.allFinite(), "SimWam::Reset: state must be finite");
@@ -57,7 +59,8 @@ double SimWam::Energy() const {
   return 0.5 * qd_.dot(true_model_.MassMatrix(q_) * qd_) + true_model_.PotentialEnergy(q_);
 }
 
-WamVector SimWam::Acceleration(const WamVector& q, const WamVector& qd, const WamVector& tau) const {
+WamVector SimWam::Acceleration(const WamVector& q, const WamVector& qd,
+                               const WamVector& tau) const {
   WamMatrix D;
   WamVector h, c;
   true_model_.MassCoriolisGravity(q, qd, &D, &h, &c);

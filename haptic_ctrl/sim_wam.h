@@ -2,11 +2,11 @@
 //
 // The "true" arm is the nominal WamModel with each link's mass scaled by (1 + mass_rel u) and its
 // centre of mass shifted by com_rel |com| u' per component (u, u' uniform in [-1, 1], seeded); the
-// inertia about the com is scaled with the mass so it stays positive definite. Joint friction follows
-// friction.h. The forward dynamics
+// inertia about the com is scaled with the mass so it stays positive definite. Joint friction
+// follows friction.h. The forward dynamics
 //     qdd = D(q)^-1 (tau + tau_noise + tau_ext - h(q, qd) - c(q) - F(qd))
-// are integrated with classic RK4 (default) or semi-implicit (symplectic) Euler; the intended step is
-// dt = 0.2 ms (5 kHz). tau_noise is zero-mean Gaussian, drawn once per Step (zero-order hold).
+// are integrated with classic RK4 (default) or semi-implicit (symplectic) Euler; the intended step
+// is dt = 0.2 ms (5 kHz). tau_noise is zero-mean Gaussian, drawn once per Step (zero-order hold).
 // tau_ext is a hook for later work (motor torque ripple, user hand / force sensor): a callback of
 // (t, q, qd), held constant over a Step.
 #pragma once
@@ -24,22 +24,24 @@ namespace tp::haptic {
 enum class SimIntegrator { kRk4, kSemiImplicitEuler };
 
 struct SimWamConfig {
-  double mass_rel = 0.1;            // relative mass perturbation bound, in [0, 0.9]
-  double com_rel = 0.1;             // relative com perturbation bound, >= 0
+  double mass_rel = 0.1;  // relative mass perturbation bound, in [0, 0.9]
+  double com_rel = 0.1;   // relative com perturbation bound, >= 0
   std::uint32_t seed = 1;
-  WamFriction friction{};           // true friction per joint
-  double torque_noise_std = 0.0;    // N m, per joint, >= 0
+  WamFriction friction{};         // true friction per joint
+  double torque_noise_std = 0.0;  // N m, per joint, >= 0
   SimIntegrator integrator = SimIntegrator::kRk4;
-  bool gravity = true;              // false: true arm has zero gravity
-  void Check() const;               // throws tp::InputError naming the field
+  bool gravity = true;  // false: true arm has zero gravity
+  void Check() const;   // throws tp::InputError naming the field
 };
 
 // Perturbs `nominal` as described above (pure function of the seed).
-WamParams PerturbParams(const WamParams& nominal, double mass_rel, double com_rel, std::uint32_t seed);
+WamParams PerturbParams(const WamParams& nominal, double mass_rel, double com_rel,
+                        std::uint32_t seed);
 
 class SimWam {
  public:
-  using ExternalTorque = std::function<WamVector(double t, const WamVector& q, const WamVector& qd)>;
+  using ExternalTorque =
+      std::function<WamVector(double t, const WamVector& q, const WamVector& qd)>;
 
   // Throws tp::InputError for out-of-range config fields or bad friction parameters.
   SimWam(const WamModel& nominal, const SimWamConfig& config);

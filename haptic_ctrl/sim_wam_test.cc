@@ -1,10 +1,10 @@
 #include "haptic_ctrl/sim_wam.h"
 
-#include <cmath>
-#include <cstdio>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -14,7 +14,8 @@ namespace tp::haptic {
 namespace {
 
 const WamModel& Nominal() {
-  static const WamModel m = WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
+  static const WamModel m =
+      WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
   return m;
 }
 
@@ -49,8 +50,8 @@ TEST(SimWamTest, Rk4ConservesEnergyWithoutFrictionOrTorque) {
 TEST(SimWamTest, FrictionDissipates) {
   SimWamConfig c;
   c.gravity = false;
-  c.friction = {FrictionParams{0.2, 0.5, 0.05}, FrictionParams{0.2, 0.5, 0.05}, FrictionParams{0.1, 0.2, 0.05},
-                FrictionParams{0.05, 0.1, 0.05}};
+  c.friction = {FrictionParams{0.2, 0.5, 0.05}, FrictionParams{0.2, 0.5, 0.05},
+                FrictionParams{0.1, 0.2, 0.05}, FrictionParams{0.05, 0.1, 0.05}};
   SimWam sim(Nominal(), c);
   sim.Reset(WamVector(0.2, 0.5, -0.3, 1.2), WamVector(0.5, -0.4, 0.8, 1.0));
   double e = sim.Energy();
@@ -77,7 +78,8 @@ TEST(SimWamTest, HookAndBadInput) {
   c.gravity = false;
   SimWam sim(Nominal(), c);
   sim.Reset(WamVector(0, 0.5, 0, 1.0));
-  sim.SetExternalTorque([](double, const WamVector&, const WamVector&) { return WamVector(1, 0, 0, 0); });
+  sim.SetExternalTorque(
+      [](double, const WamVector&, const WamVector&) { return WamVector(1, 0, 0, 0); });
   sim.Step(WamVector::Zero(), 2e-4);
   EXPECT_GT(sim.qd()[0], 0.0);
   EXPECT_THROW(sim.Step(WamVector::Zero(), 0.0), InputError);

@@ -1,9 +1,8 @@
 #include "haptic_ctrl/wam_model.h"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <sstream>
-
-#include <Eigen/Eigenvalues>
 
 #include "core/check.h"
 #include "core/yaml.h"
@@ -42,22 +41,23 @@ void ValidateParams(const WamParams& p, const std::string& context) {
     TP_THROW_UNLESS(j.mass > 0.0 && std::isfinite(j.mass),
                     where << ".mass = " << j.mass << ": mass must be positive");
     TP_THROW_UNLESS(j.com_in_link.allFinite(), where << ".com: must be finite");
-    TP_THROW_UNLESS(j.q_min < j.q_max, where << ": q_min (" << j.q_min << ") must be below q_max ("
-                                             << j.q_max << ")");
+    TP_THROW_UNLESS(j.q_min < j.q_max,
+                    where << ": q_min (" << j.q_min << ") must be below q_max (" << j.q_max << ")");
     const Matrix3d& I = j.inertia_at_com;
     const double asym = (I - I.transpose()).cwiseAbs().maxCoeff();
     TP_THROW_UNLESS(I.allFinite() && asym <= 1e-12 * (1.0 + I.cwiseAbs().maxCoeff()),
                     where << ".inertia is not symmetric (max |I - I^T| = " << asym
                           << "); must be symmetric positive definite");
-    const double min_eig = Eigen::SelfAdjointEigenSolver<Matrix3d>(I, Eigen::EigenvaluesOnly)
-                               .eigenvalues()
-                               .minCoeff();
-    TP_THROW_UNLESS(min_eig > 0.0, where << ".inertia is not positive definite (smallest eigenvalue "
-                                         << min_eig << "); must be symmetric positive definite");
+    const double min_eig =
+        Eigen::SelfAdjointEigenSolver<Matrix3d>(I, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+    TP_THROW_UNLESS(min_eig > 0.0, where
+                                       << ".inertia is not positive definite (smallest eigenvalue "
+                                       << min_eig << "); must be symmetric positive definite");
   }
   const Matrix4d& t = p.link4_from_tool;
-  TP_THROW_UNLESS(t.allFinite() && (t.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() < 1e-12,
-                  context << ": link4_from_tool: last row must be 0 0 0 1");
+  TP_THROW_UNLESS(
+      t.allFinite() && (t.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() < 1e-12,
+      context << ": link4_from_tool: last row must be 0 0 0 1");
   CheckRotationMatrix(t.topLeftCorner<3, 3>(), context + ": link4_from_tool");
   TP_THROW_UNLESS(p.gravity_in_robot.allFinite(), context << ": gravity must be finite");
 }
@@ -66,10 +66,12 @@ WamParams ParseParams(const YamlReader& reader) {
   const YamlNode root = YamlNode::Root(reader);
   WamParams p;
   const YamlNode joints = root.Required("joints");
-  TP_THROW_UNLESS(joints.IsSeq(), joints.Location() << ": expected a list of " << kWamDof << " joints");
+  TP_THROW_UNLESS(joints.IsSeq(), joints.Location()
+                                      << ": expected a list of " << kWamDof << " joints");
   TP_THROW_UNLESS(joints.size() == kWamDof,
-                  joints.Location() << ": expected " << kWamDof << " joints, found " << joints.size()
-                                    << (joints.size() < kWamDof ? " (missing joint)" : ""));
+                  joints.Location()
+                      << ": expected " << kWamDof << " joints, found " << joints.size()
+                      << (joints.size() < kWamDof ? " (missing joint)" : ""));
   for (int i = 0; i < kWamDof; ++i) {
     const YamlNode j = joints.At(i);
     WamJointParams& out = p.joints[i];
@@ -93,8 +95,8 @@ WamParams ParseParams(const YamlReader& reader) {
 
 }  // namespace
 
-// Everything a dynamics pass needs, in the robot frame. Index i of z/o is DH frame i (joint i+1 turns
-// about z[i] through o[i]); com/rc/inertia index k is link k+1.
+// Everything a dynamics pass needs, in the robot frame. Index i of z/o is DH frame i (joint i+1
+// turns about z[i] through o[i]); com/rc/inertia index k is link k+1.
 struct WamModel::Kinematics {
   std::array<Matrix3d, kWamDof + 1> R;
   std::array<Vector3d, kWamDof + 1> o;
@@ -104,7 +106,9 @@ struct WamModel::Kinematics {
   std::array<Matrix3d, kWamDof> inertia;  // about com, robot axes
 };
 
-WamModel WamModel::FromYaml(const std::string& path) { return WamModel(ParseParams(YamlReader(path)), path); }
+WamModel WamModel::FromYaml(const std::string& path) {
+  return WamModel(ParseParams(YamlReader(path)), path);
+}
 
 WamModel WamModel::FromYamlString(const std::string& text, const std::string& name) {
   return WamModel(ParseParams(YamlReader::FromString(text, name)), name);
@@ -135,7 +139,9 @@ WamFrames WamModel::Frames(const WamVector& q) const noexcept {
   return f;
 }
 
-Matrix4d WamModel::RobotFromTool(const WamVector& q) const noexcept { return Frames(q).robot_from_tool; }
+Matrix4d WamModel::RobotFromTool(const WamVector& q) const noexcept {
+  return Frames(q).robot_from_tool;
+}
 
 Rigid3d WamModel::ForwardKinematics(const WamVector& q) const noexcept {
   const Matrix4d t = RobotFromTool(q);
@@ -171,8 +177,8 @@ WamJacobian WamModel::Jacobian(const WamVector& q) const noexcept {
 }
 
 // Recursive Newton-Euler in the robot frame. Forward: angular velocity/acceleration and linear
-// acceleration of each frame origin and com; base acceleration -g stands for gravity. Backward: force
-// f and moment n (about o[i]) that link i exerts on link i+1; tau_i is n projected on z_i.
+// acceleration of each frame origin and com; base acceleration -g stands for gravity. Backward:
+// force f and moment n (about o[i]) that link i exerts on link i+1; tau_i is n projected on z_i.
 WamVector WamModel::Rnea(const Kinematics& k, const WamVector& qd, const WamVector& qdd,
                          bool with_gravity) const noexcept {
   std::array<Vector3d, kWamDof> F, N, r;
@@ -204,7 +210,8 @@ WamMatrix WamModel::MassMatrix(const WamVector& q) const noexcept {
   Kinematics k;
   ComputeKinematics(q, &k);
   WamMatrix D;
-  for (int j = 0; j < kWamDof; ++j) D.col(j) = Rnea(k, WamVector::Zero(), WamVector::Unit(j), false);
+  for (int j = 0; j < kWamDof; ++j)
+    D.col(j) = Rnea(k, WamVector::Zero(), WamVector::Unit(j), false);
   return D;
 }
 
@@ -231,23 +238,26 @@ double WamModel::PotentialEnergy(const WamVector& q) const noexcept {
   Kinematics k;
   ComputeKinematics(q, &k);
   double v = 0.0;
-  for (int i = 0; i < kWamDof; ++i) v -= params_.joints[i].mass * params_.gravity_in_robot.dot(k.com[i]);
+  for (int i = 0; i < kWamDof; ++i)
+    v -= params_.joints[i].mass * params_.gravity_in_robot.dot(k.com[i]);
   return v;
 }
 
-void WamModel::MassCoriolisGravity(const WamVector& q, const WamVector& qd, WamMatrix* D, WamVector* h,
-                                   WamVector* c) const noexcept {
+void WamModel::MassCoriolisGravity(const WamVector& q, const WamVector& qd, WamMatrix* D,
+                                   WamVector* h, WamVector* c) const noexcept {
   Kinematics k;
   ComputeKinematics(q, &k);
-  for (int j = 0; j < kWamDof; ++j) D->col(j) = Rnea(k, WamVector::Zero(), WamVector::Unit(j), false);
+  for (int j = 0; j < kWamDof; ++j)
+    D->col(j) = Rnea(k, WamVector::Zero(), WamVector::Unit(j), false);
   *h = Rnea(k, qd, WamVector::Zero(), false);
   *c = Rnea(k, WamVector::Zero(), WamVector::Zero(), true);
 }
 
 // D = sum_k m_k Jv_k^T Jv_k + Jw_k^T I_k Jw_k, with Jv_k, Jw_k the com Jacobians of link k, and its
-// analytic partial derivatives. For joint i proximal to or at joint j (i <= j) a change of q_i rotates
-// the column about z_i: dJv_kj = z_i x Jv_kj, dJw_kj = z_i x z_j (zero when i == j); for i > j
-// (distal), dJv_kj = z_j x (z_i x (p_k - o_i)), dJw_kj = 0. dI_k = [z_i]x I_k - I_k [z_i]x (i <= k).
+// analytic partial derivatives. For joint i proximal to or at joint j (i <= j) a change of q_i
+// rotates the column about z_i: dJv_kj = z_i x Jv_kj, dJw_kj = z_i x z_j (zero when i == j); for i
+// > j (distal), dJv_kj = z_j x (z_i x (p_k - o_i)), dJw_kj = 0. dI_k = [z_i]x I_k - I_k [z_i]x (i
+// <= k).
 void WamModel::MassMatrixAndDerivatives(const Kinematics& k, WamMatrix* D,
                                         std::array<WamMatrix, kWamDof>* dD) const noexcept {
   using Jac3 = Eigen::Matrix<double, 3, kWamDof>;

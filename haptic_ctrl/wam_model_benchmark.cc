@@ -1,6 +1,6 @@
 // D, h and c per call for the 4-DOF WAM: RNEA path (what the 1 kHz loop uses) against the
-// Jacobian/Christoffel path, in the same run. Pinocchio's C++ headers are not available to this build,
-// so the peer is the second in-house implementation.
+// Jacobian/Christoffel path, in the same run. Pinocchio's C++ headers are not available to this
+// build, so the peer is the second in-house implementation.
 //   build/bin/wam_model_benchmark [--benchmark_filter=...]
 // Reads haptic_ctrl/config/wam4.yaml from the repository (TP_SOURCE_DIR, a compile definition).
 #include <benchmark/benchmark.h>
@@ -19,7 +19,8 @@ using tp::haptic::WamModel;
 using tp::haptic::WamVector;
 
 const WamModel& Model() {
-  static const WamModel model = WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
+  static const WamModel model =
+      WamModel::FromYaml(std::string(TP_SOURCE_DIR) + "/haptic_ctrl/config/wam4.yaml");
   return model;
 }
 
@@ -33,7 +34,8 @@ std::vector<std::pair<WamVector, WamVector>> States() {
 }
 
 // D, h and c together through one of the model's two paths (a member function pointer).
-template <void (WamModel::*kPath)(const WamVector&, const WamVector&, WamMatrix*, WamVector*, WamVector*) const>
+template <void (WamModel::*kPath)(const WamVector&, const WamVector&, WamMatrix*, WamVector*,
+                                  WamVector*) const>
 void BM_MassCoriolisGravity(benchmark::State& state) {
   const auto s = States();
   WamMatrix D;
@@ -47,7 +49,8 @@ void BM_MassCoriolisGravity(benchmark::State& state) {
     benchmark::DoNotOptimize(c);
   }
 }
-BENCHMARK_TEMPLATE(BM_MassCoriolisGravity, &WamModel::MassCoriolisGravity)->Name("BM_MassCoriolisGravity_Rnea");
+BENCHMARK_TEMPLATE(BM_MassCoriolisGravity, &WamModel::MassCoriolisGravity)
+    ->Name("BM_MassCoriolisGravity_Rnea");
 BENCHMARK_TEMPLATE(BM_MassCoriolisGravity, &WamModel::MassCoriolisGravityChristoffel)
     ->Name("BM_MassCoriolisGravity_Christoffel");
 

@@ -1,15 +1,15 @@
 #include "haptic_ctrl/wam_model.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
 #include <cstdlib>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "core/check.h"
 #include "core/yaml.h"
@@ -19,10 +19,10 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// Pinocchio and WamModel evaluate the same double-precision formulas in a different order; torques are
-// O(10 N m) and D entries O(1 kg m^2), so the rounding differences are ~1e-14. 1e-9 leaves five orders
-// of magnitude for that while still catching any modelling difference (a misplaced com of 1 um in link
-// 4 changes gravity torques by ~1e-5 N m).
+// Pinocchio and WamModel evaluate the same double-precision formulas in a different order; torques
+// are O(10 N m) and D entries O(1 kg m^2), so the rounding differences are ~1e-14. 1e-9 leaves five
+// orders of magnitude for that while still catching any modelling difference (a misplaced com of 1
+// um in link 4 changes gravity torques by ~1e-5 N m).
 constexpr double kPinocchioTolerance = 1e-9;
 // Central differences with step 1e-6: truncation O(h^2) ~ 1e-12 times third derivatives, rounding
 // ~ eps * |f| / h ~ 1e-10 * |f|.
@@ -80,14 +80,17 @@ std::vector<ReferenceState> ReadReference() {
 TEST(WamModelTest, MatchesPinocchioReference) {
   const std::vector<ReferenceState> ref = ReadReference();
   ASSERT_EQ(ref.size(), 50u);
-  double max_g = 0, max_h = 0, max_tau = 0, max_d = 0, max_dc = 0, max_hc = 0, max_gc = 0, max_cqd = 0;
+  double max_g = 0, max_h = 0, max_tau = 0, max_d = 0, max_dc = 0, max_hc = 0, max_gc = 0,
+         max_cqd = 0;
   for (const ReferenceState& r : ref) {
     const WamModel& m = Model();
     max_g = std::max(max_g, (m.Gravity(r.q) - r.gravity).cwiseAbs().maxCoeff());
     max_h = std::max(max_h, (m.Coriolis(r.q, r.qd) - r.coriolis).cwiseAbs().maxCoeff());
-    max_tau = std::max(max_tau, (m.InverseDynamics(r.q, r.qd, r.qdd) - r.rnea).cwiseAbs().maxCoeff());
+    max_tau =
+        std::max(max_tau, (m.InverseDynamics(r.q, r.qd, r.qdd) - r.rnea).cwiseAbs().maxCoeff());
     max_d = std::max(max_d, (m.MassMatrix(r.q) - r.mass).cwiseAbs().maxCoeff());
-    max_cqd = std::max(max_cqd, (m.CoriolisMatrix(r.q, r.qd) * r.qd - r.coriolis).cwiseAbs().maxCoeff());
+    max_cqd =
+        std::max(max_cqd, (m.CoriolisMatrix(r.q, r.qd) * r.qd - r.coriolis).cwiseAbs().maxCoeff());
     WamMatrix D;
     WamVector h, c;
     m.MassCoriolisGravityChristoffel(r.q, r.qd, &D, &h, &c);
@@ -103,9 +106,10 @@ TEST(WamModelTest, MatchesPinocchioReference) {
   EXPECT_LT(max_dc, kPinocchioTolerance);
   EXPECT_LT(max_hc, kPinocchioTolerance);
   EXPECT_LT(max_gc, kPinocchioTolerance);
-  std::printf("max |dev| vs Pinocchio: gravity %.3g, coriolis(RNEA) %.3g, C*qd %.3g, rnea %.3g, "
-              "D(RNEA) %.3g, D(Jacobian) %.3g, h(Christoffel) %.3g, c(Jacobian) %.3g\n",
-              max_g, max_h, max_cqd, max_tau, max_d, max_dc, max_hc, max_gc);
+  std::printf(
+      "max |dev| vs Pinocchio: gravity %.3g, coriolis(RNEA) %.3g, C*qd %.3g, rnea %.3g, "
+      "D(RNEA) %.3g, D(Jacobian) %.3g, h(Christoffel) %.3g, c(Jacobian) %.3g\n",
+      max_g, max_h, max_cqd, max_tau, max_d, max_dc, max_hc, max_gc);
 }
 
 TEST(WamModelTest, InverseDynamicsIsSumOfTerms) {
@@ -115,7 +119,8 @@ TEST(WamModelTest, InverseDynamicsIsSumOfTerms) {
     WamMatrix D;
     WamVector h, c;
     Model().MassCoriolisGravity(q, qd, &D, &h, &c);
-    EXPECT_LT((Model().InverseDynamics(q, qd, qdd) - (D * qdd + h + c)).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((Model().InverseDynamics(q, qd, qdd) - (D * qdd + h + c)).cwiseAbs().maxCoeff(),
+              1e-12);
   }
 }
 
@@ -133,10 +138,12 @@ TEST(WamModelTest, DdotMinusTwoCIsSkewSymmetric) {
   for (int n = 0; n < 20; ++n) {
     const WamVector q = RandomQ(&rng), qd = RandomVec(&rng, 2);
     const WamMatrix Ddot =
-        (Model().MassMatrix(q + kFdStep * qd) - Model().MassMatrix(q - kFdStep * qd)) / (2 * kFdStep);
+        (Model().MassMatrix(q + kFdStep * qd) - Model().MassMatrix(q - kFdStep * qd)) /
+        (2 * kFdStep);
     const WamMatrix N = Ddot - 2.0 * Model().CoriolisMatrix(q, qd);
     EXPECT_LT((N + N.transpose()).cwiseAbs().maxCoeff(), kFdTolerance);
-    EXPECT_LT((Model().CoriolisMatrix(q, qd) * qd - Model().Coriolis(q, qd)).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((Model().CoriolisMatrix(q, qd) * qd - Model().Coriolis(q, qd)).cwiseAbs().maxCoeff(),
+              1e-12);
   }
 }
 
@@ -162,10 +169,11 @@ TEST(WamModelTest, JacobianMatchesFiniteDifferences) {
     for (int i = 0; i < kWamDof; ++i) {
       const WamVector e = kFdStep * WamVector::Unit(i);
       const Eigen::Matrix4d Tp = Model().RobotFromTool(q + e), Tm = Model().RobotFromTool(q - e);
-      const Eigen::Vector3d v = (Tp.topRightCorner<3, 1>() - Tm.topRightCorner<3, 1>()) / (2 * kFdStep);
+      const Eigen::Vector3d v =
+          (Tp.topRightCorner<3, 1>() - Tm.topRightCorner<3, 1>()) / (2 * kFdStep);
       // [w]x = dR/dq R^T
-      const Eigen::Matrix3d W =
-          (Tp.topLeftCorner<3, 3>() - Tm.topLeftCorner<3, 3>()) / (2 * kFdStep) * T.topLeftCorner<3, 3>().transpose();
+      const Eigen::Matrix3d W = (Tp.topLeftCorner<3, 3>() - Tm.topLeftCorner<3, 3>()) /
+                                (2 * kFdStep) * T.topLeftCorner<3, 3>().transpose();
       const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
       EXPECT_LT((J.block<3, 1>(0, i) - v).cwiseAbs().maxCoeff(), kFdTolerance);
       EXPECT_LT((J.block<3, 1>(3, i) - w).cwiseAbs().maxCoeff(), kFdTolerance);
@@ -242,8 +250,8 @@ TEST(WamModelConfigTest, InertiaNotPositiveDefinite) {
 }
 
 TEST(WamModelConfigTest, InertiaNotSymmetric) {
-  const std::string msg =
-      ErrorOf(ReplaceFirst(ConfigText(), "inertia: [134880.33e-6, -2130.41e-6", "inertia: [134880.33e-6, -2130.0e-6"));
+  const std::string msg = ErrorOf(ReplaceFirst(ConfigText(), "inertia: [134880.33e-6, -2130.41e-6",
+                                               "inertia: [134880.33e-6, -2130.0e-6"));
   EXPECT_THAT(msg, HasSubstr("bad_wam.yaml: joints[0].inertia is not symmetric"));
 }
 

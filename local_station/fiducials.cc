@@ -1,14 +1,16 @@
-// Colour fiducials: segmentation, run-length connected components, ordering and alpha-beta tracking.
+// Colour fiducials: segmentation, run-length connected components, ordering and alpha-beta
+// tracking.
 //
 // DetectColorBlobs makes one pass over the ROI. Per row, each pixel is classified (green, red or
 // neither) with a 256-entry threshold table: for integer pixel values, "dominant - max(other) >=
 // min_chroma and dominant >= min_ratio * max(other, 1)" is "dominant >= thr[max(other)]", with
 // thr computed once per option set. The classified row is cut into runs; runs of the same colour
 // that touch a run of the previous row (8-connectivity) are merged with union-find; the component
-// statistics (pixel count, chroma sum, chroma-weighted coordinate sums, bounding box) are summed over
-// their runs. Buffers live in a thread-local workspace, so a warm detector allocates nothing. Rows are
-// first screened 16 pixels at a time (OpenCV universal intrinsics, SSE2 on x86-64) with a necessary
-// condition of the test; only blocks that may hold a coloured pixel get the exact table test.
+// statistics (pixel count, chroma sum, chroma-weighted coordinate sums, bounding box) are summed
+// over their runs. Buffers live in a thread-local workspace, so a warm detector allocates nothing.
+// Rows are first screened 16 pixels at a time (OpenCV universal intrinsics, SSE2 on x86-64) with a
+// necessary condition of the test; only blocks that may hold a coloured pixel get the exact table
+// test.
 //
 // FiducialTracker: whole-image detection and ordering while lost; then, per fiducial, an alpha-beta
 // filter whose prediction centres the next search window. A window that cuts the blob it found is
@@ -17,12 +19,11 @@
 // points stop forming a convex quadrilateral of the expected orientation, the target is lost.
 #include "local_station/fiducials.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
-
-#include <Eigen/LU>
 #include <opencv2/core/hal/intrin.hpp>
 
 #include "core/check.h"
@@ -100,8 +101,8 @@ Workspace& ThreadWorkspace() {
 }
 
 // Exact per-pixel test: colour bits (1 green, 2 red) and chroma weight of one pixel.
-inline void ClassifyPixel(const uint8_t* p, const uint16_t* thr_g, const uint16_t* thr_r, uint8_t* cls,
-                          uint8_t* wt) {
+inline void ClassifyPixel(const uint8_t* p, const uint16_t* thr_g, const uint16_t* thr_r,
+                          uint8_t* cls, uint8_t* wt) {
   const int b = p[0], g = p[1], r = p[2];
   const int mrb = r > b ? r : b;
   const int mgb = g > b ? g : b;
@@ -112,8 +113,8 @@ inline void ClassifyPixel(const uint8_t* p, const uint16_t* thr_g, const uint16_
 }
 
 // A necessary condition of the exact test, for 16 pixels at a time: chroma >= min_chroma, and the
-// ratio test in 16-bit fixed point with the ratio rounded down (so it never rejects a pixel that the
-// exact test accepts). Blocks with no candidate are skipped; the others get the exact test.
+// ratio test in 16-bit fixed point with the ratio rounded down (so it never rejects a pixel that
+// the exact test accepts). Blocks with no candidate are skipped; the others get the exact test.
 struct Prefilter {
   int min_chroma_u8;      // 1..255, or 256 = never
   uint16_t scale, ratio;  // dominant * scale >= ratio * max(other, 1)
@@ -130,15 +131,16 @@ struct Prefilter {
 };
 
 // Classifies one row; returns false when no pixel of the row has a colour (cls/wt then undefined).
-bool ClassifyRow(const uint8_t* p, int w, const Prefilter& pf, const uint16_t* thr_g, const uint16_t* thr_r,
-                 uint8_t* cls, uint8_t* wt) {
+bool ClassifyRow(const uint8_t* p, int w, const Prefilter& pf, const uint16_t* thr_g,
+                 const uint16_t* thr_r, uint8_t* cls, uint8_t* wt) {
   bool any = false;
   int i = 0;
 #if CV_SIMD128
   if (pf.min_chroma_u8 <= 255) {
     const cv::v_uint8x16 vc = cv::v_setall_u8(static_cast<uint8_t>(pf.min_chroma_u8));
     const cv::v_uint8x16 one = cv::v_setall_u8(1), zero = cv::v_setzero_u8();
-    const cv::v_uint8x16 want_g = cv::v_setall_u8(pf.green ? 0xFF : 0), want_r = cv::v_setall_u8(pf.red ? 0xFF : 0);
+    const cv::v_uint8x16 want_g = cv::v_setall_u8(pf.green ? 0xFF : 0),
+                         want_r = cv::v_setall_u8(pf.red ? 0xFF : 0);
     const cv::v_uint16x8 vk = cv::v_setall_u16(pf.scale), vr = cv::v_setall_u16(pf.ratio);
     auto ratio_ok = [&](const cv::v_uint8x16& d, const cv::v_uint8x16& o) {
       cv::v_uint16x8 d0, d1, o0, o1;
@@ -182,8 +184,8 @@ bool HeavierBlob(const ColorBlob& a, const ColorBlob& b) {
 }
 
 // The detector proper; `colors` selects green and/or red. Options already validated.
-void Detect(const cv::Mat& bgr, const cv::Rect& roi_in, const FiducialDetectorOptions& options, uint8_t colors,
-            FiducialDetections* out) {
+void Detect(const cv::Mat& bgr, const cv::Rect& roi_in, const FiducialDetectorOptions& options,
+            uint8_t colors, FiducialDetections* out) {
   out->green.clear();
   out->red.clear();
   const cv::Rect image(0, 0, bgr.cols, bgr.rows);
@@ -234,7 +236,8 @@ void Detect(const cv::Mat& bgr, const cv::Rect& roi_in, const FiducialDetectorOp
         swx += static_cast<int64_t>(wt[i]) * i;
       }
       ws.parent.push_back(static_cast<int32_t>(ws.runs.size()));
-      ws.runs.push_back(Run{roi.x + start, roi.x + i - 1, y, sw, swx + static_cast<int64_t>(sw) * roi.x, c});
+      ws.runs.push_back(
+          Run{roi.x + start, roi.x + i - 1, y, sw, swx + static_cast<int64_t>(sw) * roi.x, c});
     }
     const int cur_end = static_cast<int>(ws.runs.size());
     // Merge with the touching runs of the previous row (8-connectivity).
@@ -275,7 +278,8 @@ void Detect(const cv::Mat& bgr, const cv::Rect& roi_in, const FiducialDetectorOp
     if (c.area < options.min_area_px || c.area > options.max_area_px || c.sum_w <= 0) continue;
     ColorBlob blob;
     const double sw = static_cast<double>(c.sum_w);
-    blob.centroid = Eigen::Vector2d(static_cast<double>(c.sum_wx) / sw, static_cast<double>(c.sum_wy) / sw);
+    blob.centroid =
+        Eigen::Vector2d(static_cast<double>(c.sum_wx) / sw, static_cast<double>(c.sum_wy) / sw);
     blob.area_px = static_cast<double>(c.area);
     blob.weight = sw;
     blob.bbox = cv::Rect(c.x0, c.y0, c.x1 - c.x0 + 1, c.y1 - c.y0 + 1);
@@ -283,11 +287,14 @@ void Detect(const cv::Mat& bgr, const cv::Rect& roi_in, const FiducialDetectorOp
   }
   for (std::vector<ColorBlob>* list : {&out->green, &out->red}) {
     std::sort(list->begin(), list->end(), HeavierBlob);
-    if (static_cast<int>(list->size()) > options.max_candidates) list->resize(options.max_candidates);
+    if (static_cast<int>(list->size()) > options.max_candidates)
+      list->resize(options.max_candidates);
   }
 }
 
-double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
 
 // True when p0-p1-p2-p3 is a strictly convex quadrilateral with negative (shoelace) orientation.
 bool IsConvexNegative(const std::array<Eigen::Vector2d, 4>& p) {
@@ -321,16 +328,16 @@ void FiducialDetectorOptions::Check() const {
                                            << max_candidates << ": must be >= 1");
 }
 
-void DetectColorBlobs(const cv::Mat& bgr, const cv::Rect& roi, const FiducialDetectorOptions& options,
-                      FiducialDetections* out) {
+void DetectColorBlobs(const cv::Mat& bgr, const cv::Rect& roi,
+                      const FiducialDetectorOptions& options, FiducialDetections* out) {
   CheckImage(bgr, "DetectColorBlobs");
   TP_THROW_UNLESS(out != nullptr, "DetectColorBlobs: null output");
   options.Check();
   Detect(bgr, roi, options, kGreenBit | kRedBit, out);
 }
 
-bool OrderTargetFiducials(const FiducialDetections& detections, std::array<Eigen::Vector2d, 4>* ordered,
-                          std::string* reason) {
+bool OrderTargetFiducials(const FiducialDetections& detections,
+                          std::array<Eigen::Vector2d, 4>* ordered, std::string* reason) {
   TP_THROW_UNLESS(ordered != nullptr, "OrderTargetFiducials: null output");
   auto fail = [&](const std::string& why) {
     if (reason) *reason = why;
@@ -353,7 +360,8 @@ bool OrderTargetFiducials(const FiducialDetections& detections, std::array<Eigen
       0.25 * (green->centroid + reds[0]->centroid + reds[1]->centroid + reds[2]->centroid);
   auto angle = [&](const Eigen::Vector2d& p) { return std::atan2(p.y() - c.y(), p.x() - c.x()); };
   const double a_green = angle(green->centroid);
-  // Negative shoelace area = decreasing angle: order the reds by how far their angle lies below green's.
+  // Negative shoelace area = decreasing angle: order the reds by how far their angle lies below
+  // green's.
   std::array<std::pair<double, Eigen::Vector2d>, 3> by_angle;
   for (int i = 0; i < 3; ++i) {
     double d = a_green - angle(reds[i]->centroid);
@@ -363,7 +371,8 @@ bool OrderTargetFiducials(const FiducialDetections& detections, std::array<Eigen
   }
   std::sort(by_angle.begin(), by_angle.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::array<Eigen::Vector2d, 4> p = {green->centroid, by_angle[0].second, by_angle[1].second, by_angle[2].second};
+  std::array<Eigen::Vector2d, 4> p = {green->centroid, by_angle[0].second, by_angle[1].second,
+                                      by_angle[2].second};
   if (!IsConvexNegative(p)) return fail("the four fiducials do not form a convex quadrilateral");
   *ordered = p;
   if (reason) reason->clear();
@@ -374,10 +383,14 @@ bool OrderTargetFiducials(const FiducialDetections& detections, std::array<Eigen
 
 const char* TargetStateName(TargetState s) {
   switch (s) {
-    case TargetState::kLost: return "lost";
-    case TargetState::kAcquired: return "acquired";
-    case TargetState::kTracking: return "tracking";
-    case TargetState::kPredicting: return "predicting";
+    case TargetState::kLost:
+      return "lost";
+    case TargetState::kAcquired:
+      return "acquired";
+    case TargetState::kTracking:
+      return "tracking";
+    case TargetState::kPredicting:
+      return "predicting";
   }
   return "unknown";
 }
@@ -427,7 +440,8 @@ const ColorBlob* Nearest(const std::vector<ColorBlob>& list, const Eigen::Vector
   return best;
 }
 
-// True when `bbox` touches a side of `window` that is not a side of the image (the blob may be cut).
+// True when `bbox` touches a side of `window` that is not a side of the image (the blob may be
+// cut).
 bool TouchesInnerBorder(const cv::Rect& bbox, const cv::Rect& window, const cv::Size& image) {
   return (bbox.x == window.x && window.x > 0) || (bbox.y == window.y && window.y > 0) ||
          (bbox.br().x == window.br().x && window.br().x < image.width) ||
@@ -443,7 +457,8 @@ struct MotionMap {
   Eigen::Vector2d Apply(const Eigen::Vector2d& p) const { return A * p + t; }
 };
 
-MotionMap FitMotion(const std::array<Eigen::Vector2d, 4>& predicted, const std::array<Eigen::Vector2d, 4>& measured,
+MotionMap FitMotion(const std::array<Eigen::Vector2d, 4>& predicted,
+                    const std::array<Eigen::Vector2d, 4>& measured,
                     const std::array<bool, 4>& found) {
   MotionMap m;
   int idx[4], n = 0;
@@ -469,7 +484,8 @@ MotionMap FitMotion(const std::array<Eigen::Vector2d, 4>& predicted, const std::
     if (dp.squaredNorm() > 1.0) {
       // z = s p + t with s = dz / dp as complex numbers.
       const double d = dp.squaredNorm();
-      const double a = (dz.x() * dp.x() + dz.y() * dp.y()) / d, b = (dz.y() * dp.x() - dz.x() * dp.y()) / d;
+      const double a = (dz.x() * dp.x() + dz.y() * dp.y()) / d,
+                   b = (dz.y() * dp.x() - dz.x() * dp.y()) / d;
       m.A << a, -b, b, a;
       m.t = measured[idx[0]] - m.A * predicted[idx[0]];
       m.valid = true;
@@ -525,13 +541,16 @@ void FiducialTracker::Process(const cv::Mat& bgr, TrackerOutput* out) {
     for (int i = 0; i < 4; ++i) {
       FiducialTrack& f = s.fiducials[i];
       predicted[i] = f.position + f.velocity;
-      const double half =
-          std::min(1e6, options_.min_window_px + options_.window_velocity_factor * f.velocity.norm());
+      const double half = std::min(
+          1e6, options_.min_window_px + options_.window_velocity_factor * f.velocity.norm());
       const Eigen::Vector2d& xp = predicted[i];
       cv::Rect window;
-      if (std::isfinite(xp.x()) && std::isfinite(xp.y()) && std::abs(xp.x()) < 1e7 && std::abs(xp.y()) < 1e7) {
-        const int x0 = static_cast<int>(std::floor(xp.x() - half)), x1 = static_cast<int>(std::ceil(xp.x() + half));
-        const int y0 = static_cast<int>(std::floor(xp.y() - half)), y1 = static_cast<int>(std::ceil(xp.y() + half));
+      if (std::isfinite(xp.x()) && std::isfinite(xp.y()) && std::abs(xp.x()) < 1e7 &&
+          std::abs(xp.y()) < 1e7) {
+        const int x0 = static_cast<int>(std::floor(xp.x() - half)),
+                  x1 = static_cast<int>(std::ceil(xp.x() + half));
+        const int y0 = static_cast<int>(std::floor(xp.y() - half)),
+                  y1 = static_cast<int>(std::ceil(xp.y() + half));
         window = cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1) & image;
       }
       f.window = window;
@@ -545,8 +564,8 @@ void FiducialTracker::Process(const cv::Mat& bgr, TrackerOutput* out) {
         // The window cut the blob: search again in a window that holds it with a margin.
         const int margin = std::max(blob->bbox.width, blob->bbox.height);
         const cv::Rect bigger =
-            (window | cv::Rect(blob->bbox.x - margin, blob->bbox.y - margin, blob->bbox.width + 2 * margin,
-                               blob->bbox.height + 2 * margin)) &
+            (window | cv::Rect(blob->bbox.x - margin, blob->bbox.y - margin,
+                               blob->bbox.width + 2 * margin, blob->bbox.height + 2 * margin)) &
             image;
         f.window = bigger;
         Detect(bgr, bigger, options_.detector, color, &scratch_);
@@ -556,11 +575,13 @@ void FiducialTracker::Process(const cv::Mat& bgr, TrackerOutput* out) {
       measured[i] = blob->centroid;
       found[i] = true;
     }
-    // Two red windows that picked the same blob: the fiducial predicted farther from it goes unseen.
+    // Two red windows that picked the same blob: the fiducial predicted farther from it goes
+    // unseen.
     for (int i = 1; i < 4; ++i)
       for (int j = i + 1; j < 4; ++j)
         if (found[i] && found[j] && (measured[i] - measured[j]).norm() < 2.0) {
-          const bool drop_i = (measured[i] - predicted[i]).norm() > (measured[j] - predicted[j]).norm();
+          const bool drop_i =
+              (measured[i] - predicted[i]).norm() > (measured[j] - predicted[j]).norm();
           found[drop_i ? i : j] = false;
         }
     // Where the measured fiducials say an unseen one went.
@@ -592,7 +613,8 @@ void FiducialTracker::Process(const cv::Mat& bgr, TrackerOutput* out) {
       const FiducialTrack& f = s.fiducials[i];
       pts[i] = (options_.output_filtered || !f.measured) ? f.position : f.measurement;
     }
-    // A quadrilateral that is not convex with the expected orientation means a fiducial was confused.
+    // A quadrilateral that is not convex with the expected orientation means a fiducial was
+    // confused.
     if (exceeded || !IsConvexNegative(pts)) {
       s.state = TargetState::kLost;
     } else {
@@ -602,10 +624,18 @@ void FiducialTracker::Process(const cv::Mat& bgr, TrackerOutput* out) {
   }
 
   switch (s.state) {
-    case TargetState::kLost: ++stats_.lost; break;
-    case TargetState::kAcquired: ++stats_.acquired; break;
-    case TargetState::kTracking: ++stats_.tracked; break;
-    case TargetState::kPredicting: ++stats_.predicted; break;
+    case TargetState::kLost:
+      ++stats_.lost;
+      break;
+    case TargetState::kAcquired:
+      ++stats_.acquired;
+      break;
+    case TargetState::kTracking:
+      ++stats_.tracked;
+      break;
+    case TargetState::kPredicting:
+      ++stats_.predicted;
+      break;
   }
   *out = s;
 }

@@ -1,10 +1,11 @@
-// Fiducial detection and tracking benchmarks (Google Benchmark; --benchmark_format=json for JSON), on
-// rendered 640x480 head-camera frames of headcam_docking (shadows and sensor noise on):
+// Fiducial detection and tracking benchmarks (Google Benchmark; --benchmark_format=json for JSON),
+// on rendered 640x480 head-camera frames of headcam_docking (shadows and sensor noise on):
 //  - BM_DetectColorBlobsWholeImage: DetectColorBlobs over the whole frame (what acquisition costs);
 //    ...Sequence: the same, cycling over the 20 frames of the tracking sequence.
 //  - BM_TrackerProcess: FiducialTracker::Process per frame over a pre-rendered 20-frame stretch,
 //    played forwards and backwards so that the tracker keeps tracking (windowed searches).
-//  - The peers, the "obvious OpenCV way" on the same frame: colour thresholds with cv::inRange (in HSV
+//  - The peers, the "obvious OpenCV way" on the same frame: colour thresholds with cv::inRange (in
+//  HSV
 //    after cv::cvtColor, and directly on BGR), cv::findContours and cv::moments for the centroids.
 // Everything runs on one core (OpenCV's own threads are switched off), as the 2 ms frame budget of
 // detection + tracking + pose is per core.
@@ -68,7 +69,8 @@ void BM_DetectColorBlobsWholeImage(benchmark::State& state) {
 }
 BENCHMARK(BM_DetectColorBlobsWholeImage)->Unit(benchmark::kMicrosecond);
 
-// The same over the 20 frames of the tracking sequence (the target's size and the table's share vary).
+// The same over the 20 frames of the tracking sequence (the target's size and the table's share
+// vary).
 void BM_DetectColorBlobsWholeImageSequence(benchmark::State& state) {
   const std::vector<cv::Mat>& frames = Sequence();
   FiducialDetections det;

@@ -6,9 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <random>
-
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "core/check.h"
 #include "core/stats.h"
@@ -21,21 +20,23 @@ namespace {
 using ::testing::HasSubstr;
 
 // Tolerances. Centroid bounds are in pixels of the 640x480 head camera.
-// The acceptance bound for a detected fiducial centroid against the projection of the rendered marker
-// centre, unoccluded and without shadows (the renderer's own colour-centroid test uses the same).
+// The acceptance bound for a detected fiducial centroid against the projection of the rendered
+// marker centre, unoccluded and without shadows (the renderer's own colour-centroid test uses the
+// same).
 constexpr double kCentroidTolPx = 0.3;
 // With the scene's hard shadows on, the other hand's shadow darkens part of a marker now and then;
-// the chroma-weighted centroid moves towards the lit part. Measured worst 2.07 px (frame 79; without
-// shadows the same frame gives 0.10 px); the bound adds ~20 %.
+// the chroma-weighted centroid moves towards the lit part. Measured worst 2.07 px (frame 79;
+// without shadows the same frame gives 0.10 px); the bound adds ~20 %.
 constexpr double kShadowedCentroidTolPx = 2.5;
-// Most frames have no shadow on a marker: measured 95th percentile of the per-frame worst error 0.21 px.
+// Most frames have no shadow on a marker: measured 95th percentile of the per-frame worst error
+// 0.21 px.
 constexpr double kShadowedP95TolPx = 0.3;
-// Brightness scaled by 0.4 or 1.5 (saturating): fewer edge pixels pass the thresholds, or the dominant
-// channel clips; the ratio test keeps both. Measured worst 0.21 px (x0.4) and 0.20 px (x1.5) on
-// shadow-free frames, so the shadow-free bound holds.
+// Brightness scaled by 0.4 or 1.5 (saturating): fewer edge pixels pass the thresholds, or the
+// dominant channel clips; the ratio test keeps both. Measured worst 0.21 px (x0.4) and 0.20 px
+// (x1.5) on shadow-free frames, so the shadow-free bound holds.
 constexpr double kLightingTolPx = kCentroidTolPx;
-// Drawn targets (exact-coverage squares, 8-bit quantised): the centroid is exact up to the rounding of
-// the edge pixels' weights, measured up to 0.018 px.
+// Drawn targets (exact-coverage squares, 8-bit quantised): the centroid is exact up to the rounding
+// of the edge pixels' weights, measured up to 0.018 px.
 constexpr double kDrawnTolPx = 0.03;
 
 constexpr int kTargetId = 10;
@@ -63,8 +64,8 @@ void ComputeTruth(const Scene& scene, TruthFrame* f) {
     const Eigen::Vector3d p = hmd_from_world * (scene.WorldFrom(m.frame, t) * m.center);
     f->clean[i] = false;
     if (!cam.ProjectChecked(p, &f->truth[i])) continue;
-    // A window of 1.5 marker sizes around the centre, inside the image, that sees only the marker and
-    // the black target (the criterion of the renderer's own centroid test).
+    // A window of 1.5 marker sizes around the centre, inside the image, that sees only the marker
+    // and the black target (the criterion of the renderer's own centroid test).
     const Eigen::Vector2d& px = f->truth[i];
     const double half = 0.75 * m.size * cam.fx() / p.z() + 3;
     const int u0 = static_cast<int>(px.x() - half), u1 = static_cast<int>(px.x() + half);
@@ -97,7 +98,8 @@ const std::vector<TruthFrame>& Sequence() {
   static const std::vector<TruthFrame> frames = [] {
     Renderer renderer(HeadScene());
     std::vector<TruthFrame> v;
-    for (int i = 0; i < HeadScene().num_frames; ++i) v.push_back(RenderFrame(renderer, i, RenderOptions{}));
+    for (int i = 0; i < HeadScene().num_frames; ++i)
+      v.push_back(RenderFrame(renderer, i, RenderOptions{}));
     return v;
   }();
   return frames;
@@ -112,16 +114,23 @@ const ColorBlob* NearestBlob(const std::vector<ColorBlob>& list, const Eigen::Ve
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Drawn targets: squares with exact pixel coverage on black, so weighted centroids are known exactly.
+// Drawn targets: squares with exact pixel coverage on black, so weighted centroids are known
+// exactly.
 
-// Adds an axis-aligned square of side `side` centred on `c` (sub-pixel), colour `bgr` times coverage.
+// Adds an axis-aligned square of side `side` centred on `c` (sub-pixel), colour `bgr` times
+// coverage.
 void PaintSquare(cv::Mat* image, const Eigen::Vector2d& c, double side, const cv::Vec3d& bgr) {
   const double h = side / 2;
-  auto overlap = [](double a0, double a1, double b0, double b1) { return std::max(0.0, std::min(a1, b1) - std::max(a0, b0)); };
-  for (int v = static_cast<int>(std::floor(c.y() - h)) - 1; v <= static_cast<int>(std::ceil(c.y() + h)) + 1; ++v)
-    for (int u = static_cast<int>(std::floor(c.x() - h)) - 1; u <= static_cast<int>(std::ceil(c.x() + h)) + 1; ++u) {
+  auto overlap = [](double a0, double a1, double b0, double b1) {
+    return std::max(0.0, std::min(a1, b1) - std::max(a0, b0));
+  };
+  for (int v = static_cast<int>(std::floor(c.y() - h)) - 1;
+       v <= static_cast<int>(std::ceil(c.y() + h)) + 1; ++v)
+    for (int u = static_cast<int>(std::floor(c.x() - h)) - 1;
+         u <= static_cast<int>(std::ceil(c.x() + h)) + 1; ++u) {
       if (u < 0 || v < 0 || u >= image->cols || v >= image->rows) continue;
-      const double cov = overlap(u - 0.5, u + 0.5, c.x() - h, c.x() + h) * overlap(v - 0.5, v + 0.5, c.y() - h, c.y() + h);
+      const double cov = overlap(u - 0.5, u + 0.5, c.x() - h, c.x() + h) *
+                         overlap(v - 0.5, v + 0.5, c.y() - h, c.y() + h);
       if (cov <= 0) continue;
       cv::Vec3b& px = image->at<cv::Vec3b>(v, u);
       for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<uint8_t>(px[k] + bgr[k] * cov);
@@ -138,7 +147,8 @@ std::array<Eigen::Vector2d, 4> TargetCorners(const Eigen::Vector2d& c, double an
   const double ca = std::cos(angle), sa = std::sin(angle);
   std::array<Eigen::Vector2d, 4> out;
   for (int i = 0; i < 4; ++i)
-    out[i] = c + Eigen::Vector2d(ca * local[i].x() - sa * local[i].y(), sa * local[i].x() + ca * local[i].y());
+    out[i] = c + Eigen::Vector2d(ca * local[i].x() - sa * local[i].y(),
+                                 sa * local[i].x() + ca * local[i].y());
   return out;
 }
 
@@ -148,7 +158,8 @@ cv::Mat DrawTarget(const std::array<Eigen::Vector2d, 4>& corners, double side = 
   return image;
 }
 
-// Detector settings for drawn targets: every partly covered pixel counts (the coverage is the weight).
+// Detector settings for drawn targets: every partly covered pixel counts (the coverage is the
+// weight).
 FiducialDetectorOptions DrawnDetector() {
   FiducialDetectorOptions o;
   o.min_chroma = 1;
@@ -178,13 +189,15 @@ TEST(ColorBlobTest, DrawnSquaresGiveExactSubPixelCentroids) {
     // A 9.5 px square over pixel centres covers 10 or 11 columns and rows.
     EXPECT_GE(b->area_px, 100);
     EXPECT_LE(b->area_px, 121);
-    EXPECT_TRUE(b->bbox.contains(cv::Point(static_cast<int>(std::lround(c[i].x())), static_cast<int>(std::lround(c[i].y())))));
+    EXPECT_TRUE(b->bbox.contains(cv::Point(static_cast<int>(std::lround(c[i].x())),
+                                           static_cast<int>(std::lround(c[i].y())))));
   }
   // Weight = sum of chroma = (200 - 30) per fully covered pixel, 9.5^2 pixels' worth (+- rounding).
   EXPECT_NEAR(det.green[0].weight, 170 * 9.5 * 9.5, 0.02 * 170 * 9.5 * 9.5);
 }
 
-// The detector against OpenCV's connected components on the per-pixel colour test written out plainly.
+// The detector against OpenCV's connected components on the per-pixel colour test written out
+// plainly.
 TEST(ColorBlobTest, MatchesConnectedComponentsWithStatsOnRandomBlobs) {
   std::mt19937 rng(11);
   cv::Mat image(240, 320, CV_8UC3);
@@ -193,14 +206,16 @@ TEST(ColorBlobTest, MatchesConnectedComponentsWithStatsOnRandomBlobs) {
   for (int k = 0; k < 60; ++k) {
     const int dominant = uv(rng), other = uo(rng);
     const bool green = k % 2 == 0;
-    const cv::Scalar color = green ? cv::Scalar(other, dominant, other / 2) : cv::Scalar(other / 2, other, dominant);
+    const cv::Scalar color =
+        green ? cv::Scalar(other, dominant, other / 2) : cv::Scalar(other / 2, other, dominant);
     if (k % 3 == 0)
       cv::circle(image, cv::Point(ux(rng), uy(rng)), ur(rng), color, cv::FILLED, cv::LINE_8);
     else
       cv::rectangle(image, cv::Rect(ux(rng), uy(rng), ur(rng) * 2, ur(rng)), color, cv::FILLED);
   }
   // Sparse coloured noise pixels: single-pixel components and diagonal touches (8-connectivity).
-  for (int k = 0; k < 400; ++k) image.at<cv::Vec3b>(uy(rng), ux(rng)) = k % 2 ? cv::Vec3b(10, 180, 10) : cv::Vec3b(10, 10, 180);
+  for (int k = 0; k < 400; ++k)
+    image.at<cv::Vec3b>(uy(rng), ux(rng)) = k % 2 ? cv::Vec3b(10, 180, 10) : cv::Vec3b(10, 10, 180);
 
   FiducialDetectorOptions options;
   options.min_area_px = 1;
@@ -240,8 +255,10 @@ TEST(ColorBlobTest, MatchesConnectedComponentsWithStatsOnRandomBlobs) {
       EXPECT_LT((b->centroid - c).norm(), 1e-9);
       EXPECT_EQ(b->area_px, stats.at<int>(l, cv::CC_STAT_AREA));
       EXPECT_DOUBLE_EQ(b->weight, sw[l]);
-      EXPECT_EQ(b->bbox, cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
-                                  stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT)));
+      EXPECT_EQ(
+          b->bbox,
+          cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
+                   stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT)));
     }
     for (size_t i = 1; i < got.size(); ++i) EXPECT_GE(got[i - 1].weight, got[i].weight);
   }
@@ -253,14 +270,16 @@ TEST(ColorBlobTest, PixelTestIsExactForEveryValuePair) {
   struct Case {
     double chroma, ratio;
   };
-  for (const Case& k : {Case{25, 1.8}, Case{0, 1.0}, Case{7.5, 3.3}, Case{60, 1.05}, Case{1, 300}}) {
+  for (const Case& k :
+       {Case{25, 1.8}, Case{0, 1.0}, Case{7.5, 3.3}, Case{60, 1.05}, Case{1, 300}}) {
     for (int color = 0; color < 2; ++color) {
       cv::Mat image(512, 512, CV_8UC3, cv::Scalar(0, 0, 0));
       int expected = 0;
       for (int d = 0; d < 256; ++d)
         for (int o = 0; o < 256; ++o) {
           const int other2 = (o * 7) % (o + 1);  // the smaller other channel, varied
-          image.at<cv::Vec3b>(2 * d, 2 * o) = color == 0 ? cv::Vec3b(o, d, other2) : cv::Vec3b(other2, o, d);
+          image.at<cv::Vec3b>(2 * d, 2 * o) =
+              color == 0 ? cv::Vec3b(o, d, other2) : cv::Vec3b(other2, o, d);
           expected += d > o && d - o >= k.chroma && d >= k.ratio * std::max(o, 1);
         }
       FiducialDetectorOptions options;
@@ -271,9 +290,11 @@ TEST(ColorBlobTest, PixelTestIsExactForEveryValuePair) {
       FiducialDetections det;
       DetectColorBlobs(image, cv::Rect(), options, &det);
       const std::vector<ColorBlob>& got = color == 0 ? det.green : det.red;
-      ASSERT_EQ(static_cast<int>(got.size()), expected) << "chroma " << k.chroma << " ratio " << k.ratio;
+      ASSERT_EQ(static_cast<int>(got.size()), expected)
+          << "chroma " << k.chroma << " ratio " << k.ratio;
       for (const ColorBlob& b : got) {
-        const int d = static_cast<int>(b.centroid.y()) / 2, o = static_cast<int>(b.centroid.x()) / 2;
+        const int d = static_cast<int>(b.centroid.y()) / 2,
+                  o = static_cast<int>(b.centroid.x()) / 2;
         EXPECT_EQ(b.area_px, 1);
         EXPECT_EQ(b.weight, d - o);
         EXPECT_TRUE(d - o >= k.chroma && d >= k.ratio * std::max(o, 1)) << "d " << d << " o " << o;
@@ -286,7 +307,8 @@ TEST(ColorBlobTest, RoiIsClippedAndAreaAndCandidateLimitsApply) {
   const std::array<Eigen::Vector2d, 4> c = TargetCorners(Eigen::Vector2d(320, 240));
   const cv::Mat image = DrawTarget(c);
   FiducialDetections det;
-  // A ROI around the green one only, sticking out of the image: clipped, and the centroid is the same.
+  // A ROI around the green one only, sticking out of the image: clipped, and the centroid is the
+  // same.
   DetectColorBlobs(image, cv::Rect(-100, -100, 400, 340), DrawnDetector(), &det);
   ASSERT_EQ(det.green.size(), 1u);
   EXPECT_EQ(det.red.size(), 0u);
@@ -315,9 +337,11 @@ TEST(ColorBlobTest, RoiIsClippedAndAreaAndCandidateLimitsApply) {
 
 TEST(ColorBlobTest, RejectsBadImagesAndOptions) {
   FiducialDetections det;
-  EXPECT_THAT(InputErrorMessage([&] { DetectColorBlobs(cv::Mat(), cv::Rect(), {}, &det); }), HasSubstr("empty image"));
+  EXPECT_THAT(InputErrorMessage([&] { DetectColorBlobs(cv::Mat(), cv::Rect(), {}, &det); }),
+              HasSubstr("empty image"));
   const cv::Mat gray(480, 640, CV_8UC1, cv::Scalar(0));
-  EXPECT_THAT(InputErrorMessage([&] { DetectColorBlobs(gray, cv::Rect(), {}, &det); }), HasSubstr("CV_8UC3"));
+  EXPECT_THAT(InputErrorMessage([&] { DetectColorBlobs(gray, cv::Rect(), {}, &det); }),
+              HasSubstr("CV_8UC3"));
   const cv::Mat image(48, 64, CV_8UC3, cv::Scalar(0, 0, 0));
   auto with = [&](auto change) {
     FiducialDetectorOptions o;
@@ -335,7 +359,8 @@ TEST(ColorBlobTest, RejectsBadImagesAndOptions) {
 // ---------------------------------------------------------------------------------------------------
 // OrderTargetFiducials
 
-FiducialDetections BlobsAt(const std::vector<Eigen::Vector2d>& greens, const std::vector<Eigen::Vector2d>& reds) {
+FiducialDetections BlobsAt(const std::vector<Eigen::Vector2d>& greens,
+                           const std::vector<Eigen::Vector2d>& reds) {
   FiducialDetections d;
   double w = 1000;
   for (const auto& p : greens) d.green.push_back(ColorBlob{p, 50, w -= 10, cv::Rect()});
@@ -345,7 +370,8 @@ FiducialDetections BlobsAt(const std::vector<Eigen::Vector2d>& greens, const std
 
 TEST(FiducialOrderTest, OrdersAnyRotationAndInputOrderWithNegativeArea) {
   for (int deg = 0; deg < 360; deg += 15) {
-    const std::array<Eigen::Vector2d, 4> c = TargetCorners(Eigen::Vector2d(320, 240), deg * M_PI / 180);
+    const std::array<Eigen::Vector2d, 4> c =
+        TargetCorners(Eigen::Vector2d(320, 240), deg * M_PI / 180);
     // Reds given in a scrambled order.
     const FiducialDetections d = BlobsAt({c[0]}, {c[2], c[3], c[1]});
     std::array<Eigen::Vector2d, 4> o;
@@ -377,19 +403,22 @@ TEST(FiducialOrderTest, UsesLargestBlobsAndGivesReasons) {
   EXPECT_FALSE(OrderTargetFiducials(BlobsAt({c[0]}, {c[1], c[2]}), &o, &why));
   EXPECT_THAT(why, HasSubstr("only 2 red"));
   // One red inside the triangle of the others: not convex.
-  EXPECT_FALSE(OrderTargetFiducials(BlobsAt({c[0]}, {c[1], Eigen::Vector2d(290, 225), c[3]}), &o, &why));
+  EXPECT_FALSE(
+      OrderTargetFiducials(BlobsAt({c[0]}, {c[1], Eigen::Vector2d(290, 225), c[3]}), &o, &why));
   EXPECT_THAT(why, HasSubstr("convex"));
   // Collinear points: degenerate.
   EXPECT_FALSE(OrderTargetFiducials(
-      BlobsAt({Eigen::Vector2d(0, 0)}, {Eigen::Vector2d(10, 0), Eigen::Vector2d(20, 0), Eigen::Vector2d(30, 0)}), &o,
-      &why));
+      BlobsAt({Eigen::Vector2d(0, 0)},
+              {Eigen::Vector2d(10, 0), Eigen::Vector2d(20, 0), Eigen::Vector2d(30, 0)}),
+      &o, &why));
   EXPECT_THAT(why, HasSubstr("convex"));
 }
 
 // ---------------------------------------------------------------------------------------------------
 // Rendered frames of headcam_docking
 
-// Detected and ordered centroids against the projections of the rendered marker centres, shadows off.
+// Detected and ordered centroids against the projections of the rendered marker centres, shadows
+// off.
 TEST(FiducialRenderedTest, CentroidsMatchProjectedMarkerCentresWithoutShadows) {
   Renderer renderer(HeadScene());
   RenderOptions options;
@@ -407,7 +436,8 @@ TEST(FiducialRenderedTest, CentroidsMatchProjectedMarkerCentresWithoutShadows) {
       for (int i = 0; i < 4; ++i) {
         const double e = (o[i] - f.truth[i]).norm();
         worst = std::max(worst, e);
-        EXPECT_LT(e, kCentroidTolPx) << "frame " << frame << " fiducial " << i << " at " << f.truth[i].transpose();
+        EXPECT_LT(e, kCentroidTolPx)
+            << "frame " << frame << " fiducial " << i << " at " << f.truth[i].transpose();
       }
       ++frames_all_clean;
     }
@@ -422,8 +452,10 @@ TEST(FiducialRenderedTest, CentroidsMatchProjectedMarkerCentresWithoutShadows) {
       ++markers_checked;
     }
   }
-  std::printf("[ measured ] shadow-free centroid error: worst %.3f px over %d markers, %d frames with all four\n",
-              worst, markers_checked, frames_all_clean);
+  std::printf(
+      "[ measured ] shadow-free centroid error: worst %.3f px over %d markers, %d frames with all "
+      "four\n",
+      worst, markers_checked, frames_all_clean);
   RecordProperty("worst_centroid_error_px", std::to_string(worst));
   EXPECT_GE(frames_all_clean, 25);
   EXPECT_GE(markers_checked, 120);
@@ -461,9 +493,11 @@ TEST(FiducialRenderedTest, OrderedCentroidsOverTheSequenceWithShadowsAndNoise) {
   }
   const double worst = *std::max_element(frame_worst.begin(), frame_worst.end());
   const double median = Percentile(frame_worst, 0.5), p95 = Percentile(frame_worst, 0.95);
-  std::printf("[ measured ] shadows+noise: %d frames ordered; per-frame worst error median %.3f, p95 %.3f, max %.3f px;"
-              " %d partly occluded frames also ordered\n",
-              ordered, median, p95, worst, found_all_partial);
+  std::printf(
+      "[ measured ] shadows+noise: %d frames ordered; per-frame worst error median %.3f, p95 %.3f, "
+      "max %.3f px;"
+      " %d partly occluded frames also ordered\n",
+      ordered, median, p95, worst, found_all_partial);
   RecordProperty("worst_centroid_error_px", std::to_string(worst));
   EXPECT_LT(p95, kShadowedP95TolPx);
   EXPECT_GE(ordered, 120);  // 122 of the 160 frames see all four unoccluded
@@ -485,7 +519,8 @@ TEST(FiducialRenderedTest, RobustToBrightnessScaling) {
       DetectColorBlobs(scaled, cv::Rect(), {}, &det);
       std::array<Eigen::Vector2d, 4> o;
       std::string why;
-      ASSERT_TRUE(OrderTargetFiducials(det, &o, &why)) << "gain " << gain << " frame " << frame << ": " << why;
+      ASSERT_TRUE(OrderTargetFiducials(det, &o, &why))
+          << "gain " << gain << " frame " << frame << ": " << why;
       for (int i = 0; i < 4; ++i) {
         const double e = (o[i] - f.truth[i]).norm();
         worst = std::max(worst, e);
@@ -493,17 +528,20 @@ TEST(FiducialRenderedTest, RobustToBrightnessScaling) {
       }
       ++checked;
     }
-    std::printf("[ measured ] brightness x%.1f: worst %.3f px over %d frames\n", gain, worst, checked);
+    std::printf("[ measured ] brightness x%.1f: worst %.3f px over %d frames\n", gain, worst,
+                checked);
     EXPECT_GE(checked, 8);
   }
 }
 
-// A copy of the scene without the target and its markers: the room, table, robot link and hand only.
+// A copy of the scene without the target and its markers: the room, table, robot link and hand
+// only.
 Scene SceneWithoutTarget() {
   Scene s = HeadScene();
-  s.objects.erase(std::remove_if(s.objects.begin(), s.objects.end(),
-                                 [](const SceneObject& o) { return o.is_marker || o.id == kTargetId; }),
-                  s.objects.end());
+  s.objects.erase(
+      std::remove_if(s.objects.begin(), s.objects.end(),
+                     [](const SceneObject& o) { return o.is_marker || o.id == kTargetId; }),
+      s.objects.end());
   s.markers.clear();
   return s;
 }
@@ -566,7 +604,8 @@ TEST(TrackerTest, TracksTheWholeRenderedSequence) {
     filtered.Process(f.image, &fo);
     raw.Process(f.image, &ro);
     not_lost += fo.state != TargetState::kLost;
-    EXPECT_EQ(fo.state, ro.state) << "frame " << f.frame;  // the output mode does not change the tracking
+    EXPECT_EQ(fo.state, ro.state) << "frame "
+                                  << f.frame;  // the output mode does not change the tracking
     if (!f.AllClean() || fo.state == TargetState::kLost) continue;
     for (int i = 0; i < 4; ++i) {
       filtered_err.push_back((fo.points[i] - f.truth[i]).norm());
@@ -575,14 +614,19 @@ TEST(TrackerTest, TracksTheWholeRenderedSequence) {
   }
   const TrackerStats& s = filtered.stats();
   const double pct = 100.0 * not_lost / static_cast<double>(seq.size());
-  std::printf("[ measured ] %d frames: %.1f %% not lost (tracked %lld, predicted %lld, acquired %lld, lost %lld, "
-              "full searches %lld)\n",
-              static_cast<int>(seq.size()), pct, static_cast<long long>(s.tracked), static_cast<long long>(s.predicted),
-              static_cast<long long>(s.acquired), static_cast<long long>(s.lost), static_cast<long long>(s.full_searches));
-  std::printf("[ measured ] error where all four unoccluded: raw median %.3f p95 %.3f max %.3f px; filtered median %.3f "
-              "p95 %.3f max %.3f px\n",
-              Percentile(raw_err, 0.5), Percentile(raw_err, 0.95), Percentile(raw_err, 1.0),
-              Percentile(filtered_err, 0.5), Percentile(filtered_err, 0.95), Percentile(filtered_err, 1.0));
+  std::printf(
+      "[ measured ] %d frames: %.1f %% not lost (tracked %lld, predicted %lld, acquired %lld, lost "
+      "%lld, "
+      "full searches %lld)\n",
+      static_cast<int>(seq.size()), pct, static_cast<long long>(s.tracked),
+      static_cast<long long>(s.predicted), static_cast<long long>(s.acquired),
+      static_cast<long long>(s.lost), static_cast<long long>(s.full_searches));
+  std::printf(
+      "[ measured ] error where all four unoccluded: raw median %.3f p95 %.3f max %.3f px; "
+      "filtered median %.3f "
+      "p95 %.3f max %.3f px\n",
+      Percentile(raw_err, 0.5), Percentile(raw_err, 0.95), Percentile(raw_err, 1.0),
+      Percentile(filtered_err, 0.5), Percentile(filtered_err, 0.95), Percentile(filtered_err, 1.0));
   RecordProperty("tracked_percent", std::to_string(pct));
   EXPECT_EQ(s.frames, static_cast<int64_t>(seq.size()));
   EXPECT_EQ(s.tracked + s.predicted + s.acquired + s.lost, s.frames);
@@ -594,14 +638,15 @@ TEST(TrackerTest, TracksTheWholeRenderedSequence) {
   EXPECT_LT(Percentile(raw_err, 0.95), kShadowedP95TolPx);
   EXPECT_LT(Percentile(raw_err, 1.0), kShadowedCentroidTolPx);
   // Filtered positions lag the fast head motion: with alpha 0.85, beta 0.4 the steady-state lag is
-  // (1 - alpha) / beta = 0.375 times the image acceleration, which reaches 19 px/frame^2 here. Measured
-  // median 1.8, p95 3.7, max 5.7 px; the bounds add 25 to 40 %.
+  // (1 - alpha) / beta = 0.375 times the image acceleration, which reaches 19 px/frame^2 here.
+  // Measured median 1.8, p95 3.7, max 5.7 px; the bounds add 25 to 40 %.
   EXPECT_LT(Percentile(filtered_err, 0.5), 2.5);
   EXPECT_LT(Percentile(filtered_err, 0.95), 5.0);
   EXPECT_LT(Percentile(filtered_err, 1.0), 7.0);
 }
 
-// Paints over marker `id` (its mask pixels grown by 2 px, for the anti-aliased edge) with the target's black.
+// Paints over marker `id` (its mask pixels grown by 2 px, for the anti-aliased edge) with the
+// target's black.
 cv::Mat HideMarker(const TruthFrame& f, int id) {
   cv::Mat region = f.mask == id, grown;
   cv::dilate(region, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
@@ -642,12 +687,13 @@ TEST(TrackerTest, PredictsAFiducialHiddenForTwoFramesAndKeepsTracking) {
   EXPECT_FALSE(out[6].fiducials[2].measured);
   EXPECT_TRUE(out[6].fiducials[1].measured);
   EXPECT_EQ(out[7].fiducials[2].frames_unseen, 0);
-  // The hidden fiducial is carried along by the motion of the three measured ones (filtered, so it lags
-  // like them): measured 2.6 and 3.9 px from the truth.
+  // The hidden fiducial is carried along by the motion of the three measured ones (filtered, so it
+  // lags like them): measured 2.6 and 3.9 px from the truth.
   const std::vector<TruthFrame>& seq = Sequence();
   for (int k : {5, 6}) {
     const double e = (out[k].points[2] - seq[10 + k].truth[2]).norm();
-    std::printf("[ measured ] frame %d: hidden fiducial predicted %.2f px from the truth\n", 10 + k, e);
+    std::printf("[ measured ] frame %d: hidden fiducial predicted %.2f px from the truth\n", 10 + k,
+                e);
     EXPECT_LT(e, 5.0);
   }
 }
@@ -661,7 +707,8 @@ TEST(TrackerTest, LosesAFiducialHiddenForFiveFramesAndReacquires) {
     if (frame >= 15 && frame <= 17)
       expected.push_back(TS::kPredicting);  // predicted for max_predicted_frames = 3 frames
     else if (frame == 18 || frame == 19)
-      expected.push_back(TS::kLost);  // 18: the 4th unseen frame; 19: a whole-image search finds 2 reds
+      expected.push_back(
+          TS::kLost);  // 18: the 4th unseen frame; 19: a whole-image search finds 2 reds
     else if (frame == 20)
       expected.push_back(TS::kAcquired);  // visible again: found by the whole-image search
     else
@@ -674,13 +721,14 @@ TEST(TrackerTest, LosesAFiducialHiddenForFiveFramesAndReacquires) {
   EXPECT_FALSE(out[11].full_search);
   // Reacquired positions are the raw measurements of frame 20.
   const std::vector<TruthFrame>& seq = Sequence();
-  for (int i = 0; i < 4; ++i) EXPECT_LT((out[10].points[i] - seq[20].truth[i]).norm(), kShadowedP95TolPx);
+  for (int i = 0; i < 4; ++i)
+    EXPECT_LT((out[10].points[i] - seq[20].truth[i]).norm(), kShadowedP95TolPx);
 }
 
 // Without the motion of the measured fiducials, the constant-velocity prediction of the hidden one
 // falls behind the fast head motion (the image velocity turns from +13 to -16 px/frame within five
-// frames here): 30 px off after two hidden frames and ~47 px on the third, outside its window, so the
-// fiducial is not found again when it reappears and the target is lost.
+// frames here): 30 px off after two hidden frames and ~47 px on the third, outside its window, so
+// the fiducial is not found again when it reappears and the target is lost.
 TEST(TrackerTest, ConstantVelocityAlonePredictsPoorlyUnderFastHeadMotion) {
   TrackerOptions options;
   options.predict_unseen_from_measured = false;
@@ -693,7 +741,10 @@ TEST(TrackerTest, ConstantVelocityAlonePredictsPoorlyUnderFastHeadMotion) {
   EXPECT_EQ(s[8], TS::kLost);
   EXPECT_EQ(s[9], TS::kAcquired);
   const double e = (out[6].points[2] - Sequence()[16].truth[2]).norm();
-  std::printf("[ measured ] constant velocity only: hidden fiducial %.1f px from the truth after 2 frames\n", e);
+  std::printf(
+      "[ measured ] constant velocity only: hidden fiducial %.1f px from the truth after 2 "
+      "frames\n",
+      e);
   EXPECT_GT(e, 15.0);
 }
 
@@ -703,7 +754,8 @@ TEST(TrackerTest, ConstantVelocityConvergesWithZeroSteadyStateError) {
   options.detector = DrawnDetector();
   FiducialTracker tracker(options);
   TrackerOutput out;
-  std::array<Eigen::Vector2d, 4> ref_x, ref_v;  // a plain alpha-beta filter on the tracker's measurements
+  std::array<Eigen::Vector2d, 4> ref_x,
+      ref_v;  // a plain alpha-beta filter on the tracker's measurements
   for (int k = 0; k < 80; ++k) {
     const std::array<Eigen::Vector2d, 4> c = TargetCorners(start + k * velocity, 0.2);
     tracker.Process(DrawTarget(c), &out);
@@ -725,7 +777,8 @@ TEST(TrackerTest, ConstantVelocityConvergesWithZeroSteadyStateError) {
       EXPECT_LT((f.measurement - c[i]).norm(), kDrawnTolPx) << "frame " << k;
       if (k >= 40) {
         // Converged: the alpha-beta filter has no steady-state error for constant velocity (the
-        // transient decays by ~0.6 per frame with these gains; 40 frames take it far below the noise).
+        // transient decays by ~0.6 per frame with these gains; 40 frames take it far below the
+        // noise).
         EXPECT_LT((f.velocity - velocity).norm(), kDrawnTolPx) << "frame " << k;
         EXPECT_LT((f.position - c[i]).norm(), kDrawnTolPx) << "frame " << k;
         EXPECT_LT((out.points[i] - c[i]).norm(), kDrawnTolPx) << "frame " << k;
@@ -738,8 +791,9 @@ TEST(TrackerTest, ConstantVelocityConvergesWithZeroSteadyStateError) {
 }
 
 TEST(TrackerTest, FilterSmoothsANoisyCircle) {
-  // The target's centre moves on a circle (radius 50 px, 90 frames per turn); each frame it is drawn
-  // at the true position plus Gaussian noise (sigma 1 px, fixed seed), as in the paper's Fig. 6.
+  // The target's centre moves on a circle (radius 50 px, 90 frames per turn); each frame it is
+  // drawn at the true position plus Gaussian noise (sigma 1 px, fixed seed), as in the paper's
+  // Fig. 6.
   std::mt19937 rng(42);
   std::normal_distribution<double> noise(0.0, 1.0);
   TrackerOptions options;
@@ -767,9 +821,10 @@ TEST(TrackerTest, FilterSmoothsANoisyCircle) {
     }
   }
   const double rms_filtered = std::sqrt(sse_filtered / n), rms_raw = std::sqrt(sse_raw / n);
-  std::printf("[ measured ] noisy circle: raw RMS %.3f px, filtered RMS %.3f px\n", rms_raw, rms_filtered);
-  // Theory for alpha 0.85, beta 0.4: the noise is reduced to sqrt(0.76) = 0.87 of the raw, plus a lag of
-  // 0.375 * 50 * (2 pi / 90)^2 = 0.09 px on the circle.
+  std::printf("[ measured ] noisy circle: raw RMS %.3f px, filtered RMS %.3f px\n", rms_raw,
+              rms_filtered);
+  // Theory for alpha 0.85, beta 0.4: the noise is reduced to sqrt(0.76) = 0.87 of the raw, plus a
+  // lag of 0.375 * 50 * (2 pi / 90)^2 = 0.09 px on the circle.
   EXPECT_LT(rms_filtered, rms_raw);
   EXPECT_LT(rms_filtered, 0.93 * rms_raw);
 }
@@ -785,19 +840,26 @@ TEST(TrackerTest, RejectsBadOptionsNamingTheField) {
   EXPECT_THAT(with([](auto& o) { o.alpha = NAN; }), HasSubstr("alpha"));
   EXPECT_THAT(with([](auto& o) { o.beta = -0.1; }), HasSubstr("beta"));
   EXPECT_THAT(with([](auto& o) { o.beta = 2; }), HasSubstr("beta"));
-  EXPECT_THAT(with([](auto& o) { o.max_predicted_frames = -1; }), HasSubstr("max_predicted_frames"));
+  EXPECT_THAT(with([](auto& o) { o.max_predicted_frames = -1; }),
+              HasSubstr("max_predicted_frames"));
   EXPECT_THAT(with([](auto& o) { o.min_window_px = 0; }), HasSubstr("min_window_px"));
   EXPECT_THAT(with([](auto& o) { o.min_window_px = INFINITY; }), HasSubstr("min_window_px"));
-  EXPECT_THAT(with([](auto& o) { o.window_velocity_factor = -1; }), HasSubstr("window_velocity_factor"));
+  EXPECT_THAT(with([](auto& o) { o.window_velocity_factor = -1; }),
+              HasSubstr("window_velocity_factor"));
   EXPECT_THAT(with([](auto& o) { o.detector.min_ratio = 0.5; }), HasSubstr("min_ratio"));
   EXPECT_THAT(with([](auto& o) { o.detector.max_candidates = 2; }), HasSubstr("max_candidates"));
-  EXPECT_EQ(with([](auto& o) { o.alpha = 1; o.beta = 0; }), "<no tp::InputError thrown>");
+  EXPECT_EQ(with([](auto& o) {
+              o.alpha = 1;
+              o.beta = 0;
+            }),
+            "<no tp::InputError thrown>");
 }
 
 TEST(TrackerTest, RejectsBadImagesAndResets) {
   FiducialTracker tracker;
   TrackerOutput out;
-  EXPECT_THAT(InputErrorMessage([&] { tracker.Process(cv::Mat(), &out); }), HasSubstr("empty image"));
+  EXPECT_THAT(InputErrorMessage([&] { tracker.Process(cv::Mat(), &out); }),
+              HasSubstr("empty image"));
   const cv::Mat gray(480, 640, CV_8UC1, cv::Scalar(0));
   EXPECT_THAT(InputErrorMessage([&] { tracker.Process(gray, &out); }), HasSubstr("CV_8UC3"));
   EXPECT_EQ(tracker.stats().frames, 0);
@@ -828,8 +890,9 @@ TEST(TrackerTest, ReacquiresAfterAJump) {
     states.push_back(out.state);
   }
   using TS = TargetState;
-  EXPECT_EQ(states, (std::vector<TS>{TS::kAcquired, TS::kTracking, TS::kTracking, TS::kPredicting, TS::kPredicting,
-                                     TS::kPredicting, TS::kLost, TS::kAcquired, TS::kTracking, TS::kTracking}));
+  EXPECT_EQ(states, (std::vector<TS>{TS::kAcquired, TS::kTracking, TS::kTracking, TS::kPredicting,
+                                     TS::kPredicting, TS::kPredicting, TS::kLost, TS::kAcquired,
+                                     TS::kTracking, TS::kTracking}));
   EXPECT_LT((out.points[0] - TargetCorners(Eigen::Vector2d(420, 300))[0]).norm(), 0.1);
 }
 

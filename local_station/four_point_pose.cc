@@ -1,9 +1,8 @@
 #include "local_station/four_point_pose.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/LU>
 
 #include "core/check.h"
 
@@ -26,7 +25,8 @@ RectanglePose Fail(PoseStatus status, const std::string& reason) {
 // From the four corners in the camera frame (any common scale, positive depths) to the pose.
 RectanglePose FinishRectangle(std::array<Eigen::Vector3d, 4> P, const FourPointOptions& options) {
   for (const auto& p : P)
-    if (!(p.z() > 0) || !p.allFinite()) return Fail(PoseStatus::kNoSolution, "a corner lies behind the camera");
+    if (!(p.z() > 0) || !p.allFinite())
+      return Fail(PoseStatus::kNoSolution, "a corner lies behind the camera");
   const Eigen::Vector3d s01 = P[1] - P[0], s12 = P[2] - P[1], s23 = P[3] - P[2], s30 = P[0] - P[3];
   double a = 0.5 * (s01.norm() + s23.norm()), b = 0.5 * (s12.norm() + s30.norm());
   if (!(a > 0) || !(b > 0)) return Fail(PoseStatus::kDegenerate, "coincident corners");
@@ -40,13 +40,17 @@ RectanglePose FinishRectangle(std::array<Eigen::Vector3d, 4> P, const FourPointO
   // Scale: least squares fit of the known side lengths, else |P_0| = 1 (t_0 = 1 on a unit ray).
   double k = 1.0 / P[0].norm();
   const double L01 = options.side_01_m, L12 = options.side_12_m;
-  if (L01 > 0 && L12 > 0) k = (L01 * a + L12 * b) / (a * a + b * b);
-  else if (L01 > 0) k = L01 / a;
-  else if (L12 > 0) k = L12 / b;
+  if (L01 > 0 && L12 > 0)
+    k = (L01 * a + L12 * b) / (a * a + b * b);
+  else if (L01 > 0)
+    k = L01 / a;
+  else if (L12 > 0)
+    k = L12 / b;
   for (auto& p : P) p *= k;
   a *= k;
   b *= k;
-  // Axes: the parallelogram's mean side directions, made orthonormal symmetrically about their bisector.
+  // Axes: the parallelogram's mean side directions, made orthonormal symmetrically about their
+  // bisector.
   const Eigen::Vector3d xd = ((P[1] - P[0]) + (P[2] - P[3])).normalized();
   const Eigen::Vector3d yd = ((P[2] - P[1]) + (P[3] - P[0])).normalized();
   const Eigen::Vector3d u = (xd + yd).normalized(), w = (xd - yd).normalized();
@@ -65,8 +69,8 @@ RectanglePose FinishRectangle(std::array<Eigen::Vector3d, 4> P, const FourPointO
   r.pose.residual = worst;
   if (worst > options.max_corner_angle_error_rad) {
     r.pose.status = PoseStatus::kNotARectangle;
-    r.pose.reason = "a corner of the recovered quadrilateral is " + std::to_string(worst * 180 / M_PI) +
-                    " deg from a right angle";
+    r.pose.reason = "a corner of the recovered quadrilateral is " +
+                    std::to_string(worst * 180 / M_PI) + " deg from a right angle";
   }
   return r;
 }
@@ -93,8 +97,21 @@ struct Poly {
   std::array<double, 6> c{};
   int degree = -1;  // -1 = zero polynomial
 
-  static Poly Constant(double a) { Poly p; p.c[0] = a; p.degree = 0; p.Trim(0); return p; }
-  static Poly Linear(double a0, double a1) { Poly p; p.c[0] = a0; p.c[1] = a1; p.degree = 1; p.Trim(0); return p; }
+  static Poly Constant(double a) {
+    Poly p;
+    p.c[0] = a;
+    p.degree = 0;
+    p.Trim(0);
+    return p;
+  }
+  static Poly Linear(double a0, double a1) {
+    Poly p;
+    p.c[0] = a0;
+    p.c[1] = a1;
+    p.degree = 1;
+    p.Trim(0);
+    return p;
+  }
   double Norm() const {
     double n = 0;
     for (int k = 0; k <= degree; ++k) n = std::max(n, std::fabs(c[k]));
@@ -128,7 +145,8 @@ Poly operator*(double s, const Poly& a) {
 Poly operator+(const Poly& a, const Poly& b) {
   Poly r;
   r.degree = std::max(a.degree, b.degree);
-  for (int k = 0; k <= r.degree; ++k) r.c[k] = (k <= a.degree ? a.c[k] : 0) + (k <= b.degree ? b.c[k] : 0);
+  for (int k = 0; k <= r.degree; ++k)
+    r.c[k] = (k <= a.degree ? a.c[k] : 0) + (k <= b.degree ? b.c[k] : 0);
   return r;
 }
 Poly operator-(const Poly& a, const Poly& b) { return a + (-1.0) * b; }
@@ -150,7 +168,8 @@ Poly Remainder(Poly a, const Poly& b) {
 
 std::array<Eigen::Vector3d, 4> RectangleCorners(double side_01, double side_12) {
   const double a = side_01 / 2, b = side_12 / 2;
-  return {Eigen::Vector3d(-a, -b, 0), Eigen::Vector3d(a, -b, 0), Eigen::Vector3d(a, b, 0), Eigen::Vector3d(-a, b, 0)};
+  return {Eigen::Vector3d(-a, -b, 0), Eigen::Vector3d(a, -b, 0), Eigen::Vector3d(a, b, 0),
+          Eigen::Vector3d(-a, b, 0)};
 }
 
 void FourPointOptions::Check() const {
@@ -163,11 +182,14 @@ void FourPointOptions::Check() const {
                                                                    << ": must be >= 0");
 }
 
-RectanglePose SolveRectangleLinear(const std::array<Eigen::Vector2d, 4>& corners, const FourPointOptions& options) {
+RectanglePose SolveRectangleLinear(const std::array<Eigen::Vector2d, 4>& corners,
+                                   const FourPointOptions& options) {
   options.Check();
-  if (!AllFinite(corners)) return Fail(PoseStatus::kInvalidInput, "a corner coordinate is NaN or infinite");
+  if (!AllFinite(corners))
+    return Fail(PoseStatus::kInvalidInput, "a corner coordinate is NaN or infinite");
   const std::array<Eigen::Vector3d, 4> v = UnitRays(corners);
-  if (HasCollinearTriple(v)) return Fail(PoseStatus::kDegenerate, "three corners are collinear in the image");
+  if (HasCollinearTriple(v))
+    return Fail(PoseStatus::kDegenerate, "three corners are collinear in the image");
   // t0 v0 - t1 v1 + t2 v2 - t3 v3 = 0 with t0 = 1:  [v1 -v2 v3] (t1 t2 t3)^T = v0.
   Eigen::Matrix3d A;
   A.col(0) = v[1];
@@ -175,15 +197,19 @@ RectanglePose SolveRectangleLinear(const std::array<Eigen::Vector2d, 4>& corners
   A.col(2) = v[3];
   const Eigen::Vector3d t = A.partialPivLu().solve(v[0]);
   if (!t.allFinite() || t.minCoeff() <= 0)
-    return Fail(PoseStatus::kNoSolution, "no parallelogram with all corners in front of the camera");
+    return Fail(PoseStatus::kNoSolution,
+                "no parallelogram with all corners in front of the camera");
   return FinishRectangle({v[0], t[0] * v[1], t[1] * v[2], t[2] * v[3]}, options);
 }
 
-RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners, const FourPointOptions& options) {
+RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners,
+                                  const FourPointOptions& options) {
   options.Check();
-  if (!AllFinite(corners)) return Fail(PoseStatus::kInvalidInput, "a corner coordinate is NaN or infinite");
+  if (!AllFinite(corners))
+    return Fail(PoseStatus::kInvalidInput, "a corner coordinate is NaN or infinite");
   const std::array<Eigen::Vector3d, 4> v = UnitRays(corners);
-  if (HasCollinearTriple(v)) return Fail(PoseStatus::kDegenerate, "three corners are collinear in the image");
+  if (HasCollinearTriple(v))
+    return Fail(PoseStatus::kDegenerate, "three corners are collinear in the image");
   double p[4][4];
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) p[i][j] = v[i].dot(v[j]);
@@ -199,7 +225,8 @@ RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners,
   Poly Q2 = p[2][3] * (n2 * N3 * D2) - p[2][2] * (t1 * n2 * n2 * D3) - p[1][3] * (N3 * D2 * D2) +
             p[1][2] * (t1 * n2 * D2 * D3);
   // Corner 3: t3 p30 - t3^2 p33 - t2 p20 + t2 t3 p23 = 0, times D3^2 D2.
-  Poly Q3 = p[0][3] * (N3 * D3 * D2) - p[3][3] * (N3 * N3 * D2) - p[0][2] * (N2 * D3 * D3) + p[2][3] * (N2 * N3 * D3);
+  Poly Q3 = p[0][3] * (N3 * D3 * D2) - p[3][3] * (N3 * N3 * D2) - p[0][2] * (N2 * D3 * D3) +
+            p[2][3] * (N2 * N3 * D3);
   Q2.Trim(1e-13);
   Q3.Trim(1e-13);
   // Reduce the pair to a linear polynomial H by successive differences (Euclid's remainders).
@@ -209,7 +236,8 @@ RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners,
     a = b;
     b = r;
   }
-  if (b.degree < 1) return Fail(PoseStatus::kDegenerate, "the corner equations have no common root");
+  if (b.degree < 1)
+    return Fail(PoseStatus::kDegenerate, "the corner equations have no common root");
   double r1 = -b.c[0] / b.c[1];
   // The remainder sequence and the expanded quartics lose digits: the rays to a small target are
   // nearly parallel, so the p_ij are all close to 1 and the coefficients cancel. Polish the root by

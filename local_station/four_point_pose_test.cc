@@ -28,9 +28,10 @@ Case RandomCase(std::mt19937_64& rng) {
     const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), 0.3 * u(rng)).normalized();
     const double tilt = 60.0 * M_PI / 180 * std::fabs(u(rng));
     // Object z towards the camera: start from a rotation of pi about x, then tilt and spin.
-    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(tilt, axis)) *
-                                 Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
-                                 Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d::UnitZ()));
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(Eigen::AngleAxisd(tilt, axis)) *
+        Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
+        Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d::UnitZ()));
     const double z = depth(rng);
     c.cam_from_object = Rigid3d(q, Eigen::Vector3d(0.3 * z * u(rng), 0.3 * z * u(rng), z));
     bool ok = true;
@@ -58,13 +59,15 @@ TEST(FourPointPoseTest, BothSolversRecoverExactPosesWithKnownSize) {
     opts.side_12_m = c.h;
     const RectanglePose lin = SolveRectangleLinear(c.normalized, opts);
     ASSERT_TRUE(lin.pose.ok()) << trial << ": " << lin.pose.reason;
-    ExpectPoseNear(lin.pose.cam_from_object, c.cam_from_object, kExactTol, "linear, trial " + std::to_string(trial));
+    ExpectPoseNear(lin.pose.cam_from_object, c.cam_from_object, kExactTol,
+                   "linear, trial " + std::to_string(trial));
     EXPECT_NEAR(lin.side_01, c.w, kExactTol);
     EXPECT_NEAR(lin.side_12, c.h, kExactTol);
     EXPECT_LT(lin.max_corner_angle_error_rad, 1e-9);
     const RectanglePose paper = SolveRectanglePaper(c.normalized, opts);
     ASSERT_TRUE(paper.pose.ok()) << trial << ": " << paper.pose.reason;
-    ExpectPoseNear(paper.pose.cam_from_object, c.cam_from_object, kExactTol, "paper, trial " + std::to_string(trial));
+    ExpectPoseNear(paper.pose.cam_from_object, c.cam_from_object, kExactTol,
+                   "paper, trial " + std::to_string(trial));
   }
 }
 
@@ -72,15 +75,19 @@ TEST(FourPointPoseTest, UnknownSizeGivesOrientationAndShapeWithUnitFirstRay) {
   std::mt19937_64 rng(12);
   for (int trial = 0; trial < 200; ++trial) {
     const Case c = RandomCase(rng);
-    for (const RectanglePose& r : {SolveRectangleLinear(c.normalized), SolveRectanglePaper(c.normalized)}) {
+    for (const RectanglePose& r :
+         {SolveRectangleLinear(c.normalized), SolveRectanglePaper(c.normalized)}) {
       ASSERT_TRUE(r.pose.ok()) << r.pose.reason;
-      EXPECT_LT((r.pose.cam_from_object.RotationMatrix() - c.cam_from_object.RotationMatrix()).cwiseAbs().maxCoeff(),
+      EXPECT_LT((r.pose.cam_from_object.RotationMatrix() - c.cam_from_object.RotationMatrix())
+                    .cwiseAbs()
+                    .maxCoeff(),
                 kExactTol);
       // Scale-free: the first corner is at unit distance, and the aspect ratio is exact.
       EXPECT_NEAR(r.pose.points_in_cam[0].norm(), 1.0, kExactTol);
       EXPECT_NEAR(r.side_01 / r.side_12, c.w / c.h, kExactTol);
       const double scale = (c.cam_from_object * RectangleCorners(c.w, c.h)[0]).norm();
-      EXPECT_LT((r.pose.cam_from_object.translation * scale - c.cam_from_object.translation).norm(), kExactTol);
+      EXPECT_LT((r.pose.cam_from_object.translation * scale - c.cam_from_object.translation).norm(),
+                kExactTol);
     }
   }
 }
@@ -90,9 +97,10 @@ TEST(FourPointPoseTest, UnknownSizeGivesOrientationAndShapeWithUnitFirstRay) {
 TEST(FourPointPoseTest, PaperSolverHandlesVanishingLeadingCoefficients) {
   for (double spin : {0.0, M_PI / 4, M_PI / 2}) {
     for (double w : {0.2, 0.3}) {
-      const Rigid3d cam_from_object(Eigen::Quaterniond(Eigen::AngleAxisd(spin, Eigen::Vector3d::UnitZ())) *
-                                        Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
-                                    Eigen::Vector3d(0, 0, 0.5));
+      const Rigid3d cam_from_object(
+          Eigen::Quaterniond(Eigen::AngleAxisd(spin, Eigen::Vector3d::UnitZ())) *
+              Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
+          Eigen::Vector3d(0, 0, 0.5));
       std::array<Eigen::Vector2d, 4> n;
       const auto corners = RectangleCorners(w, 0.2);
       for (int i = 0; i < 4; ++i) {
@@ -133,7 +141,8 @@ TEST(FourPointPoseTest, BadInputGivesNoPose) {
   // A symmetric trapezoid is the image of a tilted rectangle (accepted); a skewed parallelogram in
   // the image is a fronto-parallel parallelogram with 63 and 117 degree corners: no rectangle.
   std::array<Eigen::Vector2d, 4> trapezoid = {Eigen::Vector2d(-0.2, 0.1), Eigen::Vector2d(0.2, 0.1),
-                                              Eigen::Vector2d(0.1, -0.1), Eigen::Vector2d(-0.1, -0.1)};
+                                              Eigen::Vector2d(0.1, -0.1),
+                                              Eigen::Vector2d(-0.1, -0.1)};
   EXPECT_TRUE(SolveRectangleLinear(trapezoid).pose.ok());
   std::array<Eigen::Vector2d, 4> skewed = {Eigen::Vector2d(-0.1, -0.1), Eigen::Vector2d(0.1, -0.1),
                                            Eigen::Vector2d(0.2, 0.1), Eigen::Vector2d(0.0, 0.1)};

@@ -2,8 +2,8 @@
 //
 // Notation: s = (t_11, ..., t_nn, rho), scaled (see kappa below), is the coordinate vector of the
 // kernel of M. Each off-diagonal unknown t_ij appears in exactly one row of M (the row of the pair
-// (i, j)) with coefficient -2 p_ij, so M has full row rank n(n-1)/2 whenever every p_ij != 0, and its
-// kernel, of dimension n(n+1)/2 + 1 - n(n-1)/2 = n + 1, has the closed-form basis
+// (i, j)) with coefficient -2 p_ij, so M has full row rank n(n-1)/2 whenever every p_ij != 0, and
+// its kernel, of dimension n(n+1)/2 + 1 - n(n-1)/2 = n + 1, has the closed-form basis
 //   t_ii = s_i,  rho = s_rho,  t_ij = (p_ii s_i + p_jj s_j - c_ij s_rho) / (2 p_ij).
 // That is exactly the kernel the paper obtains from the n+1 smallest right singular vectors of M
 // (the same subspace; the SVD only picks another basis of it), without an SVD of the
@@ -17,27 +17,27 @@
 //   t_ij t_kl = t_ik t_jl = t_il t_jk          (i < j < k < l, two equations)
 // is a homogeneous linear equation in the lambda_kl = s_k s_l, (n+1)(n+2)/2 unknowns. Its solution
 // space is one-dimensional for points in general position; the scale is fixed by rho = 1, i.e.
-// lambda_rho,rho = 1, which turns the system into an inhomogeneous least-squares problem. It is solved
-// through the normal equations (assembled from the sparse rows, Cholesky, then refined against the true
-// residual, which restores full accuracy on exact data), or, when that is too ill-conditioned to
-// converge, by the SVD of the dense system (which also decides degeneracy). The paper fixes the scale
-// after a homogeneous SVD; fixing lambda_rho,rho = 1 first is the same on exact data and avoids an
-// arbitrary unit-norm weighting under noise. s is the best rank-one fit of the symmetric
-// matrix [lambda_kl], scaled so that s_rho = 1; t_i = sqrt(t_ii); w_i = t_i p_i; and the rigid
-// transform follows by absolute orientation.
+// lambda_rho,rho = 1, which turns the system into an inhomogeneous least-squares problem. It is
+// solved through the normal equations (assembled from the sparse rows, Cholesky, then refined
+// against the true residual, which restores full accuracy on exact data), or, when that is too
+// ill-conditioned to converge, by the SVD of the dense system (which also decides degeneracy). The
+// paper fixes the scale after a homogeneous SVD; fixing lambda_rho,rho = 1 first is the same on
+// exact data and avoids an arbitrary unit-norm weighting under noise. s is the best rank-one fit of
+// the symmetric matrix [lambda_kl], scaled so that s_rho = 1; t_i = sqrt(t_ii); w_i = t_i p_i; and
+// the rigid transform follows by absolute orientation.
 //
-// Cost: (n+1)(n+2)/2 - 1 unknowns and n(n-1)^2/2 + n(n-1)(n-2)(n-3)/12 equations, so the solve grows
-// as O(n^6) (n = 20: ~13000 x 230). Intended for the handful of fiducials of a target (n <~ 30).
+// Cost: (n+1)(n+2)/2 - 1 unknowns and n(n-1)^2/2 + n(n-1)(n-2)(n-3)/12 equations, so the solve
+// grows as O(n^6) (n = 20: ~13000 x 230). Intended for the handful of fiducials of a target (n <~
+// 30).
 #include "local_station/npoint_pose.h"
-
-#include <algorithm>
-#include <array>
-#include <cmath>
-#include <sstream>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
 
 #include "core/check.h"
 
@@ -58,8 +58,9 @@ struct LinearForm {
   double coef[3] = {0, 0, 0};
 };
 
-// Unknown numbering of lambda_kl = s_k s_l, k <= l, k, l in [0, m): all pairs except (rho, rho) first,
-// (rho, rho) = m(m+1)/2 - 1 last, so the fixed unknown lambda_rho,rho = 1 splits off at the end.
+// Unknown numbering of lambda_kl = s_k s_l, k <= l, k, l in [0, m): all pairs except (rho, rho)
+// first, (rho, rho) = m(m+1)/2 - 1 last, so the fixed unknown lambda_rho,rho = 1 splits off at the
+// end.
 class LambdaIndex {
  public:
   explicit LambdaIndex(int m) : m_(m), table_(static_cast<size_t>(m) * m, -1) {
@@ -82,10 +83,10 @@ class LambdaIndex {
   int count_ = 0;
 };
 
-// The constraint rows of one point pair (V = 3), triple (V = 4) or quadruple (V = 5) involve only the
-// lambda_kl of the V entries of s at those points' indices and rho, so they are stored as dense local
-// rows of length L = V(V+1)/2 plus, per group, the global index of each local lambda. Groups of one
-// block have the same number of rows.
+// The constraint rows of one point pair (V = 3), triple (V = 4) or quadruple (V = 5) involve only
+// the lambda_kl of the V entries of s at those points' indices and rho, so they are stored as dense
+// local rows of length L = V(V+1)/2 plus, per group, the global index of each local lambda. Groups
+// of one block have the same number of rows.
 template <int V>
 struct RowBlock {
   static constexpr int L = V * (V + 1) / 2;
@@ -103,7 +104,8 @@ struct RowBlock {
 };
 
 // Builds the rows of one group. `vars` are the V entries of s (the point indices, increasing, then
-// rho); each row is a difference of two products of t's, a b - e f, expanded in the group's lambdas.
+// rho); each row is a difference of two products of t's, a b - e f, expanded in the group's
+// lambdas.
 template <int V>
 class GroupBuilder {
  public:
@@ -134,10 +136,12 @@ class GroupBuilder {
     }
     return -1;  // unreachable: every form of the group only involves its variables
   }
-  void AddProduct(const LinearForm& a, const LinearForm& b, double sign, typename RowBlock<V>::Row* row) const {
+  void AddProduct(const LinearForm& a, const LinearForm& b, double sign,
+                  typename RowBlock<V>::Row* row) const {
     for (int p = 0; p < a.size; ++p) {
       const int la = Local(a.index[p]);
-      for (int q = 0; q < b.size; ++q) (*row)(local_[la][Local(b.index[q])]) += sign * a.coef[p] * b.coef[q];
+      for (int q = 0; q < b.size; ++q)
+        (*row)(local_[la][Local(b.index[q])]) += sign * a.coef[p] * b.coef[q];
     }
   }
 
@@ -153,7 +157,9 @@ struct RelinearisedSystem {
   RowBlock<4> triples;
   RowBlock<5> quadruples;
 
-  size_t row_count() const { return pairs.row_count() + triples.row_count() + quadruples.row_count(); }
+  size_t row_count() const {
+    return pairs.row_count() + triples.row_count() + quadruples.row_count();
+  }
 
   // Calls f(row, global lambda indices) for every row.
   template <typename F>
@@ -166,12 +172,14 @@ struct RelinearisedSystem {
  private:
   template <int V, typename F>
   static void ForEachRowOf(const RowBlock<V>& block, F& f) {
-    for (size_t r = 0; r < block.rows.size(); ++r) f(block.rows[r], block.lambda_index[r / block.rows_per_group]);
+    for (size_t r = 0; r < block.rows.size(); ++r)
+      f(block.rows[r], block.lambda_index[r / block.rows_per_group]);
   }
 };
 
 // Full normal matrix C^T C, (unknowns + 1)^2, lower triangle: each row's outer product is added
-// straight into it (global indices grow with the local ones, so local a >= b is the lower triangle).
+// straight into it (global indices grow with the local ones, so local a >= b is the lower
+// triangle).
 template <int V>
 void AccumulateNormal(const RowBlock<V>& block, Eigen::MatrixXd* normal) {
   constexpr int L = RowBlock<V>::L;
@@ -206,15 +214,15 @@ void Residual(const RelinearisedSystem& system, const Eigen::VectorXd& x_full, E
 
 // Least squares min |C_x x + c_fixed|^2 (C = [C_x c_fixed], the column of lambda_rho,rho = 1 last).
 //
-// Fast path: normal equations C^T C assembled from the dense per-group rows, Cholesky, then iterative
-// refinement against the true residual (corrected semi-normal equations); each step shrinks the
-// error by ~cond(C)^2 eps, so it converges to full accuracy when cond(C) <~ 1e6-1e7, the usual case.
-// Otherwise (small or far-away targets, where the weak-perspective near-ambiguity makes C
-// ill-conditioned) the dense SVD of C_x decides: smallest over largest singular value below
-// options.degenerate_tolerance means the kernel of C is not one-dimensional (returns false), else the
-// SVD least-squares solution is used.
-bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& options, RelinearisedSolution* sol,
-                       std::string* why) {
+// Fast path: normal equations C^T C assembled from the dense per-group rows, Cholesky, then
+// iterative refinement against the true residual (corrected semi-normal equations); each step
+// shrinks the error by ~cond(C)^2 eps, so it converges to full accuracy when cond(C) <~ 1e6-1e7,
+// the usual case. Otherwise (small or far-away targets, where the weak-perspective near-ambiguity
+// makes C ill-conditioned) the dense SVD of C_x decides: smallest over largest singular value below
+// options.degenerate_tolerance means the kernel of C is not one-dimensional (returns false), else
+// the SVD least-squares solution is used.
+bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& options,
+                       RelinearisedSolution* sol, std::string* why) {
   const int u = system.unknowns;
   const double rows = static_cast<double>(system.row_count());
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(u + 1, u + 1);
@@ -249,7 +257,8 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
       step = new_step;
       if (done) break;
     }
-    // The last correction bounds the remaining error: 1e-11 relative keeps the pose well inside 1e-9.
+    // The last correction bounds the remaining error: 1e-11 relative keeps the pose well inside
+    // 1e-9.
     constexpr double kMaxFinalStep = 1e-11;
     if (step < kMaxFinalStep && x_full.allFinite()) {
       Residual(system, x_full, &residual);
@@ -265,13 +274,14 @@ bool SolveRelinearised(const RelinearisedSystem& system, const NPointOptions& op
     for (int a = 0; a < row.size(); ++a) c(q, idx[a]) += row(a);
     ++q;
   });
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(c.leftCols(u), Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd(c.leftCols(u),
+                                           Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& sv = svd.singularValues();
   const double ratio = sv(sv.size() - 1) / sv(0);
   if (!(ratio > options.degenerate_tolerance)) {
     std::ostringstream s;
-    s << "relinearised system is singular (singular-value ratio " << ratio << " <= " << options.degenerate_tolerance
-      << "): its kernel is not one-dimensional";
+    s << "relinearised system is singular (singular-value ratio " << ratio
+      << " <= " << options.degenerate_tolerance << "): its kernel is not one-dimensional";
     *why = s.str();
     return false;
   }
@@ -308,17 +318,19 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
   options.Check();
   if (points_in_object.size() != normalized_image_points.size()) {
     std::ostringstream s;
-    s << "sizes differ: " << points_in_object.size() << " object points, " << normalized_image_points.size()
-      << " image points";
+    s << "sizes differ: " << points_in_object.size() << " object points, "
+      << normalized_image_points.size() << " image points";
     return Fail(PoseStatus::kInvalidInput, s.str());
   }
   const int n = static_cast<int>(points_in_object.size());
   if (n < 4) {
-    return Fail(PoseStatus::kTooFewPoints, "n-point pose needs at least 4 points, got " + std::to_string(n));
+    return Fail(PoseStatus::kTooFewPoints,
+                "n-point pose needs at least 4 points, got " + std::to_string(n));
   }
   for (int i = 0; i < n; ++i) {
     if (!points_in_object[i].allFinite() || !normalized_image_points[i].allFinite()) {
-      return Fail(PoseStatus::kInvalidInput, "point " + std::to_string(i) + " has a non-finite coordinate");
+      return Fail(PoseStatus::kInvalidInput,
+                  "point " + std::to_string(i) + " has a non-finite coordinate");
     }
   }
 
@@ -327,9 +339,11 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
   for (const auto& w : points_in_object) centroid += w;
   centroid /= n;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& w : points_in_object) scatter.noalias() += (w - centroid) * (w - centroid).transpose();
-  const Eigen::Vector3d extent2 = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter, Eigen::EigenvaluesOnly)
-                                      .eigenvalues();  // ascending
+  for (const auto& w : points_in_object)
+    scatter.noalias() += (w - centroid) * (w - centroid).transpose();
+  const Eigen::Vector3d extent2 =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter, Eigen::EigenvaluesOnly)
+          .eigenvalues();  // ascending
   if (!(extent2(2) > 0)) return Fail(PoseStatus::kDegenerate, "all object points coincide");
   if (!(extent2(1) > options.collinear_tolerance * options.collinear_tolerance * extent2(2))) {
     return Fail(PoseStatus::kDegenerate, "object points are collinear");
@@ -348,8 +362,8 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
       p(i, j) = p(j, i) = rays[i].dot(rays[j]);
       c(i, j) = c(j, i) = (points_in_object[i] - points_in_object[j]).squaredNorm();
       if (!(c(i, j) > options.coincident_tolerance * options.coincident_tolerance * rms_extent2)) {
-        return Fail(PoseStatus::kDegenerate,
-                    "object points " + std::to_string(i) + " and " + std::to_string(j) + " coincide");
+        return Fail(PoseStatus::kDegenerate, "object points " + std::to_string(i) + " and " +
+                                                 std::to_string(j) + " coincide");
       }
       sum_c += c(i, j);
       sum_dp += (rays[i] - rays[j]).squaredNorm();
@@ -359,8 +373,9 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
     for (int j = i + 1; j < n; ++j) {
       // cos(angle between the rays) ~ 0: t_ij drops out of its equation and the kernel of M grows.
       if (!(std::abs(p(i, j)) > 1e-6 * std::sqrt(p(i, i) * p(j, j)))) {
-        return Fail(PoseStatus::kDegenerate, "rays " + std::to_string(i) + " and " + std::to_string(j) +
-                                                 " are perpendicular (outside the method's field of view)");
+        return Fail(PoseStatus::kDegenerate,
+                    "rays " + std::to_string(i) + " and " + std::to_string(j) +
+                        " are perpendicular (outside the method's field of view)");
       }
     }
   }
@@ -400,7 +415,8 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       // t_ii t_jj = t_ij t_ij
-      GroupBuilder<3>({i, j, rho}, lambda, &system.pairs).AddRow(T(i, i), T(j, j), T(i, j), T(i, j));
+      GroupBuilder<3>({i, j, rho}, lambda, &system.pairs)
+          .AddRow(T(i, i), T(j, j), T(i, j), T(i, j));
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -447,7 +463,8 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
   const int top = std::abs(ev(0)) > std::abs(ev(m - 1)) ? 0 : m - 1;
   const Eigen::VectorXd v = eig.eigenvectors().col(top);
   if (!(ev(top) > 0) || !(std::abs(v(rho)) > 1e-12)) {
-    return Fail(PoseStatus::kNoSolution, "the relinearised solution has no admissible rank-one factor (rho = 0)");
+    return Fail(PoseStatus::kNoSolution,
+                "the relinearised solution has no admissible rank-one factor (rho = 0)");
   }
   // s = sqrt(ev) v; t_ii / rho = s_i / s_rho = v_i / v_rho (the eigenvalue cancels).
 
@@ -457,7 +474,8 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
     const double tii = kappa * v(i) / v(rho);
     if (!(tii > 0)) {
       return Fail(PoseStatus::kNoSolution,
-                  "point " + std::to_string(i) + " has a negative squared depth (t_ii = " + std::to_string(tii) + ")");
+                  "point " + std::to_string(i) +
+                      " has a negative squared depth (t_ii = " + std::to_string(tii) + ")");
     }
     est.points_in_cam[i] = std::sqrt(tii) * rays[i];
   }
@@ -465,7 +483,8 @@ PoseEstimate SolveNPointLinear(const std::vector<Eigen::Vector3d>& points_in_obj
     return Fail(PoseStatus::kDegenerate, "absolute orientation failed on the recovered points");
   }
   double fit2 = 0;
-  for (int i = 0; i < n; ++i) fit2 += (est.cam_from_object * points_in_object[i] - est.points_in_cam[i]).squaredNorm();
+  for (int i = 0; i < n; ++i)
+    fit2 += (est.cam_from_object * points_in_object[i] - est.points_in_cam[i]).squaredNorm();
   const double fit = std::sqrt(fit2 / n / rms_extent2);
   if (!(fit <= options.max_relative_fit_error)) {
     std::ostringstream s;

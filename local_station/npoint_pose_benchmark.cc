@@ -1,16 +1,16 @@
 // n-point pose benchmarks against OpenCV on the same data (Google Benchmark; items = pose solves):
 //  - BM_NPointLinear/n: SolveNPointLinear (paper §2.5.2) on normalised image points
-//  - BM_OpenCvEpnp/n, BM_OpenCvSqpnp/n: cv::solvePnP with SOLVEPNP_EPNP / SOLVEPNP_SQPNP on the same
+//  - BM_OpenCvEpnp/n, BM_OpenCvSqpnp/n: cv::solvePnP with SOLVEPNP_EPNP / SOLVEPNP_SQPNP on the
+//  same
 //    points as pixels (f = 800, no distortion)
-// for n = 4 (a coplanar 20 x 14 cm rectangle, the target of the paper), 6, 9, 20 (points in a 20 cm box),
-// 0.4-0.8 m from the camera, 1 px noise. A pool of scenes is cycled so that no single conditioning
-// dominates.
+// for n = 4 (a coplanar 20 x 14 cm rectangle, the target of the paper), 6, 9, 20 (points in a 20 cm
+// box), 0.4-0.8 m from the camera, 1 px noise. A pool of scenes is cycled so that no single
+// conditioning dominates.
 #include <benchmark/benchmark.h>
 
+#include <opencv2/calib3d.hpp>
 #include <random>
 #include <vector>
-
-#include <opencv2/calib3d.hpp>
 
 #include "local_station/npoint_pose.h"
 
@@ -39,10 +39,12 @@ std::vector<Scene> MakeScenes(int n) {
       for (int i = 0; i < n; ++i) s.object.emplace_back(0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng));
     }
     const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
-    const Rigid3d cam_from_object(Eigen::Quaterniond(Eigen::AngleAxisd(0.8 * u(rng), axis)),
-                                  Eigen::Vector3d(0.05 * u(rng), 0.05 * u(rng), 0.6 + 0.2 * u(rng)));
+    const Rigid3d cam_from_object(
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.8 * u(rng), axis)),
+        Eigen::Vector3d(0.05 * u(rng), 0.05 * u(rng), 0.6 + 0.2 * u(rng)));
     for (const auto& w : s.object) {
-      const Eigen::Vector2d x = (cam_from_object * w).hnormalized() + Eigen::Vector2d(noise(rng), noise(rng));
+      const Eigen::Vector2d x =
+          (cam_from_object * w).hnormalized() + Eigen::Vector2d(noise(rng), noise(rng));
       s.normalized.push_back(x);
       s.cv_object.emplace_back(w.x(), w.y(), w.z());
       s.cv_pixels.emplace_back(kFocalPx * x.x() + kCx, kFocalPx * x.y() + kCy);

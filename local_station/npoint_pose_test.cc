@@ -1,16 +1,16 @@
 #include "local_station/npoint_pose.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <limits>
+#include <opencv2/calib3d.hpp>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <opencv2/calib3d.hpp>
 
 namespace tp::station {
 namespace {
@@ -30,13 +30,13 @@ constexpr double kExactPointTol = 1e-9;  // m
 // Algebraic residual of the relinearised system on exact data: round-off of O(1) coefficients.
 constexpr double kExactResidualTol = 1e-12;
 
-// Synthetic set-up (paper §2.5, Table 1: the target is held 15-20 inches from the camera): fiducials
-// within a 20 cm box, 0.4-0.8 m from the camera, the target tilted up to 50 degrees.
-constexpr double kHalfSize = 0.1;        // m
-constexpr double kMinDepth = 0.4;        // m
-constexpr double kMaxDepth = 0.8;        // m
+// Synthetic set-up (paper §2.5, Table 1: the target is held 15-20 inches from the camera):
+// fiducials within a 20 cm box, 0.4-0.8 m from the camera, the target tilted up to 50 degrees.
+constexpr double kHalfSize = 0.1;  // m
+constexpr double kMinDepth = 0.4;  // m
+constexpr double kMaxDepth = 0.8;  // m
 constexpr double kMaxTilt = 50 * M_PI / 180;
-constexpr double kFocalPx = 800;          // for pixel noise and OpenCV's K
+constexpr double kFocalPx = 800;  // for pixel noise and OpenCV's K
 constexpr int kTrialsPerCase = 40;
 
 enum class Layout { kGeneral, kCoplanar, kRectangle };
@@ -69,13 +69,18 @@ Scene MakeScene(int n, Layout layout, std::mt19937_64& rng, double noise_px = 0)
   s.cam_from_object = Rigid3d(q, Eigen::Vector3d(0.05 * unit(rng), 0.05 * unit(rng), depth));
   for (const auto& w : s.object) {
     const Eigen::Vector3d c = s.cam_from_object * w;
-    s.normalized.push_back(c.hnormalized() + Eigen::Vector2d(gauss(rng), gauss(rng)) * (noise_px / kFocalPx));
+    s.normalized.push_back(c.hnormalized() +
+                           Eigen::Vector2d(gauss(rng), gauss(rng)) * (noise_px / kFocalPx));
   }
   return s;
 }
 
-double RotationError(const Rigid3d& a, const Rigid3d& b) { return RotationAngleBetween(a.rotation, b.rotation); }
-double TranslationError(const Rigid3d& a, const Rigid3d& b) { return (a.translation - b.translation).norm(); }
+double RotationError(const Rigid3d& a, const Rigid3d& b) {
+  return RotationAngleBetween(a.rotation, b.rotation);
+}
+double TranslationError(const Rigid3d& a, const Rigid3d& b) {
+  return (a.translation - b.translation).norm();
+}
 
 // ---------------------------------------------------------------------------------------------
 // Exact data: known answers.
@@ -95,18 +100,21 @@ TEST_P(NPointPoseExact, RecoversPoseToRoundOff) {
   for (int trial = 0; trial < kTrialsPerCase; ++trial) {
     const Scene s = MakeScene(c.n, c.layout, rng);
     const PoseEstimate e = SolveNPointLinear(s.object, s.normalized);
-    ASSERT_TRUE(e.ok()) << c.name << " trial " << trial << ": " << PoseStatusName(e.status) << ": " << e.reason;
+    ASSERT_TRUE(e.ok()) << c.name << " trial " << trial << ": " << PoseStatusName(e.status) << ": "
+                        << e.reason;
     EXPECT_TRUE(e.reason.empty());
     ASSERT_EQ(e.points_in_cam.size(), s.object.size());
     worst_rot = std::max(worst_rot, RotationError(e.cam_from_object, s.cam_from_object));
     worst_trans = std::max(worst_trans, TranslationError(e.cam_from_object, s.cam_from_object));
     for (size_t i = 0; i < s.object.size(); ++i) {
-      worst_point = std::max(worst_point, (e.points_in_cam[i] - s.cam_from_object * s.object[i]).norm());
+      worst_point =
+          std::max(worst_point, (e.points_in_cam[i] - s.cam_from_object * s.object[i]).norm());
     }
     worst_residual = std::max(worst_residual, e.residual);
   }
-  std::cout << "[ worst    ] " << c.name << ": rotation " << worst_rot << " rad, translation " << worst_trans
-            << " m, points " << worst_point << " m, residual " << worst_residual << "\n";
+  std::cout << "[ worst    ] " << c.name << ": rotation " << worst_rot << " rad, translation "
+            << worst_trans << " m, points " << worst_point << " m, residual " << worst_residual
+            << "\n";
   EXPECT_LT(worst_rot, kExactRotationTol) << c.name;
   EXPECT_LT(worst_trans, kExactTranslationTol) << c.name;
   EXPECT_LT(worst_point, kExactPointTol) << c.name;
@@ -125,11 +133,14 @@ INSTANTIATE_TEST_SUITE_P(NPoint, NPointPoseExact,
                                            ExactCase{"n9_coplanar", 9, Layout::kCoplanar},
                                            ExactCase{"n20_general", 20, Layout::kGeneral},
                                            ExactCase{"n20_coplanar", 20, Layout::kCoplanar}),
-                         [](const ::testing::TestParamInfo<ExactCase>& info) { return std::string(info.param.name); });
+                         [](const ::testing::TestParamInfo<ExactCase>& info) {
+                           return std::string(info.param.name);
+                         });
 
 TEST(NPointPose, FrontalRectangleOnTheOpticalAxis) {
   // The most symmetric view of the main use case: rectangle parallel to the image, centred.
-  const std::vector<Eigen::Vector3d> object = {{-0.1, -0.07, 0}, {0.1, -0.07, 0}, {0.1, 0.07, 0}, {-0.1, 0.07, 0}};
+  const std::vector<Eigen::Vector3d> object = {
+      {-0.1, -0.07, 0}, {0.1, -0.07, 0}, {0.1, 0.07, 0}, {-0.1, 0.07, 0}};
   const Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0.5));
   std::vector<Eigen::Vector2d> image;
   for (const auto& w : object) image.push_back((truth * w).hnormalized());
@@ -144,7 +155,8 @@ TEST(NPointPose, IndependentOfObjectFrameAndUnits) {
   // change of frame.
   std::mt19937_64 rng(77);
   const Scene s = MakeScene(6, Layout::kGeneral, rng);
-  const Rigid3d offset(Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitY())), Eigen::Vector3d(3, -2, 5));
+  const Rigid3d offset(Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitY())),
+                       Eigen::Vector3d(3, -2, 5));
   std::vector<Eigen::Vector3d> moved;
   for (const auto& w : s.object) moved.push_back(1000.0 * (offset * w));
   const PoseEstimate e = SolveNPointLinear(moved, s.normalized);
@@ -152,7 +164,8 @@ TEST(NPointPose, IndependentOfObjectFrameAndUnits) {
   // cam_from_moved = cam_from_object * offset^-1 (with the translation in mm).
   const Rigid3d expected = s.cam_from_object * offset.Inverse();
   EXPECT_LT(RotationError(e.cam_from_object, expected), kExactRotationTol);
-  EXPECT_LT((e.cam_from_object.translation - 1000.0 * expected.translation).norm(), 1000.0 * kExactTranslationTol);
+  EXPECT_LT((e.cam_from_object.translation - 1000.0 * expected.translation).norm(),
+            1000.0 * kExactTranslationTol);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -178,7 +191,8 @@ bool EpnpPose(const Scene& s, Rigid3d* pose) {
   }
   const cv::Mat K = (cv::Mat_<double>(3, 3) << kFocalPx, 0, 320, 0, kFocalPx, 240, 0, 0, 1);
   cv::Mat rvec, tvec;
-  if (!cv::solvePnP(object, pixels, K, cv::Mat(), rvec, tvec, false, cv::SOLVEPNP_EPNP)) return false;
+  if (!cv::solvePnP(object, pixels, K, cv::Mat(), rvec, tvec, false, cv::SOLVEPNP_EPNP))
+    return false;
   cv::Mat R;
   cv::Rodrigues(rvec, R);
   Eigen::Matrix3d r;
@@ -197,9 +211,9 @@ struct NoisyCase {
 
 class NPointPoseNoisy : public ::testing::TestWithParam<NoisyCase> {};
 
-// sigma = 1 px at f = 800 px, 200 random poses. Ours has no iterative polish (OpenCV's EPnP ends with
-// a few Gauss-Newton steps on its betas). Measured medians, ours / EPnP (rotation rad, translation
-// relative to the distance):
+// sigma = 1 px at f = 800 px, 200 random poses. Ours has no iterative polish (OpenCV's EPnP ends
+// with a few Gauss-Newton steps on its betas). Measured medians, ours / EPnP (rotation rad,
+// translation relative to the distance):
 //   n4_rectangle 0.066 / 0.035, 0.0068 / 0.0041     n4_general 0.043 / 0.029, 0.024 / 0.018
 //   n6_general   0.023 / 0.011, 0.013 / 0.0039      n9_general 0.012 / 0.0069, 0.0087 / 0.0029
 //   n9_coplanar  0.067 / 0.058, 0.0062 / 0.0070     n20_general 0.0048 / 0.0044, 0.0061 / 0.0015
@@ -210,7 +224,7 @@ constexpr int kNoisyTrials = 200;
 // Our median over EPnP's median, and an absolute cap, both with margin over the measured values.
 constexpr double kMaxRotationRatioToEpnp = 3.0;
 constexpr double kMaxTranslationRatioToEpnp = 6.0;
-constexpr double kMaxMedianRotation = 0.15;     // rad (the 4-point rectangle is the worst, ~0.05-0.09)
+constexpr double kMaxMedianRotation = 0.15;  // rad (the 4-point rectangle is the worst, ~0.05-0.09)
 constexpr double kMaxMedianTranslation = 0.05;  // relative (worst measured ~0.02)
 // Share of trials where we return no pose (noise can make the algebra inconsistent; never a wrong
 // pose presented as valid): the 4-point cases are the most fragile.
@@ -240,9 +254,10 @@ TEST_P(NPointPoseNoisy, ComparableToEpnp) {
   }
   const double ours_rot = Median(ours.rot), ours_trans = Median(ours.trans);
   const double epnp_rot = Median(epnp.rot), epnp_trans = Median(epnp.trans);
-  std::cout << "[ noisy    ] " << c.name << ": ours median rotation " << ours_rot << " rad, translation " << ours_trans
-            << " (no pose " << ours.failures << "/" << kNoisyTrials << "); EPnP " << epnp_rot << " rad, " << epnp_trans
-            << " (failed " << epnp.failures << ")\n";
+  std::cout << "[ noisy    ] " << c.name << ": ours median rotation " << ours_rot
+            << " rad, translation " << ours_trans << " (no pose " << ours.failures << "/"
+            << kNoisyTrials << "); EPnP " << epnp_rot << " rad, " << epnp_trans << " (failed "
+            << epnp.failures << ")\n";
   EXPECT_LT(ours_rot, kMaxRotationRatioToEpnp * epnp_rot) << c.name;
   EXPECT_LT(ours_trans, kMaxTranslationRatioToEpnp * epnp_trans) << c.name;
   EXPECT_LT(ours_rot, kMaxMedianRotation) << c.name;
@@ -257,7 +272,9 @@ INSTANTIATE_TEST_SUITE_P(NPoint, NPointPoseNoisy,
                                            NoisyCase{"n9_general", 9, Layout::kGeneral},
                                            NoisyCase{"n9_coplanar", 9, Layout::kCoplanar},
                                            NoisyCase{"n20_general", 20, Layout::kGeneral}),
-                         [](const ::testing::TestParamInfo<NoisyCase>& info) { return std::string(info.param.name); });
+                         [](const ::testing::TestParamInfo<NoisyCase>& info) {
+                           return std::string(info.param.name);
+                         });
 
 // ---------------------------------------------------------------------------------------------
 // Bad input: a status with a reason, never a pose.
@@ -284,11 +301,13 @@ TEST(NPointPoseBadInput, ThreePointsAreTooFew) {
 TEST(NPointPoseBadInput, MismatchedSizes) {
   Scene s = GoodScene();
   s.normalized.pop_back();
-  ExpectStatus(SolveNPointLinear(s.object, s.normalized), PoseStatus::kInvalidInput, "sizes differ");
+  ExpectStatus(SolveNPointLinear(s.object, s.normalized), PoseStatus::kInvalidInput,
+               "sizes differ");
 }
 
 TEST(NPointPoseBadInput, NonFiniteCoordinates) {
-  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+  for (const double bad :
+       {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
     Scene s = GoodScene();
     s.normalized[2].y() = bad;
     ExpectStatus(SolveNPointLinear(s.object, s.normalized), PoseStatus::kInvalidInput, "point 2");
@@ -302,7 +321,8 @@ TEST(NPointPoseBadInput, CoincidentObjectPoints) {
   Scene s = GoodScene();
   s.object[3] = s.object[1];
   s.normalized[3] = s.normalized[1];
-  ExpectStatus(SolveNPointLinear(s.object, s.normalized), PoseStatus::kDegenerate, "1 and 3 coincide");
+  ExpectStatus(SolveNPointLinear(s.object, s.normalized), PoseStatus::kDegenerate,
+               "1 and 3 coincide");
 }
 
 TEST(NPointPoseBadInput, AllPointsCoincide) {
@@ -312,7 +332,8 @@ TEST(NPointPoseBadInput, AllPointsCoincide) {
 }
 
 TEST(NPointPoseBadInput, CollinearObjectPoints) {
-  const Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())), Eigen::Vector3d(0, 0, 0.5));
+  const Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())),
+                      Eigen::Vector3d(0, 0, 0.5));
   std::vector<Eigen::Vector3d> object;
   std::vector<Eigen::Vector2d> image;
   for (int i = 0; i < 6; ++i) {
@@ -324,18 +345,21 @@ TEST(NPointPoseBadInput, CollinearObjectPoints) {
 
 TEST(NPointPoseBadInput, SingularRelinearisedSystem) {
   // A square with its centre, seen frontally on the optical axis: a valid pose, but the symmetry
-  // gives the relinearised system a two-dimensional kernel; the method cannot decide, so it says so.
+  // gives the relinearised system a two-dimensional kernel; the method cannot decide, so it says
+  // so.
   const std::vector<Eigen::Vector3d> object = {
       {-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}, {0, 0, 0}};
   const Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0.5));
   std::vector<Eigen::Vector2d> image;
   for (const auto& w : object) image.push_back((truth * w).hnormalized());
-  ExpectStatus(SolveNPointLinear(object, image), PoseStatus::kDegenerate, "kernel is not one-dimensional");
+  ExpectStatus(SolveNPointLinear(object, image), PoseStatus::kDegenerate,
+               "kernel is not one-dimensional");
 }
 
 TEST(NPointPoseBadInput, TinyFarTargetIsNumericallyDegenerate) {
   // 1 cm target 100 m away (0.1 mrad): weak perspective, the depth order is undetermined.
-  const std::vector<Eigen::Vector3d> object = {{0, 0, 0}, {0.01, 0, 0}, {0.01, 0.01, 0}, {0, 0.01, 0.003}};
+  const std::vector<Eigen::Vector3d> object = {
+      {0, 0, 0}, {0.01, 0, 0}, {0.01, 0.01, 0}, {0, 0.01, 0.003}};
   const Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 100));
   std::vector<Eigen::Vector2d> image;
   for (const auto& w : object) image.push_back((truth * w).hnormalized());

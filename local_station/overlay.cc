@@ -1,7 +1,6 @@
 #include "local_station/overlay.h"
 
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
@@ -24,7 +23,8 @@ bool IsRigid(const Rigid3d& t) {
 
 }  // namespace
 
-std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std::string>& names, bool in_world) {
+std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std::string>& names,
+                                       bool in_world) {
   std::vector<SceneObject> out;
   for (const std::string& n : names) {
     bool found = false;
@@ -44,11 +44,13 @@ std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std
   return out;
 }
 
-void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max, cv::Mat* mask) {
+void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max,
+              cv::Mat* mask) {
   cv::Mat ycrcb;
   cv::cvtColor(bgr, ycrcb, cv::COLOR_BGR2YCrCb);
   cv::inRange(ycrcb, ycrcb_min, ycrcb_max, *mask);
-  cv::morphologyEx(*mask, *mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+  cv::morphologyEx(*mask, *mask, cv::MORPH_OPEN,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
 }
 
 void OverlayOptions::Check() const {
@@ -74,11 +76,14 @@ void OverlayOptions::Check() const {
                   "OverlayOptions.virtual_alpha = " << virtual_alpha << ": must be in [0, 1]");
 }
 
-OverlayRenderer::OverlayRenderer(const PinholeCamera& camera, std::vector<SceneObject> remote_objects,
-                                 std::vector<SceneObject> robot_objects, const OverlayOptions& options)
+OverlayRenderer::OverlayRenderer(const PinholeCamera& camera,
+                                 std::vector<SceneObject> remote_objects,
+                                 std::vector<SceneObject> robot_objects,
+                                 const OverlayOptions& options)
     : camera_(camera), options_(options) {
   options_.Check();
-  // Virtual scene: world = the robot frame; "remote" places the remote model, "fiducials" the laptop.
+  // Virtual scene: world = the robot frame; "remote" places the remote model, "fiducials" the
+  // laptop.
   virtual_scene_ = std::make_unique<Scene>(Scene::Empty("overlay"));
   virtual_scene_->light.shadows = false;
   virtual_scene_->light.ambient = 0.45f;
@@ -116,8 +121,9 @@ OverlayRenderer::OverlayRenderer(const PinholeCamera& camera, std::vector<SceneO
 
 OverlayRenderer::~OverlayRenderer() = default;
 
-void OverlayRenderer::RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot, const cv::Mat& robot_mask,
-                                cv::Mat* out, cv::Mat* ids, int* virtual_pixels) {
+void OverlayRenderer::RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot,
+                                const cv::Mat& robot_mask, cv::Mat* out, cv::Mat* ids,
+                                int* virtual_pixels) {
   RenderOptions ro;
   ro.sensor_effects = false;
   RenderOutput v;
@@ -138,7 +144,8 @@ void OverlayRenderer::RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_fr
     cv::Vec3b* dst = out->ptr<cv::Vec3b>(r);
     for (int c = 0; c < out->cols; ++c) {
       if (m[c] == 0 || (hand && hand[c])) continue;
-      for (int k = 0; k < 3; ++k) dst[c][k] = cv::saturate_cast<uint8_t>(a * src[c][k] + (1 - a) * dst[c][k]);
+      for (int k = 0; k < 3; ++k)
+        dst[c][k] = cv::saturate_cast<uint8_t>(a * src[c][k] + (1 - a) * dst[c][k]);
       ids->at<uint8_t>(r, c) = m[c];
       ++count;
     }
@@ -146,14 +153,17 @@ void OverlayRenderer::RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_fr
   *virtual_pixels = count;
 }
 
-void OverlayRenderer::Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot, const Rigid3d& cam_from_fiducials,
-                             const Rigid3d& robot_from_tool, OverlayFrame* out) {
-  TP_THROW_UNLESS(!camera_bgr.empty() && camera_bgr.type() == CV_8UC3 && camera_bgr.cols == camera_.width() &&
-                      camera_bgr.rows == camera_.height(),
-                  "overlay: camera image is " << camera_bgr.cols << "x" << camera_bgr.rows << ", expected "
-                                              << camera_.width() << "x" << camera_.height() << " CV_8UC3");
+void OverlayRenderer::Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot,
+                             const Rigid3d& cam_from_fiducials, const Rigid3d& robot_from_tool,
+                             OverlayFrame* out) {
+  TP_THROW_UNLESS(!camera_bgr.empty() && camera_bgr.type() == CV_8UC3 &&
+                      camera_bgr.cols == camera_.width() && camera_bgr.rows == camera_.height(),
+                  "overlay: camera image is " << camera_bgr.cols << "x" << camera_bgr.rows
+                                              << ", expected " << camera_.width() << "x"
+                                              << camera_.height() << " CV_8UC3");
   // The laptop follows the target: robot_from_fiducials = robot_from_cam * cam_from_fiducials.
-  virtual_scene_->mutable_frame("fiducials").motion.pose = cam_from_robot.Inverse() * cam_from_fiducials;
+  virtual_scene_->mutable_frame("fiducials").motion.pose =
+      cam_from_robot.Inverse() * cam_from_fiducials;
   virtual_renderer_->SetTime(0);
   cv::Mat robot_mask;
   if (options_.hide_robot && !robot_scene_->objects.empty()) {
@@ -177,11 +187,14 @@ void OverlayRenderer::Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_
     hand_mask_.release();
     out->hand_pixels = 0;
   }
-  RenderEye(camera_bgr, cam_from_robot, robot_mask, &out->left, &out->left_ids, &out->virtual_pixels);
+  RenderEye(camera_bgr, cam_from_robot, robot_mask, &out->left, &out->left_ids,
+            &out->virtual_pixels);
   // Second eye: the camera moved by the eye offset along its x axis (cam2_from_cam = -offset x).
-  const Rigid3d cam2_from_cam(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-options_.eye_offset_m, 0, 0));
+  const Rigid3d cam2_from_cam(Eigen::Quaterniond::Identity(),
+                              Eigen::Vector3d(-options_.eye_offset_m, 0, 0));
   int right_pixels = 0;
-  RenderEye(camera_bgr, cam2_from_cam * cam_from_robot, robot_mask, &out->right, &out->right_ids, &right_pixels);
+  RenderEye(camera_bgr, cam2_from_cam * cam_from_robot, robot_mask, &out->right, &out->right_ids,
+            &right_pixels);
   cv::hconcat(out->left, out->right, out->side_by_side);
 }
 

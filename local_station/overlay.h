@@ -7,42 +7,43 @@
 //    and is drawn with cam_from_robot.
 //  - The virtual laptop is attached to the fiducials frame (`fiducials_from_laptop`) and drawn with
 //    cam_from_fiducials.
-//  - The robot's geometry, drawn the same way at the arm's pose, marks pixels to hide: where no virtual
+//  - The robot's geometry, drawn the same way at the arm's pose, marks pixels to hide: where no
+//  virtual
 //    object covers them, they are filled from their surroundings (inpainting).
 //  - Skin-coloured pixels (the user's hand) stay on top of the virtual objects.
-//  - The second eye is the same camera image with the virtual objects rendered from a camera shifted
+//  - The second eye is the same camera image with the virtual objects rendered from a camera
+//  shifted
 //    by `eye_offset_m` along its x axis (the paper's "small lateral translation"), side by side.
 // Rendering uses the project's Embree renderer, so it runs with no display or GPU.
 #pragma once
 
 #include <memory>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "datasets/synthetic/renderer.h"
 
 namespace tp::station {
 
 struct OverlayOptions {
-  Rigid3d robot_from_world;          // placement of the remote scene in the local workspace
+  Rigid3d robot_from_world;  // placement of the remote scene in the local workspace
   Eigen::Vector3d laptop_size{0.32, 0.22, 0.022};  // virtual laptop box (m), x along the target's x
-  Rigid3d fiducials_from_laptop;     // the laptop's centre in the fiducials frame
-  double eye_offset_m = 0.065;       // lateral offset of the second eye (m)
+  Rigid3d fiducials_from_laptop;                   // the laptop's centre in the fiducials frame
+  double eye_offset_m = 0.065;                     // lateral offset of the second eye (m)
   bool hide_robot = true;
-  bool keep_hand = true;             // skin-coloured pixels stay over virtual objects
+  bool keep_hand = true;  // skin-coloured pixels stay over virtual objects
   // The skin test: a YCrCb box (Chai and Ngan 1999 ranges for Cr and Cb). The luma floor keeps
   // skin-hued but darker surfaces (the wooden table of the synthetic scene) out; tune per lighting.
   cv::Scalar skin_ycrcb_min{140, 138, 77};
   cv::Scalar skin_ycrcb_max{255, 173, 127};
-  double virtual_alpha = 1.0;        // opacity of the virtual objects
-  void Check() const;                // throws tp::InputError naming the field
+  double virtual_alpha = 1.0;  // opacity of the virtual objects
+  void Check() const;          // throws tp::InputError naming the field
 };
 
 struct OverlayFrame {
-  cv::Mat left, right;   // CV_8UC3, the camera's size
-  cv::Mat side_by_side;  // CV_8UC3, twice as wide
+  cv::Mat left, right;          // CV_8UC3, the camera's size
+  cv::Mat side_by_side;         // CV_8UC3, twice as wide
   cv::Mat left_ids, right_ids;  // CV_8UC1 id of the virtual object drawn per pixel (0 = none)
   int virtual_pixels = 0, hand_pixels = 0, robot_pixels_hidden = 0;
 };
@@ -57,14 +58,14 @@ class OverlayRenderer {
   ~OverlayRenderer();
 
   // cam_from_robot and cam_from_fiducials from the registration; robot_from_tool from the arm.
-  void Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot, const Rigid3d& cam_from_fiducials,
-              const Rigid3d& robot_from_tool, OverlayFrame* out);
+  void Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot,
+              const Rigid3d& cam_from_fiducials, const Rigid3d& robot_from_tool, OverlayFrame* out);
   // The id of the virtual laptop in OverlayFrame::left_ids / right_ids.
   int laptop_id() const { return laptop_id_; }
 
  private:
-  void RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot, const cv::Mat& robot_mask, cv::Mat* out,
-                 cv::Mat* ids, int* virtual_pixels);
+  void RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot,
+                 const cv::Mat& robot_mask, cv::Mat* out, cv::Mat* ids, int* virtual_pixels);
   PinholeCamera camera_;
   OverlayOptions options_;
   std::unique_ptr<Scene> virtual_scene_, robot_scene_;
@@ -74,11 +75,13 @@ class OverlayRenderer {
 };
 
 // Objects of a scene by name, as overlay objects: with `in_world` their meshes are placed at their
-// t = 0 pose in the scene's world frame (the remote model); otherwise they stay in the frame they are
-// attached to (the robot's links in the tool frame). Throws InputError naming a missing object.
-std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std::string>& names, bool in_world = true);
+// t = 0 pose in the scene's world frame (the remote model); otherwise they stay in the frame they
+// are attached to (the robot's links in the tool frame). Throws InputError naming a missing object.
+std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std::string>& names,
+                                       bool in_world = true);
 
 // Skin-colour segmentation in a YCrCb box, opened with a 5x5 ellipse: 255 where skin-like.
-void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max, cv::Mat* mask);
+void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max,
+              cv::Mat* mask);
 
 }  // namespace tp::station

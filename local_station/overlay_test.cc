@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -14,7 +13,9 @@
 namespace tp::station {
 namespace {
 
-std::string SceneFile(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
+std::string SceneFile(const std::string& name) {
+  return std::string(TP_SCENES_DIR) + "/" + name + ".yaml";
+}
 
 struct Fixture {
   Scene head = LoadScene(SceneFile("headcam_docking"));
@@ -22,7 +23,8 @@ struct Fixture {
   OverlayOptions options;
   Fixture() {
     // The dock's bottom centre (remote world (0, 0.05, 0.75)) at robot (0.55, 0.25, 0.10).
-    options.robot_from_world = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.55, 0.20, -0.65));
+    options.robot_from_world =
+        Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.55, 0.20, -0.65));
   }
 };
 
@@ -30,8 +32,8 @@ TEST(OverlayTest, DrawsTheLaptopOverTheTargetKeepsTheHandAndHidesTheRobot) {
   Fixture fx;
   Renderer renderer(fx.head);
   const PinholeCamera& cam = fx.head.camera("hmd").camera;
-  OverlayRenderer overlay(cam, SelectObjects(fx.remote, {"docking_station"}), SelectObjects(fx.head, {"robot_link"}, false),
-                          fx.options);
+  OverlayRenderer overlay(cam, SelectObjects(fx.remote, {"docking_station"}),
+                          SelectObjects(fx.head, {"robot_link"}, false), fx.options);
   int checked = 0;
   for (int frame : {10, 40, 78, 107}) {
     const double t = fx.head.TimeOfFrame(frame);
@@ -41,7 +43,8 @@ TEST(OverlayTest, DrawsTheLaptopOverTheTargetKeepsTheHandAndHidesTheRobot) {
     const Rigid3d cam_from_robot = fx.head.Transform("hmd", "robot", t);
     const Rigid3d cam_from_fiducials = fx.head.Transform("hmd", "fiducials", t);
     OverlayFrame out;
-    overlay.Render(cam_img.image, cam_from_robot, cam_from_fiducials, fx.head.Transform("robot", "tool", t), &out);
+    overlay.Render(cam_img.image, cam_from_robot, cam_from_fiducials,
+                   fx.head.Transform("robot", "tool", t), &out);
     ASSERT_EQ(out.side_by_side.cols, 2 * cam.width());
     EXPECT_GT(out.virtual_pixels, 5000) << frame;
 
@@ -54,9 +57,9 @@ TEST(OverlayTest, DrawsTheLaptopOverTheTargetKeepsTheHandAndHidesTheRobot) {
     const cv::Mat covered = markers & (changed > 0);
     EXPECT_GE(cv::countNonZero(covered), 0.98 * cv::countNonZero(markers)) << frame;
 
-    // The hand stays visible where it is in front of the laptop. Its shaded faces fall under the skin
-    // test's luma floor (which keeps the skin-hued table out): measured 78-92 % of its pixels kept
-    // over these frames (2026-12-13).
+    // The hand stays visible where it is in front of the laptop. Its shaded faces fall under the
+    // skin test's luma floor (which keeps the skin-hued table out): measured 78-92 % of its pixels
+    // kept over these frames (2026-12-13).
     const cv::Mat hand = cam_img.mask == 12;
     if (cv::countNonZero(hand) > 200) {
       const cv::Mat hand_kept = hand & (changed == 0);
@@ -71,7 +74,8 @@ TEST(OverlayTest, DrawsTheLaptopOverTheTargetKeepsTheHandAndHidesTheRobot) {
     }
     // Second eye: the laptop's silhouette moves left by about f * offset / depth. Measured on its
     // left edge row by row (the silhouette is often clipped by the image border on the right).
-    const cv::Mat lm = out.left_ids == overlay.laptop_id(), rm = out.right_ids == overlay.laptop_id();
+    const cv::Mat lm = out.left_ids == overlay.laptop_id(),
+                  rm = out.right_ids == overlay.laptop_id();
     std::vector<double> shifts;
     for (int v = 0; v < lm.rows; ++v) {
       int ul = -1, ur = -1;
@@ -97,7 +101,8 @@ TEST(OverlayTest, RejectsAnImageOfTheWrongSize) {
   const PinholeCamera& cam = fx.head.camera("hmd").camera;
   OverlayRenderer overlay(cam, SelectObjects(fx.remote, {"docking_station"}), {}, fx.options);
   OverlayFrame out;
-  EXPECT_THROW(overlay.Render(cv::Mat(10, 10, CV_8UC3), Rigid3d(), Rigid3d(), Rigid3d(), &out), InputError);
+  EXPECT_THROW(overlay.Render(cv::Mat(10, 10, CV_8UC3), Rigid3d(), Rigid3d(), Rigid3d(), &out),
+               InputError);
   EXPECT_THROW(SelectObjects(fx.remote, {"no_such_object"}), InputError);
 }
 

@@ -1,25 +1,30 @@
 #include "local_station/pose.h"
 
-#include <cmath>
-
 #include <Eigen/SVD>
+#include <cmath>
 
 namespace tp::station {
 
 const char* PoseStatusName(PoseStatus s) {
   switch (s) {
-    case PoseStatus::kOk: return "ok";
-    case PoseStatus::kTooFewPoints: return "too_few_points";
-    case PoseStatus::kInvalidInput: return "invalid_input";
-    case PoseStatus::kDegenerate: return "degenerate";
-    case PoseStatus::kNotARectangle: return "not_a_rectangle";
-    case PoseStatus::kNoSolution: return "no_solution";
+    case PoseStatus::kOk:
+      return "ok";
+    case PoseStatus::kTooFewPoints:
+      return "too_few_points";
+    case PoseStatus::kInvalidInput:
+      return "invalid_input";
+    case PoseStatus::kDegenerate:
+      return "degenerate";
+    case PoseStatus::kNotARectangle:
+      return "not_a_rectangle";
+    case PoseStatus::kNoSolution:
+      return "no_solution";
   }
   return "unknown";
 }
 
-bool AbsoluteOrientation(const std::vector<Eigen::Vector3d>& points_in_a, const std::vector<Eigen::Vector3d>& points_in_b,
-                         Rigid3d* a_from_b) {
+bool AbsoluteOrientation(const std::vector<Eigen::Vector3d>& points_in_a,
+                         const std::vector<Eigen::Vector3d>& points_in_b, Rigid3d* a_from_b) {
   const size_t n = points_in_a.size();
   if (a_from_b == nullptr || n != points_in_b.size() || n < 3) return false;
   Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
@@ -42,8 +47,9 @@ bool AbsoluteOrientation(const std::vector<Eigen::Vector3d>& points_in_a, const 
   if (!(spread_a > 0) || !(spread_b > 0)) return false;  // all points coincide
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d sv = svd.singularValues();
-  // Rank of H below 2 (collinear or coincident points in either set): the rotation about the line is
-  // free. 1e-10 relative: far below any real configuration's ratio, far above round-off (~1e-16).
+  // Rank of H below 2 (collinear or coincident points in either set): the rotation about the line
+  // is free. 1e-10 relative: far below any real configuration's ratio, far above round-off
+  // (~1e-16).
   constexpr double kRankTolerance = 1e-10;
   if (!(sv(1) > kRankTolerance * sv(0))) return false;
   const Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();

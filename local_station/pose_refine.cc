@@ -11,7 +11,8 @@ namespace tp::station {
 namespace {
 
 struct ReprojectionCost {
-  ReprojectionCost(const Eigen::Vector3d& X, const Eigen::Vector2d& x, double scale) : X_(X), x_(x), scale_(scale) {}
+  ReprojectionCost(const Eigen::Vector3d& X, const Eigen::Vector2d& x, double scale)
+      : X_(X), x_(x), scale_(scale) {}
 
   template <typename T>
   bool operator()(const T* angle_axis, const T* translation, T* residual) const {
@@ -61,11 +62,12 @@ void FlipOptions::Check() const {
                   "FlipOptions.ambiguity_ratio = " << ambiguity_ratio << ": must be >= 0");
 }
 
-RefineResult RefinePose(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector2d>& x,
-                        const Rigid3d& initial, const RefineOptions& options) {
+RefineResult RefinePose(const std::vector<Eigen::Vector3d>& X,
+                        const std::vector<Eigen::Vector2d>& x, const Rigid3d& initial,
+                        const RefineOptions& options) {
   options.Check();
-  TP_THROW_UNLESS(X.size() == x.size(), "RefinePose: " << X.size() << " object points but " << x.size()
-                                                       << " image points");
+  TP_THROW_UNLESS(X.size() == x.size(), "RefinePose: " << X.size() << " object points but "
+                                                       << x.size() << " image points");
   TP_THROW_UNLESS(X.size() >= 3, "RefinePose: needs at least 3 points, got " << X.size());
   RefineResult out;
   out.pose.cam_from_object = initial;
@@ -87,8 +89,9 @@ RefineResult RefinePose(const std::vector<Eigen::Vector3d>& X, const std::vector
   for (size_t i = 0; i < X.size(); ++i) {
     auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3>(
         new ReprojectionCost(X[i], x[i], options.pixel_scale));
-    problem.AddResidualBlock(cost, options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px) : nullptr,
-                             angle_axis, translation);
+    problem.AddResidualBlock(
+        cost, options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px) : nullptr, angle_axis,
+        translation);
   }
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_QR;
@@ -103,9 +106,10 @@ RefineResult RefinePose(const std::vector<Eigen::Vector3d>& X, const std::vector
   ceres::Solve(solver, &problem, &summary);
   const Eigen::Vector3d w(angle_axis[0], angle_axis[1], angle_axis[2]);
   const double angle = w.norm();
-  const Eigen::Quaterniond q =
-      angle > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, w / angle)) : Eigen::Quaterniond::Identity();
-  out.pose.cam_from_object = Rigid3d(q, Eigen::Vector3d(translation[0], translation[1], translation[2]));
+  const Eigen::Quaterniond q = angle > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, w / angle))
+                                         : Eigen::Quaterniond::Identity();
+  out.pose.cam_from_object =
+      Rigid3d(q, Eigen::Vector3d(translation[0], translation[1], translation[2]));
   out.iterations = static_cast<int>(summary.iterations.size());
   out.final_rms_px = ReprojectionRms(X, x, out.pose.cam_from_object, options.pixel_scale);
   bool in_front = true;
@@ -127,13 +131,15 @@ Rigid3d FlipCandidate(const Rigid3d& cam_from_object) {
   const Eigen::Vector3d c = cam_from_object.translation;
   const Eigen::Vector3d d = c.normalized();
   const Eigen::Vector3d n = cam_from_object.rotation * Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d n_flipped = 2 * n.dot(d) * d - n;  // the normal mirrored about the line of sight
+  const Eigen::Vector3d n_flipped =
+      2 * n.dot(d) * d - n;  // the normal mirrored about the line of sight
   const Eigen::Quaterniond flip = Eigen::Quaterniond::FromTwoVectors(n, n_flipped);
   return Rigid3d(flip * cam_from_object.rotation, c);
 }
 
-FlipResult ResolvePlanarFlip(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector2d>& x,
-                             const Rigid3d& initial, const std::optional<Rigid3d>& previous, const FlipOptions& options) {
+FlipResult ResolvePlanarFlip(const std::vector<Eigen::Vector3d>& X,
+                             const std::vector<Eigen::Vector2d>& x, const Rigid3d& initial,
+                             const std::optional<Rigid3d>& previous, const FlipOptions& options) {
   options.Check();
   FlipResult r;
   const RefineResult a = RefinePose(X, x, initial, options.refine);
@@ -147,7 +153,8 @@ FlipResult ResolvePlanarFlip(const std::vector<Eigen::Vector3d>& X, const std::v
     r.flipped = true;
     return r;
   }
-  const double lo = std::min(a.final_rms_px, b.final_rms_px), hi = std::max(a.final_rms_px, b.final_rms_px);
+  const double lo = std::min(a.final_rms_px, b.final_rms_px),
+               hi = std::max(a.final_rms_px, b.final_rms_px);
   r.ambiguous = hi <= options.ambiguity_ratio * std::max(lo, 1e-9);
   bool take_b = b.final_rms_px < a.final_rms_px;
   if (r.ambiguous && previous) {

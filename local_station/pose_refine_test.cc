@@ -4,9 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <random>
-
 #include <opencv2/calib3d.hpp>
+#include <random>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -36,7 +35,8 @@ Data Target(std::mt19937_64& rng, double distance, double noise_px, int extra_po
                         Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
                     Eigen::Vector3d(0.05 * u(rng), 0.05 * u(rng), distance));
   for (const auto& c : RectangleCorners(0.17, 0.12)) d.X.push_back(c);
-  for (int i = 0; i < extra_points; ++i) d.X.emplace_back(0.1 * u(rng), 0.08 * u(rng), 0.05 * u(rng));
+  for (int i = 0; i < extra_points; ++i)
+    d.X.emplace_back(0.1 * u(rng), 0.08 * u(rng), 0.05 * u(rng));
   for (const auto& X : d.X) {
     const Eigen::Vector3d p = d.truth * X;
     d.x.emplace_back(p.x() / p.z() + n(rng), p.y() / p.z() + n(rng));
@@ -48,13 +48,17 @@ TEST(PoseRefineTest, ConvergesToTheTruthOnExactData) {
   std::mt19937_64 rng(5);
   for (int trial = 0; trial < 50; ++trial) {
     const Data d = Target(rng, 0.5, 0.0, trial % 3);
-    const Rigid3d start = d.truth * Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d(1, 2, 3).normalized())),
-                                            Eigen::Vector3d(0.01, -0.01, 0.02));
+    const Rigid3d start =
+        d.truth *
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d(1, 2, 3).normalized())),
+                Eigen::Vector3d(0.01, -0.01, 0.02));
     RefineOptions opts;
     opts.pixel_scale = kFocal;
     const RefineResult r = RefinePose(d.X, d.x, start, opts);
     ASSERT_TRUE(r.pose.ok()) << r.pose.reason;
-    EXPECT_LT((r.pose.cam_from_object.RotationMatrix() - d.truth.RotationMatrix()).cwiseAbs().maxCoeff(), kExactTol);
+    EXPECT_LT(
+        (r.pose.cam_from_object.RotationMatrix() - d.truth.RotationMatrix()).cwiseAbs().maxCoeff(),
+        kExactTol);
     EXPECT_LT((r.pose.cam_from_object.translation - d.truth.translation).norm(), kExactTol);
     EXPECT_LT(r.final_rms_px, 1e-7);
     EXPECT_GT(r.initial_rms_px, 1.0);
@@ -87,9 +91,11 @@ TEST(PoseRefineTest, AgreesWithOpenCvIterativeOnNoisyData) {
     }
     const cv::Mat K = (cv::Mat_<double>(3, 3) << kFocal, 0, 0, 0, kFocal, 0, 0, 0, 1);
     const Eigen::AngleAxisd aa(init.pose.cam_from_object.rotation);
-    cv::Mat rvec = (cv::Mat_<double>(3, 1) << aa.angle() * aa.axis().x(), aa.angle() * aa.axis().y(), aa.angle() * aa.axis().z());
-    cv::Mat tvec = (cv::Mat_<double>(3, 1) << init.pose.cam_from_object.translation.x(),
-                    init.pose.cam_from_object.translation.y(), init.pose.cam_from_object.translation.z());
+    cv::Mat rvec = (cv::Mat_<double>(3, 1) << aa.angle() * aa.axis().x(),
+                    aa.angle() * aa.axis().y(), aa.angle() * aa.axis().z());
+    cv::Mat tvec =
+        (cv::Mat_<double>(3, 1) << init.pose.cam_from_object.translation.x(),
+         init.pose.cam_from_object.translation.y(), init.pose.cam_from_object.translation.z());
     cv::solvePnP(obj, img, K, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
     const Eigen::Vector3d t_cv(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
     // Two LM implementations with their own stopping rules: the same minimum to ~1e-6 m.
@@ -99,9 +105,10 @@ TEST(PoseRefineTest, AgreesWithOpenCvIterativeOnNoisyData) {
 
 TEST(PoseRefineTest, TemporalCheckResolvesThePlanarFlip) {
   // A small target far away, seen nearly head-on: its flip fits the image almost as well.
-  const Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(0.35, Eigen::Vector3d(1, 0.3, 0).normalized())) *
-                          Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
-                      Eigen::Vector3d(0.02, -0.01, 1.2));
+  const Rigid3d truth(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.35, Eigen::Vector3d(1, 0.3, 0).normalized())) *
+          Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
+      Eigen::Vector3d(0.02, -0.01, 1.2));
   std::vector<Eigen::Vector3d> X;
   std::vector<Eigen::Vector2d> x;
   std::mt19937_64 rng(9);
@@ -122,8 +129,10 @@ TEST(PoseRefineTest, TemporalCheckResolvesThePlanarFlip) {
   ASSERT_TRUE(r.chosen.pose.ok());
   EXPECT_TRUE(r.ambiguous);
   EXPECT_TRUE(r.flipped);
-  // Noise leaves a few degrees of error on a small far target; the wrong branch is much further off.
-  const double to_truth = RotationAngleBetween(r.chosen.pose.cam_from_object.rotation, truth.rotation);
+  // Noise leaves a few degrees of error on a small far target; the wrong branch is much further
+  // off.
+  const double to_truth =
+      RotationAngleBetween(r.chosen.pose.cam_from_object.rotation, truth.rotation);
   EXPECT_LT(to_truth, 0.25 * RotationAngleBetween(flipped.rotation, truth.rotation));
 }
 

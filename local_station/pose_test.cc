@@ -1,5 +1,7 @@
 #include "local_station/pose.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -7,8 +9,6 @@
 #include <set>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace tp::station {
 namespace {
@@ -18,7 +18,8 @@ constexpr double kRoundOffTol = 1e-12;
 
 Rigid3d RandomRigid(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
-  return Rigid3d(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)), Eigen::Vector3d(n(rng), n(rng), n(rng)));
+  return Rigid3d(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)),
+                 Eigen::Vector3d(n(rng), n(rng), n(rng)));
 }
 
 std::vector<Eigen::Vector3d> RandomPoints(int count, std::mt19937_64& rng, bool planar = false) {
@@ -28,13 +29,15 @@ std::vector<Eigen::Vector3d> RandomPoints(int count, std::mt19937_64& rng, bool 
   return p;
 }
 
-std::vector<Eigen::Vector3d> Transform(const Rigid3d& a_from_b, const std::vector<Eigen::Vector3d>& b) {
+std::vector<Eigen::Vector3d> Transform(const Rigid3d& a_from_b,
+                                       const std::vector<Eigen::Vector3d>& b) {
   std::vector<Eigen::Vector3d> a;
   for (const auto& p : b) a.push_back(a_from_b * p);
   return a;
 }
 
-double Cost(const Rigid3d& a_from_b, const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
+double Cost(const Rigid3d& a_from_b, const std::vector<Eigen::Vector3d>& a,
+            const std::vector<Eigen::Vector3d>& b) {
   double c = 0;
   for (size_t i = 0; i < a.size(); ++i) c += (a[i] - a_from_b * b[i]).squaredNorm();
   return c;
@@ -58,8 +61,9 @@ TEST(AbsoluteOrientation, KnownAnswerRandomPoses) {
 }
 
 TEST(AbsoluteOrientation, ThreePointsAreEnough) {
-  const Rigid3d truth(Eigen::Quaterniond(Eigen::AngleAxisd(2.0, Eigen::Vector3d(1, -1, 2).normalized())),
-                      Eigen::Vector3d(0.5, -1, 2));
+  const Rigid3d truth(
+      Eigen::Quaterniond(Eigen::AngleAxisd(2.0, Eigen::Vector3d(1, -1, 2).normalized())),
+      Eigen::Vector3d(0.5, -1, 2));
   const std::vector<Eigen::Vector3d> b = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   Rigid3d got;
   ASSERT_TRUE(AbsoluteOrientation(Transform(truth, b), b, &got));
@@ -68,8 +72,8 @@ TEST(AbsoluteOrientation, ThreePointsAreEnough) {
 
 TEST(AbsoluteOrientation, CoplanarPointsGiveAProperRotation) {
   // The reflection case of Umeyama (1991): for coplanar points the cross-covariance has rank 2 and
-  // the SVD alone may return the mirror image (det -1) that fits equally well; the fix must pick the
-  // proper rotation, which here is the exact answer.
+  // the SVD alone may return the mirror image (det -1) that fits equally well; the fix must pick
+  // the proper rotation, which here is the exact answer.
   std::mt19937_64 rng(2);
   for (int trial = 0; trial < 20; ++trial) {
     const Rigid3d truth = RandomRigid(rng);
@@ -82,13 +86,15 @@ TEST(AbsoluteOrientation, CoplanarPointsGiveAProperRotation) {
 }
 
 TEST(AbsoluteOrientation, MirroredPointsGiveTheBestProperRotation) {
-  // a = R0 * diag(1, 1, -1) * b with b spread most along x, least along z: no rotation maps b onto a;
-  // the best proper rotation flips the axis of least spread, i.e. it is R0 itself (Umeyama's
+  // a = R0 * diag(1, 1, -1) * b with b spread most along x, least along z: no rotation maps b onto
+  // a; the best proper rotation flips the axis of least spread, i.e. it is R0 itself (Umeyama's
   // reflection fix), and the unfixed SVD answer R0 * diag(1, 1, -1) is a reflection.
-  const Eigen::Matrix3d R0 = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 1, -0.4).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R0 =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 1, -0.4).normalized()).toRotationMatrix();
   const Eigen::Vector3d t0(1, 2, 3);
   // Sign-symmetric set: its scatter matrix is exactly diag(...) with x > y > z spread.
-  std::vector<Eigen::Vector3d> b = {{3, 0, 0}, {-3, 0, 0}, {0, 2, 0}, {0, -2, 0}, {0, 0, 0.5}, {0, 0, -0.5}};
+  std::vector<Eigen::Vector3d> b = {{3, 0, 0},  {-3, 0, 0},  {0, 2, 0},
+                                    {0, -2, 0}, {0, 0, 0.5}, {0, 0, -0.5}};
   for (const double sx : {-1.0, 1.0}) {
     for (const double sy : {-1.0, 1.0}) {
       for (const double sz : {-1.0, 1.0}) b.emplace_back(1.5 * sx, 1.0 * sy, 0.2 * sz);
@@ -161,8 +167,9 @@ TEST(AbsoluteOrientation, RejectsDegenerateInput) {
 }
 
 TEST(PoseStatusName, EveryStatusHasADistinctName) {
-  const PoseStatus all[] = {PoseStatus::kOk,         PoseStatus::kTooFewPoints,  PoseStatus::kInvalidInput,
-                            PoseStatus::kDegenerate, PoseStatus::kNotARectangle, PoseStatus::kNoSolution};
+  const PoseStatus all[] = {
+      PoseStatus::kOk,         PoseStatus::kTooFewPoints,  PoseStatus::kInvalidInput,
+      PoseStatus::kDegenerate, PoseStatus::kNotARectangle, PoseStatus::kNoSolution};
   std::set<std::string> names;
   for (const PoseStatus s : all) {
     const std::string name = PoseStatusName(s);

@@ -9,8 +9,10 @@
 
 namespace tp::station {
 
-TargetLayout MakeTargetLayout(const std::array<Eigen::Vector3d, 4>& c, const std::string& context, double tolerance_m) {
-  for (const auto& p : c) TP_THROW_UNLESS(p.allFinite(), context << ": a fiducial centre is not finite");
+TargetLayout MakeTargetLayout(const std::array<Eigen::Vector3d, 4>& c, const std::string& context,
+                              double tolerance_m) {
+  for (const auto& p : c)
+    TP_THROW_UNLESS(p.allFinite(), context << ": a fiducial centre is not finite");
   TargetLayout t;
   t.centers = c;
   const Eigen::Vector3d center = 0.25 * (c[0] + c[1] + c[2] + c[3]);
@@ -20,7 +22,8 @@ TargetLayout MakeTargetLayout(const std::array<Eigen::Vector3d, 4>& c, const std
                   context << ": the four fiducials do not form a rectangle (in order 0-1-2-3)");
   t.side_01 = 0.5 * ((c[1] - c[0]).norm() + (c[2] - c[3]).norm());
   t.side_12 = 0.5 * ((c[2] - c[1]).norm() + (c[3] - c[0]).norm());
-  TP_THROW_UNLESS(t.side_01 > tolerance_m && t.side_12 > tolerance_m, context << ": coincident fiducials");
+  TP_THROW_UNLESS(t.side_01 > tolerance_m && t.side_12 > tolerance_m,
+                  context << ": coincident fiducials");
   const Eigen::Vector3d x = ((c[1] - c[0]) + (c[2] - c[3])).normalized();
   Eigen::Vector3d y = ((c[2] - c[1]) + (c[3] - c[0]));
   y = (y - y.dot(x) * x).normalized();
@@ -49,7 +52,8 @@ TargetLayout ReadTargetLayout(const std::string& path, const std::string& frame)
     }
   }
   for (int k = 0; k < 4; ++k)
-    TP_THROW_UNLESS(found[k], path << ": no marker 'fiducial" << k << "' in frame '" << frame << "'");
+    TP_THROW_UNLESS(found[k],
+                    path << ": no marker 'fiducial" << k << "' in frame '" << frame << "'");
   return MakeTargetLayout(c, path);
 }
 
@@ -63,14 +67,16 @@ TargetLayout SceneTargetLayout(const Scene& scene, const std::string& frame) {
         found[k] = true;
       }
   for (int k = 0; k < 4; ++k)
-    TP_THROW_UNLESS(found[k], scene.file << ": no marker 'fiducial" << k << "' in frame '" << frame << "'");
+    TP_THROW_UNLESS(found[k],
+                    scene.file << ": no marker 'fiducial" << k << "' in frame '" << frame << "'");
   return MakeTargetLayout(c, scene.file);
 }
 
 PoseStreamToolSource::PoseStreamToolSource(PoseStream s) : stream_(std::move(s)) {}
 
 bool PoseStreamToolSource::RobotFromTool(int64_t frame, double, Rigid3d* out) {
-  if (frame >= 0 && frame < static_cast<int64_t>(stream_.poses.size()) && stream_.poses[frame].frame_index == frame) {
+  if (frame >= 0 && frame < static_cast<int64_t>(stream_.poses.size()) &&
+      stream_.poses[frame].frame_index == frame) {
     *out = stream_.poses[frame].pose;
     return true;
   }
@@ -124,12 +130,14 @@ void VisualRegistration::Process(const cv::Mat& bgr, int64_t frame, double t, To
       FourPointOptions fp;
       fp.side_01_m = layout_.side_01;
       fp.side_12_m = layout_.side_12;
-      const std::array<Eigen::Vector2d, 4> n = {normalized_[0], normalized_[1], normalized_[2], normalized_[3]};
+      const std::array<Eigen::Vector2d, 4> n = {normalized_[0], normalized_[1], normalized_[2],
+                                                normalized_[3]};
       pose = options_.solver == PoseSolver::kFourPointPaper ? SolveRectanglePaper(n, fp).pose
-                                                             : SolveRectangleLinear(n, fp).pose;
+                                                            : SolveRectangleLinear(n, fp).pose;
     }
     if (pose.ok() && options_.refine) {
-      const FlipResult flip = ResolvePlanarFlip(object_points_, normalized_, pose.cam_from_object, last_pose_, options_.flip);
+      const FlipResult flip = ResolvePlanarFlip(object_points_, normalized_, pose.cam_from_object,
+                                                last_pose_, options_.flip);
       if (flip.chosen.pose.ok()) pose = flip.chosen.pose;
     }
     out->status = pose.status;
@@ -139,7 +147,8 @@ void VisualRegistration::Process(const cv::Mat& bgr, int64_t frame, double t, To
       const Rigid3d cam_from_rect = pose.cam_from_object;
       last_pose_ = cam_from_rect;
       out->cam_from_fiducials = cam_from_rect * layout_.fiducials_from_rectangle.Inverse();
-      out->reprojection_rms_px = ReprojectionRms(object_points_, normalized_, cam_from_rect, camera_.fx());
+      out->reprojection_rms_px =
+          ReprojectionRms(object_points_, normalized_, cam_from_rect, camera_.fx());
       out->pose_valid = true;
       last_cam_from_fiducials_ = out->cam_from_fiducials;
     }
@@ -150,7 +159,8 @@ void VisualRegistration::Process(const cv::Mat& bgr, int64_t frame, double t, To
   Rigid3d robot_from_tool;
   if (out->has_any_pose && tool != nullptr && tool->RobotFromTool(frame, t, &robot_from_tool)) {
     // cam_from_robot = cam_from_fiducials * fiducials_from_tool * tool_from_robot
-    out->cam_from_robot = out->cam_from_fiducials * options_.fiducials_from_tool * robot_from_tool.Inverse();
+    out->cam_from_robot =
+        out->cam_from_fiducials * options_.fiducials_from_tool * robot_from_tool.Inverse();
     out->has_robot = true;
   }
   const auto t2 = Clock::now();

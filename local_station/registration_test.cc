@@ -13,10 +13,13 @@ namespace {
 
 using ::testing::HasSubstr;
 
-std::string SceneFile(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
+std::string SceneFile(const std::string& name) {
+  return std::string(TP_SCENES_DIR) + "/" + name + ".yaml";
+}
 
 // Over the synthetic head sequence, the registered poses match the ground truth: cam_from_fiducials
-// directly, and cam_from_robot through the arm's pose (ground truth here) and the hand-eye transform.
+// directly, and cam_from_robot through the arm's pose (ground truth here) and the hand-eye
+// transform.
 TEST(RegistrationTest, MatchesGroundTruthOnTheSyntheticHeadSequence) {
   const Scene scene = LoadScene(SceneFile("headcam_docking"));
   Renderer renderer(scene);
@@ -27,7 +30,8 @@ TEST(RegistrationTest, MatchesGroundTruthOnTheSyntheticHeadSequence) {
   VisualRegistration reg(cam.camera, SceneTargetLayout(scene), opts);
   PoseStream robot_from_tool{"robot_from_tool", {}};
   for (int f = 0; f < 60; ++f)
-    robot_from_tool.poses.push_back({f, scene.TimeOfFrame(f), scene.Transform("robot", "tool", scene.TimeOfFrame(f))});
+    robot_from_tool.poses.push_back(
+        {f, scene.TimeOfFrame(f), scene.Transform("robot", "tool", scene.TimeOfFrame(f))});
   PoseStreamToolSource tool(robot_from_tool);
   RegistrationOutput out;
   RenderOutput img;
@@ -41,18 +45,21 @@ TEST(RegistrationTest, MatchesGroundTruthOnTheSyntheticHeadSequence) {
     if (!out.pose_valid) continue;
     ++valid;
     const Rigid3d truth = scene.Transform("hmd", "fiducials", t);
-    rot_deg.push_back(RotationAngleBetween(out.cam_from_fiducials.rotation, truth.rotation) * 180 / M_PI);
+    rot_deg.push_back(RotationAngleBetween(out.cam_from_fiducials.rotation, truth.rotation) * 180 /
+                      M_PI);
     trans_mm.push_back(1000 * (out.cam_from_fiducials.translation - truth.translation).norm());
     ASSERT_TRUE(out.has_robot);
     const Rigid3d robot_truth = scene.Transform("hmd", "robot", t);
-    robot_trans_mm.push_back(1000 * (out.cam_from_robot.translation - robot_truth.translation).norm());
+    robot_trans_mm.push_back(1000 *
+                             (out.cam_from_robot.translation - robot_truth.translation).norm());
   }
   EXPECT_EQ(valid, 60);  // every frame gives a pose (hidden fiducials are predicted)
   std::sort(rot_deg.begin(), rot_deg.end());
   std::sort(trans_mm.begin(), trans_mm.end());
   std::sort(robot_trans_mm.begin(), robot_trans_mm.end());
-  std::printf("registration: valid %d, median rot %.3f deg, trans %.3f mm, robot trans %.3f mm\n", valid,
-              rot_deg[rot_deg.size() / 2], trans_mm[trans_mm.size() / 2], robot_trans_mm[robot_trans_mm.size() / 2]);
+  std::printf("registration: valid %d, median rot %.3f deg, trans %.3f mm, robot trans %.3f mm\n",
+              valid, rot_deg[rot_deg.size() / 2], trans_mm[trans_mm.size() / 2],
+              robot_trans_mm[robot_trans_mm.size() / 2]);
   // Centroids good to ~0.1 px on a 0.17 m target at 0.3-0.7 m, refined by Ceres: measured medians
   // 0.013 deg, 0.083 mm and 0.16 mm (2026-12-13); bounds about 4x those.
   EXPECT_LT(rot_deg[rot_deg.size() / 2], 0.05);
@@ -82,8 +89,9 @@ TEST(RegistrationTest, KeepsTheLastPoseWhileLost) {
 }
 
 TEST(RegistrationTest, LayoutErrors) {
-  std::array<Eigen::Vector3d, 4> c = {Eigen::Vector3d(-0.1, -0.05, 0), Eigen::Vector3d(0.1, -0.05, 0),
-                                      Eigen::Vector3d(0.1, 0.05, 0), Eigen::Vector3d(-0.1, 0.05, 0)};
+  std::array<Eigen::Vector3d, 4> c = {Eigen::Vector3d(-0.1, -0.05, 0),
+                                      Eigen::Vector3d(0.1, -0.05, 0), Eigen::Vector3d(0.1, 0.05, 0),
+                                      Eigen::Vector3d(-0.1, 0.05, 0)};
   const TargetLayout ok = MakeTargetLayout(c, "target");
   EXPECT_NEAR(ok.side_01, 0.2, 1e-15);
   EXPECT_NEAR(ok.side_12, 0.1, 1e-15);
@@ -92,7 +100,8 @@ TEST(RegistrationTest, LayoutErrors) {
   EXPECT_THAT(InputErrorMessage([&] { MakeTargetLayout(bad, "markers.yaml"); }),
               HasSubstr("markers.yaml: the four fiducials do not form a rectangle"));
   const std::string dir = testing::MakeTempDir("tp_layout");
-  WriteTextFile(dir + "/markers.yaml", "markers:\n  - {name: fiducial0, frame: fiducials, center: [0, 0, 0]}\n");
+  WriteTextFile(dir + "/markers.yaml",
+                "markers:\n  - {name: fiducial0, frame: fiducials, center: [0, 0, 0]}\n");
   EXPECT_THAT(InputErrorMessage([&] { ReadTargetLayout(dir + "/markers.yaml"); }),
               HasSubstr("no marker 'fiducial1' in frame 'fiducials'"));
 }

@@ -19,13 +19,13 @@
 #include <unordered_map>
 
 #include "core/check.h"
+#include "core/stats.h"
 #include "datasets/frame_source.h"
 #include "datasets/synthetic/scene.h"
-#include "sim/docking_scenario.h"
-#include "core/stats.h"
 #include "local_station/overlay.h"
 #include "local_station/registration.h"
 #include "local_station/voxel_mesh.h"
+#include "sim/docking_scenario.h"
 #include "transport/region_subscriber.h"
 
 namespace tp::station {
@@ -79,8 +79,7 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
   vision_result_ = std::make_unique<VisionResult>();
   t0_ = Now();
   if (options_.haptics) {
-    wam_ = std::make_unique<haptic::WamModel>(
-        haptic::WamModel::FromYaml(sim::DefaultWamConfig()));
+    wam_ = std::make_unique<haptic::WamModel>(haptic::WamModel::FromYaml(sim::DefaultWamConfig()));
     device_ = std::make_unique<sim::SimulatedWamDevice>(*wam_, sim::TrueArm());
     haptic::HapticControllerConfig cfg;
     cfg.rate_hz = options_.haptic_rate_hz;
@@ -93,8 +92,7 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
         *wam_, sim::PerfectCompensation(*device_, *wam_), cfg);
     const Rigid3d rs = sim::RobotFromStation();
     const Vec3 start = sim::DockingStartInStation();
-    std::vector<sim::HandWaypoint> path =
-        sim::ToRobot(sim::DockingPathInStation(), rs);
+    std::vector<sim::HandWaypoint> path = sim::ToRobot(sim::DockingPathInStation(), rs);
     if (!options_.docking_user) path = {{rs * start, 5.0, "hold"}};
     hand_ = std::make_unique<sim::UserHand>(sim::UserHandConfig(), rs * start, path);
     device_->Reset(
@@ -647,7 +645,9 @@ void Station::WriteModel(const std::string& ply_path, const std::string& obj_pat
 
 Json Station::ReportJson() const {
   const StationReport r = Report();
-  auto dist = [](const std::vector<double>& v, double scale) { return ToJson(Summarize(v), scale); };
+  auto dist = [](const std::vector<double>& v, double scale) {
+    return ToJson(Summarize(v), scale);
+  };
   auto list = [](const std::vector<double>& v, double scale) {
     Json a = Json::array();
     for (double x : v) a.push_back(x * scale);

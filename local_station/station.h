@@ -47,12 +47,12 @@
 #include <vector>
 
 #include "calib/rigid_transform.h"
-#include "haptic_ctrl/haptic_controller.h"
 #include "core/json.h"
+#include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/haptic_device.h"
-#include "sim/simulated_wam_device.h"
 #include "haptic_ctrl/rt_loop.h"
 #include "local_station/scene_model.h"
+#include "sim/simulated_wam_device.h"
 #include "transport/dds_participant.h"
 
 namespace tp::station {

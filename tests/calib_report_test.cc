@@ -1,13 +1,14 @@
-// The calibration report on a rendered docking_remote frame (sensor noise on): with the true rig the
-// rectified cross-baseline residual of feature matches has a median under 0.5 px for every triple pair
-// and the depth reprojection error is zero; with cam2 rotated by 0.5 degree the pairs that involve
-// cam2 show a median over 2 px, and the others stay under 0.5 px.
-#include <cstdio>
-#include <string>
+// The calibration report on a rendered docking_remote frame (sensor noise on): with the true rig
+// the rectified cross-baseline residual of feature matches has a median under 0.5 px for every
+// triple pair and the depth reprojection error is zero; with cam2 rotated by 0.5 degree the pairs
+// that involve cam2 show a median over 2 px, and the others stay under 0.5 px.
+#include "calib/calib_report.h"
 
 #include <gtest/gtest.h>
 
-#include "calib/calib_report.h"
+#include <cstdio>
+#include <string>
+
 #include "datasets/synthetic/renderer.h"
 #include "datasets/synthetic/scene.h"
 
@@ -24,7 +25,8 @@ TEST(CalibReport, RectifiedResidualShowsARotatedCamera) {
   ReportFrame frame;
   for (const RigCamera& c : truth.cameras()) {
     RenderOutput out;
-    renderer.Render(c.camera, c.world_from_cam, scene.camera(c.name).antialias, ro, 77 + frame.images.size(), &out);
+    renderer.Render(c.camera, c.world_from_cam, scene.camera(c.name).antialias, ro,
+                    77 + frame.images.size(), &out);
     frame.images[c.name] = out.image;
     if (c.name == "cam0" || c.name == "cam2" || c.name == "cam4") frame.depths[c.name] = out.depth;
   }
@@ -43,7 +45,8 @@ TEST(CalibReport, RectifiedResidualShowsARotatedCamera) {
 
   Rig bad = truth;
   RigCamera& cam2 = bad.mutable_camera(bad.FindCamera("cam2"));
-  const Eigen::Quaterniond delta(Eigen::AngleAxisd(0.5 * M_PI / 180, Eigen::Vector3d(1, 1, 0).normalized()));
+  const Eigen::Quaterniond delta(
+      Eigen::AngleAxisd(0.5 * M_PI / 180, Eigen::Vector3d(1, 1, 0).normalized()));
   cam2.world_from_cam = cam2.world_from_cam * Rigid3d(delta, Eigen::Vector3d::Zero());
   const CalibrationReport rotated = BuildCalibrationReport(bad, {frame}, &truth, options);
   std::printf("%s", CalibrationReportToText(rotated).c_str());

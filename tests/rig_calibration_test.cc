@@ -1,15 +1,16 @@
-// Cross-module check of rig calibration: the docking_remote scene's seven cameras are rendered (sensor
-// noise on) for three shots in which the whole rig moves rigidly; CalibrateRigWithColmap (COLMAP on the
-// CPU + the rigid-rig bundle adjustment) with fixed intrinsics and the true camera centres as the
-// alignment reference must recover every camera's pose to 2 mm and 0.1 degree (the targets).
-// Needs the COLMAP CLI (skipped when `colmap` is not on PATH); about a minute on two cores.
+// Cross-module check of rig calibration: the docking_remote scene's seven cameras are rendered
+// (sensor noise on) for three shots in which the whole rig moves rigidly; CalibrateRigWithColmap
+// (COLMAP on the CPU + the rigid-rig bundle adjustment) with fixed intrinsics and the true camera
+// centres as the alignment reference must recover every camera's pose to 2 mm and 0.1 degree (the
+// issue's targets). Needs the COLMAP CLI (skipped when `colmap` is not on PATH); about a minute on
+// two cores.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <string>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "calib/colmap_rig.h"
 #include "core/progress.h"
@@ -23,7 +24,8 @@ namespace {
 bool ColmapOnPath() { return std::system("colmap help > /dev/null 2>&1") == 0; }
 
 // world_from_shot: a rotation of `deg` degrees about `axis` through `pivot`, then a translation.
-Rigid3d ShotMotion(const Eigen::Vector3d& axis, double deg, const Eigen::Vector3d& pivot, const Eigen::Vector3d& shift) {
+Rigid3d ShotMotion(const Eigen::Vector3d& axis, double deg, const Eigen::Vector3d& pivot,
+                   const Eigen::Vector3d& shift) {
   const Eigen::Quaterniond q(Eigen::AngleAxisd(deg * M_PI / 180, axis.normalized()));
   return Rigid3d(q, pivot - q * pivot + shift);
 }
@@ -49,8 +51,8 @@ TEST(RigCalibration, SyntheticSevenCameraRigFromThreeShots) {
   for (size_t s = 0; s < world_from_shot.size(); ++s) {
     for (const RigCamera& c : truth.cameras()) {
       RenderOutput out;
-      renderer.Render(c.camera, world_from_shot[s] * c.world_from_cam, scene.camera(c.name).antialias, ro,
-                      1000 * (s + 1) + images[s].size(), &out);
+      renderer.Render(c.camera, world_from_shot[s] * c.world_from_cam,
+                      scene.camera(c.name).antialias, ro, 1000 * (s + 1) + images[s].size(), &out);
       const std::string path = dir + "/shot" + std::to_string(s) + "_" + c.name + ".png";
       ASSERT_TRUE(cv::imwrite(path, out.image)) << path;
       images[s].push_back(path);
@@ -69,7 +71,8 @@ TEST(RigCalibration, SyntheticSevenCameraRigFromThreeShots) {
   RigCalibrationOptions options;
   options.work_dir = dir + "/work";
   options.fixed_intrinsics = true;
-  for (const RigCamera& c : truth.cameras()) options.known_centers.emplace_back(c.name, c.center_in_world());
+  for (const RigCamera& c : truth.cameras())
+    options.known_centers.emplace_back(c.name, c.center_in_world());
   Progress timer("rig calibration", 0, false);
   const RigCalibrationReport report = CalibrateRigWithColmap(initial, images, options);
   const double seconds = timer.ElapsedSeconds();
@@ -77,23 +80,30 @@ TEST(RigCalibration, SyntheticSevenCameraRigFromThreeShots) {
   EXPECT_EQ(report.registered_images, 21);
   ASSERT_EQ(report.rig.num_cameras(), 7);
   double max_center_mm = 0, max_rot_deg = 0;
-  std::printf("rig calibration: %.1f s, %d points, COLMAP mean reprojection %.3f px, BA rms %.3f -> %.3f px\n",
-              seconds, report.points, report.colmap_reprojection_px, report.ba_initial_rms_px,
-              report.ba_final_rms_px);
+  std::printf(
+      "rig calibration: %.1f s, %d points, COLMAP mean reprojection %.3f px, BA rms %.3f -> %.3f "
+      "px\n",
+      seconds, report.points, report.colmap_reprojection_px, report.ba_initial_rms_px,
+      report.ba_final_rms_px);
   for (int c = 0; c < 7; ++c) {
     const RigCamera& est = report.rig.cameras()[c];
     const RigCamera& gt = truth.cameras()[c];
     ASSERT_EQ(est.name, gt.name);
     const double center_mm = 1000 * (est.center_in_world() - gt.center_in_world()).norm();
-    const double rot_deg = RotationAngleBetween(est.world_from_cam.rotation, gt.world_from_cam.rotation) * 180 / M_PI;
-    std::printf("  %s: centre error %.3f mm, rotation error %.4f deg\n", gt.name.c_str(), center_mm, rot_deg);
+    const double rot_deg =
+        RotationAngleBetween(est.world_from_cam.rotation, gt.world_from_cam.rotation) * 180 / M_PI;
+    std::printf("  %s: centre error %.3f mm, rotation error %.4f deg\n", gt.name.c_str(), center_mm,
+                rot_deg);
     max_center_mm = std::max(max_center_mm, center_mm);
     max_rot_deg = std::max(max_rot_deg, rot_deg);
   }
-  std::printf("rig calibration: max centre error %.3f mm, max rotation error %.4f deg\n", max_center_mm, max_rot_deg);
-  EXPECT_LT(max_center_mm, 2.0) << "camera centres miss the 2 mm target (see the table above; COLMAP log "
-                                << report.log_path << ")";
-  EXPECT_LT(max_rot_deg, 0.1) << "camera rotations miss the 0.1 degree target (see the table above)";
+  std::printf("rig calibration: max centre error %.3f mm, max rotation error %.4f deg\n",
+              max_center_mm, max_rot_deg);
+  EXPECT_LT(max_center_mm, 2.0)
+      << "camera centres miss the 2 mm target (see the table above; COLMAP log " << report.log_path
+      << ")";
+  EXPECT_LT(max_rot_deg, 0.1)
+      << "camera rotations miss the 0.1 degree target (see the table above)";
   EXPECT_LT(report.ba_final_rms_px, 1.0);
   if (!HasFailure()) std::filesystem::remove_all(dir);
 }

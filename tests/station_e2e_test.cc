@@ -141,9 +141,10 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   const std::string partition = "e2e_" + std::to_string(getpid());
   const std::string log =
       std::string(TP_E2E_DATA_DIR) + "/tp_acquire_" + std::to_string(getpid()) + ".log";
-  tp::Subprocess node = Child({TP_ACQUIRE_BIN, "--dataset", dataset, "--publish", "--realtime", "--loop", "--quiet",
-              "--domain", std::to_string(domain), "--partition", partition},
-             log);
+  tp::Subprocess node =
+      Child({TP_ACQUIRE_BIN, "--dataset", dataset, "--publish", "--realtime", "--loop", "--quiet",
+             "--domain", std::to_string(domain), "--partition", partition},
+            log);
   ASSERT_TRUE(node.running());
 
   StationOptions so;
@@ -230,12 +231,12 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   const int domain = 100 + static_cast<int>((getpid() + 50) % 100);
   const std::string partition = "e2e_death_" + std::to_string(getpid());
   auto start = [&](const std::string& tag) {
-    return std::make_unique<tp::Subprocess>(Child(
-        std::vector<std::string>{TP_ACQUIRE_BIN, "--dataset", dataset, "--triples", "t1",
-                                 "--publish", "--realtime", "--loop", "--quiet", "--domain",
-                                 std::to_string(domain), "--partition", partition},
-        std::string(TP_E2E_DATA_DIR) + "/tp_acquire_death_" + tag + "_" + std::to_string(getpid()) +
-            ".log"));
+    return std::make_unique<tp::Subprocess>(
+        Child(std::vector<std::string>{TP_ACQUIRE_BIN, "--dataset", dataset, "--triples", "t1",
+                                       "--publish", "--realtime", "--loop", "--quiet", "--domain",
+                                       std::to_string(domain), "--partition", partition},
+              std::string(TP_E2E_DATA_DIR) + "/tp_acquire_death_" + tag + "_" +
+                  std::to_string(getpid()) + ".log"));
   };
   auto node = start("first");
   StationOptions so;
@@ -278,14 +279,14 @@ TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
   const std::string replay = TP_REPLAY_BIN;
   EXPECT_EQ(tp::RunShell(replay + " --help > /dev/null"), 0);
   EXPECT_EQ(tp::RunShell(replay + " --quiet > /dev/null 2>&1"), 2);  // no --dataset
-  EXPECT_EQ(
-      tp::RunShell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1"),
-      3);  // past the end
+  EXPECT_EQ(tp::RunShell(replay + " --quiet --dataset " + dataset + " --start 20 > /dev/null 2>&1"),
+            3);  // past the end
   const int domain = 100 + static_cast<int>((getpid() + 75) % 100);
   const std::string partition = "e2e_two_" + std::to_string(getpid());
-  tp::Subprocess node = Child({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain",
-              std::to_string(domain), "--partition", partition},
-             std::string(TP_E2E_DATA_DIR) + "/tp_replay_" + std::to_string(getpid()) + ".log");
+  tp::Subprocess node =
+      Child({replay, "--dataset", dataset, "--start", "0", "--loop", "--quiet", "--domain",
+             std::to_string(domain), "--partition", partition},
+            std::string(TP_E2E_DATA_DIR) + "/tp_replay_" + std::to_string(getpid()) + ".log");
   ASSERT_TRUE(node.running());
   StationOptions so;
   so.dds.domain_id = domain;

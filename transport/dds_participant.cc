@@ -7,8 +7,8 @@
 #include <sstream>
 
 #include "core/check.h"
-#include "transport/qos_profiles.h"
 #include "tp_transport.h"  // generated from idl/tp_transport.idl
+#include "transport/qos_profiles.h"
 
 namespace tp::transport {
 namespace {
@@ -42,7 +42,8 @@ dds_return_t DdsCheck(dds_return_t rc, const std::string& what) {
 }
 
 void DdsOptions::Check() const {
-  TP_THROW_UNLESS(domain_id >= 0 && domain_id <= 230, "DDS option 'domain' = " << domain_id << ": must lie in [0, 230]");
+  TP_THROW_UNLESS(domain_id >= 0 && domain_id <= 230,
+                  "DDS option 'domain' = " << domain_id << ": must lie in [0, 230]");
   TP_THROW_UNLESS(!partition.empty(), "DDS option 'partition': empty");
   TP_THROW_UNLESS(partition.find_first_of("*?[]") == std::string::npos,
                   "DDS option 'partition' = '" << partition << "': wildcards are not allowed");
@@ -58,7 +59,8 @@ std::string EmbeddedLoopbackConfig() {
        "<General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
        "<AllowMulticast>false</AllowMulticast>"
        "<MaxMessageSize>65500B</MaxMessageSize><FragmentSize>62000B</FragmentSize></General>"
-       "<Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex>"
+       "<Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</"
+       "MaxAutoParticipantIndex>"
        "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery>";
   if (buffer > 0) x << "<Internal><SocketReceiveBufferSize min=\"" << buffer << "B\"/></Internal>";
   x << "</Domain></CycloneDDS>";
@@ -82,11 +84,13 @@ DdsParticipant::DdsParticipant(const DdsOptions& options) : options_(options) {
     std::lock_guard<std::mutex> lock(DomainMutex());
     DomainEntry& entry = Domains()[options_.domain_id];
     if (entry.users == 0) {
-      const dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(options_.domain_id), config.c_str());
+      const dds_entity_t d =
+          dds_create_domain(static_cast<dds_domainid_t>(options_.domain_id), config.c_str());
       if (d == DDS_RETCODE_PRECONDITION_NOT_MET) {
         entry.domain = 0;  // exists already (created outside this class); use it as it is
       } else {
-        DdsCheck(d, "dds_create_domain(" + std::to_string(options_.domain_id) + ", " + config_source_ + ")");
+        DdsCheck(d, "dds_create_domain(" + std::to_string(options_.domain_id) + ", " +
+                        config_source_ + ")");
         entry.domain = d;
       }
     }
@@ -97,14 +101,19 @@ DdsParticipant::DdsParticipant(const DdsOptions& options) : options_(options) {
     // The participant's lease is what a peer watches for automatic liveliness: a killed process is
     // noticed when it lapses (Cyclone's default is 10 s).
     Qos participant_qos;
-    dds_qset_liveliness(participant_qos.get(), DDS_LIVELINESS_AUTOMATIC, ToDuration(kLivelinessLeaseS));
-    participant_ = DdsCheck(dds_create_participant(static_cast<dds_domainid_t>(options_.domain_id), participant_qos.get(), nullptr),
-                            "dds_create_participant(domain " + std::to_string(options_.domain_id) + ")");
+    dds_qset_liveliness(participant_qos.get(), DDS_LIVELINESS_AUTOMATIC,
+                        ToDuration(kLivelinessLeaseS));
+    participant_ =
+        DdsCheck(dds_create_participant(static_cast<dds_domainid_t>(options_.domain_id),
+                                        participant_qos.get(), nullptr),
+                 "dds_create_participant(domain " + std::to_string(options_.domain_id) + ")");
     Qos pq;
     const char* parts[] = {options_.partition.c_str()};
     dds_qset_partition(pq.get(), 1, parts);
-    publisher_ = DdsCheck(dds_create_publisher(participant_, pq.get(), nullptr), "dds_create_publisher");
-    subscriber_ = DdsCheck(dds_create_subscriber(participant_, pq.get(), nullptr), "dds_create_subscriber");
+    publisher_ =
+        DdsCheck(dds_create_publisher(participant_, pq.get(), nullptr), "dds_create_publisher");
+    subscriber_ =
+        DdsCheck(dds_create_subscriber(participant_, pq.get(), nullptr), "dds_create_subscriber");
     auto topic = [&](const dds_topic_descriptor_t* desc, const char* name) {
       return DdsCheck(dds_create_topic(participant_, desc, name, nullptr, nullptr),
                       std::string("dds_create_topic(") + name + ")");

@@ -13,10 +13,10 @@
 // Every DDS return code is checked; a failure throws DdsError naming the call and the entity.
 #pragma once
 
+#include <dds/dds.h>
+
 #include <stdexcept>
 #include <string>
-
-#include <dds/dds.h>
 
 namespace tp::transport {
 
@@ -36,9 +36,10 @@ inline constexpr const char* kRigTopic = "tp_rig";
 inline constexpr const char* kStatusTopic = "tp_status";
 
 struct DdsOptions {
-  int domain_id = 0;                // DDS domain id, 0..230
-  std::string partition = "tp";     // DDS partition of every publisher and subscriber
-  std::string config;               // Cyclone XML or file:// URI; empty: $CYCLONEDDS_URI, else the embedded loopback
+  int domain_id = 0;             // DDS domain id, 0..230
+  std::string partition = "tp";  // DDS partition of every publisher and subscriber
+  std::string
+      config;  // Cyclone XML or file:// URI; empty: $CYCLONEDDS_URI, else the embedded loopback
   // Throws InputError naming the field.
   void Check() const;
 };
@@ -73,7 +74,8 @@ class DdsParticipant {
   std::string config_source_;
   bool holds_domain_ = false;
   dds_entity_t participant_ = 0, publisher_ = 0, subscriber_ = 0;
-  dds_entity_t regions_topic_ = 0, removed_topic_ = 0, background_topic_ = 0, rig_topic_ = 0, status_topic_ = 0;
+  dds_entity_t regions_topic_ = 0, removed_topic_ = 0, background_topic_ = 0, rig_topic_ = 0,
+               status_topic_ = 0;
 };
 
 }  // namespace tp::transport

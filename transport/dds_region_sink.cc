@@ -20,7 +20,8 @@ DdsRegionSink::DdsRegionSink(DdsParticipant& participant, PublisherOptions optio
   };
   regions_writer_ = writer(participant_.regions_topic(), TopicKind::kRegions, kRegionsTopic);
   removed_writer_ = writer(participant_.removed_topic(), TopicKind::kRemoved, kRemovedTopic);
-  background_writer_ = writer(participant_.background_topic(), TopicKind::kBackground, kBackgroundTopic);
+  background_writer_ =
+      writer(participant_.background_topic(), TopicKind::kBackground, kBackgroundTopic);
   rig_writer_ = writer(participant_.rig_topic(), TopicKind::kRig, kRigTopic);
   status_writer_ = writer(participant_.status_topic(), TopicKind::kStatus, kStatusTopic);
   if (!options_.node_name.empty()) {
@@ -33,7 +34,8 @@ DdsRegionSink::DdsRegionSink(DdsParticipant& participant, PublisherOptions optio
 
 DdsRegionSink::~DdsRegionSink() {
   // Deleting a writer unregisters its instances: readers see them NOT_ALIVE_NO_WRITERS at once.
-  for (dds_entity_t w : {regions_writer_, removed_writer_, background_writer_, rig_writer_, status_writer_}) {
+  for (dds_entity_t w :
+       {regions_writer_, removed_writer_, background_writer_, rig_writer_, status_writer_}) {
     if (w > 0) dds_delete(w);
   }
 }
@@ -48,7 +50,8 @@ bool DdsRegionSink::Write(dds_entity_t writer, const void* sample, const char* w
   return true;
 }
 
-bool DdsRegionSink::WriteRegion(dds_entity_t writer, const acq::PointRegion& region, bool* encode_failed) {
+bool DdsRegionSink::WriteRegion(dds_entity_t writer, const acq::PointRegion& region,
+                                bool* encode_failed) {
   EncodedHeader header;
   const auto t0 = std::chrono::steady_clock::now();
   try {
@@ -63,7 +66,8 @@ bool DdsRegionSink::WriteRegion(dds_entity_t writer, const acq::PointRegion& reg
   stats_.encode_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   tp_dds_Region sample{};
   FillRegionSample(region, header, payload_, &sample);
-  if (!Write(writer, &sample, writer == regions_writer_ ? kRegionsTopic : kBackgroundTopic)) return false;
+  if (!Write(writer, &sample, writer == regions_writer_ ? kRegionsTopic : kBackgroundTopic))
+    return false;
   stats_.payload_bytes += static_cast<int64_t>(payload_.size());
   stats_.raw_bytes += static_cast<int64_t>(region.points.size() * kRawBytesPerPoint);
   return true;

@@ -1,10 +1,9 @@
-// DdsRegionSink: the acquisition node's RegionSink over Cyclone DDS (publishes tp_rig, tp_background,
-// tp_regions, tp_region_removed and tp_status with the profiles of qos_profiles.h).
+// DdsRegionSink: the acquisition node's RegionSink over Cyclone DDS (publishes tp_rig,
+// tp_background, tp_regions, tp_region_removed and tp_status with the profiles of qos_profiles.h).
 //
-//   DdsOptions dds;                        // domain_id, partition, config (from --domain/--partition)
-//   DdsParticipant participant(dds);
-//   PublisherOptions po;                   // po.codec.resolution_m = 1e-3; po.node_name = "t0";
-//   DdsRegionSink sink(participant, po);
+//   DdsOptions dds;                        // domain_id, partition, config (from
+//   --domain/--partition) DdsParticipant participant(dds); PublisherOptions po; //
+//   po.codec.resolution_m = 1e-3; po.node_name = "t0"; DdsRegionSink sink(participant, po);
 //   sink.PublishRig(rig);                 // once (transient-local: late joiners get it)
 //   sink.PublishBackground(background);   // once per triple
 //   sink.PublishRegions(frame);           // every frame set
@@ -40,11 +39,11 @@ struct PublisherStats {
   int64_t backgrounds_written = 0;
   int64_t rigs_written = 0;
   int64_t statuses_written = 0;
-  int64_t payload_bytes = 0;   // encoded region bytes written
-  int64_t raw_bytes = 0;       // the same regions as float xyz + rgb (15 B / point)
-  int64_t drops = 0;           // writes dropped (timeout) plus regions the codec refused
+  int64_t payload_bytes = 0;  // encoded region bytes written
+  int64_t raw_bytes = 0;      // the same regions as float xyz + rgb (15 B / point)
+  int64_t drops = 0;          // writes dropped (timeout) plus regions the codec refused
   int64_t encode_errors = 0;
-  double encode_s = 0;         // total time in EncodeRegion
+  double encode_s = 0;  // total time in EncodeRegion
   std::string last_error;
 };
 
@@ -76,8 +75,8 @@ class DdsRegionSink : public acq::RegionSink {
   PublisherStats stats_;
   CodecScratch scratch_;
   std::vector<uint8_t> payload_;
-  dds_entity_t regions_writer_ = 0, removed_writer_ = 0, background_writer_ = 0, rig_writer_ = 0, status_writer_ = 0;
+  dds_entity_t regions_writer_ = 0, removed_writer_ = 0, background_writer_ = 0, rig_writer_ = 0,
+               status_writer_ = 0;
 };
-
 
 }  // namespace tp::transport

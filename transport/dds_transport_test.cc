@@ -5,6 +5,7 @@
 // dead node within 2 s), the test checks that it happens within a generous functional timeout
 // (5-10 s: shared 2-core machines stall) and records the measured time as a test property;
 // tp_bench_transport measures those times.
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -13,8 +14,6 @@
 #include <cstdlib>
 #include <functional>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "core/check.h"
 #include "core/subprocess.h"
@@ -30,10 +29,12 @@
 namespace tp::transport {
 namespace {
 
-constexpr double kFunctionalTimeoutS = 10.0;  // "it happens", not "it is fast"
+constexpr double kFunctionalTimeoutS = 10.0;       // "it happens", not "it is fast"
 constexpr double kQuantTolerance = 0.5e-3 + 1e-6;  // half a 1 mm step plus float rounding
 
-double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 // A partition of its own per test, so concurrent test processes on this machine never mix.
 DdsOptions UniqueOptions() {
@@ -44,8 +45,8 @@ DdsOptions UniqueOptions() {
 }
 
 // Polls `sub` until `done` or the timeout; calls `tick` between polls (e.g. to republish).
-bool PollUntil(RegionSubscriber& sub, const std::function<bool()>& done, double timeout_s = kFunctionalTimeoutS,
-               const std::function<void()>& tick = {}) {
+bool PollUntil(RegionSubscriber& sub, const std::function<bool()>& done,
+               double timeout_s = kFunctionalTimeoutS, const std::function<void()>& tick = {}) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
     if (done()) return true;
@@ -69,7 +70,8 @@ void ExpectSameRegion(const acq::PointRegion& got, const acq::PointRegion& want)
   EXPECT_EQ(got.timestamp_s, want.timestamp_s);
   EXPECT_EQ(got.frame_id, want.frame_id);
   for (int i = 0; i < want.num_points(); ++i) {
-    ASSERT_LE((got.points[i] - want.points[i]).cwiseAbs().maxCoeff(), kQuantTolerance) << "point " << i;
+    ASSERT_LE((got.points[i] - want.points[i]).cwiseAbs().maxCoeff(), kQuantTolerance)
+        << "point " << i;
     ASSERT_EQ(got.colors[i], want.colors[i]) << "point " << i;
   }
 }
@@ -95,16 +97,23 @@ TEST(DdsTransport, RegionsRigBackgroundStatusAndRemovalRoundTrip) {
   status.message = "fine";
 
   ASSERT_TRUE(PollUntil(
-      sub, [&] { return scene.rig && scene.backgrounds.count("t0") && scene.regions.size() == 3 && scene.status.count("t0"); },
-      kFunctionalTimeoutS, [&] {
+      sub,
+      [&] {
+        return scene.rig && scene.backgrounds.count("t0") && scene.regions.size() == 3 &&
+               scene.status.count("t0");
+      },
+      kFunctionalTimeoutS,
+      [&] {
         sink.PublishRegions(frame);  // best-effort: re-sent like every frame set
         sink.PublishStatus(status);
       }));
   EXPECT_EQ(scene.rig->num_cameras(), 6);
   EXPECT_EQ(scene.rig->triples().size(), 2u);
-  EXPECT_EQ(scene.rig->camera(scene.rig->FindCamera("t1_h")).world_from_cam.translation, Eigen::Vector3d(0.6, 0, 0));
+  EXPECT_EQ(scene.rig->camera(scene.rig->FindCamera("t1_h")).world_from_cam.translation,
+            Eigen::Vector3d(0.6, 0, 0));
   ExpectSameRegion(scene.backgrounds.at("t0"), background);
-  for (const acq::PointRegion& r : frame.regions) ExpectSameRegion(scene.regions.at({"t0", r.region_id}), r);
+  for (const acq::PointRegion& r : frame.regions)
+    ExpectSameRegion(scene.regions.at({"t0", r.region_id}), r);
   EXPECT_EQ(scene.status.at("t0").frames_processed, 42);
   EXPECT_EQ(scene.status.at("t0").message, "fine");
   EXPECT_TRUE(sub.alive().at("t0"));
@@ -117,15 +126,23 @@ TEST(DdsTransport, RegionsRigBackgroundStatusAndRemovalRoundTrip) {
   next.regions = {Region("t0", 1, 6), Region("t0", 3, 6)};
   next.removed = {2};
   sink.PublishRegions(next);
-  ASSERT_TRUE(PollUntil(sub, [&] {
-    return scene.regions.size() == 2 && scene.regions.count({"t0", 1}) && scene.regions.at({"t0", 1}).frame_index == 6 &&
-           scene.regions.at({"t0", 3}).frame_index == 6;
-  }, kFunctionalTimeoutS, [&] { sink.PublishRegions({"t0", 6, 0.0, next.regions, {}}); }));
+  ASSERT_TRUE(PollUntil(
+      sub,
+      [&] {
+        return scene.regions.size() == 2 && scene.regions.count({"t0", 1}) &&
+               scene.regions.at({"t0", 1}).frame_index == 6 &&
+               scene.regions.at({"t0", 3}).frame_index == 6;
+      },
+      kFunctionalTimeoutS,
+      [&] {
+        sink.PublishRegions({"t0", 6, 0.0, next.regions, {}});
+      }));
   EXPECT_EQ(scene.regions.count({"t0", 2}), 0u);
   EXPECT_GE(sub.stats().removed, 1);
   ExpectSameRegion(scene.regions.at({"t0", 3}), next.regions[1]);
   const PublisherStats ps = sink.stats();
-  // 3000-point regions at 1 mm: ~3.1 B/point against 15 (region_codec_test checks 5x at 250k points).
+  // 3000-point regions at 1 mm: ~3.1 B/point against 15 (region_codec_test checks 5x at 250k
+  // points).
   EXPECT_GT(ps.raw_bytes, 4 * ps.payload_bytes);
   EXPECT_EQ(ps.drops, 0);
 }
@@ -155,13 +172,14 @@ TEST(DdsTransport, OneSinkFedFromSeveralTripleThreads) {
     });
   }
   const bool all = PollUntil(sub, [&] {
-    return scene.regions.size() == 6 && scene.regions_received["t0"] > 20 && scene.regions_received["t1"] > 20 &&
-           scene.regions_received["t2"] > 20;
+    return scene.regions.size() == 6 && scene.regions_received["t0"] > 20 &&
+           scene.regions_received["t1"] > 20 && scene.regions_received["t2"] > 20;
   });
   stop = true;
   for (std::thread& t : threads) t.join();
   ASSERT_TRUE(all);
-  for (const auto& [key, r] : scene.regions) ExpectSameRegion(r, Region(key.first, key.second, r.frame_index, 2000));
+  for (const auto& [key, r] : scene.regions)
+    ExpectSameRegion(r, Region(key.first, key.second, r.frame_index, 2000));
   EXPECT_EQ(sub.stats().rejected_total(), 0);
   EXPECT_EQ(sink.drops(), 0);
 }
@@ -197,13 +215,18 @@ class BadSamples : public ::testing::Test {
     sub_ = std::make_unique<RegionSubscriber>(*sub_participant_, so, scene_.Callbacks());
     Qos q;
     ApplyProfile(TopicKind::kRegions, q.get());
-    writer_ = DdsCheck(dds_create_writer(pub_->publisher(), pub_->regions_topic(), q.get(), nullptr), "writer");
+    writer_ = DdsCheck(
+        dds_create_writer(pub_->publisher(), pub_->regions_topic(), q.get(), nullptr), "writer");
     ApplyProfile(TopicKind::kRig, q.get());
-    rig_writer_ = DdsCheck(dds_create_writer(pub_->publisher(), pub_->rig_topic(), q.get(), nullptr), "rig writer");
-    ASSERT_TRUE(PollUntil(*sub_, [&] { return sub_->matched_region_writers() > 0 && sub_->matched_rig_writers() > 0; }));
+    rig_writer_ = DdsCheck(
+        dds_create_writer(pub_->publisher(), pub_->rig_topic(), q.get(), nullptr), "rig writer");
+    ASSERT_TRUE(PollUntil(*sub_, [&] {
+      return sub_->matched_region_writers() > 0 && sub_->matched_rig_writers() > 0;
+    }));
   }
   // Writes `region` encoded at 1 mm with zstd, after `tamper` edits the wire sample.
-  void Write(const acq::PointRegion& region, const std::function<void(tp_dds_Region*, std::vector<uint8_t>*)>& tamper) {
+  void Write(const acq::PointRegion& region,
+             const std::function<void(tp_dds_Region*, std::vector<uint8_t>*)>& tamper) {
     EncodedHeader h;
     std::vector<uint8_t> payload;
     CodecScratch scratch;
@@ -232,13 +255,18 @@ TEST_F(BadSamples, EachIsRejectedAndCountedAndTheSceneIsUntouched) {
   ASSERT_TRUE(PollUntil(*sub_, [&] { return scene_.regions.count({"t0", 1}) > 0; }));
 
   Write(Region("t0", 2, 11), [](tp_dds_Region* s, std::vector<uint8_t>*) { s->num_points += 5; });
-  Write(Region("t0", 3, 11), [](tp_dds_Region* s, std::vector<uint8_t>*) { s->resolution_m = 0.f; });
-  Write(Region("t0", 4, 11), [](tp_dds_Region* s, std::vector<uint8_t>*) { s->resolution_m = 1.f; });
-  Write(Region("t0", 5, 11), [](tp_dds_Region*, std::vector<uint8_t>* p) { p->resize(p->size() / 2); });
-  Write(Region("t0", 6, 11), [](tp_dds_Region*, std::vector<uint8_t>* p) { p->resize(p->size() + 64, 0); });
+  Write(Region("t0", 3, 11),
+        [](tp_dds_Region* s, std::vector<uint8_t>*) { s->resolution_m = 0.f; });
+  Write(Region("t0", 4, 11),
+        [](tp_dds_Region* s, std::vector<uint8_t>*) { s->resolution_m = 1.f; });
+  Write(Region("t0", 5, 11),
+        [](tp_dds_Region*, std::vector<uint8_t>* p) { p->resize(p->size() / 2); });
+  Write(Region("t0", 6, 11),
+        [](tp_dds_Region*, std::vector<uint8_t>* p) { p->resize(p->size() + 64, 0); });
   Write(Region("intruder", 7, 11), nullptr);
   // The same id as the good region, damaged: must not replace it.
-  Write(Region("t0", 1, 11), [](tp_dds_Region* s, std::vector<uint8_t>* p) { p->resize(p->size() - 1); });
+  Write(Region("t0", 1, 11),
+        [](tp_dds_Region* s, std::vector<uint8_t>* p) { p->resize(p->size() - 1); });
   const acq::PointRegion last = Region("t0", 8, 12);
   Write(last, nullptr);
 

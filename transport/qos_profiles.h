@@ -5,7 +5,8 @@
 //   tp_region_removed reliable     volatile         keep-last 4      liveliness automatic 1 s
 //   tp_background    reliable      transient-local  keep-last 1      liveliness automatic 1 s
 //   tp_rig           reliable      transient-local  keep-last 1      liveliness automatic 1 s
-//   tp_status        reliable      volatile         keep-last 1      deadline 1 s, liveliness automatic 1 s
+//   tp_status        reliable      volatile         keep-last 1      deadline 1 s, liveliness
+//   automatic 1 s
 //
 // - Regions are re-sent every frame set, so losing one costs one frame; best-effort keeps a slow
 //   reader from throttling the node. Keep-last 1 per (source, region id) instance: a reader that
@@ -49,6 +50,8 @@ class Qos {
 // Fills `qos` with the profile of `kind` (writer and reader use the same one).
 void ApplyProfile(TopicKind kind, dds_qos_t* qos);
 
-inline dds_duration_t ToDuration(double seconds) { return static_cast<dds_duration_t>(seconds * 1e9); }
+inline dds_duration_t ToDuration(double seconds) {
+  return static_cast<dds_duration_t>(seconds * 1e9);
+}
 
 }  // namespace tp::transport

@@ -1,12 +1,12 @@
 #include "transport/region_codec.h"
 
-#include <cmath>
-#include <cstring>
-#include <memory>
-
 #include <lz4.h>
 #include <zstd.h>
 #include <zstd_errors.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
 
 #include "core/check.h"
 
@@ -26,7 +26,9 @@ ZstdContexts& Zstd() {
   return contexts;
 }
 
-bool IsQuantised(Codec c) { return c == Codec::kQuantZstd || c == Codec::kQuantLz4 || c == Codec::kQuantNone; }
+bool IsQuantised(Codec c) {
+  return c == Codec::kQuantZstd || c == Codec::kQuantLz4 || c == Codec::kQuantNone;
+}
 
 // Highest level a point inside [lo, hi] quantises to; the encoder and the decoder compute it the
 // same way from the same floats. Returns -1 when it does not fit 16 bits or the box is not finite.
@@ -47,10 +49,14 @@ inline uint16_t UnZigZag16(uint16_t z) { return static_cast<uint16_t>((z >> 1) ^
 
 const char* CodecName(Codec codec) {
   switch (codec) {
-    case Codec::kRaw: return "raw";
-    case Codec::kQuantZstd: return "zstd";
-    case Codec::kQuantLz4: return "lz4";
-    case Codec::kQuantNone: return "quant";
+    case Codec::kRaw:
+      return "raw";
+    case Codec::kQuantZstd:
+      return "zstd";
+    case Codec::kQuantLz4:
+      return "lz4";
+    case Codec::kQuantNone:
+      return "quant";
   }
   return "unknown";
 }
@@ -64,46 +70,63 @@ Codec ParseCodec(const std::string& text) {
 
 const char* DecodeStatusName(DecodeStatus status) {
   switch (status) {
-    case DecodeStatus::kOk: return "ok";
-    case DecodeStatus::kCountMismatch: return "count_mismatch";
-    case DecodeStatus::kBadQuantisation: return "bad_quantisation";
-    case DecodeStatus::kTruncated: return "truncated";
-    case DecodeStatus::kOversized: return "oversized";
-    case DecodeStatus::kBadCodec: return "bad_codec";
-    case DecodeStatus::kOutOfBox: return "out_of_box";
-    case DecodeStatus::kUnknownSource: return "unknown_source";
-    case DecodeStatus::kCount_: break;
+    case DecodeStatus::kOk:
+      return "ok";
+    case DecodeStatus::kCountMismatch:
+      return "count_mismatch";
+    case DecodeStatus::kBadQuantisation:
+      return "bad_quantisation";
+    case DecodeStatus::kTruncated:
+      return "truncated";
+    case DecodeStatus::kOversized:
+      return "oversized";
+    case DecodeStatus::kBadCodec:
+      return "bad_codec";
+    case DecodeStatus::kOutOfBox:
+      return "out_of_box";
+    case DecodeStatus::kUnknownSource:
+      return "unknown_source";
+    case DecodeStatus::kCount_:
+      break;
   }
   return "unknown";
 }
 
 void CodecOptions::Check() const {
-  TP_THROW_UNLESS(std::isfinite(resolution_m) && resolution_m >= kMinResolution && resolution_m <= kMaxResolution,
-                  "codec option 'resolution_m' = " << resolution_m << ": must lie in [" << kMinResolution << ", "
-                                                   << kMaxResolution << "] m");
+  TP_THROW_UNLESS(std::isfinite(resolution_m) && resolution_m >= kMinResolution &&
+                      resolution_m <= kMaxResolution,
+                  "codec option 'resolution_m' = " << resolution_m << ": must lie in ["
+                                                   << kMinResolution << ", " << kMaxResolution
+                                                   << "] m");
   TP_THROW_UNLESS(zstd_level >= -7 && zstd_level <= 19,
                   "codec option 'zstd_level' = " << zstd_level << ": must lie in [-7, 19]");
-  TP_THROW_UNLESS(static_cast<int>(codec) <= 3, "codec option 'codec': unknown id " << static_cast<int>(codec));
+  TP_THROW_UNLESS(static_cast<int>(codec) <= 3,
+                  "codec option 'codec': unknown id " << static_cast<int>(codec));
 }
 
 size_t MaxPayloadSize(Codec codec, size_t raw_size) {
   switch (codec) {
     case Codec::kRaw:
-    case Codec::kQuantNone: return raw_size;
-    case Codec::kQuantZstd: return ZSTD_compressBound(raw_size);
-    case Codec::kQuantLz4: return static_cast<size_t>(LZ4_compressBound(static_cast<int>(raw_size)));
+    case Codec::kQuantNone:
+      return raw_size;
+    case Codec::kQuantZstd:
+      return ZSTD_compressBound(raw_size);
+    case Codec::kQuantLz4:
+      return static_cast<size_t>(LZ4_compressBound(static_cast<int>(raw_size)));
   }
   return 0;
 }
 
-void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options, EncodedHeader* header,
-                  std::vector<uint8_t>* payload, CodecScratch* scratch) {
+void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options,
+                  EncodedHeader* header, std::vector<uint8_t>* payload, CodecScratch* scratch) {
   options.Check();
   const size_t n = region.points.size();
-  TP_THROW_UNLESS(region.colors.size() == n, "region " << region.source << "/" << region.region_id << ": "
-                                                       << n << " points but " << region.colors.size() << " colours");
-  TP_THROW_UNLESS(n <= kMaxPoints, "region " << region.source << "/" << region.region_id << ": " << n
-                                             << " points, more than the codec's limit " << kMaxPoints);
+  TP_THROW_UNLESS(region.colors.size() == n, "region " << region.source << "/" << region.region_id
+                                                       << ": " << n << " points but "
+                                                       << region.colors.size() << " colours");
+  TP_THROW_UNLESS(n <= kMaxPoints, "region " << region.source << "/" << region.region_id << ": "
+                                             << n << " points, more than the codec's limit "
+                                             << kMaxPoints);
   header->codec = options.codec;
   header->num_points = static_cast<uint32_t>(n);
   for (int a = 0; a < 3; ++a) {
@@ -128,10 +151,11 @@ void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options, E
   int64_t max_level[3];
   for (int a = 0; a < 3; ++a) {
     max_level[a] = MaxLevel(region.box_min[a], region.box_max[a], res_used);
-    TP_THROW_UNLESS(max_level[a] >= 0, "region " << region.source << "/" << region.region_id << ": box ["
-                                                 << region.box_min[a] << ", " << region.box_max[a] << "] on axis "
-                                                 << a << " does not fit 16-bit levels at resolution " << res_used
-                                                 << " m (or is not finite)");
+    TP_THROW_UNLESS(max_level[a] >= 0, "region " << region.source << "/" << region.region_id
+                                                 << ": box [" << region.box_min[a] << ", "
+                                                 << region.box_max[a] << "] on axis " << a
+                                                 << " does not fit 16-bit levels at resolution "
+                                                 << res_used << " m (or is not finite)");
   }
   header->raw_size = static_cast<uint32_t>(n * kQuantBytesPerPoint);
   std::vector<uint8_t>& raw = options.codec == Codec::kQuantNone ? *payload : scratch->raw;
@@ -145,11 +169,13 @@ void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options, E
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = region.points[i];
     for (int a = 0; a < 3; ++a) {
-      // x + 0.5 truncated is round-half-up for x >= -0.5 (std::round is a libm call without SSE4.1).
+      // x + 0.5 truncated is round-half-up for x >= -0.5 (std::round is a libm call without
+      // SSE4.1).
       const double x = (static_cast<double>(p[a]) - lo[a]) * inv + 0.5;
       const double level = static_cast<double>(static_cast<int64_t>(x >= 0 && x < 1e9 ? x : -1.0));
       TP_THROW_UNLESS(level >= 0 && level <= static_cast<double>(max_level[a]),
-                      "region " << region.source << "/" << region.region_id << ": point " << i << " (" << p.transpose()
+                      "region " << region.source << "/" << region.region_id << ": point " << i
+                                << " (" << p.transpose()
                                 << ") is outside the box or not finite (call UpdateBox)");
       const uint16_t q = static_cast<uint16_t>(level);
       const uint16_t z = ZigZag16(static_cast<uint16_t>(q - prev[a]));
@@ -168,11 +194,13 @@ void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options, E
   payload->resize(MaxPayloadSize(options.codec, raw.size()));
   size_t written = 0;
   if (options.codec == Codec::kQuantZstd) {
-    written = ZSTD_compressCCtx(Zstd().c, payload->data(), payload->size(), raw.data(), raw.size(), options.zstd_level);
+    written = ZSTD_compressCCtx(Zstd().c, payload->data(), payload->size(), raw.data(), raw.size(),
+                                options.zstd_level);
     TP_CHECK(!ZSTD_isError(written));
   } else {
-    const int w = LZ4_compress_default(reinterpret_cast<const char*>(raw.data()), reinterpret_cast<char*>(payload->data()),
-                                       static_cast<int>(raw.size()), static_cast<int>(payload->size()));
+    const int w = LZ4_compress_default(
+        reinterpret_cast<const char*>(raw.data()), reinterpret_cast<char*>(payload->data()),
+        static_cast<int>(raw.size()), static_cast<int>(payload->size()));
     TP_CHECK(w > 0 || raw.empty());
     written = static_cast<size_t>(w);
   }
@@ -200,7 +228,8 @@ DecodeStatus DecodeRegion(const EncodedHeader& header, const uint8_t* payload, s
     }
   } else {
     for (int a = 0; a < 3; ++a) {
-      if (!std::isfinite(header.box_min[a]) || !std::isfinite(header.box_max[a])) return DecodeStatus::kBadQuantisation;
+      if (!std::isfinite(header.box_min[a]) || !std::isfinite(header.box_max[a]))
+        return DecodeStatus::kBadQuantisation;
     }
   }
 
@@ -215,14 +244,17 @@ DecodeStatus DecodeRegion(const EncodedHeader& header, const uint8_t* payload, s
     const size_t frame = ZSTD_findFrameCompressedSize(payload, payload_size);
     if (ZSTD_isError(frame)) {
       // A frame cut short is the common failure; anything else is not a zstd stream of ours.
-      return ZSTD_getErrorCode(frame) == ZSTD_error_srcSize_wrong ? DecodeStatus::kTruncated : DecodeStatus::kBadCodec;
+      return ZSTD_getErrorCode(frame) == ZSTD_error_srcSize_wrong ? DecodeStatus::kTruncated
+                                                                  : DecodeStatus::kBadCodec;
     }
     if (frame < payload_size) return DecodeStatus::kOversized;  // trailing bytes
     const unsigned long long content = ZSTD_getFrameContentSize(payload, payload_size);
-    if (content == ZSTD_CONTENTSIZE_ERROR || content == ZSTD_CONTENTSIZE_UNKNOWN) return DecodeStatus::kBadCodec;
+    if (content == ZSTD_CONTENTSIZE_ERROR || content == ZSTD_CONTENTSIZE_UNKNOWN)
+      return DecodeStatus::kBadCodec;
     if (content != raw_size) return DecodeStatus::kCountMismatch;
     scratch->raw.resize(raw_size);
-    const size_t got = ZSTD_decompressDCtx(Zstd().d, scratch->raw.data(), raw_size, payload, payload_size);
+    const size_t got =
+        ZSTD_decompressDCtx(Zstd().d, scratch->raw.data(), raw_size, payload, payload_size);
     if (ZSTD_isError(got)) return DecodeStatus::kBadCodec;
     if (got != raw_size) return DecodeStatus::kTruncated;
     raw = scratch->raw.data();
@@ -230,8 +262,9 @@ DecodeStatus DecodeRegion(const EncodedHeader& header, const uint8_t* payload, s
     if (payload_size > MaxPayloadSize(codec, raw_size)) return DecodeStatus::kOversized;
     scratch->raw.resize(raw_size);
     if (raw_size > 0 || payload_size > 0) {
-      const int got = LZ4_decompress_safe(reinterpret_cast<const char*>(payload), reinterpret_cast<char*>(scratch->raw.data()),
-                                          static_cast<int>(payload_size), static_cast<int>(raw_size));
+      const int got = LZ4_decompress_safe(
+          reinterpret_cast<const char*>(payload), reinterpret_cast<char*>(scratch->raw.data()),
+          static_cast<int>(payload_size), static_cast<int>(raw_size));
       if (got < 0) return DecodeStatus::kTruncated;
       if (static_cast<size_t>(got) != raw_size) return DecodeStatus::kCountMismatch;
     }

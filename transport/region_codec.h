@@ -37,8 +37,8 @@ const char* CodecName(Codec codec);
 // Parses "raw", "zstd", "lz4", "quant"; throws InputError naming `text`.
 Codec ParseCodec(const std::string& text);
 
-constexpr double kMinResolution = 1e-5;   // 10 µm
-constexpr double kMaxResolution = 0.1;    // 10 cm
+constexpr double kMinResolution = 1e-5;    // 10 µm
+constexpr double kMaxResolution = 0.1;     // 10 cm
 constexpr uint32_t kMaxPoints = 4u << 20;  // 4 Mi points per region
 constexpr uint32_t kMaxQuantLevel = 65535;
 constexpr size_t kRawBytesPerPoint = 15;
@@ -64,13 +64,13 @@ struct EncodedHeader {
 
 enum class DecodeStatus : int {
   kOk = 0,
-  kCountMismatch,      // declared count does not match raw_size / the payload
-  kBadQuantisation,    // resolution out of range, or the box does not fit 16-bit levels
-  kTruncated,          // payload shorter than its header says (or decompresses short)
-  kOversized,          // payload longer than possible, or more than kMaxPoints
-  kBadCodec,           // unknown codec id or a stream the compressor rejects
-  kOutOfBox,           // a decoded level beyond the box
-  kUnknownSource,      // (subscriber) a region from a source it was not told about
+  kCountMismatch,    // declared count does not match raw_size / the payload
+  kBadQuantisation,  // resolution out of range, or the box does not fit 16-bit levels
+  kTruncated,        // payload shorter than its header says (or decompresses short)
+  kOversized,        // payload longer than possible, or more than kMaxPoints
+  kBadCodec,         // unknown codec id or a stream the compressor rejects
+  kOutOfBox,         // a decoded level beyond the box
+  kUnknownSource,    // (subscriber) a region from a source it was not told about
   kCount_,
 };
 constexpr int kNumDecodeStatus = static_cast<int>(DecodeStatus::kCount_);
@@ -85,8 +85,8 @@ struct CodecScratch {
 // point: call region.UpdateBox() first) into *payload and fills *header. Throws InputError naming
 // the region when the box does not fit the resolution, sizes differ, or a point is non-finite /
 // outside the box.
-void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options, EncodedHeader* header,
-                  std::vector<uint8_t>* payload, CodecScratch* scratch);
+void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options,
+                  EncodedHeader* header, std::vector<uint8_t>* payload, CodecScratch* scratch);
 
 // Decodes a payload into out->points / colors / box (other fields untouched). Never throws for bad
 // data; returns the reason instead.

@@ -45,8 +45,16 @@ void BM_Decode(benchmark::State& state, Codec codec) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
-BENCHMARK_CAPTURE(BM_Encode, zstd, Codec::kQuantZstd)->Arg(1000)->Arg(10000)->Arg(60000)->Arg(250000);
-BENCHMARK_CAPTURE(BM_Decode, zstd, Codec::kQuantZstd)->Arg(1000)->Arg(10000)->Arg(60000)->Arg(250000);
+BENCHMARK_CAPTURE(BM_Encode, zstd, Codec::kQuantZstd)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(60000)
+    ->Arg(250000);
+BENCHMARK_CAPTURE(BM_Decode, zstd, Codec::kQuantZstd)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(60000)
+    ->Arg(250000);
 BENCHMARK_CAPTURE(BM_Encode, lz4, Codec::kQuantLz4)->Arg(10000)->Arg(250000);
 BENCHMARK_CAPTURE(BM_Decode, lz4, Codec::kQuantLz4)->Arg(10000)->Arg(250000);
 BENCHMARK_CAPTURE(BM_Encode, raw, Codec::kRaw)->Arg(10000)->Arg(250000);

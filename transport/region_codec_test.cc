@@ -1,11 +1,11 @@
 #include "transport/region_codec.h"
 
-#include <cmath>
-#include <random>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <zstd.h>
+
+#include <cmath>
+#include <random>
 
 #include "core/check.h"
 #include "core/test_support.h"
@@ -59,7 +59,8 @@ TEST_P(CodecRoundTrip, WithinHalfAStepAndColoursExact) {
   const double tol = codec == Codec::kRaw ? 0.0 : res / 2 + kFloatSlack;
   double worst = 0;
   for (int i = 0; i < n; ++i) {
-    worst = std::max(worst, static_cast<double>((out.points[i] - r.points[i]).cwiseAbs().maxCoeff()));
+    worst =
+        std::max(worst, static_cast<double>((out.points[i] - r.points[i]).cwiseAbs().maxCoeff()));
     ASSERT_EQ(out.colors[i], r.colors[i]) << "point " << i;
   }
   EXPECT_LE(worst, tol);
@@ -71,9 +72,10 @@ TEST_P(CodecRoundTrip, WithinHalfAStepAndColoursExact) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Codecs, CodecRoundTrip,
-                         ::testing::Combine(::testing::Values(Codec::kRaw, Codec::kQuantZstd, Codec::kQuantLz4,
-                                                              Codec::kQuantNone),
-                                            ::testing::Values(0, 1, 1000, 60000), ::testing::Values(1e-3, 2.5e-4)));
+                         ::testing::Combine(::testing::Values(Codec::kRaw, Codec::kQuantZstd,
+                                                              Codec::kQuantLz4, Codec::kQuantNone),
+                                            ::testing::Values(0, 1, 1000, 60000),
+                                            ::testing::Values(1e-3, 2.5e-4)));
 
 TEST(RegionCodec, UnorderedPointsAndExtremeLevelsRoundTrip) {
   // Random order (large deltas, wrap-around mod 2^16) and points on the box corners.
@@ -83,7 +85,8 @@ TEST(RegionCodec, UnorderedPointsAndExtremeLevelsRoundTrip) {
   r.source = "t1";
   for (int i = 0; i < 5000; ++i) {
     r.points.emplace_back(u(rng), u(rng) * 0.01f, u(rng));
-    r.colors.push_back({static_cast<uint8_t>(rng()), static_cast<uint8_t>(rng()), static_cast<uint8_t>(rng())});
+    r.colors.push_back(
+        {static_cast<uint8_t>(rng()), static_cast<uint8_t>(rng()), static_cast<uint8_t>(rng())});
   }
   r.UpdateBox();
   r.points.push_back(r.box_min);
@@ -94,7 +97,8 @@ TEST(RegionCodec, UnorderedPointsAndExtremeLevelsRoundTrip) {
   acq::PointRegion out;
   ASSERT_EQ(Decode(e, &out), DecodeStatus::kOk);
   for (size_t i = 0; i < r.points.size(); ++i) {
-    ASSERT_LE((out.points[i] - r.points[i]).cwiseAbs().maxCoeff(), 0.5e-3 + 4e-6) << i;  // |x| up to 35 m
+    ASSERT_LE((out.points[i] - r.points[i]).cwiseAbs().maxCoeff(), 0.5e-3 + 4e-6)
+        << i;  // |x| up to 35 m
     ASSERT_EQ(out.colors[i], r.colors[i]);
   }
 }
@@ -116,16 +120,21 @@ TEST(RegionCodec, EncodeRejectsBadRegionsWithMessages) {
   std::vector<uint8_t> p;
   CodecScratch s;
   o.resolution_m = 0;
-  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(r, o, &h, &p, &s); }).find("resolution_m"), std::string::npos);
+  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(r, o, &h, &p, &s); }).find("resolution_m"),
+            std::string::npos);
   o.resolution_m = 1e-3;
   acq::PointRegion big = r;
   big.points[0].x() += 100.f;  // box from before: point outside it
-  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(big, o, &h, &p, &s); }).find("outside the box"), std::string::npos);
+  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(big, o, &h, &p, &s); }).find("outside the box"),
+            std::string::npos);
   big.UpdateBox();  // 100 m box at 1 mm does not fit 16 bits
-  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(big, o, &h, &p, &s); }).find("does not fit 16-bit"), std::string::npos);
+  EXPECT_NE(
+      InputErrorMessage([&] { EncodeRegion(big, o, &h, &p, &s); }).find("does not fit 16-bit"),
+      std::string::npos);
   acq::PointRegion mismatch = r;
   mismatch.colors.pop_back();
-  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(mismatch, o, &h, &p, &s); }).find("99 colours"), std::string::npos);
+  EXPECT_NE(InputErrorMessage([&] { EncodeRegion(mismatch, o, &h, &p, &s); }).find("99 colours"),
+            std::string::npos);
   EXPECT_NE(InputErrorMessage([] { ParseCodec("gzip"); }).find("'gzip'"), std::string::npos);
 }
 
@@ -186,7 +195,8 @@ TEST_P(CodecBadInput, EachMalformationIsNamed) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Codecs, CodecBadInput,
-                         ::testing::Values(Codec::kRaw, Codec::kQuantZstd, Codec::kQuantLz4, Codec::kQuantNone));
+                         ::testing::Values(Codec::kRaw, Codec::kQuantZstd, Codec::kQuantLz4,
+                                           Codec::kQuantNone));
 
 TEST(RegionCodec, ShrunkBoxGivesOutOfBox) {
   const acq::PointRegion r = Synthetic(2000);

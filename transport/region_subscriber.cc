@@ -21,12 +21,14 @@ struct SampleArray {
   }
   int Take(dds_entity_t reader, const char* what) {
     const int n = static_cast<int>(samples.size());
-    return DdsCheck(dds_take(reader, ptrs.data(), infos.data(), n, n), std::string("dds_take(") + what + ")");
+    return DdsCheck(dds_take(reader, ptrs.data(), infos.data(), n, n),
+                    std::string("dds_take(") + what + ")");
   }
   // Reads (leaves the samples in the reader's cache); `mask` selects sample/view/instance states.
   int Read(dds_entity_t reader, uint32_t mask, const char* what) {
     const int n = static_cast<int>(samples.size());
-    return DdsCheck(dds_read_mask(reader, ptrs.data(), infos.data(), n, n, mask), std::string("dds_read(") + what + ")");
+    return DdsCheck(dds_read_mask(reader, ptrs.data(), infos.data(), n, n, mask),
+                    std::string("dds_read(") + what + ")");
   }
   const dds_topic_descriptor_t* desc;
   std::vector<T> samples;
@@ -34,7 +36,9 @@ struct SampleArray {
   std::vector<dds_sample_info_t> infos;
 };
 
-double Seconds(std::chrono::steady_clock::duration d) { return std::chrono::duration<double>(d).count(); }
+double Seconds(std::chrono::steady_clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
 
 }  // namespace
 
@@ -52,11 +56,14 @@ struct RegionSubscriber::Impl {
 };
 
 void SubscriberOptions::Check() const {
-  TP_THROW_UNLESS(max_take >= 1 && max_take <= 1024, "subscriber option 'max_take' = " << max_take << ": must lie in [1, 1024]");
-  for (const std::string& s : sources) TP_THROW_UNLESS(!s.empty(), "subscriber option 'sources': empty source name");
+  TP_THROW_UNLESS(max_take >= 1 && max_take <= 1024,
+                  "subscriber option 'max_take' = " << max_take << ": must lie in [1, 1024]");
+  for (const std::string& s : sources)
+    TP_THROW_UNLESS(!s.empty(), "subscriber option 'sources': empty source name");
 }
 
-RegionSubscriber::RegionSubscriber(DdsParticipant& participant, SubscriberOptions options, SubscriberCallbacks callbacks)
+RegionSubscriber::RegionSubscriber(DdsParticipant& participant, SubscriberOptions options,
+                                   SubscriberCallbacks callbacks)
     : participant_(participant), options_(std::move(options)), callbacks_(std::move(callbacks)) {
   options_.Check();
   known_sources_.insert(options_.sources.begin(), options_.sources.end());
@@ -69,27 +76,35 @@ RegionSubscriber::RegionSubscriber(DdsParticipant& participant, SubscriberOption
   };
   regions_reader_ = reader(participant_.regions_topic(), TopicKind::kRegions, kRegionsTopic);
   removed_reader_ = reader(participant_.removed_topic(), TopicKind::kRemoved, kRemovedTopic);
-  background_reader_ = reader(participant_.background_topic(), TopicKind::kBackground, kBackgroundTopic);
+  background_reader_ =
+      reader(participant_.background_topic(), TopicKind::kBackground, kBackgroundTopic);
   rig_reader_ = reader(participant_.rig_topic(), TopicKind::kRig, kRigTopic);
   status_reader_ = reader(participant_.status_topic(), TopicKind::kStatus, kStatusTopic);
   waitset_ = DdsCheck(dds_create_waitset(participant_.participant()), "dds_create_waitset");
-  for (dds_entity_t r : {regions_reader_, removed_reader_, background_reader_, rig_reader_, status_reader_}) {
+  for (dds_entity_t r :
+       {regions_reader_, removed_reader_, background_reader_, rig_reader_, status_reader_}) {
     // Unread samples only: backgrounds are read, not taken, and stay in the cache.
-    const dds_entity_t rc = DdsCheck(
-        dds_create_readcondition(r, DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE),
-        "dds_create_readcondition");
+    const dds_entity_t rc =
+        DdsCheck(dds_create_readcondition(
+                     r, DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE),
+                 "dds_create_readcondition");
     DdsCheck(dds_waitset_attach(waitset_, rc, r), "dds_waitset_attach(read condition)");
   }
-  DdsCheck(dds_set_status_mask(status_reader_, DDS_LIVELINESS_CHANGED_STATUS | DDS_REQUESTED_DEADLINE_MISSED_STATUS),
+  DdsCheck(dds_set_status_mask(status_reader_, DDS_LIVELINESS_CHANGED_STATUS |
+                                                   DDS_REQUESTED_DEADLINE_MISSED_STATUS),
            "dds_set_status_mask(tp_status reader)");
-  DdsCheck(dds_set_status_mask(regions_reader_, DDS_SAMPLE_LOST_STATUS), "dds_set_status_mask(tp_regions reader)");
-  DdsCheck(dds_waitset_attach(waitset_, status_reader_, status_reader_), "dds_waitset_attach(tp_status reader)");
-  DdsCheck(dds_waitset_attach(waitset_, regions_reader_, regions_reader_), "dds_waitset_attach(tp_regions reader)");
+  DdsCheck(dds_set_status_mask(regions_reader_, DDS_SAMPLE_LOST_STATUS),
+           "dds_set_status_mask(tp_regions reader)");
+  DdsCheck(dds_waitset_attach(waitset_, status_reader_, status_reader_),
+           "dds_waitset_attach(tp_status reader)");
+  DdsCheck(dds_waitset_attach(waitset_, regions_reader_, regions_reader_),
+           "dds_waitset_attach(tp_regions reader)");
 }
 
 RegionSubscriber::~RegionSubscriber() {
   if (waitset_ > 0) dds_delete(waitset_);
-  for (dds_entity_t r : {regions_reader_, removed_reader_, background_reader_, rig_reader_, status_reader_}) {
+  for (dds_entity_t r :
+       {regions_reader_, removed_reader_, background_reader_, rig_reader_, status_reader_}) {
     if (r > 0) dds_delete(r);  // deletes its read condition too
   }
 }
@@ -100,18 +115,21 @@ bool RegionSubscriber::IsKnownSource(const std::string& source) const {
 
 int RegionSubscriber::matched_region_writers() const {
   dds_subscription_matched_status_t st;
-  DdsCheck(dds_get_subscription_matched_status(regions_reader_, &st), "dds_get_subscription_matched_status(tp_regions)");
+  DdsCheck(dds_get_subscription_matched_status(regions_reader_, &st),
+           "dds_get_subscription_matched_status(tp_regions)");
   return static_cast<int>(st.current_count);
 }
 
 int RegionSubscriber::matched_rig_writers() const {
   dds_subscription_matched_status_t st;
-  DdsCheck(dds_get_subscription_matched_status(rig_reader_, &st), "dds_get_subscription_matched_status(tp_rig)");
+  DdsCheck(dds_get_subscription_matched_status(rig_reader_, &st),
+           "dds_get_subscription_matched_status(tp_rig)");
   return static_cast<int>(st.current_count);
 }
 
 int RegionSubscriber::Poll(double timeout_s) {
-  DdsCheck(dds_waitset_wait(waitset_, nullptr, 0, ToDuration(std::max(0.0, timeout_s))), "dds_waitset_wait");
+  DdsCheck(dds_waitset_wait(waitset_, nullptr, 0, ToDuration(std::max(0.0, timeout_s))),
+           "dds_waitset_wait");
   int handled = 0;
   // Calibration first, so a rig arriving with the first regions already names their sources.
   handled += TakeRigs();
@@ -129,7 +147,9 @@ int RegionSubscriber::ReadBackgrounds() {
   SampleArray<tp_dds_Region>& a = impl_->backgrounds;
   int handled = 0;
   const bool rescan = !newly_known_.empty();
-  const uint32_t mask = rescan ? DDS_ANY_STATE : (DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE);
+  const uint32_t mask =
+      rescan ? DDS_ANY_STATE
+             : (DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE);
   // One sample per call: dds_read returns the same samples again, so walk the instances with
   // dds_read_next-like masks by reading with a large enough array instead.
   const int want = static_cast<int>(known_sources_.size()) + 16;
@@ -159,7 +179,8 @@ int RegionSubscriber::TakeRegions(dds_entity_t reader, bool background) {
   for (;;) {
     const int n = a.Take(reader, kRegionsTopic);
     for (int i = 0; i < n; ++i) {
-      if (!a.infos[i].valid_data) continue;  // unregistered / disposed instance: liveliness comes from tp_status
+      if (!a.infos[i].valid_data)
+        continue;  // unregistered / disposed instance: liveliness comes from tp_status
       ++handled;
       HandleRegionSample(a.samples[i], a.infos[i], background);
     }
@@ -168,7 +189,8 @@ int RegionSubscriber::TakeRegions(dds_entity_t reader, bool background) {
   return handled;
 }
 
-void RegionSubscriber::HandleRegionSample(const tp_dds_Region& s, const dds_sample_info_t& sample_info, bool background) {
+void RegionSubscriber::HandleRegionSample(const tp_dds_Region& s,
+                                          const dds_sample_info_t& sample_info, bool background) {
   {
     {
       const std::string source = s.source ? s.source : "";
@@ -177,7 +199,8 @@ void RegionSubscriber::HandleRegionSample(const tp_dds_Region& s, const dds_samp
         return;
       }
       const auto t0 = std::chrono::steady_clock::now();
-      const DecodeStatus st = DecodeRegion(HeaderOf(s), s.payload._buffer, s.payload._length, &decoded_, &scratch_);
+      const DecodeStatus st =
+          DecodeRegion(HeaderOf(s), s.payload._buffer, s.payload._length, &decoded_, &scratch_);
       if (st != DecodeStatus::kOk) {
         ++stats_.rejected[static_cast<int>(st)];
         return;
@@ -236,7 +259,8 @@ int RegionSubscriber::TakeRigs() {
       const std::string source = s.source ? s.source : "";
       const std::string name = s.rig_name ? s.rig_name : "";
       try {
-        Rig rig = ParseRig(s.rig_yaml ? s.rig_yaml : "", "rig sample '" + name + "' from '" + source + "'");
+        Rig rig = ParseRig(s.rig_yaml ? s.rig_yaml : "",
+                           "rig sample '" + name + "' from '" + source + "'");
         for (const Triple& t : rig.triples()) {
           if (known_sources_.insert(t.name).second) newly_known_.insert(t.name);
         }
@@ -283,13 +307,16 @@ int RegionSubscriber::TakeStatus() {
 
 void RegionSubscriber::UpdateStatuses() {
   dds_sample_lost_status_t lost;
-  DdsCheck(dds_get_sample_lost_status(regions_reader_, &lost), "dds_get_sample_lost_status(tp_regions)");
+  DdsCheck(dds_get_sample_lost_status(regions_reader_, &lost),
+           "dds_get_sample_lost_status(tp_regions)");
   stats_.samples_lost = lost.total_count;
   dds_requested_deadline_missed_status_t dl;
-  DdsCheck(dds_get_requested_deadline_missed_status(status_reader_, &dl), "dds_get_requested_deadline_missed_status");
+  DdsCheck(dds_get_requested_deadline_missed_status(status_reader_, &dl),
+           "dds_get_requested_deadline_missed_status");
   stats_.deadline_missed = dl.total_count;
   dds_liveliness_changed_status_t lv;
-  DdsCheck(dds_get_liveliness_changed_status(status_reader_, &lv), "dds_get_liveliness_changed_status");
+  DdsCheck(dds_get_liveliness_changed_status(status_reader_, &lv),
+           "dds_get_liveliness_changed_status");
   if (lv.alive_count_change != 0 || lv.not_alive_count_change != 0) CheckStatusWriters();
 }
 
@@ -307,8 +334,9 @@ void RegionSubscriber::MarkDead(const std::string& source) {
 void RegionSubscriber::CheckStatusWriters() {
   std::vector<dds_instance_handle_t> matched(64);
   for (;;) {
-    const dds_return_t n = DdsCheck(dds_get_matched_publications(status_reader_, matched.data(), matched.size()),
-                                    "dds_get_matched_publications(tp_status)");
+    const dds_return_t n =
+        DdsCheck(dds_get_matched_publications(status_reader_, matched.data(), matched.size()),
+                 "dds_get_matched_publications(tp_status)");
     if (static_cast<size_t>(n) <= matched.size()) {
       matched.resize(static_cast<size_t>(n));
       break;
@@ -360,7 +388,8 @@ SubscriberCallbacks ReceivedScene::Callbacks(SubscriberCallbacks chain) {
   return c;
 }
 
-void ReceivedScene::Collect(std::vector<Eigen::Vector3f>* points, std::vector<acq::Rgb8>* colors) const {
+void ReceivedScene::Collect(std::vector<Eigen::Vector3f>* points,
+                            std::vector<acq::Rgb8>* colors) const {
   points->clear();
   colors->clear();
   for (const auto& [source, bg] : backgrounds) {

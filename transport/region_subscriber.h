@@ -8,7 +8,8 @@
 // Poll() waits on one waitset (data on any of the five readers, liveliness or deadline changes),
 // takes everything into preallocated sample arrays (SubscriberOptions::max_take per reader),
 // decodes regions into a reused PointRegion and calls the callbacks on the calling thread. The
-// PointRegion handed to on_region / on_background is only valid during the call: copy what you keep.
+// PointRegion handed to on_region / on_background is only valid during the call: copy what you
+// keep.
 //
 // Bad samples are rejected and counted (stats().rejected[DecodeStatus]) and nothing else changes:
 // declared count not matching the payload, out-of-range quantisation, truncated or oversized
@@ -45,7 +46,7 @@ namespace tp::transport {
 struct SubscriberOptions {
   std::vector<std::string> sources;  // accepted region sources (plus the received rigs' triples)
   bool accept_any_source = false;
-  int max_take = 8;                  // preallocated samples per reader and take call
+  int max_take = 8;  // preallocated samples per reader and take call
   void Check() const;
 };
 
@@ -58,7 +59,8 @@ struct RegionInfo {
 
 struct SubscriberCallbacks {
   std::function<void(const acq::PointRegion&, const RegionInfo&)> on_region;
-  std::function<void(const std::string& source, uint32_t region_id, int64_t frame_index)> on_removed;
+  std::function<void(const std::string& source, uint32_t region_id, int64_t frame_index)>
+      on_removed;
   std::function<void(const acq::PointRegion&, const RegionInfo&)> on_background;
   std::function<void(const Rig&, const std::string& source)> on_rig;
   std::function<void(const acq::NodeStatus&)> on_status;
@@ -82,7 +84,8 @@ struct SubscriberStats {
 class RegionSubscriber {
  public:
   // Creates the readers (qos_profiles.h) and the waitset. The participant must outlive this.
-  RegionSubscriber(DdsParticipant& participant, SubscriberOptions options, SubscriberCallbacks callbacks);
+  RegionSubscriber(DdsParticipant& participant, SubscriberOptions options,
+                   SubscriberCallbacks callbacks);
   ~RegionSubscriber();
   RegionSubscriber(const RegionSubscriber&) = delete;
   RegionSubscriber& operator=(const RegionSubscriber&) = delete;
@@ -103,7 +106,8 @@ class RegionSubscriber {
   struct Impl;
   int TakeRegions(dds_entity_t reader, bool background);
   int ReadBackgrounds();
-  void HandleRegionSample(const ::tp_dds_Region& sample, const dds_sample_info_t& info, bool background);
+  void HandleRegionSample(const ::tp_dds_Region& sample, const dds_sample_info_t& info,
+                          bool background);
   int TakeRemoved();
   int TakeRigs();
   int TakeStatus();
@@ -122,7 +126,8 @@ class RegionSubscriber {
   std::unique_ptr<Impl> impl_;
   acq::PointRegion decoded_;
   CodecScratch scratch_;
-  dds_entity_t regions_reader_ = 0, removed_reader_ = 0, background_reader_ = 0, rig_reader_ = 0, status_reader_ = 0;
+  dds_entity_t regions_reader_ = 0, removed_reader_ = 0, background_reader_ = 0, rig_reader_ = 0,
+               status_reader_ = 0;
   dds_entity_t waitset_ = 0;
 };
 
@@ -130,12 +135,12 @@ class RegionSubscriber {
 // thread-safe: use it from the thread that calls Poll().
 struct ReceivedScene {
   std::map<std::pair<std::string, uint32_t>, acq::PointRegion> regions;  // (source, region id)
-  std::map<std::string, acq::PointRegion> backgrounds;                    // by source
+  std::map<std::string, acq::PointRegion> backgrounds;                   // by source
   std::optional<Rig> rig;
   std::map<std::string, acq::NodeStatus> status;
   std::map<std::string, int64_t> regions_received;  // samples accepted per source
   std::map<std::string, std::set<uint32_t>> region_ids_seen;
-  std::map<std::string, int> dead_events;           // per source
+  std::map<std::string, int> dead_events;  // per source
 
   // Callbacks that keep this scene up to date; `chain` (optional) is called after each.
   SubscriberCallbacks Callbacks(SubscriberCallbacks chain = {});

@@ -24,7 +24,7 @@ struct SyntheticRegionOptions {
 
 // Region `region_id` of `source` at `frame_index` (the blob moves a little from frame to frame);
 // box set (UpdateBox), frame_id "world", timestamp_s = frame_index / 30.
-acq::PointRegion MakeSyntheticRegion(const std::string& source, uint32_t region_id, int64_t frame_index,
-                                     const SyntheticRegionOptions& options);
+acq::PointRegion MakeSyntheticRegion(const std::string& source, uint32_t region_id,
+                                     int64_t frame_index, const SyntheticRegionOptions& options);
 
 }  // namespace tp::transport

@@ -12,7 +12,8 @@ Rig MakeSyntheticRig(const std::string& rig_name, const std::vector<std::string>
       RigCamera c;
       c.name = t + suffix[k];
       c.camera = PinholeCamera(640, 480, 525, 525, 319.5, 239.5);
-      c.world_from_cam = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0, 0) + offset[k]);
+      c.world_from_cam =
+          Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0, 0) + offset[k]);
       rig.AddCamera(c);
     }
     rig.AddTriple(t, t + "_ref", t + "_h", t + "_v");

@@ -1,13 +1,12 @@
 // tp_listen and tp_publish_synthetic as programs: exit codes, and tp_listen's PLY of the received
 // scene (background plus the latest regions) read back.
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "acquisition/point_region.h"
 #include "core/subprocess.h"
@@ -31,11 +30,22 @@ TEST(TransportTools, ListenWritesTheReceivedSceneToPly) {
   const std::string dir = tp::testing::MakeTempDir("tp_listen_ply");
   const std::string partition = "tp_tools_" + std::to_string(getpid());
   // Publisher: background of 5000 points and two regions of 1000, every 50 ms, until killed.
-  std::vector<std::string> args = {TP_PUBLISH_SYNTHETIC, "--partition", partition, "--rate", "20", "--regions", "2",
-                                   "--points", "1000", "--background-points", "5000", "--quiet"};
+  std::vector<std::string> args = {TP_PUBLISH_SYNTHETIC,
+                                   "--partition",
+                                   partition,
+                                   "--rate",
+                                   "20",
+                                   "--regions",
+                                   "2",
+                                   "--points",
+                                   "1000",
+                                   "--background-points",
+                                   "5000",
+                                   "--quiet"};
   tp::Subprocess publisher(args);
   const std::string ply = dir + "/scene.ply";
-  const int rc = ExitCode(std::string(TP_LISTEN) + " --partition " + partition + " --duration 2.5 --quiet --ply " + ply);
+  const int rc = ExitCode(std::string(TP_LISTEN) + " --partition " + partition +
+                          " --duration 2.5 --quiet --ply " + ply);
   publisher.Kill();  // killed, not stopped: it does not get to remove its regions
   ASSERT_EQ(rc, 0);
   std::vector<Eigen::Vector3f> points;

@@ -33,7 +33,6 @@ using namespace tp::acq;
 
 namespace {
 
-
 // Sends everything to several sinks (e.g. DDS and PLY files).
 class FanOutSink : public RegionSink {
  public:
@@ -68,17 +67,23 @@ void OnSignal(int) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_acquire", "Remote acquisition node: trinocular depth of changed regions, streamed as textured points.");
-  std::string dataset, scene, rig_path, cameras, triples, mode = "fast", ply, record, stats_json, partition = "tp",
-      background_dir;
+  ArgParser args(
+      "tp_acquire",
+      "Remote acquisition node: trinocular depth of changed regions, streamed as textured points.");
+  std::string dataset, scene, rig_path, cameras, triples, mode = "fast", ply, record, stats_json,
+                                                          partition = "tp", background_dir;
   int background_frames = 1;
-  int domain = 0, frames = -1, queue = 2, stride = 1, ply_every = 1, min_d = -1, ndisp = -1, learn = 5;
+  int domain = 0, frames = -1, queue = 2, stride = 1, ply_every = 1, min_d = -1, ndisp = -1,
+      learn = 5;
   double speed = 1.0, max_depth = 6.0;
-  bool realtime = false, loop = false, publish = false, quiet = false, json = false, no_background = false;
+  bool realtime = false, loop = false, publish = false, quiet = false, json = false,
+       no_background = false;
   args.AddString("--dataset", &dataset, "DIR", "source: a recorded dataset (datasets/README.md)");
   args.AddString("--scene", &scene, "YAML", "source: render the synthetic world live");
-  args.AddString("--rig", &rig_path, "YAML", "source: live cameras; the rig calibration (with --cameras)");
-  args.AddString("--cameras", &cameras, "LIST", "source: live cameras; one VideoCapture spec per rig camera (index or URL)");
+  args.AddString("--rig", &rig_path, "YAML",
+                 "source: live cameras; the rig calibration (with --cameras)");
+  args.AddString("--cameras", &cameras, "LIST",
+                 "source: live cameras; one VideoCapture spec per rig camera (index or URL)");
   args.AddString("--triples", &triples, "LIST", "triples to run (default: all of the rig's)");
   args.AddString("--mode", &mode, "fast|quality", "matcher mode");
   args.AddInt("--min-disparity", &min_d, "D", "smallest disparity searched (default 40)");
@@ -87,26 +92,34 @@ int main(int argc, char** argv) {
   args.AddInt("--stride", &stride, "N", "keep every n-th pixel's point (1 = all)");
   args.AddDouble("--max-depth", &max_depth, "M", "drop points farther than this (metres)");
   args.AddFlag("--no-background", &no_background, "do not compute the static background's points");
-  args.AddString("--background", &background_dir, "DIR", "a dataset of the empty scene: the background (else learned from the first frames)");
-  args.AddInt("--background-frames", &background_frames, "N", "with --background: how many of its frame sets to use");
-  args.AddFlag("--realtime", &realtime, "dataset: play at the recorded rate (default: as fast as possible)");
+  args.AddString(
+      "--background", &background_dir, "DIR",
+      "a dataset of the empty scene: the background (else learned from the first frames)");
+  args.AddInt("--background-frames", &background_frames, "N",
+              "with --background: how many of its frame sets to use");
+  args.AddFlag("--realtime", &realtime,
+               "dataset: play at the recorded rate (default: as fast as possible)");
   args.AddDouble("--speed", &speed, "X", "dataset: real-time speed factor");
   args.AddFlag("--loop", &loop, "dataset: start again at the end");
   args.AddInt("--frames", &frames, "N", "stop after N frame sets");
   args.AddInt("--queue", &queue, "N", "frame sets queued per triple before the oldest is dropped");
-  args.AddFlag("--publish", &publish, "publish over Cyclone DDS (loopback unless CYCLONEDDS_URI says otherwise)");
+  args.AddFlag("--publish", &publish,
+               "publish over Cyclone DDS (loopback unless CYCLONEDDS_URI says otherwise)");
   args.AddInt("--domain", &domain, "ID", "DDS domain id");
   args.AddString("--partition", &partition, "NAME", "DDS partition");
   args.AddString("--ply", &ply, "DIR", "write regions (and backgrounds) as PLY files into DIR");
   args.AddInt("--ply-every", &ply_every, "N", "with --ply: only every n-th frame's regions");
   args.AddString("--record", &record, "DIR", "record the frame sets seen to a dataset");
-  args.AddString("--stats-json", &stats_json, "FILE", "write the run's report (timings, drops) as JSON");
+  args.AddString("--stats-json", &stats_json, "FILE",
+                 "write the run's report (timings, drops) as JSON");
   args.AddFlag("--json", &json, "print the report JSON on stdout");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   const int sources = !dataset.empty() + !scene.empty() + !cameras.empty();
   if (sources != 1 || (!cameras.empty() && rig_path.empty())) {
-    std::fprintf(stderr, "tp_acquire: give exactly one source: --dataset DIR, --scene YAML, or --rig YAML --cameras LIST\n%s",
+    std::fprintf(stderr,
+                 "tp_acquire: give exactly one source: --dataset DIR, --scene YAML, or --rig YAML "
+                 "--cameras LIST\n%s",
                  args.Usage().c_str());
     return kExitUsage;
   }
@@ -115,7 +128,9 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   if (queue < 1 || stride < 1 || ply_every < 1 || learn < 1 || speed <= 0) {
-    std::fprintf(stderr, "tp_acquire: --queue, --stride, --ply-every and --learn-frames must be >= 1, --speed > 0\n");
+    std::fprintf(stderr,
+                 "tp_acquire: --queue, --stride, --ply-every and --learn-frames must be >= 1, "
+                 "--speed > 0\n");
     return kExitUsage;
   }
   return RunWithExitCodes("tp_acquire", [&]() -> int {
@@ -150,7 +165,8 @@ int main(int argc, char** argv) {
     no.max_frames = frames;
     no.record_dir = record;
     no.progress = !quiet;
-    no.pipeline = PipelineOptionsFor(mode == "quality" ? StereoMode::kQuality : StereoMode::kFast, min_d, ndisp);
+    no.pipeline = PipelineOptionsFor(mode == "quality" ? StereoMode::kQuality : StereoMode::kFast,
+                                     min_d, ndisp);
     TriplePipelineOptions& po = no.pipeline;
     po.change.learn_frames = learn;
     po.point_stride = stride;
@@ -175,14 +191,16 @@ int main(int argc, char** argv) {
       dds_sink = std::make_unique<transport::DdsRegionSink>(*participant, popt);
       sink.Add(dds_sink.get());
       if (!quiet)
-        std::fprintf(stderr, "[tp_acquire] publishing on domain %d, partition '%s' (%s)\n", domain, partition.c_str(),
-                     participant->config_source().c_str());
+        std::fprintf(stderr, "[tp_acquire] publishing on domain %d, partition '%s' (%s)\n", domain,
+                     partition.c_str(), participant->config_source().c_str());
     }
     if (!background_dir.empty()) {
       RecordedFrameSource bg(background_dir);
       FrameSet fs;
-      while (static_cast<int>(no.background.size()) < background_frames && bg.Next(&fs)) no.background.push_back(fs);
-      TP_THROW_UNLESS(!no.background.empty(), background_dir << ": no readable frame set for the background");
+      while (static_cast<int>(no.background.size()) < background_frames && bg.Next(&fs))
+        no.background.push_back(fs);
+      TP_THROW_UNLESS(!no.background.empty(),
+                      background_dir << ": no readable frame set for the background");
     }
     AcquisitionNode node(source.get(), &sink, no);
     g_node = &node;
@@ -198,26 +216,34 @@ int main(int argc, char** argv) {
         const FusionReport fr = FuseRegions(backgrounds, FusionOptions{}, "fused", &fused);
         WritePly(ply + "/background_fused.ply", fused);
         if (!quiet)
-          std::fprintf(stderr, "[tp_acquire] fused background: %lld points in, %lld out (%s/background_fused.ply)\n",
-                       static_cast<long long>(fr.input), static_cast<long long>(fr.output), ply.c_str());
+          std::fprintf(
+              stderr,
+              "[tp_acquire] fused background: %lld points in, %lld out (%s/background_fused.ply)\n",
+              static_cast<long long>(fr.input), static_cast<long long>(fr.output), ply.c_str());
       }
     }
     const Json js = report.ToJson();
     if (!stats_json.empty()) WriteJsonFile(stats_json, js);
     if (json) std::printf("%s\n", DumpJson(js).c_str());
     if (!quiet) {
-      std::fprintf(stderr, "[tp_acquire] %lld frame sets in %.1f s (%.1f rig frames/s), %lld unreadable, sink drops %lld, peak RSS %.0f MB\n",
-                   static_cast<long long>(report.frames_read), report.wall_s, report.rig_frames_per_s,
-                   static_cast<long long>(report.source_skipped), static_cast<long long>(report.sink_drops),
-                   report.peak_rss_bytes / 1048576.0);
+      std::fprintf(stderr,
+                   "[tp_acquire] %lld frame sets in %.1f s (%.1f rig frames/s), %lld unreadable, "
+                   "sink drops %lld, peak RSS %.0f MB\n",
+                   static_cast<long long>(report.frames_read), report.wall_s,
+                   report.rig_frames_per_s, static_cast<long long>(report.source_skipped),
+                   static_cast<long long>(report.sink_drops), report.peak_rss_bytes / 1048576.0);
       for (const TripleReport& t : report.triples)
         std::fprintf(stderr,
-                     "[tp_acquire] %s: %lld processed, %lld learning, %lld skipped, %lld dropped, %lld regions, %lld points, %.1f %% changed; "
-                     "ms p50/p95: rectify %.1f/%.1f change %.1f/%.1f stereo %.1f/%.1f points %.1f/%.1f total %.1f/%.1f\n",
-                     t.name.c_str(), static_cast<long long>(t.processed), static_cast<long long>(t.learning),
-                     static_cast<long long>(t.skipped), static_cast<long long>(t.dropped), static_cast<long long>(t.regions),
-                     static_cast<long long>(t.points), 100.0 * t.changed_fraction, t.rectify.p50, t.rectify.p95, t.change.p50, t.change.p95,
-                     t.stereo.p50, t.stereo.p95, t.points_stage.p50, t.points_stage.p95, t.total.p50, t.total.p95);
+                     "[tp_acquire] %s: %lld processed, %lld learning, %lld skipped, %lld dropped, "
+                     "%lld regions, %lld points, %.1f %% changed; "
+                     "ms p50/p95: rectify %.1f/%.1f change %.1f/%.1f stereo %.1f/%.1f points "
+                     "%.1f/%.1f total %.1f/%.1f\n",
+                     t.name.c_str(), static_cast<long long>(t.processed),
+                     static_cast<long long>(t.learning), static_cast<long long>(t.skipped),
+                     static_cast<long long>(t.dropped), static_cast<long long>(t.regions),
+                     static_cast<long long>(t.points), 100.0 * t.changed_fraction, t.rectify.p50,
+                     t.rectify.p95, t.change.p50, t.change.p95, t.stereo.p50, t.stereo.p95,
+                     t.points_stage.p50, t.points_stage.p95, t.total.p50, t.total.p95);
     }
     return kExitOk;
   });

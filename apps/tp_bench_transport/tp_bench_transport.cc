@@ -2,14 +2,15 @@
 //
 //  codec      per region size (1k, 10k, 60k, 250k synthetic scan points, 1 mm): bytes per point and
 //             encode / decode time per point for quantised+zstd, quantised+lz4, quantised only, raw
-//             float xyz+rgb, and Draco (libdraco, positions quantised to a step <= 1 mm, 8-bit colour;
-//             speed 5 and 10) on the same regions; one core, median of --reps runs.
-//  latency    publish-to-take between two processes on loopback, as a ping-pong (our region sample of
-//             the zstd-encoded size, region QoS: best-effort, keep-last 1): round trip / 2, p50, p99;
-//             then `ddsperf -u ping size S waitset` / `ddsperf -u pong waitset` (our subscriber is
-//             waitset-driven too) with S the same serialised size, and the ratio ours / ddsperf; and
-//             ddsperf in its default listener mode for reference. The codec's time is reported
-//             separately (codec section).
+//             float xyz+rgb, and Draco (libdraco, positions quantised to a step <= 1 mm, 8-bit
+//             colour; speed 5 and 10) on the same regions; one core, median of --reps runs.
+//  latency    publish-to-take between two processes on loopback, as a ping-pong (our region sample
+//  of
+//             the zstd-encoded size, region QoS: best-effort, keep-last 1): round trip / 2, p50,
+//             p99; then `ddsperf -u ping size S waitset` / `ddsperf -u pong waitset` (our
+//             subscriber is waitset-driven too) with S the same serialised size, and the ratio ours
+//             / ddsperf; and ddsperf in its default listener mode for reference. The codec's time
+//             is reported separately (codec section).
 //  throughput a publisher writing as fast as it can to a subscriber process (reliable keep-all, as
 //             ddsperf's default; region ids cycling over 64 instances); what arrives, samples/s and
 //             MB/s; then `ddsperf pub size S` / `ddsperf sub waitset` (median of per-second rates).
@@ -22,6 +23,9 @@
 //
 //   tp_bench_transport --json > out/bench/transport.json
 //   tp_bench_transport --sizes 1000,10000 --seconds 1 --no-ddsperf
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/point_cloud/point_cloud_builder.h>
 #include <sched.h>
 #include <unistd.h>
 
@@ -37,10 +41,6 @@
 #include <regex>
 #include <sstream>
 #include <thread>
-
-#include <draco/compression/decode.h>
-#include <draco/compression/encode.h>
-#include <draco/point_cloud/point_cloud_builder.h>
 
 #include "core/check.h"
 #include "core/cli.h"
@@ -127,13 +127,20 @@ CodecRow BenchOurCodec(const acq::PointRegion& region, Codec codec, int reps) {
   const double n = std::max(1, region.num_points());
   CodecRow row;
   row.name = CodecName(codec);
-  row.encode_ns_per_point = MedianSeconds(reps, [&] { EncodeRegion(region, o, &h, &payload, &scratch); }) / n * 1e9;
-  row.decode_ns_per_point = MedianSeconds(reps, [&] {
-    TP_CHECK(DecodeRegion(h, payload.data(), payload.size(), &out, &dscratch) == DecodeStatus::kOk);
-  }) / n * 1e9;
+  row.encode_ns_per_point =
+      MedianSeconds(reps, [&] { EncodeRegion(region, o, &h, &payload, &scratch); }) / n * 1e9;
+  row.decode_ns_per_point =
+      MedianSeconds(reps,
+                    [&] {
+                      TP_CHECK(DecodeRegion(h, payload.data(), payload.size(), &out, &dscratch) ==
+                               DecodeStatus::kOk);
+                    }) /
+      n * 1e9;
   row.bytes_per_point = payload.size() / n;
   for (int i = 0; i < region.num_points(); ++i)
-    row.max_error_m = std::max(row.max_error_m, static_cast<double>((out.points[i] - region.points[i]).cwiseAbs().maxCoeff()));
+    row.max_error_m =
+        std::max(row.max_error_m,
+                 static_cast<double>((out.points[i] - region.points[i]).cwiseAbs().maxCoeff()));
   return row;
 }
 
@@ -173,7 +180,8 @@ CodecRow BenchDraco(const acq::PointRegion& region, double resolution, int speed
     auto result = dec.DecodePointCloudFromBuffer(&in);
     TP_CHECK(result.ok());
     decoded = std::move(result).value();
-    const draco::PointAttribute* pa = decoded->GetNamedAttribute(draco::GeometryAttribute::POSITION);
+    const draco::PointAttribute* pa =
+        decoded->GetNamedAttribute(draco::GeometryAttribute::POSITION);
     const draco::PointAttribute* ca = decoded->GetNamedAttribute(draco::GeometryAttribute::COLOR);
     for (int i = 0; i < n; ++i) {
       pa->GetValue(pa->mapped_index(draco::PointIndex(i)), points[i].data());
@@ -206,9 +214,15 @@ CodecRow BenchDraco(const acq::PointRegion& region, double resolution, int speed
 
 struct BenchTopics {
   explicit BenchTopics(DdsParticipant& p) {
-    ping = DdsCheck(dds_create_topic(p.participant(), &tp_dds_Region_desc, "tp_bench_ping", nullptr, nullptr), "ping topic");
-    pong = DdsCheck(dds_create_topic(p.participant(), &tp_dds_Region_desc, "tp_bench_pong", nullptr, nullptr), "pong topic");
-    flood = DdsCheck(dds_create_topic(p.participant(), &tp_dds_Region_desc, "tp_bench_flood", nullptr, nullptr), "flood topic");
+    ping = DdsCheck(
+        dds_create_topic(p.participant(), &tp_dds_Region_desc, "tp_bench_ping", nullptr, nullptr),
+        "ping topic");
+    pong = DdsCheck(
+        dds_create_topic(p.participant(), &tp_dds_Region_desc, "tp_bench_pong", nullptr, nullptr),
+        "pong topic");
+    flood = DdsCheck(
+        dds_create_topic(p.participant(), &tp_dds_Region_desc, "tp_bench_flood", nullptr, nullptr),
+        "flood topic");
   }
   dds_entity_t ping = 0, pong = 0, flood = 0;
 };
@@ -225,13 +239,15 @@ dds_entity_t MakeWriter(DdsParticipant& p, dds_entity_t topic, bool flood = fals
   Qos q;
   ApplyProfile(TopicKind::kRegions, q.get());
   if (flood) FloodQos(q.get());
-  return DdsCheck(dds_create_writer(p.publisher(), topic, q.get(), nullptr), "dds_create_writer(bench)");
+  return DdsCheck(dds_create_writer(p.publisher(), topic, q.get(), nullptr),
+                  "dds_create_writer(bench)");
 }
 dds_entity_t MakeReader(DdsParticipant& p, dds_entity_t topic, bool flood = false) {
   Qos q;
   ApplyProfile(TopicKind::kRegions, q.get());
   if (flood) FloodQos(q.get());
-  return DdsCheck(dds_create_reader(p.subscriber(), topic, q.get(), nullptr), "dds_create_reader(bench)");
+  return DdsCheck(dds_create_reader(p.subscriber(), topic, q.get(), nullptr),
+                  "dds_create_reader(bench)");
 }
 
 bool WaitMatched(dds_entity_t writer, dds_entity_t reader, double timeout_s) {
@@ -252,7 +268,8 @@ int RunPong(DdsParticipant& p, double seconds) {
   BenchTopics t(p);
   const dds_entity_t reader = MakeReader(p, t.ping), writer = MakeWriter(p, t.pong);
   const dds_entity_t ws = DdsCheck(dds_create_waitset(p.participant()), "waitset");
-  const dds_entity_t rc = DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
+  const dds_entity_t rc =
+      DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
   DdsCheck(dds_waitset_attach(ws, rc, 0), "attach");
   const double end = Now() + seconds;
   void* samples[1] = {nullptr};
@@ -274,7 +291,8 @@ int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
   BenchTopics t(p);
   const dds_entity_t reader = MakeReader(p, t.flood, true);
   const dds_entity_t ws = DdsCheck(dds_create_waitset(p.participant()), "waitset");
-  const dds_entity_t rc = DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
+  const dds_entity_t rc =
+      DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
   DdsCheck(dds_waitset_attach(ws, rc, 0), "attach");
   constexpr int kTake = 256;
   std::vector<void*> samples(kTake, nullptr);
@@ -287,7 +305,8 @@ int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
   while (Now() < give_up && (first < 0 || Now() < first + kSkipS + seconds)) {
     DdsCheck(dds_waitset_wait(ws, nullptr, 0, ToDuration(0.05)), "wait");
     for (;;) {
-      const int n = DdsCheck(dds_take(reader, samples.data(), infos.data(), kTake, kTake), "take(flood)");
+      const int n =
+          DdsCheck(dds_take(reader, samples.data(), infos.data(), kTake, kTake), "take(flood)");
       if (n <= 0) break;
       const double now = Now();
       for (int i = 0; i < n; ++i) {
@@ -303,7 +322,8 @@ int RunSink(DdsParticipant& p, double seconds, const std::string& out_path) {
     }
   }
   std::ofstream f(out_path);
-  f << count << " " << bytes << " " << (t_begin >= 0 && last > t_begin ? last - t_begin : 0) << "\n";
+  f << count << " " << bytes << " " << (t_begin >= 0 && last > t_begin ? last - t_begin : 0)
+    << "\n";
   return kExitOk;
 }
 
@@ -312,17 +332,19 @@ struct LatencyResult {
   int64_t roundtrips = 0, timeouts = 0;
 };
 
-LatencyResult PingPong(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample, double seconds, int domain,
-                       const std::string& partition) {
+LatencyResult PingPong(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample,
+                       double seconds, int domain, const std::string& partition) {
   const dds_entity_t writer = MakeWriter(p, t.ping), reader = MakeReader(p, t.pong);
   Subprocess pong =
       Spawn(Pinned(1, {SelfPath(), "--role", "pong", "--domain", std::to_string(domain),
                        "--partition", partition, "--seconds", std::to_string(seconds + 4)}),
             "/dev/null");
   LatencyResult res;
-  if (!WaitMatched(writer, reader, 10)) throw std::runtime_error("ping-pong: the pong process did not match within 10 s");
+  if (!WaitMatched(writer, reader, 10))
+    throw std::runtime_error("ping-pong: the pong process did not match within 10 s");
   const dds_entity_t ws = DdsCheck(dds_create_waitset(p.participant()), "waitset");
-  const dds_entity_t rc = DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
+  const dds_entity_t rc =
+      DdsCheck(dds_create_readcondition(reader, DDS_ANY_STATE), "readcondition");
   DdsCheck(dds_waitset_attach(ws, rc, 0), "attach");
   void* samples[1] = {nullptr};
   dds_sample_info_t infos[1];
@@ -335,11 +357,13 @@ LatencyResult PingPong(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* s
     DdsCheck(dds_write(writer, sample), "write(ping)");
     bool got = false;
     while (!got) {
-      const dds_return_t w = DdsCheck(dds_waitset_wait(ws, nullptr, 0, ToDuration(1.0)), "wait(pong)");
+      const dds_return_t w =
+          DdsCheck(dds_waitset_wait(ws, nullptr, 0, ToDuration(1.0)), "wait(pong)");
       if (w == 0) break;  // lost (best-effort): send the next one
       const int n = DdsCheck(dds_take(reader, samples, infos, 1, 1), "take(pong)");
       if (n > 0) {
-        got = infos[0].valid_data && static_cast<const tp_dds_Region*>(samples[0])->frame_index == seq;
+        got = infos[0].valid_data &&
+              static_cast<const tp_dds_Region*>(samples[0])->frame_index == seq;
         DdsCheck(dds_return_loan(reader, samples, n), "return_loan");
       }
     }
@@ -363,21 +387,21 @@ struct ThroughputResult {
   double samples_per_s = NAN, mbytes_per_s = NAN, sent_per_s = NAN;
 };
 
-ThroughputResult Flood(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample, double seconds, int domain,
-                       const std::string& partition) {
+ThroughputResult Flood(DdsParticipant& p, const BenchTopics& t, tp_dds_Region* sample,
+                       double seconds, int domain, const std::string& partition) {
   const std::string out = "/tmp/tp_bench_sink_" + std::to_string(getpid()) + ".txt";
-  Subprocess sink =
-      Spawn(Pinned(1, {SelfPath(), "--role", "sink", "--domain", std::to_string(domain),
-                       "--partition", partition, "--seconds", std::to_string(seconds),
-                       "--out-file", out}),
-            "/dev/null");
+  Subprocess sink = Spawn(
+      Pinned(1, {SelfPath(), "--role", "sink", "--domain", std::to_string(domain), "--partition",
+                 partition, "--seconds", std::to_string(seconds), "--out-file", out}),
+      "/dev/null");
   const dds_entity_t writer = MakeWriter(p, t.flood, true);
   const double end_match = Now() + 10;
   for (;;) {
     dds_publication_matched_status_t pm;
     DdsCheck(dds_get_publication_matched_status(writer, &pm), "publication matched");
     if (pm.current_count > 0) break;
-    if (Now() > end_match) throw std::runtime_error("throughput: the sink process did not match within 10 s");
+    if (Now() > end_match)
+      throw std::runtime_error("throughput: the sink process did not match within 10 s");
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the sink's side of discovery
@@ -420,19 +444,21 @@ LatencyResult DdsperfLatency(int domain, size_t size, double seconds, const std:
                                        std::to_string(dur + 2), "-u", "pong", mode}),
                             "/dev/null");
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    Subprocess ping = Spawn(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D",
-                                       std::to_string(dur), "-u", "ping", "size",
-                                       std::to_string(size), mode}),
-                            ping_out);
+    Subprocess ping =
+        Spawn(Pinned(0, {"ddsperf", "-i", std::to_string(domain), "-D", std::to_string(dur), "-u",
+                         "ping", "size", std::to_string(size), mode}),
+              ping_out);
     ping.Wait();
   }
   const std::string text = ReadFile(ping_out);
   std::remove(ping_out.c_str());
-  const std::regex line(R"(size (\d+) mean [0-9.]+us min [0-9.]+us 50% ([0-9.]+)us 90% [0-9.]+us 99% ([0-9.]+)us max [0-9.]+us cnt (\d+))");
+  const std::regex line(
+      R"(size (\d+) mean [0-9.]+us min [0-9.]+us 50% ([0-9.]+)us 90% [0-9.]+us 99% ([0-9.]+)us max [0-9.]+us cnt (\d+))");
   std::vector<double> p50, p99;
   int64_t cnt = 0;
   bool first = true;
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator();
+       ++it) {
     if (first) {  // discovery and warm-up
       first = false;
       continue;
@@ -447,7 +473,8 @@ LatencyResult DdsperfLatency(int domain, size_t size, double seconds, const std:
   return res;
 }
 
-// ddsperf pub/sub on `size` bytes, reliable (its default): median of the subscriber's per-second rates.
+// ddsperf pub/sub on `size` bytes, reliable (its default): median of the subscriber's per-second
+// rates.
 ThroughputResult DdsperfThroughput(int domain, size_t size, double seconds) {
   const std::string sub_out = "/tmp/tp_bench_ddsperf_sub_" + std::to_string(getpid()) + ".txt";
   const int dur = static_cast<int>(std::ceil(seconds)) + 2;
@@ -464,10 +491,12 @@ ThroughputResult DdsperfThroughput(int domain, size_t size, double seconds) {
   }
   const std::string text = ReadFile(sub_out);
   std::remove(sub_out.c_str());
-  const std::regex line(R"(size (\d+) total \d+ lost \d+ delta (\d+) lost \d+ rate ([0-9.]+) kS/s ([0-9.]+) Mb/s)");
+  const std::regex line(
+      R"(size (\d+) total \d+ lost \d+ delta (\d+) lost \d+ rate ([0-9.]+) kS/s ([0-9.]+) Mb/s)");
   std::vector<double> rate, mbps;
   bool first = true;
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator();
+       ++it) {
     if (first) {
       first = false;
       continue;
@@ -487,12 +516,12 @@ size_t SerializedSize(const tp_dds_Region& s) {
   size_t n = 4;  // encapsulation header
   n += str(s.source);
   n = (n + 3) & ~size_t{3};
-  n += 4;                          // region_id
+  n += 4;  // region_id
   n = (n + 7) & ~size_t{7};
-  n += 8 + 8;                      // frame_index, timestamp
+  n += 8 + 8;  // frame_index, timestamp
   n += str(s.frame_id);
   n = (n + 3) & ~size_t{3};
-  n += 24 + 4 + 1;                 // boxes, num_points, codec
+  n += 24 + 4 + 1;  // boxes, num_points, codec
   n = (n + 3) & ~size_t{3};
   n += 4 + 4 + 4 + s.payload._length;  // resolution, raw_size, sequence
   return n;
@@ -501,15 +530,17 @@ size_t SerializedSize(const tp_dds_Region& s) {
 // Late joiner and dead node, against tp_publish_synthetic children.
 std::vector<double> LateJoin(const DdsOptions& base, int runs) {
   std::vector<double> t;
-  const std::string publisher = SelfPath().substr(0, SelfPath().rfind('/')) + "/tp_publish_synthetic";
+  const std::string publisher =
+      SelfPath().substr(0, SelfPath().rfind('/')) + "/tp_publish_synthetic";
   for (int r = 0; r < runs; ++r) {
     DdsOptions o = base;
     o.partition = base.partition + "_late" + std::to_string(r);
-    Subprocess pub = Spawn({publisher, "--domain", std::to_string(o.domain_id), "--partition",
-                            o.partition, "--source", "t0", "--background-points", "250000",
-                            "--regions", "0", "--quiet"},
-                           "/dev/null");
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the publisher is up and has published
+    Subprocess pub =
+        Spawn({publisher, "--domain", std::to_string(o.domain_id), "--partition", o.partition,
+               "--source", "t0", "--background-points", "250000", "--regions", "0", "--quiet"},
+              "/dev/null");
+    std::this_thread::sleep_for(
+        std::chrono::milliseconds(1500));  // the publisher is up and has published
     const double t0 = Now();
     DdsParticipant p(o);
     ReceivedScene scene;
@@ -522,7 +553,8 @@ std::vector<double> LateJoin(const DdsOptions& base, int runs) {
 
 std::vector<double> DeadNode(const DdsOptions& base, int runs) {
   std::vector<double> t;
-  const std::string publisher = SelfPath().substr(0, SelfPath().rfind('/')) + "/tp_publish_synthetic";
+  const std::string publisher =
+      SelfPath().substr(0, SelfPath().rfind('/')) + "/tp_publish_synthetic";
   for (int r = 0; r < runs; ++r) {
     DdsOptions o = base;
     o.partition = base.partition + "_dead" + std::to_string(r);
@@ -562,7 +594,8 @@ std::vector<int> ParseSizes(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_bench_transport", "Transport benchmark: codec vs raw vs Draco, DDS latency/throughput vs ddsperf.");
+  ArgParser args("tp_bench_transport",
+                 "Transport benchmark: codec vs raw vs Draco, DDS latency/throughput vs ddsperf.");
   std::string sizes_text = "1000,10000,60000,250000", role, partition, out_file;
   int reps = 7, domain = 37, rounds = 5;
   double seconds = 1.0, tput_seconds = 2.0;
@@ -570,7 +603,8 @@ int main(int argc, char** argv) {
   args.AddString("--sizes", &sizes_text, "N,N,...", "region sizes in points");
   args.AddInt("--reps", &reps, "N", "codec repetitions (median)");
   args.AddDouble("--seconds", &seconds, "S", "seconds per latency round / throughput run");
-  args.AddDouble("--throughput-seconds", &tput_seconds, "S", "seconds per throughput run (after a 0.5 s ramp)");
+  args.AddDouble("--throughput-seconds", &tput_seconds, "S",
+                 "seconds per throughput run (after a 0.5 s ramp)");
   args.AddInt("--rounds", &rounds, "N", "interleaved latency rounds (ours, ddsperf), medians");
   args.AddInt("--domain", &domain, "ID", "DDS domain for the benchmark (ours and ddsperf)");
   args.AddFlag("--json", &json, "print the summary as JSON on stdout");
@@ -593,7 +627,8 @@ int main(int argc, char** argv) {
       TP_THROW("--role '" << role << "': not pong or sink");
     }
     const std::vector<int> sizes = ParseSizes(sizes_text);
-    g_pin = !no_pin && std::thread::hardware_concurrency() >= 2 && std::system("taskset -c 0 true >/dev/null 2>&1") == 0;
+    g_pin = !no_pin && std::thread::hardware_concurrency() >= 2 &&
+            std::system("taskset -c 0 true >/dev/null 2>&1") == 0;
     if (g_pin) {  // this process (and the DDS threads it creates) on CPU 0
       cpu_set_t set;
       CPU_ZERO(&set);
@@ -615,7 +650,10 @@ int main(int argc, char** argv) {
     js["throughput_seconds"] = tput_seconds;
     js["config"] = std::getenv("CYCLONEDDS_URI");
     Json codec_json = Json::array();
-    std::fprintf(stderr, "codec (1 mm, one core, median of %d): size, codec, B/pt, ratio vs raw, encode ns/pt, decode ns/pt, max err mm\n", reps);
+    std::fprintf(stderr,
+                 "codec (1 mm, one core, median of %d): size, codec, B/pt, ratio vs raw, encode "
+                 "ns/pt, decode ns/pt, max err mm\n",
+                 reps);
     std::map<int, std::vector<uint8_t>> payloads;
     std::map<int, EncodedHeader> headers;
     std::map<int, acq::PointRegion> regions;
@@ -625,13 +663,16 @@ int main(int argc, char** argv) {
       regions[sizes[si]] = MakeSyntheticRegion("t0", 1, 7, so);
       const acq::PointRegion& region = regions[sizes[si]];
       std::vector<CodecRow> rows;
-      for (Codec c : {Codec::kQuantZstd, Codec::kQuantLz4, Codec::kQuantNone, Codec::kRaw}) rows.push_back(BenchOurCodec(region, c, reps));
-      for (int speed : {5, 10}) rows.push_back(BenchDraco(region, 1e-3, speed, std::max(1, reps / 2)));
+      for (Codec c : {Codec::kQuantZstd, Codec::kQuantLz4, Codec::kQuantNone, Codec::kRaw})
+        rows.push_back(BenchOurCodec(region, c, reps));
+      for (int speed : {5, 10})
+        rows.push_back(BenchDraco(region, 1e-3, speed, std::max(1, reps / 2)));
       Json rows_json = Json::array();
       for (size_t k = 0; k < rows.size(); ++k) {
         const CodecRow& r = rows[k];
-        std::fprintf(stderr, "  %7d %-18s %6.2f %6.2fx %8.2f %8.2f %6.3f\n", sizes[si], r.name.c_str(), r.bytes_per_point,
-                     15.0 / r.bytes_per_point, r.encode_ns_per_point, r.decode_ns_per_point, r.max_error_m * 1e3);
+        std::fprintf(stderr, "  %7d %-18s %6.2f %6.2fx %8.2f %8.2f %6.3f\n", sizes[si],
+                     r.name.c_str(), r.bytes_per_point, 15.0 / r.bytes_per_point,
+                     r.encode_ns_per_point, r.decode_ns_per_point, r.max_error_m * 1e3);
         Json row;
         row["codec"] = r.name;
         row["bytes_per_point"] = r.bytes_per_point;
@@ -656,8 +697,10 @@ int main(int argc, char** argv) {
       DdsParticipant p(o);
       BenchTopics topics(p);
       Json dds_json = Json::array();
-      std::fprintf(stderr, "dds (loopback; latency best-effort, throughput reliable): size, payload B, ours p50/p99 us, ddsperf p50/p99 us, ratio p50; "
-                           "throughput ours vs ddsperf samples/s (MB/s)\n");
+      std::fprintf(stderr,
+                   "dds (loopback; latency best-effort, throughput reliable): size, payload B, "
+                   "ours p50/p99 us, ddsperf p50/p99 us, ratio p50; "
+                   "throughput ours vs ddsperf samples/s (MB/s)\n");
       for (size_t si = 0; si < sizes.size(); ++si) {
         const int n = sizes[si];
         tp_dds_Region sample{};
@@ -669,7 +712,8 @@ int main(int argc, char** argv) {
         for (int round = 0; round < rounds; ++round) {
           r_ours.push_back(PingPong(p, topics, &sample, seconds, domain, o.partition));
           if (!no_ddsperf) {
-            r_peer.push_back(DdsperfLatency(domain, ser, seconds, "waitset"));  // the same triggering as ours
+            r_peer.push_back(
+                DdsperfLatency(domain, ser, seconds, "waitset"));  // the same triggering as ours
             r_listener.push_back(DdsperfLatency(domain, ser, seconds, "listener"));
           }
         }
@@ -687,12 +731,17 @@ int main(int argc, char** argv) {
           return m;
         };
         const LatencyResult ours = med(r_ours), peer = med(r_peer), peer_listener = med(r_listener);
-        const ThroughputResult ours_tp = Flood(p, topics, &sample, tput_seconds, domain, o.partition);
+        const ThroughputResult ours_tp =
+            Flood(p, topics, &sample, tput_seconds, domain, o.partition);
         ThroughputResult peer_tp;
         if (!no_ddsperf) peer_tp = DdsperfThroughput(domain, ser, tput_seconds);
-        std::fprintf(stderr, "  %7d %8zu  %8.1f / %8.1f   %8.1f / %8.1f (listener %.1f / %.1f)  %5.2fx;  %8.0f (%7.1f) vs %8.0f (%7.1f)  [%lld ours, %lld timeouts]\n", n, ser,
-                     ours.p50_us, ours.p99_us, peer.p50_us, peer.p99_us, peer_listener.p50_us, peer_listener.p99_us, ours.p50_us / peer.p50_us, ours_tp.samples_per_s,
-                     ours_tp.mbytes_per_s, peer_tp.samples_per_s, peer_tp.mbytes_per_s, static_cast<long long>(ours.roundtrips),
+        std::fprintf(stderr,
+                     "  %7d %8zu  %8.1f / %8.1f   %8.1f / %8.1f (listener %.1f / %.1f)  %5.2fx;  "
+                     "%8.0f (%7.1f) vs %8.0f (%7.1f)  [%lld ours, %lld timeouts]\n",
+                     n, ser, ours.p50_us, ours.p99_us, peer.p50_us, peer.p99_us,
+                     peer_listener.p50_us, peer_listener.p99_us, ours.p50_us / peer.p50_us,
+                     ours_tp.samples_per_s, ours_tp.mbytes_per_s, peer_tp.samples_per_s,
+                     peer_tp.mbytes_per_s, static_cast<long long>(ours.roundtrips),
                      static_cast<long long>(ours.timeouts));
         Json d;
         d["points"] = n;

@@ -1,4 +1,5 @@
-// The subcommands of tp_calibrate; each takes (argc, argv) with argv[0] = its name, returns an exit code.
+// The subcommands of tp_calibrate; each takes (argc, argv) with argv[0] = its name, returns an exit
+// code.
 #pragma once
 
 namespace tp {

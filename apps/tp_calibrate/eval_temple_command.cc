@@ -1,6 +1,7 @@
-// tp_calibrate eval-temple: structure from motion on the real Middlebury templeSparseRing views from
-// the images alone (one shared camera, intrinsics estimated by COLMAP), aligned by a similarity to the
-// published camera centres, then compared with the published K, R, t per image.
+// tp_calibrate eval-temple: structure from motion on the real Middlebury templeSparseRing views
+// from the images alone (one shared camera, intrinsics estimated by COLMAP), aligned by a
+// similarity to the published camera centres, then compared with the published K, R, t per image.
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,15 +9,13 @@
 #include <map>
 #include <sstream>
 
-#include <Eigen/Geometry>
-
-#include "calib/colmap_rig.h"
 #include "apps/tp_calibrate/commands.h"
+#include "calib/colmap_rig.h"
 #include "core/check.h"
 #include "core/cli.h"
 #include "core/json.h"
-#include "core/stats.h"
 #include "core/progress.h"
+#include "core/stats.h"
 #include "core/yaml.h"
 
 namespace fs = std::filesystem;
@@ -34,15 +33,20 @@ std::vector<PublishedView> ReadPar(const std::string& path) {
   std::ifstream in(path);
   TP_THROW_UNLESS(in.good(), path << ": cannot open");
   int n = 0;
-  TP_THROW_UNLESS(static_cast<bool>(in >> n) && n > 0, path << ": line 1: expected the number of views");
+  TP_THROW_UNLESS(static_cast<bool>(in >> n) && n > 0,
+                  path << ": line 1: expected the number of views");
   std::vector<PublishedView> out;
   for (int i = 0; i < n; ++i) {
     PublishedView v;
     double k[9], r[9], t[3];
-    TP_THROW_UNLESS(static_cast<bool>(in >> v.name), path << ": view " << i + 1 << ": missing image name");
-    for (double& x : k) TP_THROW_UNLESS(static_cast<bool>(in >> x), path << ": view " << v.name << ": bad K");
-    for (double& x : r) TP_THROW_UNLESS(static_cast<bool>(in >> x), path << ": view " << v.name << ": bad R");
-    for (double& x : t) TP_THROW_UNLESS(static_cast<bool>(in >> x), path << ": view " << v.name << ": bad t");
+    TP_THROW_UNLESS(static_cast<bool>(in >> v.name),
+                    path << ": view " << i + 1 << ": missing image name");
+    for (double& x : k)
+      TP_THROW_UNLESS(static_cast<bool>(in >> x), path << ": view " << v.name << ": bad K");
+    for (double& x : r)
+      TP_THROW_UNLESS(static_cast<bool>(in >> x), path << ": view " << v.name << ": bad R");
+    for (double& x : t)
+      TP_THROW_UNLESS(static_cast<bool>(in >> x), path << ": view " << v.name << ": bad t");
     v.K = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k);
     const Eigen::Matrix3d R = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r);
     CheckRotationMatrix(R, path + ": view " + v.name + " R", 1e-5);
@@ -56,9 +60,12 @@ std::vector<PublishedView> ReadPar(const std::string& path) {
 
 int RunEvalTempleCommand(int argc, char** argv) {
   ArgParser args("tp_calibrate eval-temple",
-                 "COLMAP on the 16 real templeSparseRing views from the images alone (one shared camera, intrinsics\n"
-                 "estimated), a similarity alignment to the published camera centres, and per-image rotation and\n"
-                 "position errors against the published K, R, t. An evaluation: it prints JSON, asserts nothing.");
+                 "COLMAP on the 16 real templeSparseRing views from the images alone (one shared "
+                 "camera, intrinsics\n"
+                 "estimated), a similarity alignment to the published camera centres, and "
+                 "per-image rotation and\n"
+                 "position errors against the published K, R, t. An evaluation: it prints JSON, "
+                 "asserts nothing.");
   std::string dataset, work = "out/eval_temple", colmap = "colmap";
   bool json = false;
   const char* env = std::getenv("TP_DATASETS");
@@ -80,24 +87,28 @@ int RunEvalTempleCommand(int argc, char** argv) {
     fs::create_directories(txt);
     Progress progress("tp_calibrate eval-temple (COLMAP)", 4);
     RunColmapCommand(colmap, log,
-                     "feature_extractor --database_path " + ShellQuote(db) + " --image_path " + ShellQuote(dataset) +
-                         " --ImageReader.single_camera 1 --ImageReader.camera_model SIMPLE_RADIAL --SiftExtraction.use_gpu 0",
+                     "feature_extractor --database_path " + ShellQuote(db) + " --image_path " +
+                         ShellQuote(dataset) +
+                         " --ImageReader.single_camera 1 --ImageReader.camera_model SIMPLE_RADIAL "
+                         "--SiftExtraction.use_gpu 0",
                      "feature_extractor");
     progress.Update(1);
-    RunColmapCommand(colmap, log, "exhaustive_matcher --database_path " + ShellQuote(db) + " --SiftMatching.use_gpu 0",
-                     "exhaustive_matcher");
+    RunColmapCommand(
+        colmap, log,
+        "exhaustive_matcher --database_path " + ShellQuote(db) + " --SiftMatching.use_gpu 0",
+        "exhaustive_matcher");
     progress.Update(2);
     RunColmapCommand(colmap, log,
-                     "mapper --database_path " + ShellQuote(db) + " --image_path " + ShellQuote(dataset) +
-                         " --output_path " + ShellQuote(sparse),
+                     "mapper --database_path " + ShellQuote(db) + " --image_path " +
+                         ShellQuote(dataset) + " --output_path " + ShellQuote(sparse),
                      "mapper");
     progress.Update(3);
     TP_THROW_UNLESS(fs::exists(sparse + "/0"), "COLMAP registered no model; see " << log);
     int models = 0;
     for (const auto& e : fs::directory_iterator(sparse)) models += e.is_directory() ? 1 : 0;
     RunColmapCommand(colmap, log,
-                     "model_converter --input_path " + ShellQuote(sparse + "/0") + " --output_path " + ShellQuote(txt) +
-                         " --output_type TXT",
+                     "model_converter --input_path " + ShellQuote(sparse + "/0") +
+                         " --output_path " + ShellQuote(txt) + " --output_type TXT",
                      "model_converter");
     progress.Update(4);
     progress.Finish();
@@ -119,8 +130,9 @@ int RunEvalTempleCommand(int argc, char** argv) {
     std::vector<std::string> unregistered;
     for (const PublishedView& v : views)
       if (!by_name.count(v.name)) unregistered.push_back(v.name);
-    TP_THROW_UNLESS(matched.size() >= 3, dataset << ": COLMAP registered only " << matched.size() << " of the "
-                                                 << views.size() << " views; see " << log);
+    TP_THROW_UNLESS(matched.size() >= 3, dataset << ": COLMAP registered only " << matched.size()
+                                                 << " of the " << views.size() << " views; see "
+                                                 << log);
     const Eigen::Matrix4d S = Eigen::umeyama(src, dst, true);
     const double scale = S.block<3, 3>(0, 0).col(0).norm();
     const Eigen::Matrix3d Rs = S.block<3, 3>(0, 0) / scale;
@@ -139,7 +151,8 @@ int RunEvalTempleCommand(int argc, char** argv) {
       const double e = (c_est - dst.col(static_cast<int>(k))).norm();
       rot_deg.push_back(angle);
       pos_err.push_back(e);
-      per.push_back({{"image", matched[k]->name}, {"rotation_error_deg", angle}, {"position_error", e}});
+      per.push_back(
+          {{"image", matched[k]->name}, {"rotation_error_deg", angle}, {"position_error", e}});
     }
     auto median = [](const std::vector<double>& v) { return Percentile(v, 0.5); };
     auto max = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
@@ -147,10 +160,13 @@ int RunEvalTempleCommand(int argc, char** argv) {
     const double focal = cam.params.empty() ? 0 : cam.params[0];
     const double pub_focal = views.front().K(0, 0);
     std::fprintf(stderr,
-                 "temple: %zu of %zu views registered (%d model(s)); rotation error median %.3f max %.3f deg; position "
-                 "error median %.5f max %.5f (%.2f %% / %.2f %% of the ring radius %.4f); focal %.1f vs published %.1f\n",
-                 matched.size(), views.size(), models, median(rot_deg), max(rot_deg), median(pos_err), max(pos_err),
-                 100 * median(pos_err) / ring, 100 * max(pos_err) / ring, ring, focal, pub_focal);
+                 "temple: %zu of %zu views registered (%d model(s)); rotation error median %.3f "
+                 "max %.3f deg; position "
+                 "error median %.5f max %.5f (%.2f %% / %.2f %% of the ring radius %.4f); focal "
+                 "%.1f vs published %.1f\n",
+                 matched.size(), views.size(), models, median(rot_deg), max(rot_deg),
+                 median(pos_err), max(pos_err), 100 * median(pos_err) / ring,
+                 100 * max(pos_err) / ring, ring, focal, pub_focal);
     Json js;
     js["registered"] = matched.size();
     js["views"] = views.size();

@@ -2,9 +2,9 @@
 #include <cstdio>
 #include <sstream>
 
+#include "apps/tp_calibrate/commands.h"
 #include "calib/intrinsics.h"
 #include "calib/rig.h"
-#include "apps/tp_calibrate/commands.h"
 #include "core/check.h"
 #include "core/cli.h"
 #include "core/json.h"
@@ -40,8 +40,10 @@ Json CameraJson(const PinholeCamera& c, double rms) {
 
 int RunIntrinsicsCommand(int argc, char** argv) {
   ArgParser args("tp_calibrate intrinsics",
-                 "Chessboard images -> intrinsics and distortion (OpenCV k1 k2 p1 p2 k3), with per-image reprojection\n"
-                 "errors and automatic rejection of bad views. Writes a project camera file (a one-camera rig YAML)\n"
+                 "Chessboard images -> intrinsics and distortion (OpenCV k1 k2 p1 p2 k3), with "
+                 "per-image reprojection\n"
+                 "errors and automatic rejection of bad views. Writes a project camera file (a "
+                 "one-camera rig YAML)\n"
                  "and a ROS camera_info YAML beside it (<out>.camera_info.yaml).");
   std::string board = "9x6", out = "camera.yaml", name = "camera";
   double square = 0.025, max_view_rms = 1.0;
@@ -51,7 +53,8 @@ int RunIntrinsicsCommand(int argc, char** argv) {
   args.AddDouble("--square", &square, "M", "square side in metres");
   args.AddString("--out", &out, "FILE", "camera file to write");
   args.AddString("--name", &name, "NAME", "camera name in the files");
-  args.AddDouble("--max-view-rms", &max_view_rms, "PX", "reject views above this reprojection RMS (and 3x the median)");
+  args.AddDouble("--max-view-rms", &max_view_rms, "PX",
+                 "reject views above this reprojection RMS (and 3x the median)");
   args.AddFlag("--fix-aspect-ratio", &fix_aspect, "fx = fy");
   args.AddFlag("--fix-k3", &fix_k3, "hold k3 at 0");
   args.AddFlag("--json", &json, "print fx, fy, cx, cy, distortion and RMS as JSON on stdout");
@@ -59,7 +62,8 @@ int RunIntrinsicsCommand(int argc, char** argv) {
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   ChessboardOptions opts;
   if (!ParseBoard(board, &opts.inner_corners)) {
-    std::fprintf(stderr, "tp_calibrate intrinsics: --board must look like 9x6, got '%s'\n", board.c_str());
+    std::fprintf(stderr, "tp_calibrate intrinsics: --board must look like 9x6, got '%s'\n",
+                 board.c_str());
     return kExitUsage;
   }
   if (images.empty()) {
@@ -75,15 +79,17 @@ int RunIntrinsicsCommand(int argc, char** argv) {
     Rig rig(name);
     rig.AddCamera({name, r.camera, Rigid3d()});
     WriteRig(rig, out);
-    const std::string info = out.size() > 5 && out.substr(out.size() - 5) == ".yaml" ? out.substr(0, out.size() - 5) + ".camera_info.yaml"
-                                                                                   : out + ".camera_info.yaml";
+    const std::string info = out.size() > 5 && out.substr(out.size() - 5) == ".yaml"
+                                 ? out.substr(0, out.size() - 5) + ".camera_info.yaml"
+                                 : out + ".camera_info.yaml";
     WriteCameraInfo(name, r.camera, info);
-    std::fprintf(stderr, "%s: %d of %zu views used, RMS %.3f px\n", name.c_str(), r.views_used, r.views.size(), r.rms_px);
+    std::fprintf(stderr, "%s: %d of %zu views used, RMS %.3f px\n", name.c_str(), r.views_used,
+                 r.views.size(), r.rms_px);
     for (const ChessboardView& v : r.views)
-      std::fprintf(stderr, "  %-40s %s %.3f px %s\n", v.image.c_str(), v.used ? "used    " : "rejected", v.rms_px,
-                   v.rejected_reason.c_str());
-    std::fprintf(stderr, "fx %.3f fy %.3f cx %.3f cy %.3f -> %s, %s\n", r.camera.fx(), r.camera.fy(), r.camera.cx(),
-                 r.camera.cy(), out.c_str(), info.c_str());
+      std::fprintf(stderr, "  %-40s %s %.3f px %s\n", v.image.c_str(),
+                   v.used ? "used    " : "rejected", v.rms_px, v.rejected_reason.c_str());
+    std::fprintf(stderr, "fx %.3f fy %.3f cx %.3f cy %.3f -> %s, %s\n", r.camera.fx(),
+                 r.camera.fy(), r.camera.cx(), r.camera.cy(), out.c_str(), info.c_str());
     if (json) {
       Json js = CameraJson(r.camera, r.rms_px);
       js["views_used"] = r.views_used;
@@ -98,7 +104,8 @@ int RunIntrinsicsCommand(int argc, char** argv) {
 
 int RunStereoCommand(int argc, char** argv) {
   ArgParser args("tp_calibrate stereo",
-                 "Synchronized chessboard pairs -> the right camera's pose relative to the left (intrinsics held\n"
+                 "Synchronized chessboard pairs -> the right camera's pose relative to the left "
+                 "(intrinsics held\n"
                  "fixed at the given camera files). Writes a two-camera rig: left at the origin.");
   std::string board = "9x6", left_file, right_file, out = "stereo_rig.yaml";
   double square = 0.025;
@@ -113,9 +120,11 @@ int RunStereoCommand(int argc, char** argv) {
   args.AddPositional(&images, "LEFT RIGHT", "image pairs, left then right, repeated");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   ChessboardOptions opts;
-  if (!ParseBoard(board, &opts.inner_corners) || left_file.empty() || right_file.empty() || images.empty() ||
-      images.size() % 2 != 0) {
-    std::fprintf(stderr, "tp_calibrate stereo: needs --board WxH, --left, --right and an even number of images\n");
+  if (!ParseBoard(board, &opts.inner_corners) || left_file.empty() || right_file.empty() ||
+      images.empty() || images.size() % 2 != 0) {
+    std::fprintf(
+        stderr,
+        "tp_calibrate stereo: needs --board WxH, --left, --right and an even number of images\n");
     return kExitUsage;
   }
   opts.square_m = square;
@@ -136,8 +145,9 @@ int RunStereoCommand(int argc, char** argv) {
     rig.AddCamera({"right", rc, s.right_from_left.Inverse()});  // world = left camera
     WriteRig(rig, out);
     const Eigen::Vector3d t = s.right_from_left.translation;
-    std::fprintf(stderr, "%d pairs, RMS %.3f px, baseline %.4f m, rectified epipolar RMS %.3f px -> %s\n", s.pairs_used,
-                 s.rms_px, t.norm(), s.rectified_epipolar_rms_px, out.c_str());
+    std::fprintf(stderr,
+                 "%d pairs, RMS %.3f px, baseline %.4f m, rectified epipolar RMS %.3f px -> %s\n",
+                 s.pairs_used, s.rms_px, t.norm(), s.rectified_epipolar_rms_px, out.c_str());
     if (json) {
       Json js;
       js["pairs_used"] = s.pairs_used;

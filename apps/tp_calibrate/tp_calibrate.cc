@@ -1,9 +1,9 @@
 // tp_calibrate: camera calibration. Subcommands:
-//   intrinsics  chessboard images -> intrinsics and distortion (OpenCV), project camera file + camera_info
-//   stereo      synchronized chessboard pairs -> stereo extrinsics
-//   rig         images of all rig cameras -> the rig (COLMAP, then a Ceres bundle adjustment)
-//   hand-eye    arm poses + camera poses of the target -> fiducials_from_tool (Ceres; OpenCV as a peer)
-//   report      a rig + a dataset -> calibration report (epipolar / rectified residuals, depth reprojection)
+//   intrinsics  chessboard images -> intrinsics and distortion (OpenCV), project camera file +
+//   camera_info stereo      synchronized chessboard pairs -> stereo extrinsics rig         images
+//   of all rig cameras -> the rig (COLMAP, then a Ceres bundle adjustment) hand-eye    arm poses +
+//   camera poses of the target -> fiducials_from_tool (Ceres; OpenCV as a peer) report      a rig +
+//   a dataset -> calibration report (epipolar / rectified residuals, depth reprojection)
 // `tp_calibrate SUBCOMMAND --help` describes each.
 #include <cstdio>
 #include <cstring>
@@ -20,8 +20,10 @@ int main(int argc, char** argv) {
       "  stereo      synchronized chessboard pairs -> extrinsics between two cameras\n"
       "  rig         images of every rig camera -> calibrated rig (COLMAP + Ceres)\n"
       "  hand-eye    arm and camera poses -> fiducials_from_tool (Ceres; OpenCV as a peer)\n"
-      "  report      rig + dataset -> calibration report: rectified and epipolar residuals, reprojection\n"
-      "  eval-temple COLMAP on the real templeSparseRing views vs their published poses (an evaluation)\n\n"
+      "  report      rig + dataset -> calibration report: rectified and epipolar residuals, "
+      "reprojection\n"
+      "  eval-temple COLMAP on the real templeSparseRing views vs their published poses (an "
+      "evaluation)\n\n"
       "`tp_calibrate SUBCOMMAND --help` for its options.\n"
       "exit codes: 0 ok, 1 failure, 2 usage error, 3 bad input data\n";
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {

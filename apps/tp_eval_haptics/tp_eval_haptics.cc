@@ -15,8 +15,8 @@
 //   configured rate.
 // Writes OUT/eval_haptics.json, OUT/*.csv, OUT/*.png (haptic_ctrl/scripts/plot_haptics.py,
 // matplotlib).
-// --json prints the summary on stdout. Exit code 1 when a target is missed (dynamics <= 2 us, contact
-// query p99 <= 20 us, Step p99 <= 50 us, free-space residual <= 10 %, stable at K_H).
+// --json prints the summary on stdout. Exit code 1 when a target is missed (dynamics <= 2 us,
+// contact query p99 <= 20 us, Step p99 <= 50 us, free-space residual <= 10 %, stable at K_H).
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/math/bv/OBBRSS.h>
@@ -35,10 +35,10 @@
 #include "core/cli.h"
 #include "core/json.h"
 #include "core/stats.h"
-#include "sim/docking_scenario.h"
 #include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/identification.h"
 #include "haptic_ctrl/rt_loop.h"
+#include "sim/docking_scenario.h"
 
 namespace fs = std::filesystem;
 using namespace tp;
@@ -76,8 +76,7 @@ struct Setup {
     return c;
   }
   std::unique_ptr<CollisionModel> Dock() const {
-    return CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()),
-                                    "docking_station");
+    return CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()), "docking_station");
   }
   WamVector StartQ(const Vec3& p_in_station) const {
     return SolveToolPosition(nominal, rs * p_in_station, WamVector(0.0, 0.6, 0.0, 1.6));
@@ -184,9 +183,9 @@ IdResult Identify(const Setup& S) {
   }
   const double reduction = 100.0 * (1.0 - Rms(with) / Rms(without));
   j["ripple"] = {{"joint_rms_without_Nm", Rms(without)},
-                {"joint_rms_with_Nm", Rms(with)},
-                {"reduction_percent", reduction},
-                {"target_percent", 70}};
+                 {"joint_rms_with_Nm", Rms(with)},
+                 {"reduction_percent", reduction},
+                 {"target_percent", 70}};
   j["seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
   Log("ripple reduction " + Text(reduction) + " %");
   return r;
@@ -221,8 +220,7 @@ std::vector<Tick> RunClosedLoop(HapticController* c, SimulatedWamDevice* dev, Us
   return out;
 }
 
-Json Transparency(const Setup& S, const Compensation& comp, const fs::path& out,
-                         double* ratio) {
+Json Transparency(const Setup& S, const Compensation& comp, const fs::path& out, double* ratio) {
   const char* names[4] = {"none", "gravity", "gravity_friction", "all"};
   std::ofstream csv(out / "transparency.csv");
   csv << "condition,t,fx,fy,fz,norm\n";
@@ -281,8 +279,7 @@ Json Transparency(const Setup& S, const Compensation& comp, const fs::path& out,
 }
 
 Json Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
-                 std::vector<double>* step_us, std::vector<double>* contact_us,
-                 double* p99_contact) {
+          std::vector<double>* step_us, std::vector<double>* contact_us, double* p99_contact) {
   SimulatedWamDevice dev(S.nominal, sim::TrueArm());
   HapticController ctl(S.nominal, comp, S.Controller());
   ctl.SetStationPose(S.rs, 0.0);
@@ -392,8 +389,7 @@ Json Fig9(const Setup& S, const Compensation& comp, const fs::path& out,
   return j;
 }
 
-Json Stability(const Setup& S, const Compensation& comp, const fs::path& out,
-                      bool* stable_at_h) {
+Json Stability(const Setup& S, const Compensation& comp, const fs::path& out, bool* stable_at_h) {
   std::ofstream csv(out / "stability.csv");
   csv << "k_scale,k,t,depth\n";
   const PassivityReport p = EvaluatePassivity(S.contact);
@@ -578,7 +574,8 @@ int Main(int argc, char** argv) {
   }
   if (json) std::printf("%s\n", DumpJson(j, 2).c_str());
   Log("wrote " + (out / "eval_haptics.json").string());
-  const bool all_met = dyn_us <= 2 && p99_contact <= 20 && p99_step <= 50 && transparency_ratio <= 0.10 && stable;
+  const bool all_met =
+      dyn_us <= 2 && p99_contact <= 20 && p99_step <= 50 && transparency_ratio <= 0.10 && stable;
   if (!all_met) Log("a target was missed (see \"targets\" in the JSON)");
   return all_met ? kExitOk : kExitFailure;
 }

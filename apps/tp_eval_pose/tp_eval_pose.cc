@@ -1,12 +1,15 @@
 // tp_eval_pose: evaluation of the visual registration (issue: local station visual registration).
 //
 // Sections (all by default, or pick with --only):
-//   epnp     the EPnP synthetic protocol: 640x480, f = 800, Gaussian pixel noise 0..5 px, N trials per
+//   epnp     the EPnP synthetic protocol: 640x480, f = 800, Gaussian pixel noise 0..5 px, N trials
+//   per
 //            level; our four-point (rectangles) and n-point (n = 4..20) solvers, with and without
 //            refinement, against OpenCV solvePnP (IPPE, SQPNP, EPNP, ITERATIVE) on the same data.
-//   table1   the paper's Table 1: percentage of frames tracked on synthetic head-camera sequences at
+//   table1   the paper's Table 1: percentage of frames tracked on synthetic head-camera sequences
+//   at
 //            15, 20, 25 and 30 inches with fast random motion.
-//   fig8     the paper's Fig 8: pixel error of the cube's fifth marker predicted from the four-point
+//   fig8     the paper's Fig 8: pixel error of the cube's fifth marker predicted from the
+//   four-point
 //            pose, against distance (10 to 30 inches).
 //   fig6     the paper's Fig 6: the alpha-beta filter smoothing a fast circular motion.
 //   apriltag real images: tag corners by OpenCV aruco (AprilTag 36h11), the square's pose from our
@@ -21,14 +24,13 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <optional>
-#include <random>
-#include <sstream>
-
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
+#include <random>
+#include <sstream>
 
 #include "core/check.h"
 #include "core/cli.h"
@@ -71,7 +73,8 @@ double TranslationErrorRel(const Rigid3d& est, const Rigid3d& truth) {
 Rigid3d FromCv(const cv::Mat& rvec, const cv::Mat& tvec) {
   const Eigen::Vector3d w(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
   const double a = w.norm();
-  const Eigen::Quaterniond q = a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond q =
+      a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity();
   return Rigid3d(q, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
 }
 
@@ -79,17 +82,18 @@ Rigid3d FromCv(const cv::Mat& rvec, const cv::Mat& tvec) {
 // EPnP protocol
 
 struct Trial {
-  std::vector<Eigen::Vector3d> X;       // object points
-  std::vector<Eigen::Vector2d> x;       // noisy normalised image points
+  std::vector<Eigen::Vector3d> X;  // object points
+  std::vector<Eigen::Vector2d> x;  // noisy normalised image points
   std::vector<cv::Point3d> X_cv;
-  std::vector<cv::Point2d> px_cv;       // noisy pixels
-  Rigid3d truth;                        // cam_from_object
+  std::vector<cv::Point2d> px_cv;  // noisy pixels
+  Rigid3d truth;                   // cam_from_object
 };
 
 constexpr double kF = 800, kCx = 320, kCy = 240;
 
-// Points uniformly in [-2,2]x[-2,2]x[4,8] in the camera frame (the EPnP paper's protocol), expressed
-// in a random object frame; or a rectangle (planar) at 4-8 m of 1-4 m sides, facing the camera.
+// Points uniformly in [-2,2]x[-2,2]x[4,8] in the camera frame (the EPnP paper's protocol),
+// expressed in a random object frame; or a rectangle (planar) at 4-8 m of 1-4 m sides, facing the
+// camera.
 Trial MakeTrial(std::mt19937_64& rng, int n, bool rectangle, double sigma) {
   std::uniform_real_distribution<double> u(-1, 1), depth(4, 8), side(1, 4);
   std::normal_distribution<double> noise(0, sigma > 0 ? sigma : 1);
@@ -100,14 +104,16 @@ Trial MakeTrial(std::mt19937_64& rng, int n, bool rectangle, double sigma) {
     if (rectangle) {
       const double w = side(rng), h = side(rng);
       const Eigen::Vector3d tilt_axis = Eigen::Vector3d(u(rng), u(rng), 0).normalized();
-      t.truth = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.9 * u(rng), tilt_axis)) *
-                            Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
-                            Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d::UnitZ())),
-                        Eigen::Vector3d(u(rng), u(rng), depth(rng)));
+      t.truth = Rigid3d(
+          Eigen::Quaterniond(Eigen::AngleAxisd(0.9 * u(rng), tilt_axis)) *
+              Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
+              Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d::UnitZ())),
+          Eigen::Vector3d(u(rng), u(rng), depth(rng)));
       for (const auto& c : RectangleCorners(w, h)) t.X.push_back(c);
       for (const auto& c : t.X) in_cam.push_back(t.truth * c);
     } else {
-      t.truth = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), axis)), Eigen::Vector3d(u(rng), u(rng), 6 + u(rng)));
+      t.truth = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI * u(rng), axis)),
+                        Eigen::Vector3d(u(rng), u(rng), 6 + u(rng)));
       for (int i = 0; i < n; ++i) in_cam.emplace_back(2 * u(rng), 2 * u(rng), depth(rng));
       const Rigid3d object_from_cam = t.truth.Inverse();
       for (const auto& p : in_cam) t.X.push_back(object_from_cam * p);
@@ -206,14 +212,16 @@ Json EvalEpnp(const fs::path& out, int trials, bool quiet) {
   }
   const std::vector<double> sigmas = {0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5, 5};
   std::ofstream csv(out / "epnp.csv");
-  csv << "method,data,n,sigma_px,trials,failures,rot_deg_median,rot_deg_p90,trans_rel_median,trans_rel_p90,us_per_call\n";
+  csv << "method,data,n,sigma_px,trials,failures,rot_deg_median,rot_deg_p90,trans_rel_median,trans_"
+         "rel_p90,us_per_call\n";
   Json js = Json::array();
   Progress progress("tp_eval_pose epnp", static_cast<int64_t>(sigmas.size()), !quiet);
   for (size_t si = 0; si < sigmas.size(); ++si) {
     const double sigma = sigmas[si];
     for (const Config& c : configs) {
       // The same seed for every method of a (data kind, n, sigma): all methods see the same trials.
-      std::mt19937_64 rng(1000003ull * (c.rectangle ? 1 : 2) + 7919ull * c.n + static_cast<uint64_t>(sigma * 10));
+      std::mt19937_64 rng(1000003ull * (c.rectangle ? 1 : 2) + 7919ull * c.n +
+                          static_cast<uint64_t>(sigma * 10));
       MethodStats st;
       for (int k = 0; k < trials; ++k) {
         const Trial t = MakeTrial(rng, c.n, c.rectangle, sigma);
@@ -231,10 +239,10 @@ Json EvalEpnp(const fs::path& out, int trials, bool quiet) {
       }
       const std::string data = c.rectangle ? "rectangle" : "points";
       const double us = 1e6 * st.seconds / std::max(1, st.calls);
-      csv << c.name << "," << data << "," << c.n << "," << sigma << "," << trials << "," << st.failures << ","
-          << CsvNum(Percentile(st.rot_deg, 0.5)) << "," << CsvNum(Percentile(st.rot_deg, 0.9))
-          << "," << CsvNum(Percentile(st.trans_rel, 0.5)) << ","
-          << CsvNum(Percentile(st.trans_rel, 0.9)) << "," << CsvNum(us) << "\n";
+      csv << c.name << "," << data << "," << c.n << "," << sigma << "," << trials << ","
+          << st.failures << "," << CsvNum(Percentile(st.rot_deg, 0.5)) << ","
+          << CsvNum(Percentile(st.rot_deg, 0.9)) << "," << CsvNum(Percentile(st.trans_rel, 0.5))
+          << "," << CsvNum(Percentile(st.trans_rel, 0.9)) << "," << CsvNum(us) << "\n";
       Json row;
       row["method"] = c.name;
       row["data"] = data;
@@ -257,7 +265,9 @@ Json EvalEpnp(const fs::path& out, int trials, bool quiet) {
 // ------------------------------------------------------------------------------------------------
 // Synthetic head-camera sequences
 
-std::string SceneFile(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
+std::string SceneFile(const std::string& name) {
+  return std::string(TP_SCENES_DIR) + "/" + name + ".yaml";
+}
 
 SceneFrame& MutableFrame(Scene& scene, const std::string& name) {
   for (SceneFrame& f : scene.frames)
@@ -265,10 +275,12 @@ SceneFrame& MutableFrame(Scene& scene, const std::string& name) {
   TP_THROW(scene.file << ": no frame '" << name << "'");
 }
 
-double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame, const std::string& frame) {
+double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame,
+                             const std::string& frame) {
   double d = 1e300;
   for (const Marker& m : scene.markers)
-    if (m.frame == frame && m.name.rfind("fiducial", 0) == 0) d = std::min(d, (cam_from_frame * m.center).norm());
+    if (m.frame == frame && m.name.rfind("fiducial", 0) == 0)
+      d = std::min(d, (cam_from_frame * m.center).norm());
   return d;
 }
 
@@ -276,13 +288,15 @@ double NearestMarkerDistance(const Scene& scene, const Rigid3d& cam_from_frame, 
 // (the fast lateral head motion and the target's own motion kept), `frames` frames each.
 Json EvalTable1(const fs::path& out, int frames, bool quiet) {
   std::ofstream csv(out / "table1.csv");
-  csv << "distance_in,occluding_hand,frames,tracked,acquired,lost,percent_tracked,mean_distance_in,rot_err_deg_median,"
+  csv << "distance_in,occluding_hand,frames,tracked,acquired,lost,percent_tracked,mean_distance_in,"
+         "rot_err_deg_median,"
          "trans_err_mm_median\n";
   Json js = Json::array();
   // The paper's experiment moved the camera randomly with nothing in the way: the other hand is
-  // parked out of view for the four distances; a fifth run at 20 in keeps its sweeps over fiducial 1
-  // (occlusions longer than three frames lose the target by design, then it is reacquired).
-  const std::vector<std::pair<double, bool>> runs = {{15.0, false}, {20.0, false}, {25.0, false}, {30.0, false}, {20.0, true}};
+  // parked out of view for the four distances; a fifth run at 20 in keeps its sweeps over fiducial
+  // 1 (occlusions longer than three frames lose the target by design, then it is reacquired).
+  const std::vector<std::pair<double, bool>> runs = {
+      {15.0, false}, {20.0, false}, {25.0, false}, {30.0, false}, {20.0, true}};
   for (const auto& [inches, with_hand] : runs) {
     Scene scene = LoadScene(SceneFile("headcam_docking"));
     scene.num_frames = frames;
@@ -292,10 +306,12 @@ Json EvalTable1(const fs::path& out, int frames, bool quiet) {
       hand.motion.pose.translation = Eigen::Vector3d(2.0, 0, 0.05);  // far outside the view
     }
     Motion& m = MutableFrame(scene, "hmd").motion;
-    // Eye above and behind the target centre at `inches`, looking down at about 18 degrees from vertical.
+    // Eye above and behind the target centre at `inches`, looking down at about 18 degrees from
+    // vertical.
     const Eigen::Vector3d target = scene.WorldFrom("fiducials", 0).translation;
     m.eye = target + inches * kInch * Eigen::Vector3d(-0.3, 0.0, 0.954);
-    if (!m.translation_terms.empty()) m.translation_terms[0].amplitude *= 0.05;  // hold the distance
+    if (!m.translation_terms.empty())
+      m.translation_terms[0].amplitude *= 0.05;  // hold the distance
     Renderer renderer(scene);
     const SceneCamera& cam = scene.camera("hmd");
     VisualRegistration reg(cam.camera, SceneTargetLayout(scene, "fiducials"));
@@ -304,7 +320,8 @@ Json EvalTable1(const fs::path& out, int frames, bool quiet) {
     int tracked = 0, lost = 0, acquired = 0;
     std::vector<double> rot, trans, dist, frame_ms;
     Progress progress("tp_eval_pose table1 " + std::to_string(static_cast<int>(inches)) + " in" +
-                          (with_hand ? " with occluding hand" : ""), frames, !quiet);
+                          (with_hand ? " with occluding hand" : ""),
+                      frames, !quiet);
     for (int f = 0; f < frames; ++f) {
       const double t = scene.TimeOfFrame(f);
       renderer.SetTime(t);
@@ -313,8 +330,10 @@ Json EvalTable1(const fs::path& out, int frames, bool quiet) {
       frame_ms.push_back(r.track_ms + r.pose_ms);
       const Rigid3d truth = scene.Transform("hmd", "fiducials", t);
       dist.push_back(NearestMarkerDistance(scene, truth, "fiducials") / kInch);
-      if (r.target == TargetState::kLost) ++lost;
-      else ++tracked;
+      if (r.target == TargetState::kLost)
+        ++lost;
+      else
+        ++tracked;
       if (r.target == TargetState::kAcquired) ++acquired;
       if (r.pose_valid) {
         rot.push_back(RotationErrorDeg(r.cam_from_fiducials, truth));
@@ -325,7 +344,8 @@ Json EvalTable1(const fs::path& out, int frames, bool quiet) {
     progress.Finish();
     const double pct = 100.0 * tracked / frames;
     const double mean_d = Mean(dist);
-    csv << inches << "," << (with_hand ? 1 : 0) << "," << frames << "," << tracked << "," << acquired << "," << lost << "," << pct << "," << mean_d << ","
+    csv << inches << "," << (with_hand ? 1 : 0) << "," << frames << "," << tracked << ","
+        << acquired << "," << lost << "," << pct << "," << mean_d << ","
         << CsvNum(Percentile(rot, 0.5)) << "," << CsvNum(Percentile(trans, 0.5)) << "\n";
     Json row;
     row["distance_in"] = inches;
@@ -363,7 +383,8 @@ bool DetectBlue(const cv::Mat& bgr, Eigen::Vector2d* center) {
   const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
   int best = -1;
   for (int i = 1; i < n; ++i)
-    if (stats.at<int>(i, cv::CC_STAT_AREA) >= 3 && (best < 0 || stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)))
+    if (stats.at<int>(i, cv::CC_STAT_AREA) >= 3 &&
+        (best < 0 || stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)))
       best = i;
   if (best < 0) return false;
   double sw = 0, su = 0, sv = 0;
@@ -402,7 +423,8 @@ Json EvalFig8(const fs::path& out, int frames, bool quiet) {
   };
   std::map<int, Bin> bins;
   std::ofstream frames_csv(out / "fig8_frames.csv");
-  frames_csv << "frame,distance_in,pixel_error,pixel_error_vs_true_projection,refined_pixel_error,refined_error_vs_true_projection\n";
+  frames_csv << "frame,distance_in,pixel_error,pixel_error_vs_true_projection,refined_pixel_error,"
+                "refined_error_vs_true_projection\n";
   Progress progress("tp_eval_pose fig8", frames, !quiet);
   int used = 0;
   for (int f = 0; f < frames; ++f) {
@@ -419,19 +441,21 @@ Json EvalFig8(const fs::path& out, int frames, bool quiet) {
         !cam.camera.ProjectChecked(rr.cam_from_fiducials * fifth->center, &predicted_refined))
       continue;
     // Distance as the paper measured it: from the estimated pose, camera to the nearest fiducial.
-    const int inch = static_cast<int>(std::lround(NearestMarkerDistance(scene, r.cam_from_fiducials, "cube") / kInch));
+    const int inch = static_cast<int>(
+        std::lround(NearestMarkerDistance(scene, r.cam_from_fiducials, "cube") / kInch));
     Bin& b = bins[inch];
     b.paper.push_back((predicted - seen).norm());
     b.paper_true.push_back((predicted - truth_px).norm());
     b.refined.push_back((predicted_refined - seen).norm());
     b.refined_true.push_back((predicted_refined - truth_px).norm());
-    frames_csv << f << "," << inch << "," << b.paper.back() << "," << b.paper_true.back() << "," << b.refined.back() << ","
-               << b.refined_true.back() << "\n";
+    frames_csv << f << "," << inch << "," << b.paper.back() << "," << b.paper_true.back() << ","
+               << b.refined.back() << "," << b.refined_true.back() << "\n";
     ++used;
   }
   progress.Finish();
   std::ofstream csv(out / "fig8.csv");
-  csv << "distance_in,frames,mean_pixel_error,median_pixel_error,mean_error_vs_true_projection,refined_mean_pixel_error,"
+  csv << "distance_in,frames,mean_pixel_error,median_pixel_error,mean_error_vs_true_projection,"
+         "refined_mean_pixel_error,"
          "refined_mean_error_vs_true_projection\n";
   Json js;
   js["frames"] = frames;
@@ -469,7 +493,7 @@ Json EvalFig6(const fs::path& out, bool quiet) {
   m.translation_terms.clear();
   SineTerm circle;
   circle.amplitude = Eigen::Vector3d(0.03, 0.03, 0);  // about 40 px radius in the image
-  circle.frequency_hz = 1.0 / 1.5;                     // one circle in 30 frames, ~8 px/frame
+  circle.frequency_hz = 1.0 / 1.5;                    // one circle in 30 frames, ~8 px/frame
   circle.phase = Eigen::Vector3d(0, M_PI / 2, 0);
   m.target_terms = {circle};
   Renderer renderer(scene);
@@ -478,12 +502,14 @@ Json EvalFig6(const fs::path& out, bool quiet) {
   TrackerOutput tr;
   RenderOutput img;
   std::ofstream csv(out / "fig6.csv");
-  csv << "frame,true_u,true_v,measured_u,measured_v,filtered_u,filtered_v,noisy_u,noisy_v,noisy_filtered_u,noisy_filtered_v\n";
+  csv << "frame,true_u,true_v,measured_u,measured_v,filtered_u,filtered_v,noisy_u,noisy_v,noisy_"
+         "filtered_u,noisy_filtered_v\n";
   std::vector<double> raw_err, filt_err, noisy_err, noisy_filt_err;
   const Marker& m0 = scene.markers[0];
-  // The paper's centroids were noisy (colour segmentation of a 1999 frame grabber); ours are accurate
-  // to ~0.1 px. A second series adds Gaussian noise of `kNoise` px to the same measurements and runs
-  // the same alpha-beta equations with the tracker's gains, to show the smoothing the paper plots.
+  // The paper's centroids were noisy (colour segmentation of a 1999 frame grabber); ours are
+  // accurate to ~0.1 px. A second series adds Gaussian noise of `kNoise` px to the same
+  // measurements and runs the same alpha-beta equations with the tracker's gains, to show the
+  // smoothing the paper plots.
   constexpr double kNoise = 1.5;
   std::mt19937_64 rng(66);
   std::normal_distribution<double> noise(0, kNoise);
@@ -495,7 +521,8 @@ Json EvalFig6(const fs::path& out, bool quiet) {
     renderer.SetTime(t);
     renderer.RenderCamera("hmd", f, {}, &img);
     tracker.Process(img.image, &tr);
-    const Eigen::Vector2d truth = cam.camera.Project(scene.Transform("hmd", m0.frame, t) * m0.center);
+    const Eigen::Vector2d truth =
+        cam.camera.Project(scene.Transform("hmd", m0.frame, t) * m0.center);
     const FiducialTrack& ft = tr.fiducials[0];
     if (tr.state == TargetState::kLost || !ft.measured) continue;
     const Eigen::Vector2d z = ft.measurement + Eigen::Vector2d(noise(rng), noise(rng));
@@ -507,9 +534,9 @@ Json EvalFig6(const fs::path& out, bool quiet) {
       nx = xp + gains.alpha * r;
       nv += gains.beta * r;
     }
-    csv << f << "," << truth.x() << "," << truth.y() << "," << ft.measurement.x() << "," << ft.measurement.y() << ","
-        << ft.position.x() << "," << ft.position.y() << "," << z.x() << "," << z.y() << "," << nx.x() << "," << nx.y()
-        << "\n";
+    csv << f << "," << truth.x() << "," << truth.y() << "," << ft.measurement.x() << ","
+        << ft.measurement.y() << "," << ft.position.x() << "," << ft.position.y() << "," << z.x()
+        << "," << z.y() << "," << nx.x() << "," << nx.y() << "\n";
     if (f >= 5) {  // after the filter's start-up
       raw_err.push_back((ft.measurement - truth).norm());
       filt_err.push_back((ft.position - truth).norm());
@@ -532,27 +559,34 @@ Json EvalFig6(const fs::path& out, bool quiet) {
 Json EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) {
   const fs::path dir = fs::path(datasets) / "apriltag_dt_testset";
   if (!fs::exists(dir / "test_info.yaml")) {
-    if (!quiet) std::fprintf(stderr, "[tp_eval_pose apriltag] skipped: %s not found (set TP_DATASETS)\n", dir.c_str());
+    if (!quiet)
+      std::fprintf(stderr, "[tp_eval_pose apriltag] skipped: %s not found (set TP_DATASETS)\n",
+                   dir.c_str());
     return Json{{"skipped", dir.string() + " not found; set TP_DATASETS"}};
   }
   const YamlReader info((dir / "test_info.yaml").string());
   const YamlNode root = YamlNode::Root(info);
-  const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
+  const cv::Ptr<cv::aruco::Dictionary> dict =
+      cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
   const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
   params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
   std::ofstream csv(out / "apriltag.csv");
-  csv << "image,tag,ours_rms_px,ours_refined_rms_px,ippe_square_rms_px,rotation_diff_deg,refined_rotation_diff_deg,"
+  csv << "image,tag,ours_rms_px,ours_refined_rms_px,ippe_square_rms_px,rotation_diff_deg,refined_"
+         "rotation_diff_deg,"
          "translation_diff_mm,refined_translation_diff_mm,distance_m\n";
-  std::vector<double> rot_diff, trans_diff, ours_rms, ippe_rms, ref_rot_diff, ref_trans_diff, ref_rms;
+  std::vector<double> rot_diff, trans_diff, ours_rms, ippe_rms, ref_rot_diff, ref_trans_diff,
+      ref_rms;
   int images = 0, tags = 0;
   for (const char* set : {"sample_test", "rotation_test", "multiple_tags_test"}) {
     const YamlNode s = root.Required(set);
     const Eigen::MatrixXd K = s.Required("K").AsMatrix(3, 3);
     const double size = s.GetDouble("tag_size");
-    std::vector<std::string> files = s.Has("files") ? s["files"].AsStrings() : std::vector<std::string>{s.GetString("file")};
-    const PinholeCamera camera(s.GetInt("width"), s.GetInt("height"), K(0, 0), K(1, 1), K(0, 2), K(1, 2), {},
-                               (dir / "test_info.yaml").string() + ": " + set);
-    const cv::Mat Kcv = (cv::Mat_<double>(3, 3) << K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1);
+    std::vector<std::string> files =
+        s.Has("files") ? s["files"].AsStrings() : std::vector<std::string>{s.GetString("file")};
+    const PinholeCamera camera(s.GetInt("width"), s.GetInt("height"), K(0, 0), K(1, 1), K(0, 2),
+                               K(1, 2), {}, (dir / "test_info.yaml").string() + ": " + set);
+    const cv::Mat Kcv =
+        (cv::Mat_<double>(3, 3) << K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1);
     for (const std::string& file : files) {
       const cv::Mat image = cv::imread((dir / file).string(), cv::IMREAD_COLOR);
       TP_THROW_UNLESS(!image.empty(), (dir / file).string() << ": cannot read image");
@@ -584,7 +618,8 @@ Json EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) 
         const std::vector<cv::Point3d> obj_sq = {obj[3], obj[2], obj[1], obj[0]};
         const std::vector<cv::Point2d> px_sq = {px[3], px[2], px[1], px[0]};
         cv::Mat rvec, tvec;
-        const bool ok_ippe = cv::solvePnP(obj_sq, px_sq, Kcv, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE_SQUARE);
+        const bool ok_ippe = cv::solvePnP(obj_sq, px_sq, Kcv, cv::noArray(), rvec, tvec, false,
+                                          cv::SOLVEPNP_IPPE_SQUARE);
         if (!ours.pose.ok() || !ok_ippe) continue;
         const Rigid3d ippe = FromCv(rvec, tvec);
         const double r_ours = ReprojectionRms(X, nv, ours.pose.cam_from_object, camera.fx());
@@ -595,13 +630,16 @@ Json EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) 
         // previous frame here), which is what IPPE_SQUARE does with its two solutions.
         FlipOptions flip;
         flip.refine.pixel_scale = camera.fx();
-        const FlipResult refined = ResolvePlanarFlip(X, nv, ours.pose.cam_from_object, std::nullopt, flip);
-        const Rigid3d ref = refined.chosen.pose.ok() ? refined.chosen.pose.cam_from_object : ours.pose.cam_from_object;
+        const FlipResult refined =
+            ResolvePlanarFlip(X, nv, ours.pose.cam_from_object, std::nullopt, flip);
+        const Rigid3d ref = refined.chosen.pose.ok() ? refined.chosen.pose.cam_from_object
+                                                     : ours.pose.cam_from_object;
         const double r_ref = ReprojectionRms(X, nv, ref, camera.fx());
         const double dr_ref = RotationErrorDeg(ref, ippe);
         const double dt_ref = 1000 * (ref.translation - ippe.translation).norm();
-        csv << file << "," << ids[k] << "," << r_ours << "," << r_ref << "," << r_ippe << "," << dr << "," << dr_ref << ","
-            << dt << "," << dt_ref << "," << ippe.translation.norm() << "\n";
+        csv << file << "," << ids[k] << "," << r_ours << "," << r_ref << "," << r_ippe << "," << dr
+            << "," << dr_ref << "," << dt << "," << dt_ref << "," << ippe.translation.norm()
+            << "\n";
         ref_rot_diff.push_back(dr_ref);
         ref_trans_diff.push_back(dt_ref);
         ref_rms.push_back(r_ref);
@@ -628,8 +666,8 @@ Json EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) 
   return js;
 }
 
-// HMD overlay snapshots: the registered remote dock and virtual laptop over the head camera, from the
-// estimated poses (not ground truth), side-by-side stereo.
+// HMD overlay snapshots: the registered remote dock and virtual laptop over the head camera, from
+// the estimated poses (not ground truth), side-by-side stereo.
 Json EvalOverlay(const fs::path& out, bool quiet) {
   const Scene head = LoadScene(SceneFile("headcam_docking"));
   const Scene remote = LoadScene(SceneFile("docking_remote"));
@@ -640,11 +678,13 @@ Json EvalOverlay(const fs::path& out, bool quiet) {
   VisualRegistration reg(cam.camera, SceneTargetLayout(head, "fiducials"), ro);
   PoseStream robot_from_tool{"robot_from_tool", {}};
   for (int f = 0; f < head.num_frames; ++f)
-    robot_from_tool.poses.push_back({f, head.TimeOfFrame(f), head.Transform("robot", "tool", head.TimeOfFrame(f))});
+    robot_from_tool.poses.push_back(
+        {f, head.TimeOfFrame(f), head.Transform("robot", "tool", head.TimeOfFrame(f))});
   PoseStreamToolSource tool(robot_from_tool);
   OverlayOptions oo;
   oo.robot_from_world = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.55, 0.20, -0.65));
-  OverlayRenderer overlay(cam.camera, SelectObjects(remote, {"docking_station"}), SelectObjects(head, {"robot_link"}, false), oo);
+  OverlayRenderer overlay(cam.camera, SelectObjects(remote, {"docking_station"}),
+                          SelectObjects(head, {"robot_link"}, false), oo);
   RegistrationOutput r;
   RenderOutput img;
   OverlayFrame o;
@@ -660,7 +700,8 @@ Json EvalOverlay(const fs::path& out, bool quiet) {
     tool.RobotFromTool(f, t, &robot_from_tool_now);
     overlay.Render(img.image, r.cam_from_robot, r.cam_from_fiducials, robot_from_tool_now, &o);
     const std::string name = "overlay_" + std::to_string(f) + ".png";
-    TP_THROW_UNLESS(cv::imwrite((out / name).string(), o.side_by_side), (out / name).string() << ": cannot write");
+    TP_THROW_UNLESS(cv::imwrite((out / name).string(), o.side_by_side), (out / name).string()
+                                                                            << ": cannot write");
     js.push_back(name);
     ++written;
   }
@@ -671,17 +712,22 @@ Json EvalOverlay(const fs::path& out, bool quiet) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_eval_pose", "Evaluates fiducial tracking and pose estimation (see the header of tp_eval_pose.cc).");
+  ArgParser args(
+      "tp_eval_pose",
+      "Evaluates fiducial tracking and pose estimation (see the header of tp_eval_pose.cc).");
   std::string out = "out/eval_pose", only;
   int trials = 500, frames = 800, fig8_frames = 1500;
-  std::string datasets = std::getenv("TP_DATASETS") ? std::getenv("TP_DATASETS") : "../shared/datasets";
+  std::string datasets =
+      std::getenv("TP_DATASETS") ? std::getenv("TP_DATASETS") : "../shared/datasets";
   bool json = false, quiet = false, no_plots = false;
   args.AddString("--out", &out, "DIR", "output folder for JSON, CSV and PNG");
-  args.AddString("--only", &only, "LIST", "comma-separated sections: epnp,table1,fig8,fig6,apriltag,overlay (default all)");
+  args.AddString("--only", &only, "LIST",
+                 "comma-separated sections: epnp,table1,fig8,fig6,apriltag,overlay (default all)");
   args.AddInt("--trials", &trials, "N", "EPnP protocol: trials per noise level");
   args.AddInt("--frames", &frames, "N", "Table 1: frames per distance");
   args.AddInt("--fig8-frames", &fig8_frames, "N", "Fig 8: frames of the cube sequence");
-  args.AddString("--datasets", &datasets, "DIR", "third-party data (AprilTag images); default $TP_DATASETS or ../shared/datasets");
+  args.AddString("--datasets", &datasets, "DIR",
+                 "third-party data (AprilTag images); default $TP_DATASETS or ../shared/datasets");
   args.AddFlag("--json", &json, "print the summary JSON on stdout");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
   args.AddFlag("--no-plots", &no_plots, "do not run the matplotlib plotting script");
@@ -690,7 +736,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tp_eval_pose: --trials, --frames and --fig8-frames must be >= 1\n");
     return kExitUsage;
   }
-  auto wanted = [&](const std::string& s) { return only.empty() || ("," + only + ",").find("," + s + ",") != std::string::npos; };
+  auto wanted = [&](const std::string& s) {
+    return only.empty() || ("," + only + ",").find("," + s + ",") != std::string::npos;
+  };
   return RunWithExitCodes("tp_eval_pose", [&]() -> int {
     fs::create_directories(out);
     Json js = Json::object();
@@ -706,7 +754,9 @@ int main(int argc, char** argv) {
       const std::string cmd = "/usr/bin/python3 " + std::string(TP_SOURCE_DIR) +
                               "/local_station/scripts/plot_eval_pose.py '" + out + "'";
       if (std::system(cmd.c_str()) != 0)
-        std::fprintf(stderr, "tp_eval_pose: warning: plotting failed (%s); the CSV and JSON are written\n", cmd.c_str());
+        std::fprintf(stderr,
+                     "tp_eval_pose: warning: plotting failed (%s); the CSV and JSON are written\n",
+                     cmd.c_str());
     }
     if (json) std::fputs((DumpJson(js, -1) + "\n").c_str(), stdout);
     return kExitOk;

@@ -16,21 +16,21 @@
 //     region; and a speed section at 640x480: ours fast with 64 disparities on the triple against
 //     StereoBM with 128 on one pair, ours quality against StereoSGBM, same images.
 //
-// Exit codes: 0 ok, 1 failure, 2 usage, 3 bad input (a file that cannot be read, sizes that differ).
+// Exit codes: 0 ok, 1 failure, 2 usage, 3 bad input (a file that cannot be read, sizes that
+// differ).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
-#include <sstream>
-#include <string>
-#include <vector>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "acquisition/rectify.h"
 #include "acquisition/stereo_matcher.h"
@@ -64,7 +64,8 @@ double TimeRuns(int runs, const std::function<void()>& f) {
   for (int i = 0; i < runs; ++i) {
     const auto a = std::chrono::steady_clock::now();
     f();
-    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+    t.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
   }
   return MedianMs(t);
 }
@@ -98,8 +99,8 @@ cv::Ptr<cv::StereoBM> MakeBm(int min_d, int ndisp, int window) {
 
 cv::Ptr<cv::StereoSGBM> MakeSgbm(int min_d, int ndisp) {
   const int bs = 5;  // OpenCV's documented starting point: P1 = 8 bs^2, P2 = 32 bs^2 (one channel)
-  return cv::StereoSGBM::create(min_d, RoundUp16(ndisp), bs, 8 * bs * bs, 32 * bs * bs, 1, 0, 10, 100, 2,
-                                cv::StereoSGBM::MODE_SGBM);
+  return cv::StereoSGBM::create(min_d, RoundUp16(ndisp), bs, 8 * bs * bs, 32 * bs * bs, 1, 0, 10,
+                                100, 2, cv::StereoSGBM::MODE_SGBM);
 }
 
 void WriteDisparityPng(const std::string& path, const cv::Mat& disp, double max_d) {
@@ -107,19 +108,22 @@ void WriteDisparityPng(const std::string& path, const cv::Mat& disp, double max_
   for (int y = 0; y < disp.rows; ++y)
     for (int x = 0; x < disp.cols; ++x) {
       const float v = disp.at<float>(y, x);
-      d8.at<uint8_t>(y, x) = v < 0 ? 0 : static_cast<uint8_t>(std::clamp(v / max_d * 254.0 + 1, 1.0, 255.0));
+      d8.at<uint8_t>(y, x) =
+          v < 0 ? 0 : static_cast<uint8_t>(std::clamp(v / max_d * 254.0 + 1, 1.0, 255.0));
     }
   cv::applyColorMap(d8, colour, cv::COLORMAP_TURBO);
   colour.setTo(cv::Scalar(0, 0, 0), d8 == 0);
   cv::imwrite(path, colour);
 }
 
-int RunPair(const std::string& left, const std::string& right, const std::string& third, const std::string& shift_text,
-            const std::string& gt_path, double gt_scale, int ndisp, const std::string& mask_path, int runs,
-            const std::string& out, bool json, const std::string& only) {
+int RunPair(const std::string& left, const std::string& right, const std::string& third,
+            const std::string& shift_text, const std::string& gt_path, double gt_scale, int ndisp,
+            const std::string& mask_path, int runs, const std::string& out, bool json,
+            const std::string& only) {
   const cv::Mat L = ReadGrey(left, "left"), R = ReadGrey(right, "right");
-  TP_THROW_UNLESS(L.size() == R.size(), right << ": size " << R.cols << "x" << R.rows << " differs from the left's "
-                                              << L.cols << "x" << L.rows);
+  TP_THROW_UNLESS(L.size() == R.size(), right << ": size " << R.cols << "x" << R.rows
+                                              << " differs from the left's " << L.cols << "x"
+                                              << L.rows);
   cv::Mat T;
   Eigen::Vector2d shift(0, 0);
   if (!third.empty()) {
@@ -127,7 +131,8 @@ int RunPair(const std::string& left, const std::string& right, const std::string
     TP_THROW_UNLESS(T.size() == L.size(), third << ": size differs from the left image's");
     float sx, sy;
     TP_THROW_UNLESS(std::sscanf(shift_text.c_str(), "%f,%f", &sx, &sy) == 2,
-                    "--shift: expected SX,SY (the third view's offset per unit disparity), got '" << shift_text << "'");
+                    "--shift: expected SX,SY (the third view's offset per unit disparity), got '"
+                        << shift_text << "'");
     shift = Eigen::Vector2d(sx, sy);
   }
   const cv::Mat G = ReadGrey(gt_path, "ground-truth");
@@ -150,8 +155,18 @@ int RunPair(const std::string& left, const std::string& right, const std::string
   std::vector<Method> methods = {
       {"ours_fast", [&](cv::Mat* d) { ours_fast.Compute(L, R, T, shift, {}, d); }},
       {"ours_quality", [&](cv::Mat* d) { ours_quality.Compute(L, R, T, shift, {}, d); }},
-      {"opencv_bm", [&](cv::Mat* d) { cv::Mat d16; bm->compute(L, R, d16); *d = FromOpenCv(d16, 0); }},
-      {"opencv_sgbm", [&](cv::Mat* d) { cv::Mat d16; sgbm->compute(L, R, d16); *d = FromOpenCv(d16, 0); }},
+      {"opencv_bm",
+       [&](cv::Mat* d) {
+         cv::Mat d16;
+         bm->compute(L, R, d16);
+         *d = FromOpenCv(d16, 0);
+       }},
+      {"opencv_sgbm",
+       [&](cv::Mat* d) {
+         cv::Mat d16;
+         sgbm->compute(L, R, d16);
+         *d = FromOpenCv(d16, 0);
+       }},
   };
   fs::create_directories(out);
   Json js;
@@ -164,7 +179,8 @@ int RunPair(const std::string& left, const std::string& right, const std::string
   Json& methods_json = js["methods"];
   methods_json = Json::object();
   for (size_t i = 0; i < methods.size(); ++i) {
-    if (!only.empty() && ("," + only + ",").find("," + methods[i].name + ",") == std::string::npos) continue;
+    if (!only.empty() && ("," + only + ",").find("," + methods[i].name + ",") == std::string::npos)
+      continue;
     cv::Mat disp;
     const double ms = TimeRuns(runs, [&] { methods[i].run(&disp); });
     int64_t known = 0, est = 0, bad1 = 0, bad2 = 0;
@@ -218,8 +234,8 @@ int RunPair(const std::string& left, const std::string& right, const std::string
 // ---------------------------------------------------------------------------------------------
 // Synthetic trinocular scene against its ground-truth depth.
 
-int RunSynthetic(const std::string& scene_path, const std::string& triple_name, int frame, int min_d, int ndisp,
-                 int runs, const std::string& out, bool json, bool quiet) {
+int RunSynthetic(const std::string& scene_path, const std::string& triple_name, int frame,
+                 int min_d, int ndisp, int runs, const std::string& out, bool json, bool quiet) {
   const Scene scene = LoadScene(scene_path);
   const Rig rig = scene.MakeRig();
   const Triple* triple = nullptr;
@@ -235,15 +251,19 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
   cv::Mat grey[3], gt_depth, gt_mask;
   for (int k = 0; k < 3; ++k) {
     RenderOutput o;
-    if (!quiet) std::fprintf(stderr, "[tp_eval_stereo] rendering %s frame %d\n", rect.camera_names[k].c_str(), frame);
+    if (!quiet)
+      std::fprintf(stderr, "[tp_eval_stereo] rendering %s frame %d\n", rect.camera_names[k].c_str(),
+                   frame);
     renderer.RenderCamera(rect.camera_names[k], frame, ro, &o);
     cv::Mat g;
     cv::cvtColor(o.image, g, cv::COLOR_BGR2GRAY);
     RectifyImage(rect, k, g, &grey[k]);
     if (k == 0) {
       // Ground truth in the rectified reference: depth and object ids by nearest neighbour.
-      cv::remap(o.depth, gt_depth, rect.ref_map_x, rect.ref_map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-      cv::remap(o.mask, gt_mask, rect.ref_map_x, rect.ref_map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+      cv::remap(o.depth, gt_depth, rect.ref_map_x, rect.ref_map_y, cv::INTER_NEAREST,
+                cv::BORDER_CONSTANT, 0);
+      cv::remap(o.mask, gt_mask, rect.ref_map_x, rect.ref_map_y, cv::INTER_NEAREST,
+                cv::BORDER_CONSTANT, 0);
     }
   }
   // Moving objects: those attached to a dynamic frame.
@@ -271,12 +291,26 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
   cv::Ptr<cv::StereoBM> bm = MakeBm(min_d, ndisp, 9);
   const Eigen::Vector2d s1 = rect.shift[1];
   std::vector<Entry> entries = {
-      {"ours_fast_trinocular", [&](cv::Mat* d) { tf.Compute(grey[0], grey[1], grey[2], s1, {}, d); }},
-      {"ours_fast_binocular", [&](cv::Mat* d) { bf.Compute(grey[0], grey[1], cv::Mat(), s1, {}, d); }},
-      {"ours_quality_trinocular", [&](cv::Mat* d) { tq.Compute(grey[0], grey[1], grey[2], s1, {}, d); }},
-      {"ours_quality_binocular", [&](cv::Mat* d) { bq.Compute(grey[0], grey[1], cv::Mat(), s1, {}, d); }},
-      {"opencv_sgbm_binocular", [&](cv::Mat* d) { cv::Mat d16; sgbm->compute(grey[0], grey[1], d16); *d = FromOpenCv(d16, min_d); }},
-      {"opencv_bm_binocular", [&](cv::Mat* d) { cv::Mat d16; bm->compute(grey[0], grey[1], d16); *d = FromOpenCv(d16, min_d); }},
+      {"ours_fast_trinocular",
+       [&](cv::Mat* d) { tf.Compute(grey[0], grey[1], grey[2], s1, {}, d); }},
+      {"ours_fast_binocular",
+       [&](cv::Mat* d) { bf.Compute(grey[0], grey[1], cv::Mat(), s1, {}, d); }},
+      {"ours_quality_trinocular",
+       [&](cv::Mat* d) { tq.Compute(grey[0], grey[1], grey[2], s1, {}, d); }},
+      {"ours_quality_binocular",
+       [&](cv::Mat* d) { bq.Compute(grey[0], grey[1], cv::Mat(), s1, {}, d); }},
+      {"opencv_sgbm_binocular",
+       [&](cv::Mat* d) {
+         cv::Mat d16;
+         sgbm->compute(grey[0], grey[1], d16);
+         *d = FromOpenCv(d16, min_d);
+       }},
+      {"opencv_bm_binocular",
+       [&](cv::Mat* d) {
+         cv::Mat d16;
+         bm->compute(grey[0], grey[1], d16);
+         *d = FromOpenCv(d16, min_d);
+       }},
   };
   fs::create_directories(out);
   Json js;
@@ -298,8 +332,8 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
         const float z_true = gt_depth.at<float>(v, u);
         if (!(z_true > 0) || rect.valid[0].at<uint8_t>(v, u) == 0) continue;
         // Only pixels partner 0 can see at all (right of the left strip at the largest disparity).
-        const bool is_changed =
-            std::find(dynamic_ids.begin(), dynamic_ids.end(), gt_mask.at<uint8_t>(v, u)) != dynamic_ids.end();
+        const bool is_changed = std::find(dynamic_ids.begin(), dynamic_ids.end(),
+                                          gt_mask.at<uint8_t>(v, u)) != dynamic_ids.end();
         ++known;
         changed += is_changed;
         const float d = disp.at<float>(v, u);
@@ -323,7 +357,8 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
     int64_t c = 0;
     for (int v = 0; v < gt_mask.rows; ++v)
       for (int u = 0; u < gt_mask.cols; ++u)
-        c += std::find(dynamic_ids.begin(), dynamic_ids.end(), gt_mask.at<uint8_t>(v, u)) != dynamic_ids.end();
+        c += std::find(dynamic_ids.begin(), dynamic_ids.end(), gt_mask.at<uint8_t>(v, u)) !=
+             dynamic_ids.end();
     js["changed_pixels"] = c;
   }
   // Speed: the comparison at 640x480, one thread, same images.
@@ -338,9 +373,11 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
   if (!quiet) std::fprintf(stderr, "[tp_eval_stereo] timing %d runs per method\n", runs);
   const double t_fast = TimeRuns(runs, [&] { mf.Compute(grey[0], grey[1], grey[2], s1, {}, &d); });
   const double t_bm = TimeRuns(runs, [&] { bm128->compute(grey[0], grey[1], d16); });
-  const double t_quality = TimeRuns(runs, [&] { mq.Compute(grey[0], grey[1], grey[2], s1, {}, &d); });
+  const double t_quality =
+      TimeRuns(runs, [&] { mq.Compute(grey[0], grey[1], grey[2], s1, {}, &d); });
   const double t_sgbm = TimeRuns(runs, [&] { sgbm64->compute(grey[0], grey[1], d16); });
-  const double t_fast_bino = TimeRuns(runs, [&] { mf.Compute(grey[0], grey[1], cv::Mat(), s1, {}, &d); });
+  const double t_fast_bino =
+      TimeRuns(runs, [&] { mf.Compute(grey[0], grey[1], cv::Mat(), s1, {}, &d); });
   Json& speed = js["speed"];
   speed["size"] = {grey[0].cols, grey[0].rows};
   speed["threads"] = 1;
@@ -361,8 +398,11 @@ int RunSynthetic(const std::string& scene_path, const std::string& triple_name, 
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_eval_stereo", "Evaluates our trinocular matcher against OpenCV StereoBM/SGBM (see the header of tp_eval_stereo.cc).");
-  std::string left, right, third, shift = "0,-1", gt, mask, only, scene, triple = "t0", out = "out/eval_stereo";
+  ArgParser args("tp_eval_stereo",
+                 "Evaluates our trinocular matcher against OpenCV StereoBM/SGBM (see the header of "
+                 "tp_eval_stereo.cc).");
+  std::string left, right, third, shift = "0,-1", gt, mask, only, scene, triple = "t0",
+                                  out = "out/eval_stereo";
   double gt_scale = 1;
   int ndisp = 64, min_d = 40, frame = 8, runs = 5;
   bool json = false, quiet = false;
@@ -371,38 +411,56 @@ int main(int argc, char** argv) {
   double min_texture = -1;
   args.AddInt("--window", &g_fast.window, "N", "fast mode: window (odd)");
   args.AddDouble("--min-score", &g_fast.min_score, "S", "fast mode: minimum mean NCC");
-  args.AddDouble("--uniqueness", &g_fast.uniqueness, "U", "fast mode: best minus second-best score");
-  args.AddDouble("--min-texture", &min_texture, "G", "both modes: minimum window std dev (grey levels); default per mode");
-  args.AddInt("--texture-window", &g_quality.texture_window, "N", "quality mode: window of the texture test");
-  args.AddDouble("--noise-factor", &g_quality.texture_noise_factor, "K", "quality mode: reject texture under K x noise sigma");
+  args.AddDouble("--uniqueness", &g_fast.uniqueness, "U",
+                 "fast mode: best minus second-best score");
+  args.AddDouble("--min-texture", &min_texture, "G",
+                 "both modes: minimum window std dev (grey levels); default per mode");
+  args.AddInt("--texture-window", &g_quality.texture_window, "N",
+              "quality mode: window of the texture test");
+  args.AddDouble("--noise-factor", &g_quality.texture_noise_factor, "K",
+                 "quality mode: reject texture under K x noise sigma");
   args.AddInt("--quality-window", &g_quality.window, "N", "quality mode: cost window (odd)");
-  args.AddDouble("--p1", &g_quality.sgm_p1, "P", "quality mode: SGM small-jump penalty (cost units)");
-  args.AddDouble("--p2", &g_quality.sgm_p2, "P", "quality mode: SGM large-jump penalty (cost units)");
-  args.AddDouble("--quality-uniqueness", &g_quality.uniqueness, "U", "quality mode: relative uniqueness margin");
-  args.AddInt("--edge-grey", &g_quality.sgm_edge_grey, "T", "quality mode: intensity-adaptive P2 scale (0 off)");
+  args.AddDouble("--p1", &g_quality.sgm_p1, "P",
+                 "quality mode: SGM small-jump penalty (cost units)");
+  args.AddDouble("--p2", &g_quality.sgm_p2, "P",
+                 "quality mode: SGM large-jump penalty (cost units)");
+  args.AddDouble("--quality-uniqueness", &g_quality.uniqueness, "U",
+                 "quality mode: relative uniqueness margin");
+  args.AddInt("--edge-grey", &g_quality.sgm_edge_grey, "T",
+              "quality mode: intensity-adaptive P2 scale (0 off)");
   args.AddInt("--paths", &g_quality.sgm_paths, "N", "quality mode: SGM paths (4 or 8)");
   args.AddString("--left", &left, "PNG", "pair mode: rectified left (reference) image");
-  args.AddString("--right", &right, "PNG", "pair mode: rectified right image (x_right = x_left - d)");
-  args.AddString("--third", &third, "PNG", "pair mode: optional third view, rectified to the left's frame");
-  args.AddString("--shift", &shift, "SX,SY", "pair mode: the third view's pixel offset per unit disparity");
-  args.AddString("--gt", &gt, "PNG", "pair mode: ground-truth disparity of the left view (grey / scale, 0 unknown)");
+  args.AddString("--right", &right, "PNG",
+                 "pair mode: rectified right image (x_right = x_left - d)");
+  args.AddString("--third", &third, "PNG",
+                 "pair mode: optional third view, rectified to the left's frame");
+  args.AddString("--shift", &shift, "SX,SY",
+                 "pair mode: the third view's pixel offset per unit disparity");
+  args.AddString("--gt", &gt, "PNG",
+                 "pair mode: ground-truth disparity of the left view (grey / scale, 0 unknown)");
   args.AddDouble("--gt-scale", &gt_scale, "S", "pair mode: grey levels per pixel of disparity");
-  args.AddInt("--ndisp", &ndisp, "N", "number of disparities (rounded up to a multiple of 16 in pair mode)");
+  args.AddInt("--ndisp", &ndisp, "N",
+              "number of disparities (rounded up to a multiple of 16 in pair mode)");
   args.AddString("--mask", &mask, "PNG", "pair mode: evaluate only pixels of value 255");
-  args.AddString("--scene", &scene, "YAML", "synthetic mode: a scene file (datasets/synthetic/scenes)");
+  args.AddString("--scene", &scene, "YAML",
+                 "synthetic mode: a scene file (datasets/synthetic/scenes)");
   args.AddString("--triple", &triple, "NAME", "synthetic mode: the triple to evaluate");
   args.AddInt("--frame", &frame, "N", "synthetic mode: the frame to render");
   args.AddInt("--min-disparity", &min_d, "D", "synthetic mode: smallest disparity searched");
   args.AddInt("--runs", &runs, "N", "timed runs per method (the median is reported)");
   args.AddString("--out", &out, "DIR", "output folder (JSON and disparity PNGs)");
-  args.AddString("--methods", &only, "LIST", "pair mode: comma-separated subset of ours_fast,ours_quality,opencv_bm,opencv_sgbm");
+  args.AddString(
+      "--methods", &only, "LIST",
+      "pair mode: comma-separated subset of ours_fast,ours_quality,opencv_bm,opencv_sgbm");
   args.AddFlag("--json", &json, "print the summary JSON on stdout");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   if (min_texture >= 0) g_fast.min_texture = g_quality.min_texture = min_texture;
   const bool pair = !left.empty() || !right.empty() || !gt.empty();
   if (pair == !scene.empty() || (pair && (left.empty() || right.empty() || gt.empty()))) {
-    std::fprintf(stderr, "tp_eval_stereo: give either --left --right --gt (pair mode) or --scene (synthetic mode)\n%s",
+    std::fprintf(stderr,
+                 "tp_eval_stereo: give either --left --right --gt (pair mode) or --scene "
+                 "(synthetic mode)\n%s",
                  args.Usage().c_str());
     return kExitUsage;
   }
@@ -411,7 +469,8 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   return RunWithExitCodes("tp_eval_stereo", [&]() -> int {
-    if (pair) return RunPair(left, right, third, shift, gt, gt_scale, ndisp, mask, runs, out, json, only);
+    if (pair)
+      return RunPair(left, right, third, shift, gt, gt_scale, ndisp, mask, runs, out, json, only);
     return RunSynthetic(scene, triple, frame, min_d, ndisp, runs, out, json, quiet);
   });
 }

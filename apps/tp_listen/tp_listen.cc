@@ -1,7 +1,7 @@
-// tp_listen: subscribes to the remote scene and prints what arrives: per source, regions per second,
-// latency (take time minus the writer's timestamp; meaningful on one host or with synchronised
-// clocks), sizes, rejections and drops; node liveliness changes as they happen. Optionally writes
-// the received scene (backgrounds and latest regions) to a PLY file at the end.
+// tp_listen: subscribes to the remote scene and prints what arrives: per source, regions per
+// second, latency (take time minus the writer's timestamp; meaningful on one host or with
+// synchronised clocks), sizes, rejections and drops; node liveliness changes as they happen.
+// Optionally writes the received scene (backgrounds and latest regions) to a PLY file at the end.
 //
 //   tp_listen --duration 10
 //   tp_listen --domain 3 --partition lab --sources t0,t1 --ply out/scene.ply --json
@@ -40,23 +40,26 @@ struct SourceLog {
   int dead_events = 0;
 };
 
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_listen", "Subscribes to the tele-presence DDS topics and reports what arrives.");
+  ArgParser args("tp_listen",
+                 "Subscribes to the tele-presence DDS topics and reports what arrives.");
   DdsOptions dds;
   std::string sources, ply;
   double duration = 0;
   bool any_source = false, json = false, quiet = false;
   args.AddInt("--domain", &dds.domain_id, "ID", "DDS domain id");
   args.AddString("--partition", &dds.partition, "NAME", "DDS partition");
-  args.AddString("--config", &dds.config, "XML|URI", "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
-  args.AddString("--sources", &sources, "A,B", "accepted sources (default: the triples of the received rigs)");
+  args.AddString("--config", &dds.config, "XML|URI",
+                 "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
+  args.AddString("--sources", &sources, "A,B",
+                 "accepted sources (default: the triples of the received rigs)");
   args.AddFlag("--any-source", &any_source, "accept regions from every source");
   args.AddDouble("--duration", &duration, "S", "seconds to listen (0: until a signal)");
   args.AddString("--ply", &ply, "FILE", "write the received scene to this PLY file at the end");
-  args.AddFlag("--json", &json, "print a JSON summary on stdout at the end (times are CLOCK_MONOTONIC s)");
+  args.AddFlag("--json", &json,
+               "print a JSON summary on stdout at the end (times are CLOCK_MONOTONIC s)");
   args.AddFlag("--quiet", &quiet, "no per-second lines on stderr");
   if (int code = args.Parse(argc, argv); code >= 0) return code;
 
@@ -82,11 +85,15 @@ int main(int argc, char** argv) {
     };
     chain.on_rig = [&](const Rig& rig, const std::string& source) {
       if (rig_t < 0) rig_t = MonotonicNow();
-      if (!quiet) std::fprintf(stderr, "tp_listen: rig '%s' from '%s' (%d cameras)\n", rig.name().c_str(), source.c_str(), rig.num_cameras());
+      if (!quiet)
+        std::fprintf(stderr, "tp_listen: rig '%s' from '%s' (%d cameras)\n", rig.name().c_str(),
+                     source.c_str(), rig.num_cameras());
     };
     chain.on_background = [&](const acq::PointRegion& r, const RegionInfo&) {
       if (background_t < 0) background_t = MonotonicNow();
-      if (!quiet) std::fprintf(stderr, "tp_listen: background of '%s' (%d points)\n", r.source.c_str(), r.num_points());
+      if (!quiet)
+        std::fprintf(stderr, "tp_listen: background of '%s' (%d points)\n", r.source.c_str(),
+                     r.num_points());
     };
     chain.on_liveliness = [&](const std::string& source, bool alive) {
       SourceLog& s = log[source];
@@ -97,7 +104,9 @@ int main(int argc, char** argv) {
         ++s.dead_events;
         if (s.dead_t < 0) s.dead_t = now;
       }
-      if (!quiet) std::fprintf(stderr, "tp_listen: %.3f s: node '%s' %s\n", now - t_start, source.c_str(), alive ? "alive" : "DEAD");
+      if (!quiet)
+        std::fprintf(stderr, "tp_listen: %.3f s: node '%s' %s\n", now - t_start, source.c_str(),
+                     alive ? "alive" : "DEAD");
     };
     ReceivedScene scene;
     SubscriberOptions so;
@@ -105,8 +114,8 @@ int main(int argc, char** argv) {
     so.accept_any_source = any_source;
     RegionSubscriber sub(participant, so, scene.Callbacks(chain));
     if (!quiet)
-      std::fprintf(stderr, "tp_listen: %s, domain %d, partition '%s'\n", participant.config_source().c_str(),
-                   dds.domain_id, dds.partition.c_str());
+      std::fprintf(stderr, "tp_listen: %s, domain %d, partition '%s'\n",
+                   participant.config_source().c_str(), dds.domain_id, dds.partition.c_str());
     double next_print = t_start + 1.0;
     while (!g_stop && (duration <= 0 || MonotonicNow() - t_start < duration)) {
       sub.Poll(0.05);
@@ -114,10 +123,15 @@ int main(int argc, char** argv) {
       if (now >= next_print) {
         if (!quiet) {
           for (auto& [source, s] : log) {
-            std::vector<double> recent(s.latency_s.end() - std::min<size_t>(s.latency_s.size(), s.window_regions), s.latency_s.end());
-            std::fprintf(stderr, "tp_listen: %.1f s %s: %lld regions/s, %.2f MB/s, latency p50 %.3f ms, rejected %lld, lost %lld\n",
-                         now - t_start, source.c_str(), static_cast<long long>(s.window_regions), s.window_bytes / 1e6,
-                         Percentile(recent, 0.5) * 1e3, static_cast<long long>(sub.stats().rejected_total()),
+            std::vector<double> recent(
+                s.latency_s.end() - std::min<size_t>(s.latency_s.size(), s.window_regions),
+                s.latency_s.end());
+            std::fprintf(stderr,
+                         "tp_listen: %.1f s %s: %lld regions/s, %.2f MB/s, latency p50 %.3f ms, "
+                         "rejected %lld, lost %lld\n",
+                         now - t_start, source.c_str(), static_cast<long long>(s.window_regions),
+                         s.window_bytes / 1e6, Percentile(recent, 0.5) * 1e3,
+                         static_cast<long long>(sub.stats().rejected_total()),
                          static_cast<long long>(sub.stats().samples_lost));
             s.window_regions = s.window_bytes = 0;
           }
@@ -130,7 +144,8 @@ int main(int argc, char** argv) {
       std::vector<acq::Rgb8> colors;
       scene.Collect(&points, &colors);
       acq::WritePly(ply, points, colors);
-      if (!quiet) std::fprintf(stderr, "tp_listen: wrote %zu points to %s\n", points.size(), ply.c_str());
+      if (!quiet)
+        std::fprintf(stderr, "tp_listen: wrote %zu points to %s\n", points.size(), ply.c_str());
     }
     if (json) {
       const SubscriberStats& st = sub.stats();

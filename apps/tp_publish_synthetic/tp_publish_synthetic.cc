@@ -27,7 +27,8 @@ void OnSignal(int) { g_stop = true; }
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_publish_synthetic", "Publishes synthetic regions, a rig, a background and status over DDS.");
+  ArgParser args("tp_publish_synthetic",
+                 "Publishes synthetic regions, a rig, a background and status over DDS.");
   DdsOptions dds;
   std::string source = "t0", codec = "zstd";
   int regions = 3, points = 10000, frames = 0, background_points = 20000, seed = 1;
@@ -35,12 +36,14 @@ int main(int argc, char** argv) {
   bool json = false, quiet = false;
   args.AddInt("--domain", &dds.domain_id, "ID", "DDS domain id");
   args.AddString("--partition", &dds.partition, "NAME", "DDS partition");
-  args.AddString("--config", &dds.config, "XML|URI", "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
+  args.AddString("--config", &dds.config, "XML|URI",
+                 "Cyclone configuration (default: $CYCLONEDDS_URI, else loopback)");
   args.AddString("--source", &source, "NAME", "source (triple) name of the regions");
   args.AddDouble("--rate", &rate, "HZ", "frames per second");
   args.AddInt("--regions", &regions, "N", "regions per frame (ids 1..N)");
   args.AddInt("--points", &points, "N", "points per region");
-  args.AddInt("--background-points", &background_points, "N", "points of the background region (0: none)");
+  args.AddInt("--background-points", &background_points, "N",
+              "points of the background region (0: none)");
   args.AddInt("--frames", &frames, "N", "frames to publish (0: until --duration or a signal)");
   args.AddDouble("--duration", &duration, "S", "seconds to run (0: until --frames or a signal)");
   args.AddDouble("--wait", &wait_s, "S", "seconds to wait after the rig before the first frame");
@@ -53,7 +56,8 @@ int main(int argc, char** argv) {
 
   return RunWithExitCodes("tp_publish_synthetic", [&]() -> int {
     TP_THROW_UNLESS(rate > 0 && rate <= 1000, "--rate " << rate << ": must lie in (0, 1000]");
-    TP_THROW_UNLESS(regions >= 0 && points >= 0 && background_points >= 0, "--regions/--points: must be >= 0");
+    TP_THROW_UNLESS(regions >= 0 && points >= 0 && background_points >= 0,
+                    "--regions/--points: must be >= 0");
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     DdsParticipant participant(dds);
@@ -72,7 +76,8 @@ int main(int argc, char** argv) {
     }
     if (!quiet)
       std::fprintf(stderr, "tp_publish_synthetic: %s, domain %d, partition '%s', source %s\n",
-                   participant.config_source().c_str(), dds.domain_id, dds.partition.c_str(), source.c_str());
+                   participant.config_source().c_str(), dds.domain_id, dds.partition.c_str(),
+                   source.c_str());
     if (wait_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
 
     so.num_points = points;
@@ -94,16 +99,19 @@ int main(int argc, char** argv) {
         status.sink_drops = sink.drops();
         status.message.clear();
         sink.PublishStatus(status);
-        next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(kStatusPeriodS));
+        next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(kStatusPeriodS));
       }
       if (now >= next_frame) {
         ++frame;
         rf.frame_index = frame;
         rf.timestamp_s = elapsed;
         rf.regions.clear();
-        for (int r = 1; r <= regions; ++r) rf.regions.push_back(MakeSyntheticRegion(source, static_cast<uint32_t>(r), frame, so));
+        for (int r = 1; r <= regions; ++r)
+          rf.regions.push_back(MakeSyntheticRegion(source, static_cast<uint32_t>(r), frame, so));
         sink.PublishRegions(rf);
-        next_frame += std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.0 / rate));
+        next_frame += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(1.0 / rate));
       }
       std::this_thread::sleep_until(std::min(next_frame, next_status));
     }
@@ -114,16 +122,22 @@ int main(int argc, char** argv) {
     sink.PublishRegions(rf);
     const PublisherStats st = sink.stats();
     if (json) {
-      std::printf("{\"source\": \"%s\", \"frames\": %lld, \"regions_written\": %lld, \"payload_bytes\": %lld, "
-                  "\"raw_bytes\": %lld, \"drops\": %lld, \"encode_s\": %.6f}\n",
-                  source.c_str(), static_cast<long long>(frame), static_cast<long long>(st.regions_written),
-                  static_cast<long long>(st.payload_bytes), static_cast<long long>(st.raw_bytes),
-                  static_cast<long long>(st.drops), st.encode_s);
+      std::printf(
+          "{\"source\": \"%s\", \"frames\": %lld, \"regions_written\": %lld, \"payload_bytes\": "
+          "%lld, "
+          "\"raw_bytes\": %lld, \"drops\": %lld, \"encode_s\": %.6f}\n",
+          source.c_str(), static_cast<long long>(frame), static_cast<long long>(st.regions_written),
+          static_cast<long long>(st.payload_bytes), static_cast<long long>(st.raw_bytes),
+          static_cast<long long>(st.drops), st.encode_s);
     }
     if (!quiet) {
-      std::fprintf(stderr, "tp_publish_synthetic: %lld frames, %lld regions, %.1f MB encoded (%.1fx smaller than raw)\n",
-                   static_cast<long long>(frame), static_cast<long long>(st.regions_written), st.payload_bytes / 1e6,
-                   st.payload_bytes > 0 ? static_cast<double>(st.raw_bytes) / st.payload_bytes : 0.0);
+      std::fprintf(
+          stderr,
+          "tp_publish_synthetic: %lld frames, %lld regions, %.1f MB encoded (%.1fx smaller than "
+          "raw)\n",
+          static_cast<long long>(frame), static_cast<long long>(st.regions_written),
+          st.payload_bytes / 1e6,
+          st.payload_bytes > 0 ? static_cast<double>(st.raw_bytes) / st.payload_bytes : 0.0);
     }
     return kExitOk;
   });

@@ -7,10 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "core/check.h"
 #include "core/cli.h"
@@ -31,21 +30,24 @@ const char* kBuiltinScenes[] = {"docking_remote", "headcam_docking", "headcam_cu
 std::string ResolveScene(const std::string& arg) {
   if (fs::exists(arg)) return arg;
   const fs::path builtin = fs::path(TP_SCENES_DIR) / (arg + ".yaml");
-  TP_THROW_UNLESS(fs::exists(builtin), "scene '" << arg << "': no such file and no built-in scene of that name "
-                                                 << "(built-in: docking_remote, headcam_docking, headcam_cube)");
+  TP_THROW_UNLESS(fs::exists(builtin),
+                  "scene '" << arg << "': no such file and no built-in scene of that name "
+                            << "(built-in: docking_remote, headcam_docking, headcam_cube)");
   return builtin.string();
 }
 
 std::string MarkersYaml(const Scene& scene) {
   std::ostringstream s;
   s.precision(17);
-  s << "# Square colour markers (fiducials) of scene '" << scene.name << "': centre and unit normal in their\n"
+  s << "# Square colour markers (fiducials) of scene '" << scene.name
+    << "': centre and unit normal in their\n"
     << "# frame (metres), side length, colour and object id in the masks.\n";
   s << "markers:\n";
   for (const Marker& m : scene.markers) {
-    s << "  - {name: " << m.name << ", frame: " << m.frame << ", color: " << m.color << ", center: [" << m.center.x()
-      << ", " << m.center.y() << ", " << m.center.z() << "], normal: [" << m.normal.x() << ", " << m.normal.y() << ", "
-      << m.normal.z() << "], size: " << m.size << ", id: " << m.object_id << "}\n";
+    s << "  - {name: " << m.name << ", frame: " << m.frame << ", color: " << m.color
+      << ", center: [" << m.center.x() << ", " << m.center.y() << ", " << m.center.z()
+      << "], normal: [" << m.normal.x() << ", " << m.normal.y() << ", " << m.normal.z()
+      << "], size: " << m.size << ", id: " << m.object_id << "}\n";
   }
   return s.str();
 }
@@ -69,7 +71,8 @@ void WritePreview(const Scene& scene, const FrameSet& set, const std::string& pa
       cv::Mat valid = f.depth > 0;
       cv::minMaxLoc(f.depth, &lo, &hi, nullptr, nullptr, valid);
       cv::Mat d8, colour;
-      f.depth.convertTo(d8, CV_8U, -255.0 / std::max(1e-6, hi - lo), 255.0 * hi / std::max(1e-6, hi - lo));
+      f.depth.convertTo(d8, CV_8U, -255.0 / std::max(1e-6, hi - lo),
+                        255.0 * hi / std::max(1e-6, hi - lo));
       cv::applyColorMap(d8, colour, cv::COLORMAP_TURBO);
       colour.setTo(cv::Scalar(0, 0, 0), ~valid);
       cv::resize(colour, tile, cv::Size(tile_w, tile_h), 0, 0, cv::INTER_NEAREST);
@@ -114,8 +117,8 @@ struct RenderSummary {
   std::string text;
 };
 
-RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_root, int frames, int threads, bool depth,
-                    bool masks, bool overwrite, bool quiet) {
+RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_root, int frames,
+                          int threads, bool depth, bool masks, bool overwrite, bool quiet) {
   auto scene = std::make_shared<Scene>(LoadScene(scene_path));
   SyntheticSourceOptions so;
   so.depth = depth;
@@ -168,13 +171,17 @@ RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_roo
           nearest = std::min(nearest, p.norm());
           Eigen::Vector2d px;
           if (!rc.camera.ProjectChecked(p, &px) || !rc.camera.InImage(px)) continue;
-          const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-          if (u >= 0 && v >= 0 && u < f.mask.cols && v < f.mask.rows && f.mask.at<uint8_t>(v, u) == mk.object_id)
+          const int u = static_cast<int>(std::lround(px.x())),
+                    v = static_cast<int>(std::lround(px.y()));
+          if (u >= 0 && v >= 0 && u < f.mask.cols && v < f.mask.rows &&
+              f.mask.at<uint8_t>(v, u) == mk.object_id)
             ++visible;
         }
         marker_distance.Add(nearest);
-        if (visible == static_cast<int>(scene->markers.size())) ++frames_all_markers;
-        else ++frames_some_occluded;
+        if (visible == static_cast<int>(scene->markers.size()))
+          ++frames_all_markers;
+        else
+          ++frames_some_occluded;
       }
     }
     for (const std::string& stream : scene->pose_streams)
@@ -196,10 +203,12 @@ RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_roo
   std::ostringstream text;
   text.setf(std::ios::fixed);
   text.precision(1);
-  text << "  " << scene->name << ": " << done << " frames x " << scene->cameras.size() << " cameras ("
-       << scene->cameras.front().camera.width() << "x" << scene->cameras.front().camera.height() << ") -> " << root.string()
-       << "\n    " << seconds << " s render+write (" << 1000.0 * seconds / std::max<int64_t>(1, views) << " ms/view, "
-       << source.rays() / 1e6 / std::max(1e-9, seconds) << " Mrays/s), " << bytes / 1e6 << " MB on disk\n";
+  text << "  " << scene->name << ": " << done << " frames x " << scene->cameras.size()
+       << " cameras (" << scene->cameras.front().camera.width() << "x"
+       << scene->cameras.front().camera.height() << ") -> " << root.string() << "\n    " << seconds
+       << " s render+write (" << 1000.0 * seconds / std::max<int64_t>(1, views) << " ms/view, "
+       << source.rays() / 1e6 / std::max(1e-9, seconds) << " Mrays/s), " << bytes / 1e6
+       << " MB on disk\n";
   text << "    moving-object pixels per view: mean " << 100 * dynamic_fraction.mean() << " %, max "
        << 100 * dynamic_fraction.max << " %\n";
   Json json;
@@ -213,9 +222,10 @@ RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_roo
   json["moving_pixel_fraction_mean"] = dynamic_fraction.mean();
   json["moving_pixel_fraction_max"] = dynamic_fraction.max;
   if (!scene->markers.empty()) {
-    text << "    markers: all " << scene->markers.size() << " visible in " << frames_all_markers << " of "
-         << frames_all_markers + frames_some_occluded << " frames; nearest marker " << marker_distance.min / 0.0254
-         << " to " << marker_distance.max / 0.0254 << " in from the camera\n";
+    text << "    markers: all " << scene->markers.size() << " visible in " << frames_all_markers
+         << " of " << frames_all_markers + frames_some_occluded << " frames; nearest marker "
+         << marker_distance.min / 0.0254 << " to " << marker_distance.max / 0.0254
+         << " in from the camera\n";
     json["frames_all_markers_visible"] = frames_all_markers;
     json["frames_some_marker_hidden"] = frames_some_occluded;
     json["nearest_marker_distance_in_min"] = marker_distance.min / 0.0254;
@@ -227,22 +237,27 @@ RenderSummary RenderScene(const std::string& scene_path, const fs::path& out_roo
 }  // namespace
 
 int main(int argc, char** argv) {
-  ArgParser args("tp_synth",
-                 "Renders the synthetic ground-truth world (Embree ray tracer) into datasets: colour images,\n"
-                 "metric depth (PFM), object masks and ground-truth poses. With no SCENE, renders all built-in\n"
-                 "scenes (docking_remote, headcam_docking, headcam_cube). Progress goes to stderr.");
+  ArgParser args(
+      "tp_synth",
+      "Renders the synthetic ground-truth world (Embree ray tracer) into datasets: colour images,\n"
+      "metric depth (PFM), object masks and ground-truth poses. With no SCENE, renders all "
+      "built-in\n"
+      "scenes (docking_remote, headcam_docking, headcam_cube). Progress goes to stderr.");
   std::string out = "out/synth";
   int frames = 0, threads = 0;
-  bool no_depth = false, no_masks = false, overwrite = false, quiet = false, json = false, list = false;
+  bool no_depth = false, no_masks = false, overwrite = false, quiet = false, json = false,
+       list = false;
   std::vector<std::string> scenes;
   args.AddString("--out", &out, "DIR", "output folder; each scene goes to DIR/<scene name>");
-  args.AddInt("--frames", &frames, "N", "render at most N frames per scene (0 = the scene's count)");
+  args.AddInt("--frames", &frames, "N",
+              "render at most N frames per scene (0 = the scene's count)");
   args.AddInt("--threads", &threads, "N", "rendering threads (0 = all cores)");
   args.AddFlag("--no-depth", &no_depth, "do not write depth maps");
   args.AddFlag("--no-masks", &no_masks, "do not write object masks");
   args.AddFlag("--overwrite", &overwrite, "replace existing datasets in DIR");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
-  args.AddFlag("--json", &json, "print the summary as JSON on stdout (text summary goes to stderr)");
+  args.AddFlag("--json", &json,
+               "print the summary as JSON on stdout (text summary goes to stderr)");
   args.AddFlag("--list", &list, "list the built-in scenes and exit");
   args.AddPositional(&scenes, "SCENE", "built-in scene name or scene file (YAML)");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
@@ -258,7 +273,8 @@ int main(int argc, char** argv) {
   return RunWithExitCodes("tp_synth", [&]() -> int {
     std::vector<RenderSummary> summaries;
     for (const std::string& s : scenes)
-      summaries.push_back(RenderScene(ResolveScene(s), out, frames, threads, !no_depth, !no_masks, overwrite, quiet));
+      summaries.push_back(RenderScene(ResolveScene(s), out, frames, threads, !no_depth, !no_masks,
+                                      overwrite, quiet));
     std::string text = "tp_synth summary:\n";
     Json js;
     js["datasets"] = Json::array();

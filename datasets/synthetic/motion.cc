@@ -55,7 +55,8 @@ Eigen::Quaterniond QuaternionFromRpy(double roll, double pitch, double yaw) {
 
 Rigid3d ParsePose(const YamlNode& node) {
   if (node.node.empty() || node.node.isNone()) return Rigid3d();
-  if (node.Has("matrix")) return RigidFromMatrix(node["matrix"].AsMatrix(3, 4), node["matrix"].Location());
+  if (node.Has("matrix"))
+    return RigidFromMatrix(node["matrix"].AsMatrix(3, 4), node["matrix"].Location());
   Rigid3d pose;
   if (node.Has("translation")) pose.translation = Vec3(node["translation"]);
   if (node.Has("rpy_deg")) {
@@ -80,13 +81,14 @@ Motion ParseMotion(const YamlNode& node, const Rigid3d& base) {
   } else if (type == "keyframes") {
     m.type = Motion::Type::kKeyframes;
     const YamlNode keys = node.Required("keys");
-    TP_THROW_UNLESS(keys.IsSeq() && keys.size() >= 1, keys.Location() << ": needs at least one key");
+    TP_THROW_UNLESS(keys.IsSeq() && keys.size() >= 1, keys.Location()
+                                                          << ": needs at least one key");
     for (int i = 0; i < keys.size(); ++i) {
       Keyframe k;
       k.t = keys.At(i).GetDouble("t");
       k.pose = base * ParsePose(keys.At(i));
-      TP_THROW_UNLESS(m.keys.empty() || k.t > m.keys.back().t,
-                      keys.At(i)["t"].Location() << ": key times must increase");
+      TP_THROW_UNLESS(m.keys.empty() || k.t > m.keys.back().t, keys.At(i)["t"].Location()
+                                                                   << ": key times must increase");
       m.keys.push_back(k);
     }
   } else if (type == "look_at") {
@@ -98,13 +100,15 @@ Motion ParseMotion(const YamlNode& node, const Rigid3d& base) {
     m.translation_terms = ParseTerms(node["eye_motion"], 1.0, &rng);
     m.target_terms = ParseTerms(node["target_motion"], 1.0, &rng);
   } else {
-    TP_THROW(node["type"].Location() << ": unknown motion type '" << type
-                                     << "' (static, sinusoid, keyframes, look_at)");
+    TP_THROW(node["type"].Location()
+             << ": unknown motion type '" << type << "' (static, sinusoid, keyframes, look_at)");
   }
   return m;
 }
 
-Eigen::Vector3d Motion::TargetOffset(double t) const { return target_offset + SumSines(target_terms, t); }
+Eigen::Vector3d Motion::TargetOffset(double t) const {
+  return target_offset + SumSines(target_terms, t);
+}
 
 Rigid3d Motion::Evaluate(double t, const Eigen::Vector3d& target_in_parent) const {
   switch (type) {

@@ -2,7 +2,8 @@
 //
 // Types (scene-file field `motion`):
 //  - static:    the frame's `pose` at all times.
-//  - sinusoid:  pose composed with a translation offset and a rotation (roll-pitch-yaw offsets) whose
+//  - sinusoid:  pose composed with a translation offset and a rotation (roll-pitch-yaw offsets)
+//  whose
 //               components are sums of sines: x(t) = sum_k a_k sin(2 pi f_k t + phi_k). Several
 //               incommensurate frequencies give smooth "random" motion (fast head motion); phases
 //               come from the seed.
@@ -38,18 +39,19 @@ struct Keyframe {
 struct Motion {
   enum class Type { kStatic, kSinusoid, kKeyframes, kLookAt, kExternal };
   Type type = Type::kStatic;
-  Rigid3d pose;                              // static pose / base pose
-  std::vector<SineTerm> translation_terms;   // sinusoid and look_at (eye)
-  std::vector<SineTerm> rotation_terms;      // sinusoid: roll, pitch, yaw offsets (rad)
-  std::vector<Keyframe> keys;                // keyframes
-  std::string look_at_frame;                 // look_at: target frame name
-  Eigen::Vector3d eye = Eigen::Vector3d::Zero();            // look_at: base eye in the parent frame
+  Rigid3d pose;                                   // static pose / base pose
+  std::vector<SineTerm> translation_terms;        // sinusoid and look_at (eye)
+  std::vector<SineTerm> rotation_terms;           // sinusoid: roll, pitch, yaw offsets (rad)
+  std::vector<Keyframe> keys;                     // keyframes
+  std::string look_at_frame;                      // look_at: target frame name
+  Eigen::Vector3d eye = Eigen::Vector3d::Zero();  // look_at: base eye in the parent frame
   Eigen::Vector3d target_offset = Eigen::Vector3d::Zero();  // look_at: in the target frame
   std::vector<SineTerm> target_terms;                       // look_at: jitter of the aim point
   Eigen::Vector3d up = Eigen::Vector3d(0, 0, 1);
 
   // parent_from_frame at time t; for look_at, `target_in_parent` is the aimed point.
-  Rigid3d Evaluate(double t, const Eigen::Vector3d& target_in_parent = Eigen::Vector3d::Zero()) const;
+  Rigid3d Evaluate(double t,
+                   const Eigen::Vector3d& target_in_parent = Eigen::Vector3d::Zero()) const;
   // The look_at aim point in the target frame at time t.
   Eigen::Vector3d TargetOffset(double t) const;
 };

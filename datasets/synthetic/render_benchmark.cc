@@ -35,7 +35,8 @@ void BM_RenderRigSevenViews(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(out.image.data);
   }
-  state.counters["rays_per_s"] = benchmark::Counter(static_cast<double>(rays), benchmark::Counter::kIsRate);
+  state.counters["rays_per_s"] =
+      benchmark::Counter(static_cast<double>(rays), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_RenderRigSevenViews)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -60,7 +61,8 @@ std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> CameraRays(int n) {
   std::uniform_real_distribution<double> u(0, 639), v(0, 479);
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> rays;
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d d = cam.world_from_cam.rotation * cam.camera.Unproject(Eigen::Vector2d(u(rng), v(rng)));
+    const Eigen::Vector3d d =
+        cam.world_from_cam.rotation * cam.camera.Unproject(Eigen::Vector2d(u(rng), v(rng)));
     rays.emplace_back(cam.world_from_cam.translation, d);
   }
   return rays;

@@ -8,11 +8,10 @@
 #include <limits>
 #include <map>
 #include <mutex>
-#include <thread>
-#include <tuple>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
+#include <tuple>
 
 #include "core/check.h"
 
@@ -34,7 +33,8 @@ void ParallelRows(int rows, int threads, const F& body) {
   const int n = std::max(1, std::min(threads, (rows + kBlock - 1) / kBlock));
   std::atomic<int> next{0};
   auto worker = [&] {
-    for (int r0 = next.fetch_add(kBlock); r0 < rows; r0 = next.fetch_add(kBlock)) body(r0, std::min(rows, r0 + kBlock));
+    for (int r0 = next.fetch_add(kBlock); r0 < rows; r0 = next.fetch_add(kBlock))
+      body(r0, std::min(rows, r0 + kBlock));
   };
   std::vector<std::thread> pool;
   for (int i = 1; i < n; ++i) pool.emplace_back(worker);
@@ -77,21 +77,24 @@ struct Renderer::Impl {
   std::vector<bool> dynamic;
   // Ray directions (z = 1) per pixel, cached per camera model.
   mutable std::mutex cache_mutex;
-  mutable std::map<std::tuple<int, int, double, double, double, double, double, double, double, double, double>,
-                   std::shared_ptr<const std::vector<Eigen::Vector3f>>>
+  mutable std::map<
+      std::tuple<int, int, double, double, double, double, double, double, double, double, double>,
+      std::shared_ptr<const std::vector<Eigen::Vector3f>>>
       ray_cache;
 
   std::shared_ptr<const std::vector<Eigen::Vector3f>> Rays(const PinholeCamera& c) const {
     const auto& d = c.distortion();
-    const auto key = std::make_tuple(c.width(), c.height(), c.fx(), c.fy(), c.cx(), c.cy(), d.k1, d.k2, d.p1,
-                                     d.p2, d.k3);
+    const auto key = std::make_tuple(c.width(), c.height(), c.fx(), c.fy(), c.cx(), c.cy(), d.k1,
+                                     d.k2, d.p1, d.p2, d.k3);
     std::lock_guard<std::mutex> lock(cache_mutex);
     auto it = ray_cache.find(key);
     if (it != ray_cache.end()) return it->second;
-    auto rays = std::make_shared<std::vector<Eigen::Vector3f>>(static_cast<size_t>(c.width()) * c.height());
+    auto rays =
+        std::make_shared<std::vector<Eigen::Vector3f>>(static_cast<size_t>(c.width()) * c.height());
     for (int v = 0; v < c.height(); ++v)
       for (int u = 0; u < c.width(); ++u)
-        (*rays)[static_cast<size_t>(v) * c.width() + u] = c.Unproject(Eigen::Vector2d(u, v)).cast<float>();
+        (*rays)[static_cast<size_t>(v) * c.width() + u] =
+            c.Unproject(Eigen::Vector2d(u, v)).cast<float>();
     ray_cache[key] = rays;
     return rays;
   }
@@ -99,7 +102,8 @@ struct Renderer::Impl {
 
 Renderer::Renderer(const Scene& scene) : scene_(scene), impl_(std::make_unique<Impl>()) {
   impl_->device = rtcNewDevice("threads=0");
-  TP_THROW_UNLESS(impl_->device != nullptr, "Embree: rtcNewDevice failed (error " << rtcGetDeviceError(nullptr) << ")");
+  TP_THROW_UNLESS(impl_->device != nullptr,
+                  "Embree: rtcNewDevice failed (error " << rtcGetDeviceError(nullptr) << ")");
   impl_->rtc = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->rtc, RTC_BUILD_QUALITY_MEDIUM);
   for (size_t i = 0; i < scene_.objects.size(); ++i) {
@@ -107,8 +111,9 @@ Renderer::Renderer(const Scene& scene) : scene_(scene), impl_(std::make_unique<I
     RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
     rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
                             obj.mesh.vertices.size());
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                               3 * sizeof(unsigned), obj.mesh.triangles.size()));
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                obj.mesh.triangles.size()));
     for (size_t t = 0; t < obj.mesh.triangles.size(); ++t)
       for (int k = 0; k < 3; ++k) idx[3 * t + k] = static_cast<unsigned>(obj.mesh.triangles[t][k]);
     const bool dyn = scene_.IsDynamic(obj.frame);
@@ -136,7 +141,8 @@ void Renderer::SetTime(double t) {
     const Rigid3d world_from_frame = scene_.WorldFrom(obj.frame, t);
     const Eigen::Matrix3f R = world_from_frame.RotationMatrix().cast<float>();
     const Eigen::Vector3f tr = world_from_frame.translation.cast<float>();
-    auto* v = static_cast<float*>(rtcGetGeometryBufferData(impl_->geoms[i], RTC_BUFFER_TYPE_VERTEX, 0));
+    auto* v =
+        static_cast<float*>(rtcGetGeometryBufferData(impl_->geoms[i], RTC_BUFFER_TYPE_VERTEX, 0));
     for (size_t k = 0; k < obj.mesh.vertices.size(); ++k) {
       const Eigen::Vector3f p = R * obj.mesh.vertices[k] + tr;
       v[3 * k] = p.x();
@@ -152,7 +158,8 @@ void Renderer::SetTime(double t) {
   time_ = t;
 }
 
-double Renderer::CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, int* object_id) const {
+double Renderer::CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                         int* object_id) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh = MakeRayHit(origin.cast<float>(), direction.cast<float>(), 0.0f);
@@ -165,14 +172,14 @@ double Renderer::CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& d
   return rh.ray.tfar;
 }
 
-void Renderer::RenderCamera(const std::string& camera_name, int64_t frame_index, const RenderOptions& options,
-                            RenderOutput* out) const {
+void Renderer::RenderCamera(const std::string& camera_name, int64_t frame_index,
+                            const RenderOptions& options, RenderOutput* out) const {
   const SceneCamera& cam = scene_.camera(camera_name);
   size_t cam_index = 0;
   while (scene_.cameras[cam_index].name != camera_name) ++cam_index;
   const uint64_t key = Mix64(static_cast<uint64_t>(frame_index) * 1315423911ull + cam_index);
-  Render(cam.camera, scene_.WorldFrom(camera_name, time_), options.antialias > 0 ? options.antialias : cam.antialias,
-         options, key, out);
+  Render(cam.camera, scene_.WorldFrom(camera_name, time_),
+         options.antialias > 0 ? options.antialias : cam.antialias, options, key, out);
 }
 
 void RenderOptions::Check() const {
@@ -185,7 +192,9 @@ void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam
                       const RenderOptions& options, uint64_t noise_key, RenderOutput* out) const {
   options.Check();
   const int W = camera.width(), H = camera.height();
-  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const auto rays = impl_->Rays(camera);
   const Eigen::Matrix3f R = world_from_cam.RotationMatrix().cast<float>();
   const Eigen::Vector3f C = world_from_cam.translation.cast<float>();
@@ -212,7 +221,8 @@ void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam
     const SceneObject& obj = objects[rh.hit.geomID];
     const Eigen::Vector3i& tri = obj.mesh.triangles[rh.hit.primID];
     const float bu = rh.hit.u, bv = rh.hit.v;
-    const Eigen::Vector2f uv = (1 - bu - bv) * obj.mesh.uv[tri[0]] + bu * obj.mesh.uv[tri[1]] + bv * obj.mesh.uv[tri[2]];
+    const Eigen::Vector2f uv =
+        (1 - bu - bv) * obj.mesh.uv[tri[0]] + bu * obj.mesh.uv[tri[1]] + bv * obj.mesh.uv[tri[2]];
     Eigen::Vector3f n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
     n.normalize();
     if (n.dot(d) > 0) n = -n;
@@ -223,8 +233,12 @@ void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam
       if (shadows) {
         const Eigen::Vector3f p = C + rh.ray.tfar * d + 1e-4f * n;
         RTCRay sr;
-        sr.org_x = p.x(); sr.org_y = p.y(); sr.org_z = p.z();
-        sr.dir_x = L.x(); sr.dir_y = L.y(); sr.dir_z = L.z();
+        sr.org_x = p.x();
+        sr.org_y = p.y();
+        sr.org_z = p.z();
+        sr.dir_x = L.x();
+        sr.dir_y = L.y();
+        sr.dir_z = L.z();
         sr.tnear = 0;
         sr.tfar = std::numeric_limits<float>::infinity();
         sr.mask = 0xFFFFFFFFu;
@@ -318,7 +332,8 @@ void Renderer::Render(const PinholeCamera& camera, const Rigid3d& world_from_cam
       const auto* n = noise_row.ptr<cv::Vec3f>(0);
       auto* o = out->image.ptr<cv::Vec3b>(v);
       for (int u = 0; u < W; ++u) {
-        for (int k = 0; k < 3; ++k) o[u][2 - k] = cv::saturate_cast<uint8_t>((c[u][k] + n[u][k]) * 255.0f);
+        for (int k = 0; k < 3; ++k)
+          o[u][2 - k] = cv::saturate_cast<uint8_t>((c[u][k] + n[u][k]) * 255.0f);
       }
     }
   });
@@ -334,8 +349,9 @@ WorldTriangles PlaceTriangles(const Scene& scene, double t) {
       // Vertices go through float like the Embree path, so both see the same triangles.
       Eigen::Vector3d p[3];
       for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector3f v = world_from_frame.RotationMatrix().cast<float>() * obj.mesh.vertices[tri[k]] +
-                                  world_from_frame.translation.cast<float>();
+        const Eigen::Vector3f v =
+            world_from_frame.RotationMatrix().cast<float>() * obj.mesh.vertices[tri[k]] +
+            world_from_frame.translation.cast<float>();
         p[k] = v.cast<double>();
       }
       out.v0.push_back(p[0]);
@@ -347,8 +363,8 @@ WorldTriangles PlaceTriangles(const Scene& scene, double t) {
   return out;
 }
 
-double BruteForceCastRay(const WorldTriangles& tris, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-                         int* object_id) {
+double BruteForceCastRay(const WorldTriangles& tris, const Eigen::Vector3d& origin,
+                         const Eigen::Vector3d& direction, int* object_id) {
   double best = std::numeric_limits<double>::infinity();
   int best_id = 0;
   for (size_t i = 0; i < tris.v0.size(); ++i) {
@@ -373,8 +389,8 @@ double BruteForceCastRay(const WorldTriangles& tris, const Eigen::Vector3d& orig
   return best;
 }
 
-double BruteForceCastRay(const Scene& scene, double t, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-                         int* object_id) {
+double BruteForceCastRay(const Scene& scene, double t, const Eigen::Vector3d& origin,
+                         const Eigen::Vector3d& direction, int* object_id) {
   return BruteForceCastRay(PlaceTriangles(scene, t), origin, direction, object_id);
 }
 

@@ -2,9 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <random>
-
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 namespace tp {
 namespace {
@@ -14,7 +13,9 @@ constexpr double kDepthRelTol = 2e-6;
 // The acceptance bound of the foundation issue for a fiducial's colour centroid.
 constexpr double kCentroidTolPx = 0.3;
 
-std::string Scenes(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
+std::string Scenes(const std::string& name) {
+  return std::string(TP_SCENES_DIR) + "/" + name + ".yaml";
+}
 
 // A textured plane and a camera looking at it; the plane's pose is in the camera frame.
 Scene PlaneScene(const std::string& plane_pose_rpy, const std::string& distortion) {
@@ -24,10 +25,12 @@ fps: 10
 num_frames: 1
 light: {shadows: false}
 objects:
-  - {name: plane, id: 7, frame: cam, shape: quad, size: [20, 20], pose: )" + plane_pose_rpy + R"(,
+  - {name: plane, id: 7, frame: cam, shape: quad, size: [20, 20], pose: )" +
+                        plane_pose_rpy + R"(,
      texture: {type: noise, color: [0.1, 0.2, 0.3], color2: [0.9, 0.8, 0.7], scale: 0.05}}
 cameras:
-  - {name: cam, width: 160, height: 120, fx: 150, fy: 155, cx: 80.3, cy: 59.1, distortion: )" + distortion + R"(,
+  - {name: cam, width: 160, height: 120, fx: 150, fy: 155, cx: 80.3, cy: 59.1, distortion: )" +
+                        distortion + R"(,
      pose: {eye: [0, 0, 0], target: [0, 0, 1], up: [0, -1, 0]}}
 )",
                     "plane.yaml");
@@ -51,11 +54,13 @@ TEST(RendererTest, FrontoParallelPlaneRendersItsDepthEverywhere) {
 
 TEST(RendererTest, TiltedPlaneDepthMatchesTheRayPlaneIntersection) {
   // Plane through (0, 0, 1.5) in the camera frame, tilted 30 deg about x and 20 deg about y.
-  const Scene scene = PlaneScene("{translation: [0, 0, 1.5], rpy_deg: [30, 20, 0]}", "[-0.1, 0.01, 0, 0, 0]");
+  const Scene scene =
+      PlaneScene("{translation: [0, 0, 1.5], rpy_deg: [30, 20, 0]}", "[-0.1, 0.01, 0, 0, 0]");
   Renderer renderer(scene);
   RenderOutput out;
   renderer.RenderCamera("cam", 0, {}, &out);
-  const Rigid3d cam_from_plane(QuaternionFromRpy(30 * M_PI / 180, 20 * M_PI / 180, 0), Eigen::Vector3d(0, 0, 1.5));
+  const Rigid3d cam_from_plane(QuaternionFromRpy(30 * M_PI / 180, 20 * M_PI / 180, 0),
+                               Eigen::Vector3d(0, 0, 1.5));
   const Eigen::Vector3d n = cam_from_plane.rotation * Eigen::Vector3d::UnitZ();
   const double c = n.dot(cam_from_plane.translation);
   const PinholeCamera& cam = scene.cameras[0].camera;
@@ -63,7 +68,8 @@ TEST(RendererTest, TiltedPlaneDepthMatchesTheRayPlaneIntersection) {
     for (int u = 0; u < out.depth.cols; u += 3) {
       const Eigen::Vector3d ray = cam.Unproject(Eigen::Vector2d(u, v));  // z = 1
       const double expected = c / n.dot(ray);
-      ASSERT_NEAR(out.depth.at<float>(v, u), expected, expected * 5 * kDepthRelTol) << u << "," << v;
+      ASSERT_NEAR(out.depth.at<float>(v, u), expected, expected * 5 * kDepthRelTol)
+          << u << "," << v;
     }
 }
 
@@ -133,19 +139,23 @@ TEST(RendererTest, DepthMapsAreConsistentAcrossTheRig) {
     for (int u = 0; u < 640; u += 4) {
       const float z = r0.depth.at<float>(v, u);
       if (z <= 0) continue;
-      const Eigen::Vector3d p2 = cam2_from_cam0 * c0.camera.UnprojectDepth(Eigen::Vector2d(u, v), z);
+      const Eigen::Vector3d p2 =
+          cam2_from_cam0 * c0.camera.UnprojectDepth(Eigen::Vector2d(u, v), z);
       Eigen::Vector2d px;
       if (!c2.camera.ProjectChecked(p2, &px) || !c2.camera.InImage(px)) continue;
       // Bilinear interpolation of cam2's depth where all four neighbours see the same object.
-      const int u0 = static_cast<int>(std::floor(px.x())), v0 = static_cast<int>(std::floor(px.y()));
+      const int u0 = static_cast<int>(std::floor(px.x())),
+                v0 = static_cast<int>(std::floor(px.y()));
       if (u0 < 0 || v0 < 0 || u0 + 1 >= 640 || v0 + 1 >= 480) continue;
       const uint8_t id = r0.mask.at<uint8_t>(v, u);
       if (r2.mask.at<uint8_t>(v0, u0) != id || r2.mask.at<uint8_t>(v0, u0 + 1) != id ||
           r2.mask.at<uint8_t>(v0 + 1, u0) != id || r2.mask.at<uint8_t>(v0 + 1, u0 + 1) != id)
         continue;  // occluded in cam2 or on an edge
       const double a = px.x() - u0, b = px.y() - v0;
-      const double z2 = (1 - a) * (1 - b) * r2.depth.at<float>(v0, u0) + a * (1 - b) * r2.depth.at<float>(v0, u0 + 1) +
-                        (1 - a) * b * r2.depth.at<float>(v0 + 1, u0) + a * b * r2.depth.at<float>(v0 + 1, u0 + 1);
+      const double z2 = (1 - a) * (1 - b) * r2.depth.at<float>(v0, u0) +
+                        a * (1 - b) * r2.depth.at<float>(v0, u0 + 1) +
+                        (1 - a) * b * r2.depth.at<float>(v0 + 1, u0) +
+                        a * b * r2.depth.at<float>(v0 + 1, u0 + 1);
       errors.push_back(std::fabs(z2 - p2.z()));
     }
   ASSERT_GT(errors.size(), 10000u);
@@ -207,7 +217,9 @@ TEST(RendererTest, FiducialColourCentroidsMatchProjectedCentres) {
       ASSERT_GT(sw, 0) << m.name << " frame " << frame;
       const double err = (Eigen::Vector2d(su / sw, sv / sw) - px).norm();
       worst = std::max(worst, err);
-      if (std::getenv("TP_DEBUG")) std::printf("%s f%d z=%.3f px=(%.1f,%.1f) err=%.3f\n", m.name.c_str(), frame, p.z(), px.x(), px.y(), err);
+      if (std::getenv("TP_DEBUG"))
+        std::printf("%s f%d z=%.3f px=(%.1f,%.1f) err=%.3f\n", m.name.c_str(), frame, p.z(), px.x(),
+                    px.y(), err);
       EXPECT_LT(err, kCentroidTolPx) << m.name << " frame " << frame << " at " << px.transpose();
       ++checked;
     }

@@ -25,7 +25,8 @@ Mesh BoxSpan(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   Mesh m = MakeBox(hi - lo);
   const Eigen::Vector3d c = 0.5 * (lo + hi);
   for (auto& v : m.vertices) v += c.cast<float>();
-  for (auto& uv : m.uv) uv += Eigen::Vector2f(static_cast<float>(c.x() + c.z()), static_cast<float>(c.y() + c.z()));
+  for (auto& uv : m.uv)
+    uv += Eigen::Vector2f(static_cast<float>(c.x() + c.z()), static_cast<float>(c.y() + c.z()));
   return m;
 }
 
@@ -39,11 +40,11 @@ Mesh MakeDock(const YamlNode& n) {
                                << " does not fit in the outer box " << W << "x" << D << "x" << H);
   const double z0 = wall, z1 = wall + sh, y0 = -D / 2, y1 = D / 2;
   Mesh m;
-  m.Append(BoxSpan({-W / 2, y0, 0}, {W / 2, y1, z0}));              // base
-  m.Append(BoxSpan({-W / 2, y0, z1}, {W / 2, y1, H}));              // top
-  m.Append(BoxSpan({-W / 2, y0, z0}, {-sw / 2, y1, z1}));           // left block
-  m.Append(BoxSpan({sw / 2, y0, z0}, {W / 2, y1, z1}));             // right block
-  m.Append(BoxSpan({-sw / 2, y1 - wall, z0}, {sw / 2, y1, z1}));    // back wall
+  m.Append(BoxSpan({-W / 2, y0, 0}, {W / 2, y1, z0}));            // base
+  m.Append(BoxSpan({-W / 2, y0, z1}, {W / 2, y1, H}));            // top
+  m.Append(BoxSpan({-W / 2, y0, z0}, {-sw / 2, y1, z1}));         // left block
+  m.Append(BoxSpan({sw / 2, y0, z0}, {W / 2, y1, z1}));           // right block
+  m.Append(BoxSpan({-sw / 2, y1 - wall, z0}, {sw / 2, y1, z1}));  // back wall
   return m;
 }
 
@@ -61,7 +62,8 @@ Mesh MakeShape(const YamlNode& n) {
     return MakeCylinder(r, l, n.GetInt("segments", 24));
   }
   if (shape == "dock") return MakeDock(n);
-  TP_THROW(n["shape"].Location() << ": unknown shape '" << shape << "' (box, quad, cylinder, dock)");
+  TP_THROW(n["shape"].Location() << ": unknown shape '" << shape
+                                 << "' (box, quad, cylinder, dock)");
 }
 
 Eigen::Vector3f NamedColor(const std::string& name, const YamlNode& where) {
@@ -69,18 +71,21 @@ Eigen::Vector3f NamedColor(const std::string& name, const YamlNode& where) {
   if (name == "red") return {0.85f, 0.08f, 0.08f};
   if (name == "blue") return {0.10f, 0.20f, 0.85f};
   if (name == "yellow") return {0.90f, 0.85f, 0.10f};
-  TP_THROW(where.Location() << ": unknown marker colour '" << name << "' (green, red, blue, yellow)");
+  TP_THROW(where.Location() << ": unknown marker colour '" << name
+                            << "' (green, red, blue, yellow)");
 }
 
 }  // namespace
 
-void Mesh::Append(const Mesh& other, const Rigid3d& this_from_other, const Eigen::Vector2f& uv_offset) {
+void Mesh::Append(const Mesh& other, const Rigid3d& this_from_other,
+                  const Eigen::Vector2f& uv_offset) {
   const int base = static_cast<int>(vertices.size());
   const Eigen::Matrix3f R = this_from_other.RotationMatrix().cast<float>();
   const Eigen::Vector3f t = this_from_other.translation.cast<float>();
   for (const auto& v : other.vertices) vertices.push_back(R * v + t);
   for (const auto& u : other.uv) uv.push_back(u + uv_offset);
-  for (const auto& tri : other.triangles) triangles.push_back(tri + Eigen::Vector3i::Constant(base));
+  for (const auto& tri : other.triangles)
+    triangles.push_back(tri + Eigen::Vector3i::Constant(base));
 }
 
 Mesh MakeQuad(double size_x, double size_y) {
@@ -96,24 +101,30 @@ Mesh MakeBox(const Eigen::Vector3d& size) {
   Mesh m;
   const Eigen::Vector3d h = size / 2;
   // Each face: a quad in its own frame, normal along +z, placed by a rotation and offset.
-  struct Face { Eigen::Matrix3d R; double w, l, d; };
+  struct Face {
+    Eigen::Matrix3d R;
+    double w, l, d;
+  };
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   auto rot = [](double angle, const Eigen::Vector3d& axis) {
     return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
   };
   const Face faces[6] = {
-      {I, size.x(), size.y(), h.z()},                                          // +z
-      {rot(M_PI, Eigen::Vector3d::UnitX()), size.x(), size.y(), h.z()},        // -z
-      {rot(M_PI / 2, Eigen::Vector3d::UnitY()) * rot(M_PI / 2, Eigen::Vector3d::UnitZ()), size.y(), size.z(), h.x()},   // +x
-      {rot(-M_PI / 2, Eigen::Vector3d::UnitY()) * rot(-M_PI / 2, Eigen::Vector3d::UnitZ()), size.y(), size.z(), h.x()}, // -x
-      {rot(-M_PI / 2, Eigen::Vector3d::UnitX()), size.x(), size.z(), h.y()},   // +y
-      {rot(M_PI / 2, Eigen::Vector3d::UnitX()), size.x(), size.z(), h.y()},    // -y
+      {I, size.x(), size.y(), h.z()},                                    // +z
+      {rot(M_PI, Eigen::Vector3d::UnitX()), size.x(), size.y(), h.z()},  // -z
+      {rot(M_PI / 2, Eigen::Vector3d::UnitY()) * rot(M_PI / 2, Eigen::Vector3d::UnitZ()), size.y(),
+       size.z(), h.x()},  // +x
+      {rot(-M_PI / 2, Eigen::Vector3d::UnitY()) * rot(-M_PI / 2, Eigen::Vector3d::UnitZ()),
+       size.y(), size.z(), h.x()},                                            // -x
+      {rot(-M_PI / 2, Eigen::Vector3d::UnitX()), size.x(), size.z(), h.y()},  // +y
+      {rot(M_PI / 2, Eigen::Vector3d::UnitX()), size.x(), size.z(), h.y()},   // -y
   };
   for (int f = 0; f < 6; ++f) {
     const Face& face = faces[f];
     const Mesh quad = MakeQuad(face.w, face.l);
     Rigid3d pose(face.R, face.R * Eigen::Vector3d(0, 0, face.d));
-    m.Append(quad, pose, Eigen::Vector2f(0.37f * static_cast<float>(f), 0.61f * static_cast<float>(f)));
+    m.Append(quad, pose,
+             Eigen::Vector2f(0.37f * static_cast<float>(f), 0.61f * static_cast<float>(f)));
   }
   return m;
 }
@@ -142,8 +153,10 @@ Mesh MakeCylinder(double radius, double length, int segments) {
     m.uv.push_back({0, 0});
     for (int i = 0; i < segments; ++i) {
       const int a = 2 * i + cap, b = 2 * (i + 1) + cap;
-      if (cap) m.triangles.push_back({center, a, b});
-      else m.triangles.push_back({center, b, a});
+      if (cap)
+        m.triangles.push_back({center, a, b});
+      else
+        m.triangles.push_back({center, b, a});
     }
   }
   return m;
@@ -207,7 +220,8 @@ Scene Scene::Empty(const std::string& name) {
 
 void Scene::AddFrame(const std::string& name, const std::string& parent, const Motion& motion) {
   TP_THROW_UNLESS(!frame_index_.count(name), file << ": frame '" << name << "' defined twice");
-  TP_THROW_UNLESS(frame_index_.count(parent), file << ": frame '" << name << "' has unknown parent '" << parent << "'");
+  TP_THROW_UNLESS(frame_index_.count(parent),
+                  file << ": frame '" << name << "' has unknown parent '" << parent << "'");
   frame_index_[name] = static_cast<int>(frames.size());
   frames.push_back({name, parent, motion});
 }
@@ -259,8 +273,10 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
 
   s.frames.push_back({"world", "", Motion()});
   s.frame_index_["world"] = 0;
-  auto add_frame = [&](const std::string& name, const std::string& parent, Motion motion, const YamlNode& where) {
-    TP_THROW_UNLESS(!s.frame_index_.count(name), where.Location() << ": frame '" << name << "' defined twice");
+  auto add_frame = [&](const std::string& name, const std::string& parent, Motion motion,
+                       const YamlNode& where) {
+    TP_THROW_UNLESS(!s.frame_index_.count(name), where.Location()
+                                                     << ": frame '" << name << "' defined twice");
     s.frame_index_[name] = static_cast<int>(s.frames.size());
     s.frames.push_back({name, parent, std::move(motion)});
   };
@@ -268,7 +284,8 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
   for (int i = 0; i < frames.size(); ++i) {
     const YamlNode f = frames.At(i);
     const Rigid3d base = ParsePose(f["pose"]);
-    add_frame(f.GetString("name"), f.GetString("parent", "world"), ParseMotion(f["motion"], base), f);
+    add_frame(f.GetString("name"), f.GetString("parent", "world"), ParseMotion(f["motion"], base),
+              f);
   }
 
   const YamlNode cams = root["cameras"];
@@ -279,14 +296,17 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
     Distortion d;
     if (c.Has("distortion")) {
       const std::vector<double> k = c["distortion"].AsDoubles();
-      TP_THROW_UNLESS(k.size() == 5, c["distortion"].Location() << ": expected 5 coefficients k1 k2 p1 p2 k3");
+      TP_THROW_UNLESS(k.size() == 5, c["distortion"].Location()
+                                         << ": expected 5 coefficients k1 k2 p1 p2 k3");
       d = Distortion::FromArray({k[0], k[1], k[2], k[3], k[4]});
     }
     const int w = c.GetInt("width"), h = c.GetInt("height");
-    cam.camera = PinholeCamera(w, h, c.GetDouble("fx"), c.GetDouble("fy"), c.GetDouble("cx", (w - 1) / 2.0),
-                               c.GetDouble("cy", (h - 1) / 2.0), d, file + ": camera '" + cam.name + "'");
+    cam.camera =
+        PinholeCamera(w, h, c.GetDouble("fx"), c.GetDouble("fy"), c.GetDouble("cx", (w - 1) / 2.0),
+                      c.GetDouble("cy", (h - 1) / 2.0), d, file + ": camera '" + cam.name + "'");
     cam.antialias = c.GetInt("antialias", 1);
-    TP_THROW_UNLESS(cam.antialias >= 1 && cam.antialias <= 8, c["antialias"].Location() << ": must be in 1..8");
+    TP_THROW_UNLESS(cam.antialias >= 1 && cam.antialias <= 8, c["antialias"].Location()
+                                                                  << ": must be in 1..8");
     Rigid3d base;
     if (c.Has("pose")) {
       const YamlNode p = c["pose"];
@@ -309,7 +329,8 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
     obj.name = o.GetString("name");
     obj.id = o.GetInt("id");
     TP_THROW_UNLESS(obj.id >= 1 && obj.id <= 255, o["id"].Location() << ": must be in 1..255");
-    TP_THROW_UNLESS(ids.insert(obj.id).second, o["id"].Location() << ": id " << obj.id << " used twice");
+    TP_THROW_UNLESS(ids.insert(obj.id).second, o["id"].Location()
+                                                   << ": id " << obj.id << " used twice");
     obj.frame = o.GetString("frame", "world");
     Mesh local = MakeShape(o);
     obj.mesh.Append(local, ParsePose(o["pose"]));
@@ -329,12 +350,15 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
     m.size = mk.GetDouble("size");
     TP_THROW_UNLESS(m.size > 0, mk["size"].Location() << ": must be positive");
     m.object_id = mk.GetInt("id");
-    TP_THROW_UNLESS(m.object_id >= 1 && m.object_id <= 255, mk["id"].Location() << ": must be in 1..255");
-    TP_THROW_UNLESS(ids.insert(m.object_id).second, mk["id"].Location() << ": id " << m.object_id << " used twice");
-    // A quad facing `normal`, lifted 0.5 mm off the surface it sits on (a paper sticker's thickness)
-    // so it never z-fights; `center` is then the centre of the quad as rendered.
+    TP_THROW_UNLESS(m.object_id >= 1 && m.object_id <= 255, mk["id"].Location()
+                                                                << ": must be in 1..255");
+    TP_THROW_UNLESS(ids.insert(m.object_id).second, mk["id"].Location()
+                                                        << ": id " << m.object_id << " used twice");
+    // A quad facing `normal`, lifted 0.5 mm off the surface it sits on (a paper sticker's
+    // thickness) so it never z-fights; `center` is then the centre of the quad as rendered.
     m.center += 0.0005 * m.normal;
-    const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), m.normal);
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), m.normal);
     SceneObject obj;
     obj.name = m.name;
     obj.id = m.object_id;
@@ -351,7 +375,8 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
   for (int i = 0; i < triples.size(); ++i) {
     const YamlNode t = triples.At(i);
     const std::vector<std::string> partners = t.Required("partners").AsStrings();
-    TP_THROW_UNLESS(partners.size() == 2, t["partners"].Location() << ": expected two camera names");
+    TP_THROW_UNLESS(partners.size() == 2, t["partners"].Location()
+                                              << ": expected two camera names");
     s.triples.push_back({t.GetString("name"), t.GetString("reference"), partners[0], partners[1]});
   }
   if (root.Has("pose_streams")) s.pose_streams = root["pose_streams"].AsStrings();
@@ -367,21 +392,26 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
   // Cross-references: parents, attachment frames, look-at targets, stream names, triples.
   for (const SceneFrame& f : s.frames) {
     if (f.parent.empty()) continue;
-    TP_THROW_UNLESS(s.frame_index_.count(f.parent), file << ": frame '" << f.name << "' has unknown parent '" << f.parent << "'");
+    TP_THROW_UNLESS(s.frame_index_.count(f.parent),
+                    file << ": frame '" << f.name << "' has unknown parent '" << f.parent << "'");
     if (f.motion.type == Motion::Type::kLookAt)
       TP_THROW_UNLESS(s.frame_index_.count(f.motion.look_at_frame),
-                      file << ": frame '" << f.name << "' looks at unknown frame '" << f.motion.look_at_frame << "'");
+                      file << ": frame '" << f.name << "' looks at unknown frame '"
+                           << f.motion.look_at_frame << "'");
   }
   // Reject parent cycles.
   for (const SceneFrame& f : s.frames) {
     std::string cur = f.name;
     for (size_t depth = 0; !cur.empty(); ++depth) {
-      TP_THROW_UNLESS(depth <= s.frames.size(), file << ": frame '" << f.name << "' is in a parent cycle");
+      TP_THROW_UNLESS(depth <= s.frames.size(),
+                      file << ": frame '" << f.name << "' is in a parent cycle");
       cur = s.frames[s.frame_index_.at(cur)].parent;
     }
   }
   for (const SceneObject& o : s.objects)
-    TP_THROW_UNLESS(s.frame_index_.count(o.frame), file << ": object '" << o.name << "' is attached to unknown frame '" << o.frame << "'");
+    TP_THROW_UNLESS(s.frame_index_.count(o.frame), file << ": object '" << o.name
+                                                        << "' is attached to unknown frame '"
+                                                        << o.frame << "'");
   for (const std::string& stream : s.pose_streams) {
     const auto [a, b] = SplitTransformName(stream);
     TP_THROW_UNLESS(s.frame_index_.count(a) && s.frame_index_.count(b),

@@ -1,9 +1,9 @@
 // The synthetic world's scene description, loaded from a scene file (YAML).
 //
 // A scene is a tree of named frames rooted at `world`, each with a motion relative to its parent;
-// textured triangle-mesh objects attached to frames; square colour markers (fiducials); and cameras,
-// which are frames too. Every object carries an id that the renderer writes into the mask images.
-// The file format is documented in datasets/synthetic/README.md; the shipped scenes are in
+// textured triangle-mesh objects attached to frames; square colour markers (fiducials); and
+// cameras, which are frames too. Every object carries an id that the renderer writes into the mask
+// images. The file format is documented in datasets/synthetic/README.md; the shipped scenes are in
 // datasets/synthetic/scenes/. Errors name the file and the field.
 #pragma once
 
@@ -29,9 +29,9 @@ struct Mesh {
 };
 
 // Meshes of the primitive shapes, centred on the origin.
-Mesh MakeBox(const Eigen::Vector3d& size);                     // axis-aligned box
-Mesh MakeQuad(double size_x, double size_y);                   // in z = 0, normal +z
-Mesh MakeCylinder(double radius, double length, int segments); // axis z, capped
+Mesh MakeBox(const Eigen::Vector3d& size);                      // axis-aligned box
+Mesh MakeQuad(double size_x, double size_y);                    // in z = 0, normal +z
+Mesh MakeCylinder(double radius, double length, int segments);  // axis z, capped
 
 struct SceneFrame {
   std::string name;
@@ -41,9 +41,9 @@ struct SceneFrame {
 
 struct SceneObject {
   std::string name;
-  int id = 0;              // mask label 1..255
-  std::string frame;       // frame the mesh is attached to
-  Mesh mesh;               // in that frame (the object's pose already applied)
+  int id = 0;         // mask label 1..255
+  std::string frame;  // frame the mesh is attached to
+  Mesh mesh;          // in that frame (the object's pose already applied)
   Texture texture;
   bool is_marker = false;
 };
@@ -51,17 +51,18 @@ struct SceneObject {
 struct Marker {
   std::string name;
   std::string frame;
-  std::string color;           // "green" or "red" (or any name), for detectors
-  Eigen::Vector3d center;      // centre in `frame` as rendered (0.5 mm above the given surface point), m
-  Eigen::Vector3d normal;      // unit normal in `frame` (the side it faces)
-  double size = 0.02;          // side length, metres
-  int object_id = 0;           // its id in the masks
+  std::string color;  // "green" or "red" (or any name), for detectors
+  Eigen::Vector3d
+      center;  // centre in `frame` as rendered (0.5 mm above the given surface point), m
+  Eigen::Vector3d normal;  // unit normal in `frame` (the side it faces)
+  double size = 0.02;      // side length, metres
+  int object_id = 0;       // its id in the masks
 };
 
 struct SceneCamera {
-  std::string name;     // also the name of its frame
+  std::string name;  // also the name of its frame
   PinholeCamera camera;
-  int antialias = 1;    // edge-adaptive supersampling: n x n samples at object edges
+  int antialias = 1;  // edge-adaptive supersampling: n x n samples at object edges
 };
 
 struct SceneLight {
@@ -79,20 +80,20 @@ struct SensorNoise {
 class Scene {
  public:
   std::string name;
-  std::string file;       // where it was loaded from
+  std::string file;  // where it was loaded from
   double fps = 10;
   int num_frames = 10;
   uint32_t seed = 1;
   SceneLight light;
   SensorNoise noise;
   Eigen::Vector3f background{0.1f, 0.1f, 0.1f};
-  std::vector<SceneFrame> frames;   // frames[0] is "world"
+  std::vector<SceneFrame> frames;  // frames[0] is "world"
   std::vector<SceneObject> objects;
   std::vector<Marker> markers;
   std::vector<SceneCamera> cameras;
   std::vector<std::array<std::string, 4>> triples;  // name, reference, partner0, partner1
   std::vector<std::string> pose_streams;            // a_from_b names to record
-  std::vector<std::string> depth_cameras;           // cameras whose depth is recorded (default: all)
+  std::vector<std::string> depth_cameras;  // cameras whose depth is recorded (default: all)
 
   bool RecordsDepth(const std::string& camera) const {
     return std::find(depth_cameras.begin(), depth_cameras.end(), camera) != depth_cameras.end();

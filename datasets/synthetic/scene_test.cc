@@ -14,7 +14,9 @@ using ::testing::HasSubstr;
 // Composition of float-free double transforms: only rounding error is expected.
 constexpr double kPoseTol = 1e-12;
 
-std::string Scenes(const std::string& name) { return std::string(TP_SCENES_DIR) + "/" + name + ".yaml"; }
+std::string Scenes(const std::string& name) {
+  return std::string(TP_SCENES_DIR) + "/" + name + ".yaml";
+}
 
 std::string ErrorOf(const std::string& yaml) {
   try {
@@ -38,7 +40,8 @@ TEST(SceneTest, BuiltinScenesLoad) {
   const Rig rig = remote.MakeRig();
   EXPECT_EQ(rig.num_cameras(), 7);
   EXPECT_EQ(rig.triples().size(), 3u);
-  // L-shaped triples: partner 0 lies beside the reference (horizontal), partner 1 above it (vertical).
+  // L-shaped triples: partner 0 lies beside the reference (horizontal), partner 1 above it
+  // (vertical).
   for (const Triple& t : rig.triples()) {
     const Eigen::Vector3d c = rig.camera(t.reference).center_in_world();
     const Eigen::Vector3d h = rig.camera(t.partners[0]).center_in_world() - c;
@@ -62,9 +65,11 @@ TEST(SceneTest, TransformChainsCompose) {
   const Scene head = LoadScene(Scenes("headcam_docking"));
   for (double t : {0.0, 1.3, 7.9}) {
     const Rigid3d direct = head.StreamPose("hmd_from_fiducials", t);
-    const Rigid3d chained = head.StreamPose("robot_from_hmd", t).Inverse() * head.StreamPose("robot_from_tool", t) *
+    const Rigid3d chained = head.StreamPose("robot_from_hmd", t).Inverse() *
+                            head.StreamPose("robot_from_tool", t) *
                             head.StreamPose("tool_from_fiducials", t);
-    EXPECT_LT((direct.ToMatrix4() - chained.ToMatrix4()).cwiseAbs().maxCoeff(), kPoseTol) << "t=" << t;
+    EXPECT_LT((direct.ToMatrix4() - chained.ToMatrix4()).cwiseAbs().maxCoeff(), kPoseTol)
+        << "t=" << t;
   }
 }
 
@@ -87,8 +92,10 @@ TEST(SceneTest, KeyframesHitTheirKeysAndHoldOutside) {
   for (const Keyframe& k : m.keys) {
     EXPECT_LT((remote.WorldFrom("arm", k.t).translation - k.pose.translation).norm(), kPoseTol);
   }
-  EXPECT_LT((remote.WorldFrom("arm", -5).translation - m.keys.front().pose.translation).norm(), kPoseTol);
-  EXPECT_LT((remote.WorldFrom("arm", 99).translation - m.keys.back().pose.translation).norm(), kPoseTol);
+  EXPECT_LT((remote.WorldFrom("arm", -5).translation - m.keys.front().pose.translation).norm(),
+            kPoseTol);
+  EXPECT_LT((remote.WorldFrom("arm", 99).translation - m.keys.back().pose.translation).norm(),
+            kPoseTol);
 }
 
 TEST(SceneTest, BoxMeshIsClosedWithOutwardNormals) {
@@ -96,7 +103,8 @@ TEST(SceneTest, BoxMeshIsClosedWithOutwardNormals) {
   ASSERT_EQ(box.triangles.size(), 12u);
   double volume = 0;  // divergence theorem: sum of signed tetrahedra from the origin
   for (const auto& t : box.triangles) {
-    const Eigen::Vector3d a = box.vertices[t[0]].cast<double>(), b = box.vertices[t[1]].cast<double>(),
+    const Eigen::Vector3d a = box.vertices[t[0]].cast<double>(),
+                          b = box.vertices[t[1]].cast<double>(),
                           c = box.vertices[t[2]].cast<double>();
     volume += a.dot(b.cross(c)) / 6.0;
   }
@@ -104,20 +112,27 @@ TEST(SceneTest, BoxMeshIsClosedWithOutwardNormals) {
 }
 
 TEST(SceneTest, ErrorsNameTheFileAndField) {
-  EXPECT_THAT(ErrorOf("fps: 10\nnum_frames: 2\n"), AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("'name'")));
-  EXPECT_THAT(ErrorOf("name: x\nfps: -1\nnum_frames: 2\n"), AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("fps")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, shape: sphere}\n"),
-              AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("objects[0].shape"), HasSubstr("sphere")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, shape: box, size: [1, 2]}\n"),
-              AllOf(HasSubstr("objects[0].size"), HasSubstr("expected 1x3")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, shape: box, size: [1, 1, 1]}\n"
-                                              "  - {name: b, id: 1, shape: box, size: [1, 1, 1]}\n"),
+  EXPECT_THAT(ErrorOf("fps: 10\nnum_frames: 2\n"),
+              AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("'name'")));
+  EXPECT_THAT(ErrorOf("name: x\nfps: -1\nnum_frames: 2\n"),
+              AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("fps")));
+  EXPECT_THAT(
+      ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, shape: sphere}\n"),
+      AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("objects[0].shape"), HasSubstr("sphere")));
+  EXPECT_THAT(
+      ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, shape: box, size: [1, 2]}\n"),
+      AllOf(HasSubstr("objects[0].size"), HasSubstr("expected 1x3")));
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) +
+                      "objects:\n  - {name: a, id: 1, shape: box, size: [1, 1, 1]}\n"
+                      "  - {name: b, id: 1, shape: box, size: [1, 1, 1]}\n"),
               AllOf(HasSubstr("objects[1].id"), HasSubstr("used twice")));
   EXPECT_THAT(ErrorOf(std::string(kMinimal) + "frames:\n  - {name: f, parent: nowhere}\n"),
               AllOf(HasSubstr("frame 'f'"), HasSubstr("unknown parent 'nowhere'")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, frame: g, shape: box, size: [1, 1, 1]}\n"),
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) +
+                      "objects:\n  - {name: a, id: 1, frame: g, shape: box, size: [1, 1, 1]}\n"),
               AllOf(HasSubstr("object 'a'"), HasSubstr("unknown frame 'g'")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "pose_streams: [cam_to_world]\n"), HasSubstr("a_from_b"));
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "pose_streams: [cam_to_world]\n"),
+              HasSubstr("a_from_b"));
   EXPECT_THAT(ErrorOf(std::string(kMinimal) +
                       "cameras:\n  - {name: c0, width: 64, height: 48, fx: -5, fy: 50}\n"),
               AllOf(HasSubstr("bad_scene.yaml"), HasSubstr("c0")));
@@ -125,14 +140,18 @@ TEST(SceneTest, ErrorsNameTheFileAndField) {
                       "cameras:\n  - {name: c0, width: 64, height: 48, fx: 50, fy: 50}\n"
                       "triples:\n  - {name: t0, reference: c0, partners: [c1, c2]}\n"),
               AllOf(HasSubstr("t0"), HasSubstr("c1")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "objects:\n  - {name: a, id: 1, shape: box, size: [1, 1, 1],\n"
-                                              "     texture: {type: plaid}}\n"),
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) +
+                      "objects:\n  - {name: a, id: 1, shape: box, size: [1, 1, 1],\n"
+                      "     texture: {type: plaid}}\n"),
               AllOf(HasSubstr("objects[0].texture.type"), HasSubstr("plaid")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "objects:\n  - {name: d, id: 1, shape: dock, outer: [0.3, 0.3, 0.1],\n"
-                                              "     slot: [0.4, 0.02]}\n"),
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) +
+                      "objects:\n  - {name: d, id: 1, shape: dock, outer: [0.3, 0.3, 0.1],\n"
+                      "     slot: [0.4, 0.02]}\n"),
               AllOf(HasSubstr("objects[0]"), HasSubstr("does not fit")));
-  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "frames:\n  - {name: f, pose: {matrix: [1, 0, 0, 0, 0, 2, 0, 0, 0, 0, 1, 0]}}\n"),
-              AllOf(HasSubstr("frames[0].pose.matrix"), HasSubstr("orthonormal")));
+  EXPECT_THAT(
+      ErrorOf(std::string(kMinimal) +
+              "frames:\n  - {name: f, pose: {matrix: [1, 0, 0, 0, 0, 2, 0, 0, 0, 0, 1, 0]}}\n"),
+      AllOf(HasSubstr("frames[0].pose.matrix"), HasSubstr("orthonormal")));
   try {
     LoadScene("/nonexistent/scene.yaml");
     FAIL() << "expected an error";

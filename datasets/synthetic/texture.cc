@@ -59,7 +59,8 @@ Eigen::Vector3f Texture::Evaluate(float u, float v) const {
     case TextureType::kSolid:
       return color;
     case TextureType::kChecker: {
-      const bool odd = ((static_cast<int64_t>(std::floor(su)) + static_cast<int64_t>(std::floor(sv))) & 1) != 0;
+      const bool odd =
+          ((static_cast<int64_t>(std::floor(su)) + static_cast<int64_t>(std::floor(sv))) & 1) != 0;
       return odd ? Mix(color, color2, contrast) : color;
     }
     case TextureType::kNoise: {
@@ -88,18 +89,25 @@ Texture ParseTexture(const YamlNode& node) {
   Texture t;
   if (node.node.empty() || node.node.isNone()) return t;
   const std::string type = node.GetString("type", "solid");
-  if (type == "solid") t.type = TextureType::kSolid;
-  else if (type == "checker") t.type = TextureType::kChecker;
-  else if (type == "noise") t.type = TextureType::kNoise;
-  else if (type == "wood") t.type = TextureType::kWood;
-  else if (type == "brick") t.type = TextureType::kBrick;
-  else TP_THROW(node["type"].Location() << ": unknown texture type '" << type
-                                        << "' (solid, checker, noise, wood, brick)");
+  if (type == "solid")
+    t.type = TextureType::kSolid;
+  else if (type == "checker")
+    t.type = TextureType::kChecker;
+  else if (type == "noise")
+    t.type = TextureType::kNoise;
+  else if (type == "wood")
+    t.type = TextureType::kWood;
+  else if (type == "brick")
+    t.type = TextureType::kBrick;
+  else
+    TP_THROW(node["type"].Location()
+             << ": unknown texture type '" << type << "' (solid, checker, noise, wood, brick)");
   auto color = [&](const char* key, Eigen::Vector3f* out) {
     if (!node.Has(key)) return;
     const Eigen::MatrixXd c = node[key].AsMatrix(1, 3);
     for (int i = 0; i < 3; ++i) {
-      TP_THROW_UNLESS(c(0, i) >= 0 && c(0, i) <= 1, node[key].Location() << ": colour components must be in [0, 1]");
+      TP_THROW_UNLESS(c(0, i) >= 0 && c(0, i) <= 1, node[key].Location()
+                                                        << ": colour components must be in [0, 1]");
       (*out)[i] = static_cast<float>(c(0, i));
     }
   };
@@ -108,7 +116,8 @@ Texture ParseTexture(const YamlNode& node) {
   t.scale = static_cast<float>(node.GetDouble("scale", t.scale));
   TP_THROW_UNLESS(t.scale > 0, node["scale"].Location() << ": must be positive, got " << t.scale);
   t.octaves = node.GetInt("octaves", t.octaves);
-  TP_THROW_UNLESS(t.octaves >= 1 && t.octaves <= 12, node["octaves"].Location() << ": must be in 1..12");
+  TP_THROW_UNLESS(t.octaves >= 1 && t.octaves <= 12, node["octaves"].Location()
+                                                         << ": must be in 1..12");
   t.contrast = static_cast<float>(node.GetDouble("contrast", t.contrast));
   t.seed = static_cast<uint32_t>(node.GetInt("seed", static_cast<int>(t.seed)));
   return t;

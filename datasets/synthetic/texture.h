@@ -2,10 +2,9 @@
 // surface coordinates (u, v) in metres and a seed, so renders are deterministic.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
-
-#include <Eigen/Core>
 
 namespace tp {
 
@@ -23,9 +22,9 @@ struct Texture {
   TextureType type = TextureType::kSolid;
   Eigen::Vector3f color{0.5f, 0.5f, 0.5f};   // RGB in [0, 1]
   Eigen::Vector3f color2{0.2f, 0.2f, 0.2f};  // RGB in [0, 1]
-  float scale = 0.05f;   // metres, the texture's feature size
-  int octaves = 4;       // noise octaves
-  float contrast = 1.0f; // 0 = flat colour, 1 = full blend between color and color2
+  float scale = 0.05f;                       // metres, the texture's feature size
+  int octaves = 4;                           // noise octaves
+  float contrast = 1.0f;  // 0 = flat colour, 1 = full blend between color and color2
   uint32_t seed = 1;
 
   // RGB in [0, 1] at surface coordinates (u, v) in metres.
