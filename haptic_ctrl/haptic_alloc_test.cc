@@ -1,40 +1,18 @@
 // Zero heap allocations in the 1 kHz loop (docs/STYLE.md habit 4; Drake's LimitMalloc idea): this
-// binary replaces the global operator new/delete with counting versions and runs 10,000 loop ticks
-// (device read, HapticController::Step with contact against the dock, write, and the simulated
-// WAM's 5 kHz integration) through the docking path, including a model swap and pose updates in the
-// window.
+// binary interposes the whole malloc family (core/malloc_counter.h: operator new, Eigen's and FCL's
+// aligned allocations and plain malloc all end there) and runs 10,000 loop ticks (device read,
+// HapticController::Step with contact against the dock, write, and the simulated WAM's 5 kHz
+// integration) through the docking path, including a model swap and pose updates in the window.
 #include <gtest/gtest.h>
 
-#include <atomic>
+#include <Eigen/Core>
 #include <cstdlib>
-#include <new>
+#include <vector>
 
-#include "sim/docking_scenario.h"
+#include "core/malloc_counter.h"
 #include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/rt_loop.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(n == 0 ? 1 : n);
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "sim/docking_scenario.h"
 
 namespace tp::haptic {
 namespace {
@@ -46,21 +24,22 @@ using sim::UserHandConfig;
 
 using Vec3 = Eigen::Vector3d;
 
-class CountAllocations {
- public:
-  CountAllocations() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~CountAllocations() { g_counting = false; }
-  long count() const { return g_allocations.load(); }
-};
+using tp::testing::g_allocations;
+using tp::testing::g_count_allocations;
+using CountAllocations = tp::testing::MallocCounter;
 
 TEST(HapticAllocationTest, CounterWorks) {
   CountAllocations c;
   std::vector<int>* volatile p = new std::vector<int>(100);  // two allocations, not elided
   delete p;
   EXPECT_EQ(c.count(), 2);
+  // Eigen's aligned heap storage and plain malloc are seen too (the old counter missed both).
+  Eigen::MatrixXd* volatile m = new Eigen::MatrixXd(8, 8);  // the object + Eigen's storage
+  delete m;
+  EXPECT_EQ(c.count(), 4);
+  void* volatile raw = std::malloc(16);
+  std::free(raw);
+  EXPECT_EQ(c.count(), 5);
 }
 
 TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
@@ -77,8 +56,8 @@ TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
     return CollisionModel::FromMesh(sim::DockMesh(sim::DefaultScenePath()), "dock");
   };
   controller.PublishModel(dock(), 0.0);
-  device.Reset(SolveToolPosition(nominal, rs * sim::DockingStartInStation(),
-                                 WamVector(0.0, 0.6, 0.0, 1.6)));
+  device.Reset(
+      SolveToolPosition(nominal, rs * sim::DockingStartInStation(), WamVector(0.0, 0.6, 0.0, 1.6)));
   UserHand hand(UserHandConfig(), rs * sim::DockingStartInStation(),
                 sim::ToRobot(sim::DockingPathInStation(), rs));
   device.SetHand(&hand);
@@ -95,22 +74,22 @@ TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
     // Diagnostics: which part allocates (the loop is read + Step + write + Advance).
     const DeviceState st{0.2, device.sim().q(), device.sim().qd()};
     long before = g_allocations;
-    g_counting = true;
+    g_count_allocations = true;
     controller.Step(st);
     const long step_allocs = g_allocations - before;
     before = g_allocations;
     device.Advance(1e-3);
     const long advance_allocs = g_allocations - before;
-    g_counting = false;
+    g_count_allocations = false;
     EXPECT_EQ(step_allocs, 0);
     EXPECT_EQ(advance_allocs, 0);
   }
   {
     CountAllocations c;
     loop.RunSimulated(5000, 0.1);
-    g_counting = false;
+    g_count_allocations = false;
     controller.PublishModel(std::move(next), 5.0);  // allocates: producer side, not counted
-    g_counting = true;
+    g_count_allocations = true;
     for (int i = 0; i < 50; ++i) controller.SetStationPose(rs, 5.0);
     loop.RunSimulated(5000, 5.1);
     count = c.count();
