@@ -31,6 +31,11 @@ std::string FindDataset(const std::string& relative) {
   return std::filesystem::exists(p) ? p.string() : std::string();
 }
 
+bool MissingIsFailure() {
+  const char* env = std::getenv("TP_REQUIRE_DATASETS");
+  return env != nullptr && std::string(env) == "1";
+}
+
 std::string MakeTempDir(const std::string& prefix) {
   std::random_device rd;
   for (int attempt = 0; attempt < 100; ++attempt) {

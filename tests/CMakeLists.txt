@@ -14,6 +14,7 @@ tp_test(NAME calib_report_test SRCS calib_report_test.cc DEPS tp_calib tp_datase
 if(TP_BUILD_TESTS)
   add_test(NAME tp_calibrate_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_calibrate_cli_test.sh $<TARGET_FILE:tp_calibrate> ${TP_DEFAULT_DATASETS_DIR})
+  set_tests_properties(tp_calibrate_cli PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 if(TP_BUILD_TESTS)
   add_test(NAME tp_acquire_cli
@@ -40,8 +41,16 @@ endif()
 if(TP_BUILD_TESTS)
   add_test(NAME tp_eval_stereo_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tp_eval_stereo_cli_test.sh $<TARGET_FILE:tp_eval_stereo> ${TP_DEFAULT_DATASETS_DIR})
+  set_tests_properties(tp_eval_stereo_cli PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 # The layering rule (issue 12): no library includes a header of a higher layer.
 if(TP_BUILD_TESTS)
   add_test(NAME check_layers COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)
+endif()
+# Missing data is a skip for a user and a failure in CI (TP_REQUIRE_DATASETS=1), for gtests and shell
+# tests alike.
+if(TP_BUILD_TESTS)
+  add_test(NAME require_datasets
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/require_datasets_test.sh $<TARGET_FILE:datasets_tests>
+            ${CMAKE_CURRENT_SOURCE_DIR}/tp_eval_stereo_cli_test.sh $<TARGET_FILE:tp_eval_stereo>)
 endif()

@@ -31,7 +31,7 @@ Rigid3d ShotMotion(const Eigen::Vector3d& axis, double deg, const Eigen::Vector3
 }
 
 TEST(RigCalibration, SyntheticSevenCameraRigFromThreeShots) {
-  if (!ColmapOnPath()) GTEST_SKIP() << "the COLMAP CLI ('colmap') is not on PATH";
+  if (!ColmapOnPath()) TP_SKIP_OR_FAIL("the COLMAP CLI ('colmap') is not on PATH");
   const Scene scene = LoadScene(std::string(TP_SCENES_DIR) + "/docking_remote.yaml");
   const Rig truth = scene.MakeRig(0);
   ASSERT_EQ(truth.num_cameras(), 7);

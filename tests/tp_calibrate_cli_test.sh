@@ -33,6 +33,9 @@ if [ -d "$board" ]; then
   [ -s "$tmp/left.yaml" ] && [ -s "$tmp/left.camera_info.yaml" ] || fail "camera files not written"
   grep -q "distortion_model: plumb_bob" "$tmp/left.camera_info.yaml" || fail "camera_info lacks plumb_bob"
 else
-  echo "skipped the real-image run: $board not found; set TP_DATASETS"
+  # ctest reports exit 77 as skipped (SKIP_RETURN_CODE); in CI (TP_REQUIRE_DATASETS=1) a failure.
+  [ "${TP_REQUIRE_DATASETS:-}" = 1 ] && fail "$board not found (TP_REQUIRE_DATASETS=1)"
+  echo "tp_calibrate CLI: real-image run skipped: $board not found; set TP_DATASETS"
+  exit 77
 fi
 echo "tp_calibrate CLI: all checks passed"

@@ -21,8 +21,10 @@ grep -q "nope.png" "$tmp/err.txt" || fail "error does not name the file: $(cat "
 
 mb="$datasets/middlebury2001_tsukuba_venus/tsukuba"
 if [ ! -d "$mb" ]; then
+  # ctest reports exit 77 as skipped (SKIP_RETURN_CODE); in CI (TP_REQUIRE_DATASETS=1) a failure.
+  [ "${TP_REQUIRE_DATASETS:-}" = 1 ] && fail "Middlebury data not found under $datasets (TP_REQUIRE_DATASETS=1)"
   echo "tp_eval_stereo CLI: Middlebury data not found under $datasets (set TP_DATASETS); pair run skipped"
-  exit 0
+  exit 77
 fi
 # Sizes that differ: the ground truth of another pair.
 "$ev" --left "$mb/imL.png" --right "$mb/imR.png" --gt "$datasets/middlebury2001_tsukuba_venus/venus/groundtruth.png" \

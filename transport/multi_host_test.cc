@@ -84,9 +84,9 @@ class MultiHost : public ::testing::Test {
  protected:
   void SetUp() override {
     if (geteuid() != 0)
-      GTEST_SKIP() << "network namespaces need root (ip netns add); skipping the multi-host test";
+      TP_SKIP_OR_FAIL("network namespaces need root (ip netns add); skipping the multi-host test");
     if (Sh("ip -V") != 0)
-      GTEST_SKIP() << "the `ip` tool (iproute2) is missing; skipping the multi-host test";
+      TP_SKIP_OR_FAIL("the `ip` tool (iproute2) is missing; skipping the multi-host test");
     RemoveStale();
     tag_ = "tpmh" + std::to_string(getpid() % 100000);
     dir_ = tp::testing::MakeTempDir("tp_multi_host");
@@ -117,8 +117,9 @@ class MultiHost : public ::testing::Test {
          Sh("ip -n " + l + " link set " + br + " up") == 0 &&
          Sh("ip -n " + l + " link set lo up") == 0;
     if (!ok)
-      GTEST_SKIP() << "could not create network namespaces / veth pairs / a bridge here; skipping "
-                      "the multi-host test";
+      TP_SKIP_OR_FAIL(
+          "could not create network namespaces / veth pairs / a bridge here; skipping the "
+          "multi-host test");
     WriteConfig("a", tag_ + "va", {"10.213.7.3"});
     WriteConfig("b", tag_ + "vb", {"10.213.7.3"});
     WriteConfig("l", br, {"10.213.7.1", "10.213.7.2"});
