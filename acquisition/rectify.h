@@ -49,9 +49,11 @@ struct RectifyOptions {
 };
 
 // The rectification of one triple: maps and the geometry that turns a disparity into a point.
-struct RectifiedTriple {
-  std::string name;     // the triple's name
-  CameraId cameras[3];  // reference, partner 0, partner 1 (partner 1 invalid if binocular)
+// clang-tidy 14 reports `__i0`, the loop index of the implicit copy of an array member, as if it
+// were declared here.
+struct RectifiedTriple {  // NOLINT(bugprone-reserved-identifier)
+  std::string name;       // the triple's name
+  CameraId cameras[3];    // reference, partner 0, partner 1 (partner 1 invalid if binocular)
   std::string camera_names[3];
   cv::Size source_size[3];    // each camera's image size
   int num_partners = 2;       // 1 for a binocular "triple"

@@ -369,7 +369,10 @@ TP_KERNEL void UpdateRightLine(const float* __restrict sc, int D, float* __restr
 }
 
 TP_KERNEL void LineCosts(const float* __restrict sc, int D, uint16_t* __restrict cost) {
+  // Round half up: the argument is >= 0 (scores <= 1), so the cast rounds correctly.
+  // NOLINTBEGIN(bugprone-incorrect-roundings)
   for (int d = 0; d < D; ++d) cost[d] = static_cast<uint16_t>((1.f - sc[d]) * kCostScale + 0.5f);
+  // NOLINTEND(bugprone-incorrect-roundings)
 }
 
 // Quality-mode selection kernels over one pixel's aggregated costs (uint16, D <= 1024): keys
@@ -478,7 +481,7 @@ TP_KERNEL void MedianRow(const float* __restrict a, const float* __restrict b,
 // whole neighbourhood is valid take the vectorised network; the rest are done one by one.
 void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect,
                     std::vector<float>* scratch) {
-  if (scratch->size() < static_cast<size_t>(2 * rect.width)) scratch->resize(2 * rect.width);
+  if (scratch->size() < 2 * static_cast<size_t>(rect.width)) scratch->resize(2 * rect.width);
   float* med = scratch->data();
   float* lowest = med + rect.width;
   for (int y = rect.y; y < rect.y + rect.height; ++y) {
@@ -600,7 +603,7 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
   pad_ = max_off + h + 2;
   const int pw = size_.width + 2 * pad_, ph = size_.height + 2 * pad_;
   std::vector<int32_t>& tmp = colsum_;  // reused as column scratch here
-  if (tmp.size() < static_cast<size_t>(6 * pw + 64)) tmp.resize(6 * pw + 64);
+  if (tmp.size() < 6 * static_cast<size_t>(pw) + 64) tmp.resize(6 * pw + 64);
   auto pad_into = [&](const cv::Mat& src, cv::Mat* dst) {
     dst->create(ph, pw, CV_8UC1);
     // Zero border, image in the middle (no allocation once sized).
@@ -854,8 +857,8 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
       for (int d = 0; d < D; ++d) {
         const float* sc = &score_row_[static_cast<size_t>(d) * Wr];
         for (int x = 0; x < Wr; ++x)
-          cv[static_cast<size_t>(x) * D + d] =
-              static_cast<uint16_t>((1.f - sc[x]) * kCostScale + 0.5f);
+          cv[static_cast<size_t>(x) * D + d] = static_cast<uint16_t>(
+              (1.f - sc[x]) * kCostScale + 0.5f);  // NOLINT(bugprone-incorrect-roundings): >= 0
       }
       continue;
     }

@@ -50,7 +50,7 @@ TriplePipelineOptions PipelineOptionsFor(StereoMode mode, int min_disparity, int
 }
 
 TriplePipeline::TriplePipeline(const Rig& rig, const Triple& triple, TriplePipelineOptions options)
-    : options_(Checked(std::move(options))),
+    : options_(Checked(options)),
       rect_(RectifyTriple(rig, triple, options_.rectify)),
       matcher_(options_.stereo),
       detector_(rig.camera(triple.reference).name, rig.camera(triple.reference).camera.width(),

@@ -197,6 +197,7 @@ TEST_F(TriplePipelineTest, BadFrameSetsAreSkippedCountedAndNamed) {
 TEST_F(TriplePipelineTest, GivenBackgroundFrameSetsReplaceLearning) {
   TriplePipeline p(rig_, rig_.triples()[0], TestOptions());
   std::vector<FrameSet> background;
+  background.reserve(2);
   for (int i = 0; i < 2; ++i)
     background.push_back(
         RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 100 + i, i));

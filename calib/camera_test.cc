@@ -107,6 +107,7 @@ std::vector<Eigen::Vector2d> RandomPixels(const PinholeCamera& cam, std::mt19937
   std::uniform_real_distribution<double> u(-0.5, cam.width() - 0.5);
   std::uniform_real_distribution<double> v(-0.5, cam.height() - 0.5);
   std::vector<Eigen::Vector2d> px;
+  px.reserve(n);
   for (int i = 0; i < n; ++i) px.emplace_back(u(rng), v(rng));
   return px;
 }
@@ -199,6 +200,7 @@ TEST(PinholeCameraTest, ProjectMatchesOpenCv) {
     const PinholeCamera cam = RandomCamera(rng);
     const std::vector<Eigen::Vector3d> pts = RandomPointsInView(cam, rng, kPointsPerCamera);
     std::vector<cv::Point3d> cv_pts;
+    cv_pts.reserve(pts.size());
     for (const auto& p : pts) cv_pts.emplace_back(p.x(), p.y(), p.z());
     std::vector<cv::Point2d> cv_px;
     cv::projectPoints(cv_pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), CvK(cam), CvD(cam), cv_px);
@@ -223,6 +225,7 @@ TEST(PinholeCameraTest, UndistortMatchesOpenCv) {
     const PinholeCamera cam = RandomCamera(rng);
     const std::vector<Eigen::Vector2d> px = RandomPixels(cam, rng, kPointsPerCamera);
     std::vector<cv::Point2d> cv_src;
+    cv_src.reserve(px.size());
     for (const auto& p : px) cv_src.emplace_back(p.x(), p.y());
     std::vector<cv::Point2d> cv_norm, cv_pix;
     cv::undistortPoints(cv_src, cv_norm, CvK(cam), CvD(cam), cv::noArray(), cv::noArray(),

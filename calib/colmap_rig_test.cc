@@ -146,7 +146,7 @@ TEST(CalibrateRigWithColmap, RejectsBadImagesBeforeRunningColmap) {
 // copies models/<k>/*.txt to its output. So the import, the checks and the bundle adjustment are
 // tested on hand-made models without COLMAP.
 std::string WriteFakeColmap(const std::string& dir, const std::string& models) {
-  const std::string path = dir + "/fake_colmap";
+  std::string path = dir + "/fake_colmap";
   Write(path,
         "#!/bin/bash\n"
         "cmd=$1; shift; in=; out=\n"

@@ -107,6 +107,7 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<std::string>& images,
   for (int round = 0; round < 10; ++round) {
     std::vector<std::vector<cv::Point3f>> obj(active.size(), board);
     std::vector<std::vector<cv::Point2f>> img;
+    img.reserve(active.size());
     for (int i : active) img.push_back(result.views[i].corners);
     K = cv::Mat::eye(3, 3, CV_64F);
     D = cv::Mat::zeros(1, 5, CV_64F);

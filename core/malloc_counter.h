@@ -33,12 +33,15 @@ class MallocCounter {
 };
 }  // namespace tp::testing
 
+// glibc's own entry points (reserved names by design: they are what the interposers call).
+// NOLINTBEGIN(bugprone-reserved-identifier)
 extern "C" {
 void* __libc_malloc(size_t n);
 void* __libc_calloc(size_t n, size_t size);
 void* __libc_realloc(void* p, size_t n);
 void* __libc_memalign(size_t alignment, size_t n);
 void __libc_free(void* p);
+// NOLINTEND(bugprone-reserved-identifier)
 
 void* malloc(size_t n) {
   tp::testing::CountAllocation();

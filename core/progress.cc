@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 
 namespace tp {
@@ -44,10 +45,10 @@ void Progress::Print(int64_t done, bool final_line) {
   if (total_ > 0) {
     const double frac = static_cast<double>(done) / static_cast<double>(total_);
     const double eta = frac > 0 ? elapsed * (1.0 - frac) / frac : 0.0;
-    std::fprintf(
-        stderr, "%s[%s] %lld/%lld (%.0f%%) %.1fs elapsed%s", is_tty_ ? "\r" : "", label_.c_str(),
-        static_cast<long long>(done), static_cast<long long>(total_), 100.0 * frac, elapsed,
-        final_line ? "" : (" eta " + std::to_string(static_cast<int>(eta + 0.5)) + "s").c_str());
+    std::fprintf(stderr, "%s[%s] %lld/%lld (%.0f%%) %.1fs elapsed%s", is_tty_ ? "\r" : "",
+                 label_.c_str(), static_cast<long long>(done), static_cast<long long>(total_),
+                 100.0 * frac, elapsed,
+                 final_line ? "" : (" eta " + std::to_string(std::lround(eta)) + "s").c_str());
   } else {
     std::fprintf(stderr, "%s[%s] %lld done %.1fs elapsed", is_tty_ ? "\r" : "", label_.c_str(),
                  static_cast<long long>(done), elapsed);

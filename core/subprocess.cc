@@ -36,7 +36,14 @@ std::string ExitStatus::ToString() const {
   return "unknown";
 }
 
+void SubprocessOptions::Check() const {
+  TP_THROW_UNLESS(
+      stderr_path.empty() || !merge_stderr,
+      "SubprocessOptions.stderr_path = '" << stderr_path << "': cannot be set with merge_stderr");
+}
+
 Subprocess::Subprocess(const std::vector<std::string>& argv, const SubprocessOptions& options) {
+  options.Check();
   TP_THROW_UNLESS(!argv.empty() && !argv[0].empty(), "Subprocess: empty command line");
   for (const std::string& out : {options.stdout_path, options.stderr_path}) {
     if (out.empty()) continue;

@@ -23,6 +23,8 @@ struct SubprocessOptions {
   std::string stderr_path;    // "" = inherit (or follow stdout when merge_stderr)
   bool merge_stderr = false;  // standard error to the same place as standard output
   bool search_path = true;    // look argv[0] up in PATH when it has no '/'
+  // Throws tp::InputError naming the field: stderr_path and merge_stderr together.
+  void Check() const;
 };
 
 // How a child ended: exited with `code`, or was killed by `signal`.

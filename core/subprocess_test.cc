@@ -80,6 +80,12 @@ TEST(SubprocessTest, BadCommandsNameTheProgramOrFile) {
   o.stdout_path = "/no/such/dir/out.txt";
   EXPECT_THAT(InputErrorMessage([&] { Subprocess p({"true"}, o); }),
               HasSubstr("cannot open /no/such/dir/out.txt"));
+  SubprocessOptions both;
+  both.stderr_path = "/tmp/err.txt";
+  both.merge_stderr = true;
+  EXPECT_THAT(InputErrorMessage([&] { Subprocess p({"true"}, both); }),
+              HasSubstr("SubprocessOptions.stderr_path = '/tmp/err.txt': cannot be set"));
+  EXPECT_NO_THROW(SubprocessOptions().Check());
 }
 
 TEST(SubprocessTest, RunShellReturnsTheExitCode) {

@@ -129,6 +129,7 @@ std::vector<double> YamlNode::AsDoubles() const {
 std::vector<std::string> YamlNode::AsStrings() const {
   TP_THROW_UNLESS(node.isSeq(), Location() << ": expected a list of strings");
   std::vector<std::string> out;
+  out.reserve(node.size());
   for (int i = 0; i < static_cast<int>(node.size()); ++i) out.push_back(At(i).AsString());
   return out;
 }

@@ -33,7 +33,7 @@ std::string ExpectInputError(const std::function<void()>& f,
   try {
     f();
   } catch (const InputError& e) {
-    const std::string msg = e.what();
+    std::string msg = e.what();
     for (const std::string& p : parts)
       EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
     return msg;
@@ -158,7 +158,7 @@ TEST(Pfm, TruncatedFileIsAnErrorNamingTheFile) {
 
 TEST(Pfm, RejectsColourAndMalformedHeaders) {
   const TempDir tmp("pfm");
-  const std::string dir = tmp.path();
+  const std::string& dir = tmp.path();
   WriteBytes(dir + "/c.pfm", "PF\n1 1\n-1\n" + std::string(12, '\0'));
   ExpectInputError([&] { ReadPfm(dir + "/c.pfm"); }, {dir + "/c.pfm", "3-channel", "'PF'"});
   WriteBytes(dir + "/p5.pfm", "P5\n1 1\n255\n\x01");
@@ -208,7 +208,7 @@ TEST(PoseStreamFile, RoundTripIsBitExact) {
 
 TEST(PoseStreamFile, MalformedLinesNameFileAndLine) {
   const TempDir tmp("poses");
-  const std::string dir = tmp.path();
+  const std::string& dir = tmp.path();
   const std::string path = dir + "/a_from_b.txt";
   const std::string header = "# a_from_b: frame_index timestamp_s tx ty tz qx qy qz qw\n";
   const std::string good = "0 0 1 2 3 0 0 0 1\n";

@@ -30,7 +30,7 @@ std::shared_ptr<const Scene> SmallScene(int frames) {
 
 // Renders a few frames of the remote scene into a dataset and returns its root.
 std::string WriteSmallDataset(int frames) {
-  const std::string root = testing::MakeTempDir("tp_frame_source") + "/ds";
+  std::string root = testing::MakeTempDir("tp_frame_source") + "/ds";
   SyntheticFrameSource source(SmallScene(frames));
   DatasetInfo info;
   info.name = "small";

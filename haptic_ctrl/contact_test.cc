@@ -12,7 +12,6 @@ namespace tp::haptic {
 namespace {
 
 using Vec3 = Eigen::Vector3d;
-using ::testing::HasSubstr;
 
 // A cube of side `side` centred at `c` (one voxel).
 TriangleMesh Cube(const Vec3& c, double side) {

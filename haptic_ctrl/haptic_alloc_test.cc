@@ -17,7 +17,6 @@
 namespace tp::haptic {
 namespace {
 
-using sim::HandWaypoint;
 using sim::SimulatedWamDevice;
 using sim::UserHand;
 using sim::UserHandConfig;

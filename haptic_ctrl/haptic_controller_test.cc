@@ -13,7 +13,6 @@
 namespace tp::haptic {
 namespace {
 
-using sim::HandWaypoint;
 using sim::SimulatedWamDevice;
 using sim::UserHand;
 using sim::UserHandConfig;
@@ -347,8 +346,9 @@ TEST(RtLoopTest, ModelsAndPosesArriveWhileTheLoopRuns) {
         if (i % 15 == 0) {
           std::vector<Vec3>
               pts;  // a coarse wall far from the laptop: a model "from received points"
-          for (int k = 0; k < 100; ++k)
-            pts.emplace_back(0.02 * (k % 10), 1.0, 0.8 + 0.02 * (k / 10));
+          pts.reserve(100);
+          for (int row = 0; row < 10; ++row)  // a 10 x 10 grid
+            for (int col = 0; col < 10; ++col) pts.emplace_back(0.02 * col, 1.0, 0.8 + 0.02 * row);
           rig.controller.PublishModel(CollisionModel::FromPoints(pts, 0.02, "points"), now);
         } else {
           rig.controller.PublishModel(Dock(), now);
@@ -377,9 +377,14 @@ TEST(RtLoopTest, RealTimeRunCountsTicks) {
   EXPECT_EQ(s.ticks, 50);
   EXPECT_EQ(s.period.n, 49);
   EXPECT_EQ(s.compute.n, 50);
-  EXPECT_LE(s.compute.min, s.compute.mean);
-  EXPECT_LE(s.compute.mean, s.compute.max);
-  EXPECT_GE(s.period.stddev(), 0.0);
+  // A loop that did not wait for its deadlines would run the 50 ticks in well under a millisecond.
+  // With absolute deadlines one period apart, the 49 measured periods span at least 49 periods
+  // minus how late the first tick started; 9 periods of slack absorb a loaded machine. A lower
+  // bound only: slowness can never fail it.
+  ASSERT_DOUBLE_EQ(loop.period(), 1.0 / rig.controller.config().rate_hz);
+  EXPECT_GE(s.period.mean * s.period.n, 40 * loop.period());
+  EXPECT_GE(s.period.max, loop.period() * 0.5);
+  EXPECT_GT(s.compute.min, 0.0);  // every tick computed something (Step ran)
   EXPECT_EQ(rig.controller.faults(), kFaultNone);
 }
 

@@ -91,7 +91,7 @@ GravityBasis StructuralGravityBasis(const WamModel& model, int num_poses, unsign
   const Eigen::MatrixXd y = Stack(model, RandomPoses(model, num_poses, seed, 0.0));
   GravityBasis b;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(y);
-  const Eigen::VectorXd sv = svd.singularValues();
+  const Eigen::VectorXd& sv = svd.singularValues();
   b.singular_values.assign(sv.data(), sv.data() + sv.size());
   const double tol = 1e-9 * sv[0];
   b.rank = static_cast<int>((sv.array() > tol).count());
@@ -150,7 +150,7 @@ GravityEstimate IdentifyGravity(const WamModel& model, const GravityBasis& basis
   for (int i = 0; i < basis.rank; ++i) scale[i] = scale[i] > 0.0 ? scale[i] : 1.0;
   const Eigen::MatrixXd yn = yb * scale.cwiseInverse().asDiagonal();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(yn, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd sv = svd.singularValues();
+  const Eigen::VectorXd& sv = svd.singularValues();
   const double ratio = sv[sv.size() - 1] / sv[0];
   TP_THROW_UNLESS(ratio > 1e-8, "IdentifyGravity: degenerate poses: stacked regressor ("
                                     << yb.rows() << " x " << yb.cols()

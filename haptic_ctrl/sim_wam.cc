@@ -80,11 +80,14 @@ void SimWam::Step(const WamVector& tau_cmd, double dt) {
   } else {
     const WamVector k1v = Acceleration(q_, qd_, tau), k1q = qd_;
     const WamVector q2 = q_ + 0.5 * dt * k1q, v2 = qd_ + 0.5 * dt * k1v;
-    const WamVector k2v = Acceleration(q2, v2, tau), k2q = v2;
+    const WamVector k2v = Acceleration(q2, v2, tau);
+    const WamVector& k2q = v2;
     const WamVector q3 = q_ + 0.5 * dt * k2q, v3 = qd_ + 0.5 * dt * k2v;
-    const WamVector k3v = Acceleration(q3, v3, tau), k3q = v3;
+    const WamVector k3v = Acceleration(q3, v3, tau);
+    const WamVector& k3q = v3;
     const WamVector q4 = q_ + dt * k3q, v4 = qd_ + dt * k3v;
-    const WamVector k4v = Acceleration(q4, v4, tau), k4q = v4;
+    const WamVector k4v = Acceleration(q4, v4, tau);
+    const WamVector& k4q = v4;
     q_ += dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
     qd_ += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
   }

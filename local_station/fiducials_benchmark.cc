@@ -49,6 +49,7 @@ const std::vector<cv::Mat>& Sequence() {
   static const std::vector<cv::Mat> frames = [] {
     Renderer renderer(Head());
     std::vector<cv::Mat> v;
+    v.reserve(2 * kSequenceFrames);
     for (int i = 0; i < kSequenceFrames; ++i) v.push_back(Render(renderer, kFirstFrame + i));
     for (int i = kSequenceFrames - 2; i >= 1; --i) v.push_back(v[i]);
     return v;

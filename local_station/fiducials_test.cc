@@ -98,6 +98,7 @@ const std::vector<TruthFrame>& Sequence() {
   static const std::vector<TruthFrame> frames = [] {
     Renderer renderer(HeadScene());
     std::vector<TruthFrame> v;
+    v.reserve(HeadScene().num_frames);
     for (int i = 0; i < HeadScene().num_frames; ++i)
       v.push_back(RenderFrame(renderer, i, RenderOptions{}));
     return v;
@@ -206,8 +207,9 @@ TEST(ColorBlobTest, MatchesConnectedComponentsWithStatsOnRandomBlobs) {
   for (int k = 0; k < 60; ++k) {
     const int dominant = uv(rng), other = uo(rng);
     const bool green = k % 2 == 0;
+    const int half = other / 2;  // integer on purpose: an 8-bit channel value
     const cv::Scalar color =
-        green ? cv::Scalar(other, dominant, other / 2) : cv::Scalar(other / 2, other, dominant);
+        green ? cv::Scalar(other, dominant, half) : cv::Scalar(half, other, dominant);
     if (k % 3 == 0)
       cv::circle(image, cv::Point(ux(rng), uy(rng)), ur(rng), color, cv::FILLED, cv::LINE_8);
     else

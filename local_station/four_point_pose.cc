@@ -246,7 +246,8 @@ RectanglePose SolveRectanglePaper(const std::array<Eigen::Vector2d, 4>& corners,
   // when noise makes them disagree.
   auto corner_residuals = [&](double x) {
     const double x2 = x * n2(x) / D2(x), x3 = N3(x) / D3(x);
-    const Eigen::Vector3d w0 = v[0], w1 = x * v[1], w2 = x2 * v[2], w3 = x3 * v[3];
+    const Eigen::Vector3d& w0 = v[0];
+    const Eigen::Vector3d w1 = x * v[1], w2 = x2 * v[2], w3 = x3 * v[3];
     return Eigen::Vector2d((w2 - w1).dot(w3 - w2), (w3 - w2).dot(w0 - w3));
   };
   for (int it = 0; it < 10; ++it) {

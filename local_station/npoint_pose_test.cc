@@ -143,6 +143,7 @@ TEST(NPointPose, FrontalRectangleOnTheOpticalAxis) {
       {-0.1, -0.07, 0}, {0.1, -0.07, 0}, {0.1, 0.07, 0}, {-0.1, 0.07, 0}};
   const Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0.5));
   std::vector<Eigen::Vector2d> image;
+  image.reserve(object.size());
   for (const auto& w : object) image.push_back((truth * w).hnormalized());
   const PoseEstimate e = SolveNPointLinear(object, image);
   ASSERT_TRUE(e.ok()) << e.reason;
@@ -351,6 +352,7 @@ TEST(NPointPoseBadInput, SingularRelinearisedSystem) {
       {-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}, {0, 0, 0}};
   const Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0.5));
   std::vector<Eigen::Vector2d> image;
+  image.reserve(object.size());
   for (const auto& w : object) image.push_back((truth * w).hnormalized());
   ExpectStatus(SolveNPointLinear(object, image), PoseStatus::kDegenerate,
                "kernel is not one-dimensional");
@@ -362,6 +364,7 @@ TEST(NPointPoseBadInput, TinyFarTargetIsNumericallyDegenerate) {
       {0, 0, 0}, {0.01, 0, 0}, {0.01, 0.01, 0}, {0, 0.01, 0.003}};
   const Rigid3d truth(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 100));
   std::vector<Eigen::Vector2d> image;
+  image.reserve(object.size());
   for (const auto& w : object) image.push_back((truth * w).hnormalized());
   ExpectStatus(SolveNPointLinear(object, image), PoseStatus::kDegenerate, "singular");
 }

@@ -46,13 +46,14 @@ bool AbsoluteOrientation(const std::vector<Eigen::Vector3d>& points_in_a,
   }
   if (!(spread_a > 0) || !(spread_b > 0)) return false;  // all points coincide
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Vector3d sv = svd.singularValues();
+  const Eigen::Vector3d& sv = svd.singularValues();
   // Rank of H below 2 (collinear or coincident points in either set): the rotation about the line
   // is free. 1e-10 relative: far below any real configuration's ratio, far above round-off
   // (~1e-16).
   constexpr double kRankTolerance = 1e-10;
   if (!(sv(1) > kRankTolerance * sv(0))) return false;
-  const Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
+  const Eigen::Matrix3d& U = svd.matrixU();
+  const Eigen::Matrix3d& V = svd.matrixV();
   // Reflection fix (Umeyama 1991): force det R = +1 by flipping the direction of the smallest
   // singular value; this is also what makes coplanar sets (sv(2) = 0) come out right.
   Eigen::Vector3d d(1, 1, 1);

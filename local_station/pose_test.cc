@@ -25,6 +25,7 @@ Rigid3d RandomRigid(std::mt19937_64& rng) {
 std::vector<Eigen::Vector3d> RandomPoints(int count, std::mt19937_64& rng, bool planar = false) {
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<Eigen::Vector3d> p;
+  p.reserve(count);
   for (int i = 0; i < count; ++i) p.emplace_back(u(rng), u(rng), planar ? 0.0 : u(rng));
   return p;
 }
@@ -32,6 +33,7 @@ std::vector<Eigen::Vector3d> RandomPoints(int count, std::mt19937_64& rng, bool 
 std::vector<Eigen::Vector3d> Transform(const Rigid3d& a_from_b,
                                        const std::vector<Eigen::Vector3d>& b) {
   std::vector<Eigen::Vector3d> a;
+  a.reserve(b.size());
   for (const auto& p : b) a.push_back(a_from_b * p);
   return a;
 }
@@ -102,6 +104,7 @@ TEST(AbsoluteOrientation, MirroredPointsGiveTheBestProperRotation) {
   }
   for (auto& p : b) p += Eigen::Vector3d(0.3, -0.2, 0.1);  // off-origin centroid
   std::vector<Eigen::Vector3d> a;
+  a.reserve(b.size());
   for (const auto& p : b) a.push_back(R0 * Eigen::Vector3d(p.x(), p.y(), -p.z()) + t0);
   Rigid3d got;
   ASSERT_TRUE(AbsoluteOrientation(a, b, &got));

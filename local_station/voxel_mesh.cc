@@ -79,7 +79,8 @@ haptic::TriangleMesh GreedyVoxelMesh(const std::vector<Eigen::Vector3i>& voxels,
   std::vector<uint8_t> mask;
   const Eigen::Vector3i origin = lo - Eigen::Vector3i::Ones();  // voxel coordinate of offset 0
   for (const auto& [slice, faces] : buckets) {
-    const auto [a, s, k] = slice;
+    // Plain copies: a lambda below captures them (C++17 cannot capture structured bindings).
+    const int a = std::get<0>(slice), s = std::get<1>(slice), k = std::get<2>(slice);
     const int u = (a + 1) % 3, w = (a + 2) % 3;  // e_u x e_w = e_a
     int u0 = faces[0].first, u1 = u0, w0 = faces[0].second, w1 = w0;
     for (const auto& [fu, fw] : faces) {

@@ -139,7 +139,9 @@ void EncodeRegion(const acq::PointRegion& region, const CodecOptions& options,
     header->raw_size = static_cast<uint32_t>(n * kRawBytesPerPoint);
     payload->resize(header->raw_size);
     if (n > 0) {
-      std::memcpy(payload->data(), region.points.data(), n * 12);
+      // Eigen::Vector3f is three packed floats: copy them as floats (12 bytes a point).
+      static_assert(sizeof(Eigen::Vector3f) == 12);
+      std::memcpy(payload->data(), region.points.data()->data(), n * 12);
       std::memcpy(payload->data() + n * 12, region.colors.data(), n * 3);
     }
     return;

@@ -357,7 +357,7 @@ void RegionSubscriber::CheckStatusWriters() {
   }
 }
 
-SubscriberCallbacks ReceivedScene::Callbacks(SubscriberCallbacks chain) {
+SubscriberCallbacks ReceivedScene::Callbacks(const SubscriberCallbacks& chain) {
   SubscriberCallbacks c;
   c.on_region = [this, chain](const acq::PointRegion& r, const RegionInfo& info) {
     regions[{r.source, r.region_id}] = r;

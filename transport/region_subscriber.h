@@ -143,7 +143,7 @@ struct ReceivedScene {
   std::map<std::string, int> dead_events;  // per source
 
   // Callbacks that keep this scene up to date; `chain` (optional) is called after each.
-  SubscriberCallbacks Callbacks(SubscriberCallbacks chain = {});
+  SubscriberCallbacks Callbacks(const SubscriberCallbacks& chain = {});
   // All points (backgrounds and regions) in one cloud.
   void Collect(std::vector<Eigen::Vector3f>* points, std::vector<acq::Rgb8>* colors) const;
 };

@@ -613,6 +613,7 @@ Json EvalAprilTag(const fs::path& out, const std::string& datasets, bool quiet) 
         std::vector<cv::Point3d> obj;
         const auto rc = RectangleCorners(size, size);
         std::vector<Eigen::Vector3d> X(rc.begin(), rc.end());
+        obj.reserve(rc.size());
         for (const auto& p : rc) obj.emplace_back(p.x(), p.y(), p.z());
         // IPPE_SQUARE wants (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2): TL, TR, BR, BL.
         const std::vector<cv::Point3d> obj_sq = {obj[3], obj[2], obj[1], obj[0]};

@@ -13,6 +13,7 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/json.h"
 #include "transport/dds_region_sink.h"
 #include "transport/qos_profiles.h"
 #include "transport/synthetic_regions.h"
@@ -122,13 +123,15 @@ int main(int argc, char** argv) {
     sink.PublishRegions(rf);
     const PublisherStats st = sink.stats();
     if (json) {
-      std::printf(
-          "{\"source\": \"%s\", \"frames\": %lld, \"regions_written\": %lld, \"payload_bytes\": "
-          "%lld, "
-          "\"raw_bytes\": %lld, \"drops\": %lld, \"encode_s\": %.6f}\n",
-          source.c_str(), static_cast<long long>(frame), static_cast<long long>(st.regions_written),
-          static_cast<long long>(st.payload_bytes), static_cast<long long>(st.raw_bytes),
-          static_cast<long long>(st.drops), st.encode_s);
+      Json j;
+      j["source"] = source;
+      j["frames"] = frame;
+      j["regions_written"] = st.regions_written;
+      j["payload_bytes"] = st.payload_bytes;
+      j["raw_bytes"] = st.raw_bytes;
+      j["drops"] = st.drops;
+      j["encode_s"] = st.encode_s;
+      std::printf("%s\n", DumpJson(j).c_str());
     }
     if (!quiet) {
       std::fprintf(

@@ -272,6 +272,7 @@ int main(int argc, char** argv) {
   if (scenes.empty()) scenes.assign(std::begin(kBuiltinScenes), std::end(kBuiltinScenes));
   return RunWithExitCodes("tp_synth", [&]() -> int {
     std::vector<RenderSummary> summaries;
+    summaries.reserve(scenes.size());
     for (const std::string& s : scenes)
       summaries.push_back(RenderScene(ResolveScene(s), out, frames, threads, !no_depth, !no_masks,
                                       overwrite, quiet));

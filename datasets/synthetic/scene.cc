@@ -15,7 +15,7 @@ Eigen::Vector3d Vec3(const YamlNode& node) {
 }
 
 Eigen::Vector3d PositiveSize(const YamlNode& node) {
-  const Eigen::Vector3d s = Vec3(node);
+  Eigen::Vector3d s = Vec3(node);
   TP_THROW_UNLESS(s.minCoeff() > 0, node.Location() << ": sizes must be positive");
   return s;
 }
