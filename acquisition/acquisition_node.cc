@@ -86,6 +86,7 @@ struct AcquisitionNode::TripleWorker {
   struct Item {
     std::shared_ptr<const FrameSet> frames;
     Clock::time_point read_at;
+    int64_t capture_wall_ns = 0;  // WallClockNs() when the frame set entered the node
   };
   std::unique_ptr<TriplePipeline> pipeline;
   std::mutex mu;
@@ -177,7 +178,7 @@ NodeReport AcquisitionNode::Run() {
           w->queue.pop_front();
         }
         w->space.notify_one();
-        const bool emitted = w->pipeline->Process(*item.frames, &out);
+        const bool emitted = w->pipeline->Process(*item.frames, &out, item.capture_wall_ns);
         {
           std::lock_guard<std::mutex> lock(w->mu);  // for the reader thread's status
           w->stats_snapshot = w->pipeline->stats();
@@ -244,6 +245,7 @@ NodeReport AcquisitionNode::Run() {
   while (!stop_ && (options_.max_frames < 0 || report.frames_read < options_.max_frames)) {
     auto frames = std::make_shared<FrameSet>();
     if (!source_->Next(frames.get())) break;
+    const int64_t capture_wall_ns = WallClockNs();  // the capture stamp: acquisition_node.h
     const auto read_at = Clock::now();
     ++report.frames_read;
     if (recorder) {
@@ -261,7 +263,7 @@ NodeReport AcquisitionNode::Run() {
           w->queue.pop_front();  // never block on a slow triple: drop the oldest
           ++w->dropped;
         }
-        w->queue.push_back({frames, read_at});
+        w->queue.push_back({frames, read_at, capture_wall_ns});
       }
       w->cv.notify_one();
     }

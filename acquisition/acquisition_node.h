@@ -4,6 +4,15 @@
 // bounded queue that drops its oldest frame set when full (counted), and sinks drop rather than
 // wait. It can record what it sees to the dataset format, and reports per-stage timings, rates and
 // drops.
+//
+// Capture stamp: every region, background and removal notice carries capture_wall_ns
+// (point_region.h), the wall clock (WallClockNs()) read once per frame set right after
+// FrameSource::Next() returns it, before it is recorded or queued, so the whole of the node's
+// queueing and processing lies after it. That is the earliest point the node sees: for a live
+// camera (VideoCaptureFrameSource) it follows the grab and the decode (retrieve) of every camera,
+// so the stamp is late by those (a few ms; a driver's exposure time would need a stamp inside the
+// frame source, datasets/); for the synthetic rig it is when rendering finished; for a recorded
+// replay, when the frame set was read (after the pacing sleep), not when it was recorded.
 #pragma once
 
 #include <atomic>

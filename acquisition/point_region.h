@@ -20,14 +20,25 @@ class Rig;
 
 namespace tp::acq {
 
+// The wall clock every capture stamp is read from: CLOCK_REALTIME in nanoseconds since the Unix
+// epoch, the clock Cyclone DDS's dds_time() and its sample source timestamps use, so a stamp and a
+// DDS write time compare directly on one host; across hosts only as far as their clocks are
+// synchronised (NTP, PTP). It can step (an NTP correction); never use it for durations inside a
+// process (std::chrono::steady_clock is for that).
+int64_t WallClockNs();
+
 using Rgb8 = std::array<uint8_t, 3>;  // red, green, blue
 
 // One connected changed region seen by one triple at one frame.
+// (*) capture_wall_ns: acquisition nodes stamp a frame set when it enters the node
+// (acquisition_node.h says where exactly); the station measures the region's age from it
+// (transport/region_subscriber.h RegionInfo).
 struct PointRegion {
   std::string source;              // the producing node/triple, e.g. "t0"
   uint32_t region_id = 0;          // unique within (source); stable while the region persists
   int64_t frame_index = -1;        // the frame set it was computed from
-  double timestamp_s = 0;          // capture time of that frame set (s)
+  double timestamp_s = 0;          // capture time of that frame set (s; dataset / source clock)
+  int64_t capture_wall_ns = 0;     // the same capture on WallClockNs() (ns); 0 = unknown (*)
   std::string frame_id = "world";  // the frame its points are in (ARCHITECTURE.md: world, metres)
   Eigen::Vector3f box_min = Eigen::Vector3f::Zero();  // axis-aligned bounds of `points`
   Eigen::Vector3f box_max = Eigen::Vector3f::Zero();
@@ -47,6 +58,7 @@ struct RegionFrame {
   double timestamp_s = 0;
   std::vector<PointRegion> regions;
   std::vector<uint32_t> removed;
+  int64_t capture_wall_ns = 0;  // as PointRegion::capture_wall_ns; the removal notices carry it
 };
 
 // Node health, published periodically by an acquisition node.

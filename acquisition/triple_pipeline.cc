@@ -108,7 +108,8 @@ bool TriplePipeline::Rectify(const FrameSet& frames) {
   return true;
 }
 
-void TriplePipeline::ComputeBackground(int64_t frame_index, double timestamp) {
+void TriplePipeline::ComputeBackground(int64_t frame_index, double timestamp,
+                                       int64_t capture_wall_ns) {
   // Whole-image depth of the first frame set (the static scene), once, in the background mode.
   TrinocularMatcher matcher(options_.background_stereo);
   cv::Mat disp;
@@ -132,6 +133,7 @@ void TriplePipeline::ComputeBackground(int64_t frame_index, double timestamp) {
   background_.region_id = 0;
   background_.frame_index = frame_index;
   background_.timestamp_s = timestamp;
+  background_.capture_wall_ns = capture_wall_ns;
   background_.UpdateBox();
   background_ready_ = true;
   background_update_ = true;
@@ -159,14 +161,16 @@ void TriplePipeline::SetBackground(const std::vector<FrameSet>& background) {
   }
   stats_.last_skip_reason.clear();
   detector_.SetBackground(refs);
-  if (options_.background_points) ComputeBackground(background[0].index, background[0].timestamp_s);
+  if (options_.background_points)
+    ComputeBackground(background[0].index, background[0].timestamp_s, 0);
 }
 
-bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out) {
+bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out, int64_t capture_wall_ns) {
   const auto t0 = std::chrono::steady_clock::now();
   out->source = rect_.name;
   out->frame_index = frames.index;
   out->timestamp_s = frames.timestamp_s;
+  out->capture_wall_ns = capture_wall_ns;
   out->removed.clear();
   for (PointRegion& r : out->regions) {
     r.points.clear();
@@ -189,7 +193,7 @@ bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out) {
       colour_ref_.copyTo(bg_colour_);
     }
     if (detector_.LearnBackground(ref_bgr) && options_.background_points)
-      ComputeBackground(frames.index, frames.timestamp_s);
+      ComputeBackground(frames.index, frames.timestamp_s, capture_wall_ns);
     out->regions.resize(0);
     times_.total_ms = MsSince(t0);
     return false;
@@ -266,6 +270,7 @@ bool TriplePipeline::Process(const FrameSet& frames, RegionFrame* out) {
       r.region_id = change_.regions[k - 1].id;
       r.frame_index = frames.index;
       r.timestamp_s = frames.timestamp_s;
+      r.capture_wall_ns = capture_wall_ns;
       r.frame_id = "world";
       r.UpdateBox();
       ++used;

@@ -72,11 +72,15 @@ class TriplePipeline {
   // Processes one frame set. Returns false when the frame set is skipped (a camera's image is
   // missing, empty, of the wrong size or type: counted, reason kept; nothing is emitted) and
   // while the background is still being learned. `out` gets the changed regions and removed ids.
-  bool Process(const FrameSet& frames, RegionFrame* out);
+  // `capture_wall_ns` (WallClockNs() when the frame set was captured, 0 = unknown) is copied into
+  // `out`, each of its regions and the background computed from this frame set; the node passes
+  // the time the frame set entered it (acquisition_node.h).
+  bool Process(const FrameSet& frames, RegionFrame* out, int64_t capture_wall_ns = 0);
 
   // Gives the background as frame sets (e.g. recorded with the scene empty) instead of learning it
   // from the first frames of the stream: the change model from all of them, the background's depth
   // from the first. Throws InputError naming the camera when a frame set lacks a usable image.
+  // The background's capture_wall_ns is 0 (unknown): these frame sets carry no wall-clock stamp.
   void SetBackground(const std::vector<FrameSet>& background);
 
   // The static background's points (valid once background_ready()).
@@ -93,7 +97,7 @@ class TriplePipeline {
 
  private:
   bool Rectify(const FrameSet& frames);
-  void ComputeBackground(int64_t frame_index, double timestamp);
+  void ComputeBackground(int64_t frame_index, double timestamp, int64_t capture_wall_ns);
   void EmitRegions(const FrameSet& frames, RegionFrame* out);
 
   TriplePipelineOptions options_;

@@ -67,6 +67,9 @@ class TriplePipelineTest : public ::testing::Test {
   std::unique_ptr<Renderer> renderer_;
 };
 
+// An arbitrary wall-clock capture stamp (ns) for the frames handed to Process() by hand.
+constexpr int64_t kStampBaseNs = 1'700'000'000'000'000'000;
+
 // The arm is outside every view at t = 0 (it enters at about 0.5 s).
 constexpr double kStaticTime = 0.0;
 constexpr double kArmTime = 1.3;
@@ -78,14 +81,18 @@ TEST_F(TriplePipelineTest, StaticFramesEmitNothingAndTheBackgroundIsComputedOnce
   for (int i = 0; i < 7; ++i) {
     const FrameSet fs =
         RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, i, i);
-    const bool processed = p.Process(fs, &out);
+    const bool processed = p.Process(fs, &out, kStampBaseNs + i);
     EXPECT_EQ(processed, i >= 3) << "frame " << i;  // 3 learning frames
+    EXPECT_EQ(out.capture_wall_ns, kStampBaseNs + i) << "frame " << i;
     emitted_regions += static_cast<int>(out.regions.size());
     updates += p.TakeBackgroundUpdate();
   }
   EXPECT_EQ(emitted_regions, 0);
   EXPECT_EQ(updates, 1);
   ASSERT_TRUE(p.background_ready());
+  // Computed when the third learning frame (index 2) completed the background: its stamp.
+  EXPECT_EQ(p.background().frame_index, 2);
+  EXPECT_EQ(p.background().capture_wall_ns, kStampBaseNs + 2);
   // The background's points lie on the true surfaces: ray-cast from the reference camera.
   const PointRegion& bg = p.background();
   ASSERT_GT(bg.num_points(), 30000);
@@ -115,8 +122,9 @@ TEST_F(TriplePipelineTest, MovedObjectEmitsRegionsOnlyWhereItMovedOnTheTrueSurfa
   ASSERT_TRUE(p.background_ready());
   const FrameSet moved =
       RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kArmTime, 10, 10);
-  ASSERT_TRUE(p.Process(moved, &out));
+  ASSERT_TRUE(p.Process(moved, &out, kStampBaseNs + 10));
   ASSERT_FALSE(out.regions.empty());
+  EXPECT_EQ(out.capture_wall_ns, kStampBaseNs + 10);
   // Where the image truly changed: noise-free renders of the background and of this frame, in the
   // reference camera, differing by more than 6 grey levels (shadows included: a real change).
   RenderOptions clean;
@@ -138,6 +146,7 @@ TEST_F(TriplePipelineTest, MovedObjectEmitsRegionsOnlyWhereItMovedOnTheTrueSurfa
   for (const PointRegion& r : out.regions) {
     EXPECT_EQ(r.source, "t0");
     EXPECT_EQ(r.frame_index, 10);
+    EXPECT_EQ(r.capture_wall_ns, kStampBaseNs + 10);  // every region carries its frame's stamp
     EXPECT_GT(r.region_id, 0u);
     for (int i = 0; i < r.num_points(); ++i) {
       const Eigen::Vector3d x = r.points[i].cast<double>();
@@ -203,6 +212,7 @@ TEST_F(TriplePipelineTest, GivenBackgroundFrameSetsReplaceLearning) {
         RenderFrameSet(*scene_, renderer_.get(), p.rectification(), kStaticTime, 100 + i, i));
   p.SetBackground(background);
   EXPECT_TRUE(p.background_ready());
+  EXPECT_EQ(p.background().capture_wall_ns, 0);  // given frame sets: capture unknown
   EXPECT_TRUE(p.TakeBackgroundUpdate());
   RegionFrame out;
   // The very first stream frame is processed (no learning), and a static one emits nothing.
@@ -241,8 +251,10 @@ class VectorSource : public FrameSource {
     if (next_ >= sets_.size()) return false;
     *out = sets_[next_++];
     ++stats_.delivered;
+    returned_ns.push_back(WallClockNs());  // the last moment before the node has the frame set
     return true;
   }
+  std::vector<int64_t> returned_ns;  // per frame set, in order (index = frame index here)
   FrameSourceStats stats() const override { return stats_; }
   std::string Describe() const override { return "vector source"; }
 
@@ -262,10 +274,20 @@ class RecordingSink : public RegionSink {
     backgrounds.push_back(b.source);
   }
   void PublishRegions(const RegionFrame& f) override {
+    const int64_t now = WallClockNs();
     std::lock_guard<std::mutex> l(mu);
     frames.push_back(f.frame_index);
     regions += static_cast<int>(f.regions.size());
+    Stamps st{f.frame_index, f.capture_wall_ns, now, true};
+    for (const PointRegion& r : f.regions)
+      st.regions_agree &= r.capture_wall_ns == f.capture_wall_ns;
+    stamps.push_back(st);
   }
+  struct Stamps {
+    int64_t frame_index, capture_wall_ns, published_ns;
+    bool regions_agree;  // every region carries the frame's stamp
+  };
+  std::vector<Stamps> stamps;
   void PublishStatus(const NodeStatus&) override { ++statuses; }
   std::mutex mu;
   std::atomic<int> rigs{0}, statuses{0};
@@ -315,6 +337,16 @@ TEST_F(TriplePipelineTest, NodeRunsTriplesAndNamesUnknownTriples) {
   EXPECT_EQ(sink.frames.size(), 2u);  // frame 3 from each triple
   EXPECT_GT(sink.regions, 0);
   EXPECT_GE(sink.statuses, 2);  // the final status of each triple
+  // The capture stamp lies between the source handing the frame set over and the sink getting
+  // its regions (both read from the same WallClockNs; integer ns, so no tolerance is needed).
+  ASSERT_EQ(source.returned_ns.size(), 4u);
+  ASSERT_EQ(sink.stamps.size(), 2u);
+  for (const RecordingSink::Stamps& st : sink.stamps) {
+    ASSERT_EQ(st.frame_index, 3);
+    EXPECT_GE(st.capture_wall_ns, source.returned_ns[3]);
+    EXPECT_LE(st.capture_wall_ns, st.published_ns);
+    EXPECT_TRUE(st.regions_agree);
+  }
   NodeOptions bad = no;
   bad.triples = {"t9"};
   VectorSource s2(rig_, {});

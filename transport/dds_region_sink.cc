@@ -102,6 +102,7 @@ void DdsRegionSink::PublishRegions(const acq::RegionFrame& frame) {
     notice.region_id = id;
     notice.frame_index = frame.frame_index;
     notice.timestamp_s = frame.timestamp_s;
+    notice.capture_wall_ns = frame.capture_wall_ns;
     if (Write(removed_writer_, &notice, kRemovedTopic)) ++stats_.removed_written;
     // Free the writer's instance of the region (its key: source, region id).
     tp_dds_Region key{};

@@ -11,8 +11,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <map>
 #include <thread>
 
 #include "core/check.h"
@@ -68,6 +70,7 @@ void ExpectSameRegion(const acq::PointRegion& got, const acq::PointRegion& want)
   EXPECT_EQ(got.region_id, want.region_id);
   EXPECT_EQ(got.frame_index, want.frame_index);
   EXPECT_EQ(got.timestamp_s, want.timestamp_s);
+  EXPECT_EQ(got.capture_wall_ns, want.capture_wall_ns);
   EXPECT_EQ(got.frame_id, want.frame_id);
   for (int i = 0; i < want.num_points(); ++i) {
     ASSERT_LE((got.points[i] - want.points[i]).cwiseAbs().maxCoeff(), kQuantTolerance)
@@ -313,6 +316,215 @@ TEST(DdsTransport, SilentStatusCountsMissedDeadlines) {
   ASSERT_TRUE(PollUntil(sub, [&] { return scene.status.count("t5") > 0; }));
   ASSERT_TRUE(PollUntil(sub, [&] { return sub.stats().deadline_missed >= 1; }));
   EXPECT_TRUE(sub.alive().at("t5"));  // silent is not dead: its participant is still there
+}
+
+// ---------------------------------------------------------------------------------------------
+// The capture stamp and the parts of a region's age (RegionInfo).
+
+constexpr int64_t kMs = 1000000;  // ns
+// Epoch seconds in a double (~1.7e9 s) resolve 0.24 us; the parts themselves are integer-ns
+// differences, exact to the clock's 1 ns.
+constexpr double kEpochDoubleToleranceS = 1e-6;
+
+TEST(DdsRegionTimes, PartsFromTheThreeStampsAndThePolicyForUnknownAndSkewedClocks) {
+  const int64_t capture = 1'700'000'000'000'000'000, write = capture + 7 * kMs,
+                take = write + 2 * kMs;
+  RegionInfo info;
+  FillRegionTimes(capture, write, take, &info);
+  EXPECT_TRUE(info.capture_known());
+  EXPECT_FALSE(info.clock_skew);
+  EXPECT_DOUBLE_EQ(info.capture_to_write_s, 7e-3);
+  EXPECT_DOUBLE_EQ(info.latency_s, 2e-3);
+  EXPECT_DOUBLE_EQ(info.capture_to_take_s(), 9e-3);
+  EXPECT_NEAR(info.capture_wall_s, 1.7e9, kEpochDoubleToleranceS);
+  EXPECT_NEAR(info.take_wall_s, 1.7e9 + 9e-3, kEpochDoubleToleranceS);
+
+  // Unknown (0): NaN parts, not an age since 1970; not a skew. The DDS latency stays.
+  FillRegionTimes(0, write, take, &info);
+  EXPECT_FALSE(info.capture_known());
+  EXPECT_FALSE(info.clock_skew);
+  EXPECT_TRUE(std::isnan(info.capture_wall_s));
+  EXPECT_TRUE(std::isnan(info.capture_to_write_s));
+  EXPECT_TRUE(std::isnan(info.capture_to_take_s()));
+  EXPECT_DOUBLE_EQ(info.latency_s, 2e-3);
+
+  // Within the tolerance after the write (synchronised hosts): believed, slightly negative.
+  const int64_t tol = static_cast<int64_t>(kClockSkewToleranceS * 1e9);
+  FillRegionTimes(write + tol, write, write + tol, &info);
+  EXPECT_TRUE(info.capture_known());
+  EXPECT_FALSE(info.clock_skew);
+  EXPECT_DOUBLE_EQ(info.capture_to_write_s, -kClockSkewToleranceS);
+  // One ns beyond it after the write, or after the take: a clock ahead. Flagged, parts NaN, the
+  // stamp kept as received.
+  FillRegionTimes(write + tol + 1, write, take, &info);
+  EXPECT_TRUE(info.clock_skew);
+  EXPECT_FALSE(info.capture_known());
+  EXPECT_TRUE(std::isnan(info.capture_to_take_s()));
+  EXPECT_NEAR(info.capture_wall_s, (write + tol + 1) * 1e-9, kEpochDoubleToleranceS);
+  FillRegionTimes(take + tol + 1, take + 2 * tol, take, &info);  // write after take: skewed pair
+  EXPECT_TRUE(info.clock_skew);
+  // Negative: no clock gives that.
+  FillRegionTimes(-5, write, take, &info);
+  EXPECT_TRUE(info.clock_skew);
+  EXPECT_FALSE(info.capture_known());
+  // Reused RegionInfo: a good stamp after a bad one clears the flag.
+  FillRegionTimes(capture, write, take, &info);
+  EXPECT_FALSE(info.clock_skew);
+  EXPECT_TRUE(info.capture_known());
+}
+
+// What the subscriber reported for each region id (the last sample of each).
+struct InfoLog {
+  std::map<uint32_t, RegionInfo> region, background;
+  std::map<uint32_t, int64_t> stamp;  // the decoded region's capture_wall_ns
+  std::map<uint32_t, int64_t> count;  // region samples delivered
+  SubscriberCallbacks Chain() {
+    SubscriberCallbacks c;
+    c.on_region = [this](const acq::PointRegion& r, const RegionInfo& info) {
+      region[r.region_id] = info;
+      stamp[r.region_id] = r.capture_wall_ns;
+      ++count[r.region_id];
+    };
+    c.on_background = [this](const acq::PointRegion& r, const RegionInfo& info) {
+      background[r.region_id] = info;
+    };
+    return c;
+  }
+};
+
+// The wall-clock stamp of a sample's time part, back in integer ns (the parts are exact to 1 ns,
+// epoch seconds in a double are not).
+int64_t Ns(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
+
+TEST(DdsTransport, CaptureStampArrivesAndItsPartsAreOrdered) {
+  const DdsOptions opts = UniqueOptions();
+  DdsParticipant pub_participant(opts), sub_participant(opts);
+  DdsRegionSink sink(pub_participant);
+  ReceivedScene scene;
+  InfoLog log;
+  SubscriberOptions so;
+  so.sources = {"t0"};
+  RegionSubscriber sub(sub_participant, so, scene.Callbacks(log.Chain()));
+  // A raw reader of the removal notices, to see their stamp (on_removed does not pass it).
+  Qos q;
+  ApplyProfile(TopicKind::kRemoved, q.get());
+  const dds_entity_t removed_reader =
+      DdsCheck(dds_create_reader(sub_participant.subscriber(), sub_participant.removed_topic(),
+                                 q.get(), nullptr),
+               "removed reader");
+  ASSERT_TRUE(PollUntil(sub, [&] {
+    dds_subscription_matched_status_t m;
+    DdsCheck(dds_get_subscription_matched_status(removed_reader, &m), "matched(removed)");
+    return sub.matched_region_writers() > 0 && m.current_count > 0;
+  }));
+
+  // "Captured", then 3 ms of "processing" before the first write: capture_to_write_s >= 3 ms.
+  constexpr int64_t kProcessingNs = 3 * kMs;
+  const int64_t captured = acq::WallClockNs();
+  acq::PointRegion background = Region("t0", 0, 0, 5000);
+  background.capture_wall_ns = captured;
+  acq::RegionFrame frame;
+  frame.source = "t0";
+  frame.frame_index = 5;
+  frame.capture_wall_ns = captured;
+  frame.regions = {Region("t0", 1, 5)};
+  frame.regions[0].capture_wall_ns = captured;
+  while (acq::WallClockNs() < captured + kProcessingNs)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const int64_t first_write = acq::WallClockNs();
+  sink.PublishBackground(background);
+  ASSERT_TRUE(PollUntil(
+      sub, [&] { return log.region.count(1) > 0 && log.background.count(0) > 0; },
+      kFunctionalTimeoutS, [&] { sink.PublishRegions(frame); }));  // best-effort: re-sent
+  const int64_t after_take = acq::WallClockNs();
+
+  EXPECT_EQ(log.stamp.at(1), captured);  // exact, as written
+  for (const RegionInfo& info : {log.region.at(1), log.background.at(0)}) {
+    ASSERT_TRUE(info.capture_known());
+    EXPECT_FALSE(info.clock_skew);
+    EXPECT_NEAR(info.capture_wall_s, captured * 1e-9, kEpochDoubleToleranceS);
+    // capture <= write <= take, each inside the window in which the test did it.
+    EXPECT_GE(info.capture_to_write_s, kProcessingNs * 1e-9);
+    EXPECT_GE(info.latency_s, 0.0);
+    const int64_t write = captured + Ns(info.capture_to_write_s);
+    const int64_t take = write + Ns(info.latency_s);
+    EXPECT_GE(write, first_write);  // the DDS source timestamp is the same CLOCK_REALTIME
+    EXPECT_LE(take, after_take);
+    EXPECT_NEAR(info.take_wall_s, take * 1e-9, kEpochDoubleToleranceS);
+    EXPECT_NEAR(info.capture_to_take_s(), (take - captured) * 1e-9, 1e-9);
+  }
+  EXPECT_EQ(sub.stats().clock_skew, 0);
+  EXPECT_EQ(sub.stats().unknown_capture, 0);
+
+  // The removal notice carries the frame's stamp.
+  acq::RegionFrame gone;
+  gone.source = "t0";
+  gone.frame_index = 6;
+  gone.capture_wall_ns = captured + 100 * kMs;
+  gone.removed = {1};
+  sink.PublishRegions(gone);
+  tp_dds_RegionRemoved notice{};
+  void* ptr = &notice;
+  dds_sample_info_t si;
+  bool got = false;
+  for (double end = Now() + kFunctionalTimeoutS; !got && Now() < end;) {
+    const int n = DdsCheck(dds_take(removed_reader, &ptr, &si, 1, 1), "take removed");
+    got = n == 1 && si.valid_data;
+    if (!got) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(got);
+  EXPECT_EQ(notice.region_id, 1u);
+  EXPECT_EQ(notice.capture_wall_ns, gone.capture_wall_ns);
+  dds_sample_free(&notice, &tp_dds_RegionRemoved_desc, DDS_FREE_CONTENTS);
+  dds_delete(removed_reader);
+}
+
+TEST(DdsTransport, UnknownAndFutureCaptureStampsAreReportedNotMistakenForAges) {
+  const DdsOptions opts = UniqueOptions();
+  DdsParticipant pub_participant(opts), sub_participant(opts);
+  DdsRegionSink sink(pub_participant);
+  ReceivedScene scene;
+  InfoLog log;
+  SubscriberOptions so;
+  so.sources = {"t0"};
+  RegionSubscriber sub(sub_participant, so, scene.Callbacks(log.Chain()));
+  ASSERT_TRUE(PollUntil(sub, [&] { return sub.matched_region_writers() > 0; }));
+  acq::RegionFrame frame;
+  frame.source = "t0";
+  frame.frame_index = 9;
+  frame.regions = {Region("t0", 1, 9), Region("t0", 2, 9), Region("t0", 3, 9)};
+  frame.regions[0].capture_wall_ns = 0;                      // unknown (an old or synthetic writer)
+  const int64_t future = acq::WallClockNs() + 10'000 * kMs;  // a node clock 10 s ahead
+  frame.regions[1].capture_wall_ns = future;
+  frame.regions[2].capture_wall_ns = acq::WallClockNs();  // a good one beside them
+  ASSERT_TRUE(PollUntil(
+      sub, [&] { return log.region.size() == 3; }, kFunctionalTimeoutS,
+      [&] { sink.PublishRegions(frame); }));
+
+  const RegionInfo& unknown = log.region.at(1);
+  EXPECT_FALSE(unknown.capture_known());
+  EXPECT_FALSE(unknown.clock_skew);
+  EXPECT_TRUE(std::isnan(unknown.capture_wall_s));
+  EXPECT_TRUE(std::isnan(unknown.capture_to_take_s()));  // not ~1.7e9 s
+  EXPECT_GE(unknown.latency_s, 0.0);
+  EXPECT_LT(unknown.latency_s, kFunctionalTimeoutS);  // write -> take is still measured
+
+  const RegionInfo& skewed = log.region.at(2);
+  EXPECT_TRUE(skewed.clock_skew);
+  EXPECT_FALSE(skewed.capture_known());
+  EXPECT_TRUE(std::isnan(skewed.capture_to_take_s()));  // not a negative age
+  EXPECT_NEAR(skewed.capture_wall_s, future * 1e-9, kEpochDoubleToleranceS);
+  // The region itself is delivered: only its stamp is not believed.
+  EXPECT_EQ(scene.regions.count({"t0", 2}), 1u);
+  EXPECT_EQ(log.stamp.at(2), future);
+
+  EXPECT_TRUE(log.region.at(3).capture_known());
+  EXPECT_GE(log.region.at(3).capture_to_take_s(), 0.0);
+  // Counted once per delivered sample (the frame is re-sent until all three are in).
+  const SubscriberStats& st = sub.stats();
+  EXPECT_EQ(st.unknown_capture, log.count.at(1));
+  EXPECT_EQ(st.clock_skew, log.count.at(2));
+  EXPECT_EQ(st.rejected_total(), 0);
 }
 
 // A publisher child process (tp_publish_synthetic), killed or stopped by the test.

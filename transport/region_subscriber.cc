@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 
 #include "core/check.h"
 #include "transport/qos_profiles.h"
@@ -41,6 +42,25 @@ double Seconds(std::chrono::steady_clock::duration d) {
 }
 
 }  // namespace
+
+// Differences are taken in integer ns, so the parts are exact to the clocks' resolution.
+void FillRegionTimes(int64_t capture_wall_ns, int64_t write_wall_ns, int64_t take_wall_ns,
+                     RegionInfo* info) {
+  info->take_wall_s = static_cast<double>(take_wall_ns) * 1e-9;
+  info->latency_s = static_cast<double>(take_wall_ns - write_wall_ns) * 1e-9;
+  info->capture_wall_s = std::numeric_limits<double>::quiet_NaN();
+  info->capture_to_write_s = std::numeric_limits<double>::quiet_NaN();
+  info->clock_skew = false;
+  if (capture_wall_ns == 0) return;  // unknown: the capture parts stay NaN
+  info->capture_wall_s = static_cast<double>(capture_wall_ns) * 1e-9;
+  const int64_t tolerance_ns = static_cast<int64_t>(kClockSkewToleranceS * 1e9);
+  if (capture_wall_ns < 0 || capture_wall_ns > write_wall_ns + tolerance_ns ||
+      capture_wall_ns > take_wall_ns + tolerance_ns) {
+    info->clock_skew = true;
+    return;
+  }
+  info->capture_to_write_s = static_cast<double>(write_wall_ns - capture_wall_ns) * 1e-9;
+}
 
 struct RegionSubscriber::Impl {
   explicit Impl(int n)
@@ -208,11 +228,17 @@ void RegionSubscriber::HandleRegionSample(const tp_dds_Region& s,
       RegionInfo info;
       info.decode_s = Seconds(std::chrono::steady_clock::now() - t0);
       info.payload_bytes = s.payload._length;
-      info.latency_s = static_cast<double>(dds_time() - sample_info.source_timestamp) * 1e-9;
+      FillRegionTimes(s.capture_wall_ns, sample_info.source_timestamp, acq::WallClockNs(), &info);
+      if (info.clock_skew) {
+        ++stats_.clock_skew;
+      } else if (!info.capture_known()) {
+        ++stats_.unknown_capture;
+      }
       decoded_.source = source;
       decoded_.region_id = s.region_id;
       decoded_.frame_index = s.frame_index;
       decoded_.timestamp_s = s.timestamp_s;
+      decoded_.capture_wall_ns = s.capture_wall_ns;
       decoded_.frame_id = s.frame_id ? s.frame_id : "";
       if (background) {
         ++stats_.backgrounds;

@@ -24,8 +24,10 @@
 // lapsed (process killed, host gone: noticed about 1 s after the last message).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -50,12 +52,49 @@ struct SubscriberOptions {
   void Check() const;
 };
 
-// Per received region sample.
+// A capture stamp this much later than the DDS write time (or the take time) is not believed: the
+// node's clock is ahead (RegionInfo::clock_skew). On one host both are the same CLOCK_REALTIME and
+// the stamp is taken before the write, so any positive amount is wrong; the margin leaves room for
+// hosts synchronised by NTP or PTP (typically well under 1 ms on a LAN).
+constexpr double kClockSkewToleranceS = 1e-3;
+
+// Per received region sample: the age of the region from its capture, in parts.
+//
+//   capture_wall_s --(capture_to_write_s: node processing + queueing)--> DDS write (source
+//   timestamp) --(latency_s: DDS, write to take)--> take_wall_s
+//
+// Clocks: every time here is CLOCK_REALTIME (acq::WallClockNs, and Cyclone's dds_time() for the
+// source timestamp). capture_wall_s and the write time come from the node's host, take_wall_s
+// from this one: on one host they compare directly; across hosts only as well as the hosts'
+// clocks are synchronised (NTP, PTP), and an unsynchronised pair gives meaningless parts.
+//
+// Unknown capture: a region whose stamp is 0 (an old or a synthetic writer that sets none) has
+// capture_wall_s, capture_to_write_s and capture_to_take_s() NaN (never an age measured from 1970).
+// Bad clock: a stamp after the write or take time by more than kClockSkewToleranceS, or a
+// negative one, sets clock_skew (and counts SubscriberStats::clock_skew); the region is delivered
+// as usual, capture_wall_s keeps the stamp as received, and both capture-based parts are NaN.
+// Within the tolerance the parts are reported as measured (they may then be slightly negative
+// across hosts; on one host they are >= 0).
 struct RegionInfo {
   size_t payload_bytes = 0;
-  double latency_s = 0;  // take time minus the writer's source timestamp (same clock on one host)
+  double latency_s = 0;  // take time minus the writer's source timestamp (write -> take)
   double decode_s = 0;
+  double take_wall_s = 0;  // when this process took the sample (CLOCK_REALTIME, s since epoch)
+  double capture_wall_s = std::numeric_limits<double>::quiet_NaN();  // the stamp (s since epoch)
+  double capture_to_write_s = std::numeric_limits<double>::quiet_NaN();  // capture -> write
+  bool clock_skew = false;  // the capture stamp is in the future or negative (see above)
+
+  // Whether the capture-based parts are valid (a stamp is known and believable).
+  bool capture_known() const { return std::isfinite(capture_to_write_s); }
+  // The region's age at take from its capture (capture_to_write_s + latency_s); NaN if unknown.
+  double capture_to_take_s() const { return capture_to_write_s + latency_s; }
 };
+
+// Sets the time fields of `info` (take_wall_s, latency_s, capture_wall_s, capture_to_write_s,
+// clock_skew) from the region's capture stamp, the DDS source timestamp and the take time, all
+// CLOCK_REALTIME ns, with the policy above. What Poll() does for every region; public for tests.
+void FillRegionTimes(int64_t capture_wall_ns, int64_t write_wall_ns, int64_t take_wall_ns,
+                     RegionInfo* info);
 
 struct SubscriberCallbacks {
   std::function<void(const acq::PointRegion&, const RegionInfo&)> on_region;
@@ -74,6 +113,8 @@ struct SubscriberStats {
   int64_t samples_lost = 0;     // DDS sample-lost count on the regions reader
   int64_t deadline_missed = 0;  // status instances silent for longer than the 1 s deadline
   int64_t nodes_lost = 0;       // alive -> dead transitions
+  int64_t unknown_capture = 0;  // regions and backgrounds delivered without a capture stamp (0)
+  int64_t clock_skew = 0;       // ... with a stamp in the future or negative (RegionInfo)
   int64_t rejected_total() const {
     int64_t n = 0;
     for (int64_t r : rejected) n += r;

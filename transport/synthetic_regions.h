@@ -23,7 +23,8 @@ struct SyntheticRegionOptions {
 };
 
 // Region `region_id` of `source` at `frame_index` (the blob moves a little from frame to frame);
-// box set (UpdateBox), frame_id "world", timestamp_s = frame_index / 30.
+// box set (UpdateBox), frame_id "world", timestamp_s = frame_index / 30, capture_wall_ns 0
+// (unknown: a caller that publishes it as a capture sets the stamp).
 acq::PointRegion MakeSyntheticRegion(const std::string& source, uint32_t region_id,
                                      int64_t frame_index, const SyntheticRegionOptions& options);
 

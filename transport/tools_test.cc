@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "acquisition/point_region.h"
+#include "core/json.h"
 #include "core/subprocess.h"
 #include "core/test_support.h"
 
@@ -77,6 +78,39 @@ TEST(TransportTools, ListenWritesTheReceivedSceneToPly) {
   tp::acq::ReadPly(ply, &points, &colors);
   EXPECT_EQ(points.size(), 5000u + 2 * 1000u);
   EXPECT_EQ(colors.size(), points.size());
+}
+
+// tp_publish_synthetic stamps every region when it produces the frame; tp_listen splits the age
+// at take into capture -> write and write -> take. Known relations: every region carries a stamp
+// (none unknown, none in the future: one host, one CLOCK_REALTIME), and as each region's
+// capture -> take is the sum of its two non-negative parts, every percentile of it is at least
+// that of either part (the same set of regions).
+TEST(TransportTools, ListenReportsTheCaptureAgeInParts) {
+  const std::string dir = tp::testing::MakeTempDir("tp_listen_age");
+  const std::string partition = "tp_tools_age_" + std::to_string(getpid());
+  tp::Subprocess publisher({TP_PUBLISH_SYNTHETIC, "--partition", partition, "--rate", "20",
+                            "--regions", "2", "--points", "2000", "--quiet"});
+  const std::string out = dir + "/listen.json";
+  const int rc = tp::RunShell(std::string(TP_LISTEN) + " --partition " + partition +
+                              " --duration 2.5 --quiet --json > " + out);
+  publisher.Kill();
+  ASSERT_EQ(rc, 0);
+  const tp::Json j = tp::ReadJsonFile(out);
+  EXPECT_EQ(j.at("clock_skew"), 0);
+  EXPECT_EQ(j.at("unknown_capture"), 0);
+  const tp::Json& t0 = j.at("sources").at("t0");
+  ASSERT_GT(t0.at("regions").get<int64_t>(), 0) << j.dump(1);
+  ASSERT_EQ(t0.at("with_capture"), t0.at("regions"));  // every region stamped
+  for (const char* p : {"p50", "p95", "p99"}) {
+    const std::string s = p;
+    const double c2w = t0.at("capture_to_write_" + s + "_ms").get<double>();
+    const double w2t = t0.at("write_to_take_" + s + "_ms").get<double>();
+    const double c2t = t0.at("capture_to_take_" + s + "_ms").get<double>();
+    EXPECT_GE(c2w, 0.0) << p;
+    EXPECT_GE(w2t, 0.0) << p;
+    EXPECT_GE(c2t, c2w) << p;
+    EXPECT_GE(c2t, w2t) << p;
+  }
 }
 
 }  // namespace

@@ -22,6 +22,7 @@ inline void FillRegionSample(const acq::PointRegion& region, const EncodedHeader
   sample->region_id = region.region_id;
   sample->frame_index = region.frame_index;
   sample->timestamp_s = region.timestamp_s;
+  sample->capture_wall_ns = region.capture_wall_ns;
   sample->frame_id = CStr(region.frame_id);
   for (int a = 0; a < 3; ++a) {
     sample->box_min[a] = header.box_min[a];

@@ -714,7 +714,7 @@ size_t SerializedSize(const tp_dds_Region& s) {
   n = (n + 3) & ~size_t{3};
   n += 4;  // region_id
   n = (n + 7) & ~size_t{7};
-  n += 8 + 8;  // frame_index, timestamp
+  n += 8 + 8 + 8;  // frame_index, timestamp, capture_wall_ns
   n += str(s.frame_id);
   n = (n + 3) & ~size_t{3};
   n += 24 + 4 + 1;  // boxes, num_points, codec

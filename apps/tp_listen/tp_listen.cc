@@ -1,6 +1,9 @@
 // tp_listen: subscribes to the remote scene and prints what arrives: per source, regions per
-// second, latency (take time minus the writer's timestamp; meaningful on one host or with
-// synchronised clocks), sizes, rejections and drops; node liveliness changes as they happen.
+// second, the capture age (take time minus the region's capture stamp) and the DDS latency (take
+// time minus the writer's timestamp), both meaningful on one host or with synchronised clocks
+// (transport/region_subscriber.h RegionInfo), sizes, rejections and drops; node liveliness changes
+// as they happen. In --json: per source p50/p95/p99 of capture -> write, write -> take and
+// capture -> take (ms), and the regions without a capture stamp or with one in the future.
 // Optionally writes the received scene (backgrounds and latest regions) to a PLY file at the end.
 //
 //   tp_listen --duration 10
@@ -35,7 +38,11 @@ double MonotonicNow() {
 
 struct SourceLog {
   int64_t regions = 0, bytes = 0, points = 0, window_regions = 0, window_bytes = 0;
-  std::vector<double> latency_s;
+  std::vector<double> latency_s;  // write -> take, every region
+  // Regions with a believable capture stamp only (RegionInfo::capture_known()).
+  std::vector<double> capture_to_write_s, capture_to_take_s;
+  int64_t unknown_capture = 0, clock_skew = 0;
+  size_t window_capture = 0;  // capture ages added since the last per-second line
   double first_region_t = -1, last_region_t = -1, dead_t = -1, alive_t = -1;
   int dead_events = 0;
 };
@@ -82,6 +89,15 @@ int main(int argc, char** argv) {
       s.window_bytes += static_cast<int64_t>(info.payload_bytes);
       s.points += r.num_points();
       if (s.latency_s.size() < 1000000) s.latency_s.push_back(info.latency_s);
+      if (info.clock_skew) {
+        ++s.clock_skew;
+      } else if (!info.capture_known()) {
+        ++s.unknown_capture;
+      } else if (s.capture_to_take_s.size() < 1000000) {
+        s.capture_to_write_s.push_back(info.capture_to_write_s);
+        s.capture_to_take_s.push_back(info.capture_to_take_s());
+        ++s.window_capture;
+      }
     };
     chain.on_rig = [&](const Rig& rig, const std::string& source) {
       if (rig_t < 0) rig_t = MonotonicNow();
@@ -126,14 +142,22 @@ int main(int argc, char** argv) {
             std::vector<double> recent(
                 s.latency_s.end() - std::min<size_t>(s.latency_s.size(), s.window_regions),
                 s.latency_s.end());
+            std::vector<double> age(
+                s.capture_to_take_s.end() - std::min(s.capture_to_take_s.size(), s.window_capture),
+                s.capture_to_take_s.end());
+            char age_text[64] = "unknown";  // no stamped region in this second
+            if (!age.empty())
+              std::snprintf(age_text, sizeof(age_text), "%.3f ms", Percentile(age, 0.5) * 1e3);
             std::fprintf(stderr,
-                         "tp_listen: %.1f s %s: %lld regions/s, %.2f MB/s, latency p50 %.3f ms, "
-                         "rejected %lld, lost %lld\n",
+                         "tp_listen: %.1f s %s: %lld regions/s, %.2f MB/s, capture age p50 %s, "
+                         "latency p50 %.3f ms, rejected %lld, lost %lld, clock skew %lld\n",
                          now - t_start, source.c_str(), static_cast<long long>(s.window_regions),
-                         s.window_bytes / 1e6, Percentile(recent, 0.5) * 1e3,
+                         s.window_bytes / 1e6, age_text, Percentile(recent, 0.5) * 1e3,
                          static_cast<long long>(sub.stats().rejected_total()),
-                         static_cast<long long>(sub.stats().samples_lost));
+                         static_cast<long long>(sub.stats().samples_lost),
+                         static_cast<long long>(s.clock_skew));
             s.window_regions = s.window_bytes = 0;
+            s.window_capture = 0;
           }
         }
         next_print += 1.0;
@@ -159,6 +183,8 @@ int main(int argc, char** argv) {
       j["samples_lost"] = st.samples_lost;
       j["deadline_missed"] = st.deadline_missed;
       j["nodes_lost"] = st.nodes_lost;
+      j["unknown_capture"] = st.unknown_capture;
+      j["clock_skew"] = st.clock_skew;
       Json& rejected = j["rejected"];
       for (int k = 1; k < kNumDecodeStatus; ++k)
         rejected[DecodeStatusName(static_cast<DecodeStatus>(k))] = st.rejected[k];
@@ -174,6 +200,19 @@ int main(int argc, char** argv) {
         o["points"] = s.points;
         o["latency_p50_ms"] = Percentile(s.latency_s, 0.5) * 1e3;
         o["latency_p99_ms"] = Percentile(s.latency_s, 0.99) * 1e3;
+        // The parts of the capture age (null when no region had a believable stamp).
+        auto ms = [](const std::vector<double>& v, double p) {
+          return v.empty() ? Json(nullptr) : Json(Percentile(v, p) * 1e3);
+        };
+        o["with_capture"] = s.capture_to_take_s.size();
+        o["unknown_capture"] = s.unknown_capture;
+        o["clock_skew"] = s.clock_skew;
+        for (const auto& [name, p] :
+             {std::pair<const char*, double>{"p50", 0.5}, {"p95", 0.95}, {"p99", 0.99}}) {
+          o[std::string("capture_to_write_") + name + "_ms"] = ms(s.capture_to_write_s, p);
+          o[std::string("write_to_take_") + name + "_ms"] = ms(s.latency_s, p);
+          o[std::string("capture_to_take_") + name + "_ms"] = ms(s.capture_to_take_s, p);
+        }
         o["first_region_s"] = s.first_region_t;
         o["last_region_s"] = s.last_region_t;
         o["alive_s"] = s.alive_t;

@@ -1,7 +1,9 @@
 // tp_publish_synthetic: a stand-in acquisition node for the transport's tools and tests. Publishes
 // a synthetic rig (one triple named --source), a background region and, at --rate, a frame of
 // --regions regions of --points points each (transport/synthetic_regions.h; region ids 1..N, seeded
-// by --seed), plus a status every 0.25 s, through DdsRegionSink.
+// by --seed), plus a status every 0.25 s, through DdsRegionSink. Each frame's capture stamp
+// (capture_wall_ns) is the wall clock when the frame is produced, before its regions are made, so
+// the station's capture_to_write_s covers generating and encoding them, as a node's processing.
 //
 //   tp_publish_synthetic --source t0 --rate 10 --frames 50
 //   tp_publish_synthetic --domain 3 --partition lab --source t1 --duration 30 --points 60000
@@ -72,7 +74,9 @@ int main(int argc, char** argv) {
     so.seed = static_cast<uint64_t>(seed);
     if (background_points > 0) {
       so.num_points = background_points;
+      const int64_t captured = acq::WallClockNs();
       acq::PointRegion bg = MakeSyntheticRegion(source, 0, 0, so);
+      bg.capture_wall_ns = captured;
       sink.PublishBackground(bg);
     }
     if (!quiet)
@@ -107,9 +111,12 @@ int main(int argc, char** argv) {
         ++frame;
         rf.frame_index = frame;
         rf.timestamp_s = elapsed;
+        rf.capture_wall_ns = acq::WallClockNs();
         rf.regions.clear();
-        for (int r = 1; r <= regions; ++r)
+        for (int r = 1; r <= regions; ++r) {
           rf.regions.push_back(MakeSyntheticRegion(source, static_cast<uint32_t>(r), frame, so));
+          rf.regions.back().capture_wall_ns = rf.capture_wall_ns;
+        }
         sink.PublishRegions(rf);
         next_frame += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
             std::chrono::duration<double>(1.0 / rate));
