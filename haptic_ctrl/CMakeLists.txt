@@ -18,3 +18,6 @@ tp_benchmark(NAME wam_model_benchmark SRCS wam_model_benchmark.cc DEPS tp_haptic
 if(TARGET wam_model_benchmark)
   target_compile_definitions(wam_model_benchmark PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+# Identified compensation files (issue 14 part 4): compensation_io.h, config/wam_identified.yaml.
+target_sources(tp_haptic_ctrl PRIVATE compensation_io.cc)
+tp_test(NAME compensation_io_test SRCS compensation_io_test.cc DEPS tp_haptic_ctrl tp_sim)

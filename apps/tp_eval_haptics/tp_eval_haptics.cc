@@ -22,6 +22,14 @@
 // matplotlib). --json prints the summary on stdout. Exit code 1 when a target is missed (dynamics
 // <= 2 us, contact query p99 <= 20 us, Step p99 <= 50 us, free-space residual <= 10 % on the first
 // plant, stable at K_H).
+//
+// MODE identify (`tp_eval_haptics identify --out FILE [--seed N] [--quick] [--plant NAME]`): only
+// the identification, on the station's plant by default (sim::TrueArm(), 27-47 s; --quick ~2x
+// faster and coarser), written to FILE (haptic_ctrl/compensation_io.h; the shipped
+// haptic_ctrl/config/wam_identified.yaml is made this way, its command in its metadata); the
+// identified-vs-true errors (gravity torque RMS at 200 held-out poses, V and S per joint, ripple
+// reduction) and the free-space residual force (sim/free_space_residual.h: the file's compensation,
+// the simulator's true parameters, none) as JSON on stdout.
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/math/bv/OBBRSS.h>
@@ -30,21 +38,27 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "core/check.h"
 #include "core/cli.h"
 #include "core/json.h"
 #include "core/stats.h"
+#include "haptic_ctrl/compensation_io.h"
 #include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/identification.h"
 #include "haptic_ctrl/identification_pipeline.h"
 #include "haptic_ctrl/rt_loop.h"
 #include "sim/docking_scenario.h"
+#include "sim/free_space_residual.h"
 
 namespace fs = std::filesystem;
 using namespace tp;
@@ -144,6 +158,7 @@ Json EffectsJson(const SimWam& sim) {
 struct IdResult {
   Compensation comp;
   Json json;
+  double id_seconds = 0;  // IdentifyCompensation alone (wall time)
 };
 
 // The best viscous + Coulomb fit of the TRUE friction law along the sweeps IdentifyFriction runs
@@ -172,7 +187,18 @@ ViscousCoulombFit SweepLocalTruth(const SimWam& sim, int i, const FrictionSweepO
   return FitViscousCoulomb(v, f);
 }
 
-IdResult Identify(const Setup& S, const Plant& plant, const NominalFriction& nominal_friction) {
+// The identification options of a plant: the pipeline's defaults with the nominal friction band.
+CompensationIdOptions IdOptions(const Plant& plant, const NominalFriction& nominal_friction) {
+  CompensationIdOptions opt;
+  opt.nominal_friction = nominal_friction;
+  // On the flexible arm the ripple runs' 2 ms PID step is unstable: above the cable resonance the
+  // derivative gain (3 w D^_11 = 90 N m s/rad at joint 1) acts on the rotor inertia alone (B_11 =
+  // 0.053 kg m^2), Kd dt / B = 3.4 > 2. 0.5 ms (0.85) is stable; the nominal plant keeps 2 ms.
+  if (plant.device.wam.unmodelled.flexibility.enabled) opt.ripple.dt = 5e-4;
+  return opt;
+}
+
+IdResult Identify(const Setup& S, const Plant& plant, const CompensationIdOptions& opt) {
   SimulatedWamDevice dev(S.nominal, plant.device);
   SimWam* sim = &dev.sim();
   IdResult r;
@@ -181,13 +207,9 @@ IdResult Identify(const Setup& S, const Plant& plant, const NominalFriction& nom
   const auto t0 = Clock::now();
   // Steps and their order: haptic_ctrl/identification_pipeline.h. The pipeline sees the arm only
   // through its measurements; the truth below is used to score it.
-  CompensationIdOptions opt;
-  opt.nominal_friction = nominal_friction;
-  // On the flexible arm the ripple runs' 2 ms PID step is unstable: above the cable resonance the
-  // derivative gain (3 w D^_11 = 90 N m s/rad at joint 1) acts on the rotor inertia alone (B_11 =
-  // 0.053 kg m^2), Kd dt / B = 3.4 > 2. 0.5 ms (0.85) is stable; the nominal plant keeps 2 ms.
-  if (plant.device.wam.unmodelled.flexibility.enabled) opt.ripple.dt = 5e-4;
+  const NominalFriction& nominal_friction = opt.nominal_friction;
   const CompensationId id = IdentifyCompensation(sim, S.nominal, opt);
+  r.id_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   r.comp = id.comp;
   const GravityBasis& basis = id.basis;
   const GravityEstimate& est = id.gravity;
@@ -633,6 +655,10 @@ int Main(int argc, char** argv) {
                  "unmodelled-effects or both (fig9, stability and the loop use nominal-structure)");
   args.AddString("--friction-config", &friction_config, "YAML",
                  "nominal friction configuration of the compensation (the band)");
+  args.AddEpilog(
+      "\nmode:\n  tp_eval_haptics identify --out FILE [--seed N] [--quick] [--plant NAME]\n"
+      "      identifies the compensation on the simulated arm, writes it as YAML, prints the\n"
+      "      identified-vs-true errors (`tp_eval_haptics identify --help`)\n");
   if (int code = args.Parse(argc, argv); code >= 0) return code;
   TP_THROW_UNLESS(rt_seconds > 0 && rt_seconds <= 600, "--rt-seconds must be in (0, 600]");
   TP_THROW_UNLESS(
@@ -652,7 +678,7 @@ int Main(int argc, char** argv) {
   Json id_nominal, tr_nominal;
   for (const Plant& plant : plants) {
     Log(plant.name + ": identification (gravity, friction, ripple) on the simulated arm ...");
-    const IdResult id = Identify(S, plant, nominal_friction);
+    const IdResult id = Identify(S, plant, IdOptions(plant, nominal_friction));
     double ratio = 0;
     const bool is_nominal = plant.name == "nominal-structure";
     const Json tr = Transparency(
@@ -726,8 +752,206 @@ int Main(int argc, char** argv) {
   return all_met ? kExitOk : kExitFailure;
 }
 
+// ---------------------------------------------------------------- identify mode
+// `tp_eval_haptics identify --out FILE`: the compensation identified on the station's plant, as a
+// file the station can load (haptic_ctrl/compensation_io.h), scored against the simulator's truth
+// here (never in the file writer).
+
+// Coarser, faster settings (--quick): the motors spun at 1 rpm instead of 0.25 (the highest ripple
+// harmonic, 48 cycles/rev, is then at 0.8 Hz, still a sixth of the 30 rad/s PID bandwidth), a 2 s
+// settle, 1024-entry tables (21 entries per period of that harmonic), 20 gravity poses. For smoke
+// runs; the shipped file uses the full settings.
+void MakeQuick(CompensationIdOptions* opt) {
+  opt->ripple.rpm = 1.0;
+  opt->ripple.settle = 2.0;
+  opt->ripple.table_size = 1024;
+  opt->gravity_poses = 20;
+}
+
+// "2026-12-16T23:05:00Z".
+std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return b;
+}
+
+// The command line as typed (program name without its folder), each argument shell-quoted when it
+// needs it.
+std::string CommandLine(int argc, char** argv) {
+  std::string c = fs::path(argv[0]).filename().string();
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool plain = !a.empty() && a.find_first_not_of(
+                                         "abcdefghijklmnopqrstuvwxyz"
+                                         "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                         "0123456789-_./=:,+") == std::string::npos;
+    c += " " + (plain ? a : "'" + a + "'");
+  }
+  return c;
+}
+
+// Prints "identification running, N s" every 15 s on stderr until destroyed (the pipeline itself
+// reports nothing while it runs).
+class Heartbeat {
+ public:
+  explicit Heartbeat(std::string what) : what_(std::move(what)), t0_(Clock::now()) {
+    thread_ = std::thread([this] {
+      std::unique_lock<std::mutex> lock(mu_);
+      while (!cv_.wait_for(lock, std::chrono::seconds(15), [this] { return stop_; }))
+        Log(what_ + " running, " +
+            Text(std::round(std::chrono::duration<double>(Clock::now() - t0_).count())) + " s");
+    });
+  }
+  ~Heartbeat() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_one();
+    thread_.join();
+  }
+
+ private:
+  std::string what_;
+  Clock::time_point t0_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+int IdentifyMain(int argc, char** argv, const std::string& command_line) {
+  ArgParser args("tp_eval_haptics identify",
+                 "Identifies the compensation (ripple, gravity, friction; "
+                 "haptic_ctrl/identification_pipeline.h) on the\nsimulated arm, writes it to FILE "
+                 "(haptic_ctrl/compensation_io.h) and prints the identified-vs-true errors\nas "
+                 "JSON on stdout. Progress on stderr. Exit 1 when the ripple reduction misses its "
+                 "70 % target.");
+  std::string out_file, plant_arg = "nominal-structure";
+  std::string friction_config = DefaultNominalFrictionPath();
+  int seed = static_cast<int>(CompensationIdOptions().gravity_seed);
+  bool quick = false;
+  args.AddString("--out", &out_file, "FILE", "compensation YAML to write (required)");
+  args.AddInt("--seed", &seed, "N", "seed of the gravity fit's random static poses, >= 0");
+  args.AddFlag("--quick", &quick,
+               "coarser, ~2x faster settings (1 rpm ripple runs, 1024-entry tables, 20 poses)");
+  args.AddString("--plant", &plant_arg, "NAME",
+                 "nominal-structure (the station's arm, sim::TrueArm(); 27 s idle, 47 s on "
+                 "loaded cores) or unmodelled-effects (~5 min loaded)");
+  args.AddString("--friction-config", &friction_config, "YAML",
+                 "nominal friction configuration of the compensation (the band)");
+  if (int code = args.Parse(argc, argv); code >= 0) return code;
+  if (out_file.empty()) {
+    std::fprintf(stderr, "tp_eval_haptics identify: --out FILE is required\n\n%s",
+                 args.Usage().c_str());
+    return kExitUsage;
+  }
+  TP_THROW_UNLESS(seed >= 0, "--seed " << seed << ": must be >= 0");
+  TP_THROW_UNLESS(plant_arg == "nominal-structure" || plant_arg == "unmodelled-effects",
+                  "--plant " << plant_arg << ": must be nominal-structure or unmodelled-effects");
+  const NominalFriction nominal_friction = LoadNominalFriction(friction_config);
+  const Setup S;
+  const Plant plant =
+      plant_arg == "nominal-structure" ? NominalStructurePlant() : UnmodelledEffectsPlant();
+  CompensationIdOptions opt = IdOptions(plant, nominal_friction);
+  opt.gravity_seed = static_cast<unsigned>(seed);
+  if (quick) MakeQuick(&opt);
+  Log(plant.name + ": identification (ripple, gravity, ripple, friction)" +
+      (quick ? " with --quick settings" : "") + " ...");
+  IdResult id;
+  {
+    const Heartbeat beat("identification");
+    id = Identify(S, plant, opt);
+  }
+  CompensationMetadata meta;
+  meta.command = command_line;
+  meta.date = UtcNow();
+  meta.plant = plant.name;
+  meta.seed = seed;
+  meta.gravity_poses = opt.gravity_poses;
+  meta.identification_seconds = id.id_seconds;
+  meta.notes = std::string("IdentifyCompensation on the simulated WAM (") +
+               (plant.name == "nominal-structure" ? "sim::TrueArm()"
+                                                  : "sim::TrueArm() + WithUnmodelledEffects") +
+               "), ripple tables " + std::to_string(opt.ripple.table_size) + " entries at " +
+               Text(opt.ripple.rpm) + " rpm" + (quick ? " (--quick)" : "") +
+               "; friction band from " + fs::path(friction_config).filename().string();
+  WriteCompensationYaml(out_file, id.comp, meta);
+  // Read it back: the file must give the same compensation, to the bit.
+  const Compensation back = LoadCompensationYaml(out_file);
+  bool same = back.gravity_k == id.comp.gravity_k && back.ripple.j2mp == id.comp.ripple.j2mp;
+  for (int i = 0; i < kWamDof; ++i) {
+    same = same && back.friction[i].viscous == id.comp.friction[i].viscous &&
+           back.friction[i].coulomb == id.comp.friction[i].coulomb &&
+           back.friction[i].band == id.comp.friction[i].band &&
+           back.ripple.tables[i].samples() == id.comp.ripple.tables[i].samples();
+  }
+  TP_CHECK(same);
+  Log("wrote " + out_file + " (read back identical); identification " + Text(id.id_seconds) + " s");
+
+  Json j;
+  j["file"] = out_file;
+  j["command"] = meta.command;
+  j["date"] = meta.date;
+  j["plant"] = plant.name;
+  j["seed"] = seed;
+  j["quick"] = quick;
+  j["options"] = {
+      {"gravity_poses", opt.gravity_poses},         {"ripple_rpm", opt.ripple.rpm},
+      {"ripple_table_size", opt.ripple.table_size}, {"ripple_settle_s", opt.ripple.settle},
+      {"ripple_control_step_s", opt.ripple.dt},     {"friction_config", friction_config}};
+  j["identification_seconds"] = id.id_seconds;
+  j["file_roundtrip_identical"] = same;
+  const Json& ij = id.json;
+  Json& err = j["errors_vs_truth"];
+  err["gravity_torque_rms_Nm"] = ij["gravity"]["heldout_error_identified_rms_Nm"];
+  err["gravity_torque_rms_nominal_model_Nm"] = ij["gravity"]["heldout_error_nominal_rms_Nm"];
+  err["gravity_torque_rms_of_truth_Nm"] = ij["gravity"]["heldout_torque_rms_Nm"];
+  err["gravity_test_poses"] = "200 RandomPoses, seed 99 (not the fit's)";
+  err["friction_V_error_percent"] = Json::array();
+  err["friction_S_error_percent"] = Json::array();
+  for (const Json& row : ij["friction"]) {
+    err["friction_V_error_percent"].push_back(row["V_error_percent"]);
+    err["friction_S_error_percent"].push_back(row["S_error_percent"]);
+  }
+  err["ripple_joint_rms_without_Nm"] = ij["ripple"]["joint_rms_without_Nm"];
+  err["ripple_joint_rms_with_Nm"] = ij["ripple"]["joint_rms_with_Nm"];
+  err["ripple_reduction_percent"] = ij["ripple"]["reduction_percent"];
+  // The force the user feels moving the arm in free space (sim/free_space_residual.h) with the
+  // file's compensation, beside the simulator's true parameters and no compensation at all.
+  Log("free-space residual: identified (from the file), perfect, none ...");
+  {
+    SimulatedWamDevice dev(S.nominal, plant.device);
+    FreeSpaceResidualOptions ro;
+    ro.plant = plant.device;
+    Json& fr = j["free_space_residual"];
+    fr["identified"] = ToJson(MeasureFreeSpaceResidual(S.nominal, back, ro));
+    if (plant.name == "nominal-structure")  // PerfectCompensation knows only the device ripple
+      fr["perfect"] =
+          ToJson(MeasureFreeSpaceResidual(S.nominal, PerfectCompensation(dev, S.nominal), ro));
+    fr["none"] = ToJson(MeasureFreeSpaceResidual(S.nominal, Compensation(), ro));
+    for (const auto& [name, r] : fr.items())
+      Log("free-space residual " + name + ": p50 " + Text(r["force_N"]["p50"].get<double>()) +
+          " N, p95 " + Text(r["force_N"]["p95"].get<double>()) + " N, max " +
+          Text(r["force_N"]["max"].get<double>()) + " N");
+  }
+  j["identification"] = id.json;
+  const double reduction = id.json["ripple"]["reduction_percent"].get<double>();
+  j["targets"] = {{"ripple_reduction_ge_70_percent", reduction >= 70}};
+  std::printf("%s\n", DumpJson(j, 2).c_str());
+  if (reduction < 70) Log("ripple reduction " + Text(reduction) + " % is below the 70 % target");
+  return reduction >= 70 ? kExitOk : kExitFailure;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "identify")
+    return RunWithExitCodes("tp_eval_haptics identify", [&] {
+      return IdentifyMain(argc - 1, argv + 1, CommandLine(argc, argv));
+    });
   return RunWithExitCodes("tp_eval_haptics", [&] { return Main(argc, argv); });
 }
