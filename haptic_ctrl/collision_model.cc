@@ -16,6 +16,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <unordered_set>
 
 #include "core/check.h"
@@ -26,10 +28,17 @@ using Vec3 = Eigen::Vector3d;
 using Bvh = fcl::BVHModel<fcl::OBBRSSd>;
 using Vector3l = Eigen::Matrix<long, 3, 1>;
 
-struct CollisionModel::Impl {
+struct CollisionPiece::Impl {
   std::shared_ptr<Bvh> bvh;
   std::unique_ptr<fcl::CollisionObjectd> object;
 };
+
+namespace {
+// Broad-phase margin, m: a piece is skipped when the box's AABB misses the piece's AABB grown by
+// this. FCL's GJK reports a box-triangle overlap at separations below its tolerance (1e-6 m), so
+// the margin (ten times that) never skips a piece whose triangles the leaf test would accept.
+constexpr double kBroadPhaseMargin = 1e-5;
+}  // namespace
 
 // FCL's GJKSolver_indep runs EPA (which allocates) on every overlapping box-triangle pair even when
 // no contact information is asked for. The traversal calls the solver's shapeTriangleIntersect by
@@ -129,16 +138,18 @@ TriangleMesh VoxelBoxMesh(const std::vector<Vec3>& points, double voxel,
   return m;
 }
 
-std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mesh,
-                                                         const std::string& context) {
+std::shared_ptr<const CollisionPiece> CollisionPiece::FromMesh(const TriangleMesh& mesh,
+                                                               const std::string& context) {
   TP_THROW_UNLESS(!mesh.triangles.empty(), context << ": mesh has no triangles");
   const int nv = static_cast<int>(mesh.vertices.size());
   for (int i = 0; i < nv; ++i)
     TP_THROW_UNLESS(mesh.vertices[i].allFinite(), context << ": vertex " << i << " is not finite");
-  std::unique_ptr<CollisionModel> m(new CollisionModel());
+  std::shared_ptr<CollisionPiece> m(new CollisionPiece());
   m->mesh_ = mesh;
   std::vector<fcl::Triangle> tris;
   tris.reserve(mesh.triangles.size());
+  m->normals_.reserve(mesh.triangles.size());
+  m->box_min_ = m->box_max_ = mesh.vertices[mesh.triangles[0][0]];
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
     const Eigen::Vector3i& f = mesh.triangles[t];
     TP_THROW_UNLESS(f.minCoeff() >= 0 && f.maxCoeff() < nv,
@@ -149,6 +160,10 @@ std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mes
                     context << ": triangle " << t << " is degenerate (zero area)");
     m->normals_.push_back(n.normalized());
     tris.emplace_back(f[0], f[1], f[2]);
+    for (int k = 0; k < 3; ++k) {
+      m->box_min_ = m->box_min_.cwiseMin(mesh.vertices[f[k]]);
+      m->box_max_ = m->box_max_.cwiseMax(mesh.vertices[f[k]]);
+    }
   }
   m->impl_ = std::make_unique<Impl>();
   m->impl_->bvh = std::make_shared<Bvh>();
@@ -160,6 +175,30 @@ std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mes
   return m;
 }
 
+CollisionPiece::~CollisionPiece() = default;
+
+std::unique_ptr<CollisionModel> CollisionModel::FromMesh(const TriangleMesh& mesh,
+                                                         const std::string& context) {
+  return FromPieces({CollisionPiece::FromMesh(mesh, context)}, context);
+}
+
+std::unique_ptr<CollisionModel> CollisionModel::FromPieces(
+    std::vector<std::shared_ptr<const CollisionPiece>> pieces, const std::string& context) {
+  TP_THROW_UNLESS(!pieces.empty(), context << ": no pieces");
+  std::unique_ptr<CollisionModel> m(new CollisionModel());
+  m->offsets_.reserve(pieces.size() + 1);
+  int64_t total = 0;
+  for (size_t k = 0; k < pieces.size(); ++k) {
+    TP_THROW_UNLESS(pieces[k] != nullptr, context << ": piece " << k << " is null");
+    total += pieces[k]->num_triangles();
+    TP_THROW_UNLESS(total <= std::numeric_limits<int>::max(),
+                    context << ": more than 2^31 - 1 triangles in all");
+    m->offsets_.push_back(static_cast<int>(total));
+  }
+  m->pieces_ = std::move(pieces);
+  return m;
+}
+
 std::unique_ptr<CollisionModel> CollisionModel::FromPoints(const std::vector<Vec3>& points,
                                                            double voxel,
                                                            const std::string& context) {
@@ -168,9 +207,47 @@ std::unique_ptr<CollisionModel> CollisionModel::FromPoints(const std::vector<Vec
 
 CollisionModel::~CollisionModel() = default;
 
-Vec3 CollisionModel::centroid(int i) const {
-  const Eigen::Vector3i& f = mesh_.triangles[i];
-  return (mesh_.vertices[f[0]] + mesh_.vertices[f[1]] + mesh_.vertices[f[2]]) / 3.0;
+int CollisionModel::PieceOf(int i, int* local) const noexcept {
+  TP_DCHECK(i >= 0 && i < num_triangles());
+  int k = 0;
+  if (pieces_.size() > 1)  // the last offset <= i
+    k = static_cast<int>(std::upper_bound(offsets_.begin(), offsets_.end(), i) - offsets_.begin()) -
+        1;
+  *local = i - offsets_[k];
+  return k;
+}
+
+const Vec3& CollisionModel::normal(int i) const noexcept {
+  int j;
+  const int k = PieceOf(i, &j);
+  return pieces_[k]->normal(j);
+}
+
+const Vec3& CollisionModel::vertex(int i, int c) const noexcept {
+  int j;
+  const int k = PieceOf(i, &j);
+  const TriangleMesh& m = pieces_[k]->mesh();
+  return m.vertices[m.triangles[j][c]];
+}
+
+Vec3 CollisionModel::centroid(int i) const noexcept {
+  return (vertex(i, 0) + vertex(i, 1) + vertex(i, 2)) / 3.0;
+}
+
+const TriangleMesh& CollisionModel::mesh() const {
+  TP_CHECK(pieces_.size() == 1);  // a model of several pieces has no concatenated mesh
+  return pieces_[0]->mesh();
+}
+
+TriangleMesh CollisionModel::ConcatenatedMesh() const {
+  TriangleMesh out;
+  for (const auto& p : pieces_) {
+    const int base = static_cast<int>(out.vertices.size());
+    out.vertices.insert(out.vertices.end(), p->mesh().vertices.begin(), p->mesh().vertices.end());
+    for (const Eigen::Vector3i& t : p->mesh().triangles)
+      out.triangles.push_back(t + Eigen::Vector3i::Constant(base));
+  }
+  return out;
 }
 
 // ---------------------------------------------------------------- probe
@@ -211,10 +288,10 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
   // queries never allocate.
   for (int i = 0; i < 16; ++i) impl_->cres.addContact(fcl::Contactd());
   impl_->cres.clear();
-  impl_->hreq.num_max_contacts = 8;
+  impl_->hreq.num_max_contacts = kMaxHits;
   impl_->hreq.enable_contact = false;
   impl_->hreq.gjk_solver_type = fcl::GST_INDEP;
-  for (int i = 0; i < 16; ++i) impl_->hres.addContact(fcl::Contactd());
+  for (int i = 0; i < kMaxHits + 16; ++i) impl_->hres.addContact(fcl::Contactd());
   impl_->hres.clear();
   impl_->dreq.enable_nearest_points = true;
   impl_->dreq.gjk_solver_type = fcl::GST_INDEP;
@@ -223,10 +300,10 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
 BoxProbe::~BoxProbe() = default;
 
 namespace {
-void BoxQuery(BoxProbe::Impl* im, const CollisionModel& model, const Vec3& c,
+void BoxQuery(BoxProbe::Impl* im, const CollisionPiece& piece, const Vec3& c,
               const fcl::CollisionRequestd& req, fcl::CollisionResultd* res) noexcept {
   res->clear();
-  const Bvh& m1 = *model.impl().bvh;
+  const Bvh& m1 = *piece.impl().bvh;
   BoxNode node;
   node.model1 = &m1;
   node.tf1.setIdentity();
@@ -244,41 +321,89 @@ void BoxQuery(BoxProbe::Impl* im, const CollisionModel& model, const Vec3& c,
   node.cost_density = 1;
   fcl::detail::collide(&node);
 }
+
+// The broad phase: whether the box (half sides h) at c may reach the piece.
+bool MayReach(const CollisionPiece& piece, const Vec3& c, const Vec3& h) noexcept {
+  const Vec3 lo = c - h, hi = c + h;
+  return (lo.array() <= piece.box_max().array() + kBroadPhaseMargin).all() &&
+         (hi.array() >= piece.box_min().array() - kBroadPhaseMargin).all();
+}
+
+// A lower bound of the distance from the box (half sides h) at c to the piece: AABB to AABB.
+double LowerBound(const CollisionPiece& piece, const Vec3& c, const Vec3& h) noexcept {
+  const Vec3 gap = ((c - h) - piece.box_max()).cwiseMax(piece.box_min() - (c + h)).cwiseMax(0.0);
+  return gap.norm() - kBroadPhaseMargin;
+}
 }  // namespace
 
 bool BoxProbe::Collides(const CollisionModel& model, const Vec3& center) noexcept {
   ++queries_;
-  BoxQuery(impl_.get(), model, center, impl_->creq, &impl_->cres);
-  return impl_->cres.isCollision();
+  const Vec3 h = 0.5 * size_;
+  for (int k = 0; k < model.num_pieces(); ++k) {
+    const CollisionPiece& piece = model.piece(k);
+    if (!MayReach(piece, center, h)) continue;
+    BoxQuery(impl_.get(), piece, center, impl_->creq, &impl_->cres);
+    if (impl_->cres.isCollision()) return true;
+  }
+  return false;
 }
 
 int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int* tris,
                            int max) noexcept {
   ++queries_;
-  BoxQuery(impl_.get(), model, center, impl_->hreq, &impl_->hres);
-  const int n = std::min<int>(std::min(max, 8), static_cast<int>(impl_->hres.numContacts()));
-  int k = 0;
-  for (int i = 0; i < n; ++i) {
-    const fcl::Contactd& c = impl_->hres.getContact(i);
-    // The mesh's primitive id; the box's is NONE (-1).
-    const intptr_t id = c.o1 == model.impl().bvh.get() ? c.b1 : c.b2;
-    if (id >= 0 && id < model.num_triangles()) tris[k++] = static_cast<int>(id);
+  const Vec3 h = 0.5 * size_;
+  int found[kMaxHits];
+  int n = 0;
+  const int cap = hit_capacity_;
+  for (int k = 0; k < model.num_pieces() && n < cap; ++k) {
+    const CollisionPiece& piece = model.piece(k);
+    if (!MayReach(piece, center, h)) continue;
+    impl_->hreq.num_max_contacts = cap - n;
+    BoxQuery(impl_.get(), piece, center, impl_->hreq, &impl_->hres);
+    const int nc = static_cast<int>(impl_->hres.numContacts());
+    for (int i = 0; i < nc && n < cap; ++i) {
+      const fcl::Contactd& c = impl_->hres.getContact(i);
+      // The mesh's primitive id; the box's is NONE (-1).
+      const intptr_t id = c.o1 == piece.impl().bvh.get() ? c.b1 : c.b2;
+      if (id >= 0 && id < piece.num_triangles())
+        found[n++] = model.offset(k) + static_cast<int>(id);
+    }
   }
-  return k;
+  if (n >= cap) ++hit_overflows_;
+  // The lowest `max` indices, ascending (partial selection sort: n <= 64, max <= 8).
+  const int m = std::min(std::min(max, 8), n);
+  for (int i = 0; i < m; ++i) {
+    int best = i;
+    for (int j = i + 1; j < n; ++j)
+      if (found[j] < found[best]) best = j;
+    std::swap(found[i], found[best]);
+    tris[i] = found[i];
+  }
+  return m;
 }
 
 bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* distance,
                        int* triangle, Vec3* p_box, Vec3* p_model) noexcept {
   ++queries_;
+  const Vec3 h = 0.5 * size_;
   impl_->object->setTranslation(center);
-  impl_->dres.clear();
-  fcl::distance(impl_->object.get(), model.impl().object.get(), impl_->dreq, impl_->dres);
-  *distance = impl_->dres.min_distance;
-  const bool mesh_first = impl_->dres.o1 == model.impl().bvh.get();
-  *triangle = static_cast<int>(mesh_first ? impl_->dres.b1 : impl_->dres.b2);
-  *p_box = impl_->dres.nearest_points[mesh_first ? 1 : 0];
-  *p_model = impl_->dres.nearest_points[mesh_first ? 0 : 1];
-  return *triangle >= 0 && *triangle < model.num_triangles();
+  bool any = false;
+  for (int k = 0; k < model.num_pieces(); ++k) {
+    const CollisionPiece& piece = model.piece(k);
+    if (any && LowerBound(piece, center, h) > *distance) continue;
+    impl_->dres.clear();
+    fcl::distance(impl_->object.get(), piece.impl().object.get(), impl_->dreq, impl_->dres);
+    const bool mesh_first = impl_->dres.o1 == piece.impl().bvh.get();
+    const int tri = static_cast<int>(mesh_first ? impl_->dres.b1 : impl_->dres.b2);
+    if (tri < 0 || tri >= piece.num_triangles()) continue;
+    if (any && !(impl_->dres.min_distance < *distance)) continue;  // ties: the first piece
+    any = true;
+    *distance = impl_->dres.min_distance;
+    *triangle = model.offset(k) + tri;
+    *p_box = impl_->dres.nearest_points[mesh_first ? 1 : 0];
+    *p_model = impl_->dres.nearest_points[mesh_first ? 0 : 1];
+  }
+  return any;
 }
 
 }  // namespace tp::haptic

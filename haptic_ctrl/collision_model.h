@@ -14,7 +14,9 @@
 // can read one while another thread builds the next (see ModelExchange in haptic_controller.h).
 // Queries (BoxProbe) use FCL's own GJK (GST_INDEP), boolean collision and distance only, on
 // preallocated results: no heap allocation, no EPA (tested in haptic_alloc_test.cc by counting
-// allocations).
+// allocations). PIECES: a model may be composed of independently built CollisionPieces (one per
+// received region, local_station/world_model.h); a query visits the pieces whose bounds the box
+// reaches (a broad phase over per-piece AABBs) and answers as the model of the concatenated mesh.
 //
 #pragma once
 
@@ -36,6 +38,45 @@ struct TriangleMesh {
 TriangleMesh VoxelBoxMesh(const std::vector<Eigen::Vector3d>& points, double voxel,
                           const std::string& context);
 
+// One immutable piece of a collision model: a triangle mesh, its outward normals, its FCL BVH
+// (OBBRSS) and its axis-aligned bounds. Built once (the BVH build is the cost), then shared by
+// every CollisionModel composed of it (FromPieces) through shared_ptr<const>: a model of pieces
+// never rebuilds a piece's BVH. Thread-safe to read from any number of threads.
+class CollisionPiece {
+ public:
+  // Throws tp::InputError (prefixed by `context`) as CollisionModel::FromMesh.
+  static std::shared_ptr<const CollisionPiece> FromMesh(const TriangleMesh& mesh,
+                                                        const std::string& context);
+  ~CollisionPiece();
+  CollisionPiece(const CollisionPiece&) = delete;
+  CollisionPiece& operator=(const CollisionPiece&) = delete;
+
+  int num_triangles() const { return static_cast<int>(normals_.size()); }
+  const TriangleMesh& mesh() const { return mesh_; }
+  const Eigen::Vector3d& normal(int i) const { return normals_[i]; }
+  // Bounds of the vertices, station frame, m.
+  const Eigen::Vector3d& box_min() const { return box_min_; }
+  const Eigen::Vector3d& box_max() const { return box_max_; }
+
+  struct Impl;  // FCL objects (kept out of this header)
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  CollisionPiece() = default;
+  TriangleMesh mesh_;
+  std::vector<Eigen::Vector3d> normals_;
+  Eigen::Vector3d box_min_ = Eigen::Vector3d::Zero(), box_max_ = Eigen::Vector3d::Zero();
+  std::unique_ptr<Impl> impl_;
+};
+
+// The collision model the contact queries: an ordered list of pieces. Triangle indices are GLOBAL:
+// piece k's local triangle j is triangle offset(k) + j, offset(k) = the triangles of pieces 0..k-1,
+// so a model of pieces answers every query (BoxProbe, normal, vertex, centroid) as one model
+// FromMesh of the pieces' meshes concatenated in order (tested in collision_model_test.cc, exact).
+// FromMesh builds a model of one piece.
+// LIFETIME. A model holds shared references to its pieces; destroying it may free a piece (the
+// last reference), so the 1 kHz loop never destroys one: it gets models through ModelExchange
+// (haptic_controller.h), which hands retired models back to the producer to delete.
 class CollisionModel {
  public:
   // Throws tp::InputError (prefixed by `context`) for an empty mesh, a non-finite vertex, a
@@ -45,24 +86,39 @@ class CollisionModel {
   // VoxelBoxMesh then FromMesh.
   static std::unique_ptr<CollisionModel> FromPoints(const std::vector<Eigen::Vector3d>& points,
                                                     double voxel, const std::string& context);
+  // A model of already built pieces, in this order: no BVH is built (O(number of pieces)). Throws
+  // tp::InputError (prefixed by `context`) for no pieces, a null piece, or more than 2^31 - 1
+  // triangles in all.
+  static std::unique_ptr<CollisionModel> FromPieces(
+      std::vector<std::shared_ptr<const CollisionPiece>> pieces, const std::string& context);
   ~CollisionModel();
   CollisionModel(const CollisionModel&) = delete;
   CollisionModel& operator=(const CollisionModel&) = delete;
 
-  int num_triangles() const { return static_cast<int>(normals_.size()); }
-  const TriangleMesh& mesh() const { return mesh_; }
+  int num_triangles() const { return offsets_.back(); }
+  int num_pieces() const { return static_cast<int>(pieces_.size()); }
+  const CollisionPiece& piece(int k) const { return *pieces_[k]; }
+  const std::vector<std::shared_ptr<const CollisionPiece>>& pieces() const { return pieces_; }
+  // Global index of piece k's first triangle (offset(num_pieces()) = num_triangles()).
+  int offset(int k) const { return offsets_[k]; }
+  // The piece holding global triangle i (0 <= i < num_triangles()) and its local index there.
+  // O(log pieces), no allocation.
+  int PieceOf(int i, int* local) const noexcept;
   // Outward normal of triangle i by its winding (right-hand rule).
-  const Eigen::Vector3d& normal(int i) const { return normals_[i]; }
-  Eigen::Vector3d centroid(int i) const;
-
-  struct Impl;  // FCL objects (kept out of this header)
-  const Impl& impl() const { return *impl_; }
+  const Eigen::Vector3d& normal(int i) const noexcept;
+  // Vertex k (0..2) of triangle i, station frame, m.
+  const Eigen::Vector3d& vertex(int i, int k) const noexcept;
+  Eigen::Vector3d centroid(int i) const noexcept;
+  // The mesh of a model of ONE piece (FromMesh). A model of several pieces has no concatenated
+  // mesh (aborts: a programming error; use vertex/normal, or ConcatenatedMesh off the loop).
+  const TriangleMesh& mesh() const;
+  // The pieces' meshes concatenated in order (global triangle order). Allocates.
+  TriangleMesh ConcatenatedMesh() const;
 
  private:
   CollisionModel() = default;
-  TriangleMesh mesh_;
-  std::vector<Eigen::Vector3d> normals_;
-  std::unique_ptr<Impl> impl_;
+  std::vector<std::shared_ptr<const CollisionPiece>> pieces_;
+  std::vector<int> offsets_{0};  // size num_pieces() + 1
 };
 
 // A box of fixed size, axis-aligned in the station frame, queried against a model. Owns
@@ -78,21 +134,35 @@ class BoxProbe {
   const Eigen::Vector3d& size() const { return size_; }
   // True when the box centred at `center` overlaps a triangle of the model.
   bool Collides(const CollisionModel& model, const Eigen::Vector3d& center) noexcept;
-  // Distance from the box at `center` to the model (<= 0 when colliding), the nearest triangle and
-  // the points realising it. Returns false when FCL reports no triangle.
+  // Distance from the box at `center` to the model (<= 0 when colliding), the nearest triangle
+  // (global index) and the points realising it. Returns false when FCL reports no triangle. A
+  // model of pieces: the minimum over its pieces (the first piece on a tie), so the distance is
+  // that of the concatenated model; where two triangles are equally near, which one is reported
+  // depends on the BVH.
   bool Nearest(const CollisionModel& model, const Eigen::Vector3d& center, double* distance,
                int* triangle, Eigen::Vector3d* p_box, Eigen::Vector3d* p_model) noexcept;
-  // Triangles overlapping the box at `center` (at most `max`, <= 8, FCL's traversal order); returns
-  // their number (0 when free).
+  // Triangles overlapping the box at `center`: the `max` (<= 8) of lowest global index, ascending;
+  // returns their number (0 when free). Canonical (independent of how the model is split into
+  // pieces and of FCL's traversal order) as long as at most hit capacity (kMaxHits unless set)
+  // triangles overlap the box; beyond that the first found are ranked and hit_overflows() counts
+  // the query.
+  static constexpr int kMaxHits = 64;
   int HitTriangles(const CollisionModel& model, const Eigen::Vector3d& center, int* tris,
                    int max) noexcept;
   long queries() const { return queries_; }
+  long hit_overflows() const { return hit_overflows_; }
+  // How many overlapping triangles HitTriangles collects before ranking (1..kMaxHits, default
+  // kMaxHits): fewer is cheaper where many overlap (each is a GJK test) but canonical only up to
+  // that many. Not thread-safe; set outside the loop.
+  void set_hit_capacity(int n) { hit_capacity_ = n < 1 ? 1 : (n > kMaxHits ? kMaxHits : n); }
   struct Impl;
 
  private:
   std::unique_ptr<Impl> impl_;
   Eigen::Vector3d size_;
   long queries_ = 0;
+  long hit_overflows_ = 0;
+  int hit_capacity_ = kMaxHits;
 };
 
 }  // namespace tp::haptic

@@ -75,7 +75,7 @@ double ContactRenderer::PlaneTimeOfImpact(const CollisionModel& model, const Vec
   double best = -1;
   for (int i = 0; i < n; ++i) {
     Vec3 nt = model.normal(tris[i]);
-    const Vec3& v0 = model.mesh().vertices[model.mesh().triangles[tris[i]][0]];
+    const Vec3& v0 = model.vertex(tris[i], 0);
     if (nt.dot(p - v0) < 0) nt = -nt;
     const double gap =
         nt.dot(p - v0) - nt.cwiseAbs().dot(h);  // box's support plane to the triangle's plane
@@ -101,7 +101,7 @@ bool ContactRenderer::AddConstraint(const CollisionModel& model, const Vec3& p, 
   for (int i = 0; i < n; ++i) {
     Vec3 nt = model.normal(tris[i]);
     // Orient towards the box (a mesh from received points has no reliable winding).
-    if (nt.dot(p - model.mesh().vertices[model.mesh().triangles[tris[i]][0]]) < 0) nt = -nt;
+    if (nt.dot(p - model.vertex(tris[i], 0)) < 0) nt = -nt;
     const double d = nt.dot(m);
     bool dup = false;
     for (int c = 0; c < state_.num_constraints; ++c) dup |= state_.normals[c].dot(nt) > 0.999;

@@ -2,7 +2,9 @@
 // binary interposes the whole malloc family (core/malloc_counter.h: operator new, Eigen's and FCL's
 // aligned allocations and plain malloc all end there) and runs 10,000 loop ticks (device read,
 // HapticController::Step with contact against the dock, write, and the simulated WAM's 5 kHz
-// integration) through the docking path, including a model swap and pose updates in the window.
+// integration) through the docking path, including a model swap and pose updates in the window. The
+// model swapped in is one of pieces (CollisionModel::FromPieces: the dock mesh cut into 3 pieces,
+// local_station/world_model.h), so the loop runs 5,000 ticks on each kind.
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
@@ -41,6 +43,21 @@ TEST(HapticAllocationTest, CounterWorks) {
   EXPECT_EQ(c.count(), 5);
 }
 
+// The dock mesh cut into `n` pieces of consecutive triangles (each with its own vertices).
+std::unique_ptr<CollisionModel> PiecedDock(int n) {
+  const TriangleMesh dock = sim::DockMesh(sim::DefaultScenePath());
+  const int nt = static_cast<int>(dock.triangles.size());
+  std::vector<std::shared_ptr<const CollisionPiece>> pieces;
+  for (int k = 0; k < n; ++k) {
+    TriangleMesh m;
+    m.vertices = dock.vertices;
+    m.triangles.assign(dock.triangles.begin() + k * nt / n,
+                       dock.triangles.begin() + (k + 1) * nt / n);
+    pieces.push_back(CollisionPiece::FromMesh(m, "dock piece"));
+  }
+  return CollisionModel::FromPieces(std::move(pieces), "pieced dock");
+}
+
 TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
   const WamModel nominal = WamModel::FromYaml(sim::DefaultWamConfig());
   SimulatedWamDevice device(nominal, sim::TrueArm());
@@ -66,8 +83,9 @@ TEST(HapticAllocationTest, TenThousandStepsAllocateNothing) {
     contact_ticks += o.contact.num_constraints > 0;
     queries += o.contact.queries;
   });
-  loop.RunSimulated(100);  // warm-up (first model acquisition)
-  auto next = dock();      // built outside the window; published inside it (the producer's side)
+  loop.RunSimulated(100);     // warm-up (first model acquisition)
+  auto next = PiecedDock(3);  // built outside the window; published inside it (the producer's side)
+  ASSERT_EQ(next->num_pieces(), 3);
   long count = 0;
   {
     // Diagnostics: which part allocates (the loop is read + Step + write + Advance).

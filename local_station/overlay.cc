@@ -3,6 +3,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
+#include <sstream>
 
 #include "core/check.h"
 
@@ -15,6 +16,9 @@ Motion External(const Rigid3d& pose = Rigid3d()) {
   m.pose = pose;
   return m;
 }
+
+// Half the line width of the stale border (cv::rectangle centres its line on the image edge).
+constexpr int kStaleBorderPx = 6;
 
 bool IsRigid(const Rigid3d& t) {
   return t.translation.allFinite() && t.rotation.coeffs().allFinite() &&
@@ -53,6 +57,50 @@ void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar&
                    cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
 }
 
+int SkinMaskInRect(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max,
+                   const cv::Rect& rect, cv::Mat* mask) {
+  mask->create(bgr.size(), CV_8UC1);
+  const cv::Rect image(0, 0, bgr.cols, bgr.rows);
+  const cv::Rect inner = rect & image;
+  if (inner.empty()) return 0;
+  // The opening (erode then dilate, 5x5) reaches 2 + 2 pixels: with that margin the inner pixels
+  // see exactly what SkinMask on the whole image sees (the image border is handled alike).
+  constexpr int kMargin = 4;
+  const cv::Rect outer = cv::Rect(inner.x - kMargin, inner.y - kMargin, inner.width + 2 * kMargin,
+                                  inner.height + 2 * kMargin) &
+                         image;
+  cv::Mat part;
+  SkinMask(bgr(outer).clone(), ycrcb_min, ycrcb_max, &part);
+  const cv::Mat src =
+      part(cv::Rect(inner.x - outer.x, inner.y - outer.y, inner.width, inner.height));
+  src.copyTo((*mask)(inner));
+  return cv::countNonZero(src);
+}
+
+void MarkStaleness(const OverlayOptions& options, const PoseAges& ages, OverlayFrame* out) {
+  // NaN compares false with everything: `!(a >= 0)` would reject it, so test it separately.
+  TP_THROW_UNLESS(std::isnan(ages.head_s) || ages.head_s >= 0,
+                  "PoseAges.head_s = " << ages.head_s << ": must be >= 0 (NaN or inf: unknown)");
+  TP_THROW_UNLESS(std::isnan(ages.arm_s) || ages.arm_s >= 0,
+                  "PoseAges.arm_s = " << ages.arm_s << ": must be >= 0 (NaN or inf: unknown)");
+  out->head_pose_age_s = ages.head_s;
+  out->arm_pose_age_s = ages.arm_s;
+  // Written so that NaN (unknown) is stale: `!(age <= limit)`.
+  out->stale =
+      !(ages.head_s <= options.max_head_pose_age_s) || !(ages.arm_s <= options.max_arm_pose_age_s);
+  if (!out->stale) return;
+  std::ostringstream text;
+  text.precision(2);
+  text << std::fixed << "STALE head " << ages.head_s << " s arm " << ages.arm_s << " s";
+  for (cv::Mat* eye : {&out->left, &out->right}) {
+    if (eye->empty()) continue;
+    cv::rectangle(*eye, cv::Rect(0, 0, eye->cols, eye->rows), cv::Scalar(0, 0, 255),
+                  2 * kStaleBorderPx, cv::LINE_8);
+    cv::putText(*eye, text.str(), cv::Point(kStaleBorderPx + 4, kStaleBorderPx + 22),
+                cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 255), 2, cv::LINE_8);
+  }
+}
+
 void OverlayOptions::Check() const {
   TP_THROW_UNLESS(IsRigid(robot_from_world),
                   "OverlayOptions.robot_from_world is not a finite rigid "
@@ -74,6 +122,12 @@ void OverlayOptions::Check() const {
   }
   TP_THROW_UNLESS(std::isfinite(virtual_alpha) && virtual_alpha >= 0 && virtual_alpha <= 1,
                   "OverlayOptions.virtual_alpha = " << virtual_alpha << ": must be in [0, 1]");
+  TP_THROW_UNLESS(
+      std::isfinite(max_head_pose_age_s) && max_head_pose_age_s > 0,
+      "OverlayOptions.max_head_pose_age_s = " << max_head_pose_age_s << ": must be finite and > 0");
+  TP_THROW_UNLESS(
+      std::isfinite(max_arm_pose_age_s) && max_arm_pose_age_s > 0,
+      "OverlayOptions.max_arm_pose_age_s = " << max_arm_pose_age_s << ": must be finite and > 0");
 }
 
 OverlayRenderer::OverlayRenderer(const PinholeCamera& camera,
@@ -155,7 +209,7 @@ void OverlayRenderer::RenderEye(const cv::Mat& camera_bgr, const Rigid3d& cam_fr
 
 void OverlayRenderer::Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot,
                              const Rigid3d& cam_from_fiducials, const Rigid3d& robot_from_tool,
-                             OverlayFrame* out) {
+                             OverlayFrame* out, const PoseAges& ages) {
   TP_THROW_UNLESS(!camera_bgr.empty() && camera_bgr.type() == CV_8UC3 &&
                       camera_bgr.cols == camera_.width() && camera_bgr.rows == camera_.height(),
                   "overlay: camera image is " << camera_bgr.cols << "x" << camera_bgr.rows
@@ -195,6 +249,7 @@ void OverlayRenderer::Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_
   int right_pixels = 0;
   RenderEye(camera_bgr, cam2_from_cam * cam_from_robot, robot_mask, &out->right, &out->right_ids,
             &right_pixels);
+  MarkStaleness(options_, ages, out);
   cv::hconcat(out->left, out->right, out->side_by_side);
 }
 

@@ -38,7 +38,19 @@ struct OverlayOptions {
   cv::Scalar skin_ycrcb_min{140, 138, 77};
   cv::Scalar skin_ycrcb_max{255, 173, 127};
   double virtual_alpha = 1.0;  // opacity of the virtual objects
-  void Check() const;          // throws tp::InputError naming the field
+  // A frame drawn from a head pose (cam_from_robot, cam_from_fiducials) or an arm pose
+  // (robot_from_tool) older than this is marked stale (OverlayFrame::stale, a red border and a
+  // text on both eyes), never shown as current. 0.1 s = two frames of the 20 Hz head camera.
+  double max_head_pose_age_s = 0.1;
+  double max_arm_pose_age_s = 0.1;
+  void Check() const;  // throws tp::InputError naming the field
+};
+
+// How old the poses a frame is drawn from are (s, now minus the time each was measured). NaN or
+// +inf means unknown, which counts as stale; negative ages are rejected (tp::InputError).
+struct PoseAges {
+  double head_s = 0;  // of cam_from_robot and cam_from_fiducials
+  double arm_s = 0;   // of robot_from_tool
 };
 
 struct OverlayFrame {
@@ -46,7 +58,17 @@ struct OverlayFrame {
   cv::Mat side_by_side;         // CV_8UC3, twice as wide
   cv::Mat left_ids, right_ids;  // CV_8UC1 id of the virtual object drawn per pixel (0 = none)
   int virtual_pixels = 0, hand_pixels = 0, robot_pixels_hidden = 0;
+  // True when a pose was older than its limit (OverlayOptions::max_*_pose_age_s) or of unknown
+  // age; the images then carry a red border and a "STALE" text. The ages drawn from are kept.
+  bool stale = false;
+  double head_pose_age_s = 0, arm_pose_age_s = 0;
 };
+
+// Sets out->stale and the ages from `ages` against the options' limits and, when stale, draws a red
+// border and a "STALE head .. s arm .. s" text into out->left and out->right (before they are put
+// side by side, or where they are views into side_by_side). Throws tp::InputError for a negative
+// age, naming the field.
+void MarkStaleness(const OverlayOptions& options, const PoseAges& ages, OverlayFrame* out);
 
 class OverlayRenderer {
  public:
@@ -57,9 +79,12 @@ class OverlayRenderer {
                   std::vector<SceneObject> robot_objects, const OverlayOptions& options = {});
   ~OverlayRenderer();
 
-  // cam_from_robot and cam_from_fiducials from the registration; robot_from_tool from the arm.
+  // cam_from_robot and cam_from_fiducials from the registration; robot_from_tool from the arm;
+  // `ages` of those poses mark the frame stale (MarkStaleness). The quality path: anti-aliased,
+  // textured, multi-threaded; ~100 ms per stereo frame (see LiveOverlay for the live path).
   void Render(const cv::Mat& camera_bgr, const Rigid3d& cam_from_robot,
-              const Rigid3d& cam_from_fiducials, const Rigid3d& robot_from_tool, OverlayFrame* out);
+              const Rigid3d& cam_from_fiducials, const Rigid3d& robot_from_tool, OverlayFrame* out,
+              const PoseAges& ages = {});
   // The id of the virtual laptop in OverlayFrame::left_ids / right_ids.
   int laptop_id() const { return laptop_id_; }
 
@@ -83,5 +108,11 @@ std::vector<SceneObject> SelectObjects(const Scene& scene, const std::vector<std
 // Skin-colour segmentation in a YCrCb box, opened with a 5x5 ellipse: 255 where skin-like.
 void SkinMask(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max,
               cv::Mat* mask);
+// SkinMask computed only inside `rect` (clipped to the image): equal to SkinMask's result there
+// (the 5x5 opening sees a 4-pixel margin around `rect`). `mask` is (re)allocated to the image's
+// size; its pixels outside `rect` are left as they were (uninitialised on allocation). Returns the
+// skin pixels inside `rect`.
+int SkinMaskInRect(const cv::Mat& bgr, const cv::Scalar& ycrcb_min, const cv::Scalar& ycrcb_max,
+                   const cv::Rect& rect, cv::Mat* mask);
 
 }  // namespace tp::station

@@ -106,6 +106,27 @@ TEST(OverlayTest, RejectsAnImageOfTheWrongSize) {
   EXPECT_THROW(SelectObjects(fx.remote, {"no_such_object"}), InputError);
 }
 
+TEST(OverlayTest, TheQualityPathMarksAFrameFromAnOldPoseStale) {
+  const PinholeCamera cam(160, 120, 150, 150, 80, 60);
+  OverlayRenderer overlay(cam, {}, {}, OverlayOptions());
+  const cv::Mat image(120, 160, CV_8UC3, cv::Scalar::all(90));
+  const Rigid3d behind(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -5));  // no laptop
+  OverlayFrame fresh, old;
+  overlay.Render(image, Rigid3d(), behind, Rigid3d(), &fresh);  // ages default to 0
+  EXPECT_FALSE(fresh.stale);
+  EXPECT_EQ(cv::norm(fresh.side_by_side(cv::Rect(0, 0, 160, 120)), image, cv::NORM_INF), 0);
+  overlay.Render(image, Rigid3d(), behind, Rigid3d(), &old, {0.02, 0.4});
+  EXPECT_TRUE(old.stale);
+  EXPECT_EQ(old.arm_pose_age_s, 0.4);
+  // The red border on both eyes of the side-by-side image.
+  EXPECT_EQ(old.side_by_side.at<cv::Vec3b>(60, 2), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(old.side_by_side.at<cv::Vec3b>(60, 160 + 2), cv::Vec3b(0, 0, 255));
+  EXPECT_THAT(InputErrorMessage([&] {
+                overlay.Render(image, Rigid3d(), behind, Rigid3d(), &old, {-1, 0});
+              }),
+              ::testing::HasSubstr("PoseAges.head_s = -1"));
+}
+
 TEST(OptionsCheckTest, OverlayOptionsNameTheField) {
   using ::testing::HasSubstr;
   EXPECT_NO_THROW(OverlayOptions().Check());

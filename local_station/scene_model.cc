@@ -50,6 +50,13 @@ UpdateVerdict SceneModel::Check(const acq::PointRegion& r) const {
   return UpdateVerdict::kAccepted;
 }
 
+std::string PieceKey::ToString() const {
+  if (background) return source.empty() ? "background (all sources)" : source + " background";
+  return source + " region " + std::to_string(region_id);
+}
+
+std::ostream& operator<<(std::ostream& os, const PieceKey& key) { return os << key.ToString(); }
+
 void SceneModel::Touch(const Entry& e) {
   ++version_;
   newest_ = e.arrival;
@@ -73,6 +80,7 @@ UpdateVerdict SceneModel::UpdateRegion(const acq::PointRegion& region, const Arr
   e.arrival = arrival;
   ++stats_.accepted;
   Touch(e);
+  e.version = version_;
   return v;
 }
 
@@ -89,6 +97,7 @@ UpdateVerdict SceneModel::UpdateBackground(const acq::PointRegion& background,
   e.arrival = arrival;
   ++stats_.accepted;
   Touch(e);
+  e.version = version_;
   return v;
 }
 
@@ -145,6 +154,38 @@ bool SceneModel::SnapshotIfNewer(uint64_t since_version, SceneSnapshot* out) con
   out->num_backgrounds = static_cast<int>(backgrounds_.size());
   out->newest = newest_;
   out->newest_frame_index = newest_frame_;
+  return true;
+}
+
+bool SceneModel::PiecesIfNewer(uint64_t since_version, PiecesSnapshot* out) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (version_ <= since_version) return false;
+  out->version = version_;
+  out->present.clear();
+  out->changed.clear();
+  out->newest = newest_;
+  out->newest_frame_index = newest_frame_;
+  const Eigen::Array3f lo = options_.workspace_min.array(), hi = options_.workspace_max.array();
+  auto add = [&](const PieceKey& key, const Entry& e) {
+    out->present.push_back({key, e.version});
+    if (e.version <= since_version) return;
+    PiecePoints& pp = out->changed.emplace_back();
+    pp.key = key;
+    pp.version = e.version;
+    pp.points_total = e.region.num_points();
+    pp.arrival = e.arrival;
+    pp.frame_index = e.region.frame_index;
+    pp.points.reserve(e.region.points.size());
+    pp.colors.reserve(e.region.points.size());
+    for (size_t i = 0; i < e.region.points.size(); ++i) {
+      const Eigen::Array3f p = e.region.points[i].array();
+      if ((p < lo).any() || (p > hi).any()) continue;
+      pp.points.push_back(e.region.points[i].cast<double>());
+      pp.colors.push_back(e.region.colors[i]);
+    }
+  };
+  for (const auto& [source, e] : backgrounds_) add({true, source, 0}, e);
+  for (const auto& [key, e] : regions_) add({false, key.first, key.second}, e);
   return true;
 }
 

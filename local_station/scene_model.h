@@ -23,9 +23,12 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <mutex>
+#include <ostream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -55,6 +58,9 @@ struct SceneModelOptions {
 struct ArrivalInfo {
   double received_s = 0;      // station's CLOCK_MONOTONIC at on_region
   double wire_latency_s = 0;  // DDS take time minus the writer's source timestamp
+  // Capture (the node's wall-clock stamp) to take, s; NaN when the region carries no stamp
+  // (transport/region_subscriber.h RegionInfo::capture_to_take_s).
+  double capture_to_take_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 // What the builder and overlay read: all points inside the workspace.
@@ -65,6 +71,53 @@ struct SceneSnapshot {
   int num_regions = 0, num_backgrounds = 0;
   int64_t points_total = 0;  // before the workspace crop
   ArrivalInfo newest;        // of the most recently received region or background
+  int64_t newest_frame_index = -1;
+};
+
+// PIECES (local_station/world_model.h): one piece per source's background and per live region,
+// each with its own version (the model version at which it was last replaced), so that a reader
+// rebuilds only what changed.
+struct PieceKey {
+  bool background = false;  // a source's background (region_id unused, 0)
+  std::string source;
+  uint32_t region_id = 0;
+  std::string ToString() const;  // "t0 background", "t0 region 7" ("" source: all sources)
+  friend bool operator<(const PieceKey& a, const PieceKey& b) {
+    // Backgrounds first, then regions, each by source then id.
+    return std::tie(b.background, a.source, a.region_id) <
+           std::tie(a.background, b.source, b.region_id);
+  }
+  friend bool operator==(const PieceKey& a, const PieceKey& b) {
+    return a.background == b.background && a.source == b.source && a.region_id == b.region_id;
+  }
+  friend bool operator!=(const PieceKey& a, const PieceKey& b) { return !(a == b); }
+};
+
+std::ostream& operator<<(std::ostream& os, const PieceKey& key);  // ToString (test messages)
+
+struct PieceVersion {
+  PieceKey key;
+  uint64_t version = 0;  // model version at which this piece was last replaced
+};
+
+// One piece's points inside the workspace (as SceneSnapshot crops them).
+struct PiecePoints {
+  PieceKey key;
+  uint64_t version = 0;
+  std::vector<Eigen::Vector3d> points;  // station frame, m, inside the workspace
+  std::vector<acq::Rgb8> colors;
+  int64_t points_total = 0;  // before the workspace crop
+  ArrivalInfo arrival;
+  int64_t frame_index = -1;
+};
+
+// What PiecesIfNewer returns: every piece held (key and version) and the points of those changed
+// since the caller's version. A piece the caller holds that is not in `present` was removed.
+struct PiecesSnapshot {
+  uint64_t version = 0;               // the model's version
+  std::vector<PieceVersion> present;  // every background and region held, in key order
+  std::vector<PiecePoints> changed;   // present pieces with version > since_version, key order
+  ArrivalInfo newest;                 // of the most recently received region or background
   int64_t newest_frame_index = -1;
 };
 
@@ -94,6 +147,9 @@ class SceneModel {
   // Fills `out` when the model changed since `since_version`; returns false (out untouched)
   // otherwise.
   bool SnapshotIfNewer(uint64_t since_version, SceneSnapshot* out) const;
+  // Fills `out` when the model changed since `since_version` (returns false, out untouched,
+  // otherwise): copies only the changed pieces' points.
+  bool PiecesIfNewer(uint64_t since_version, PiecesSnapshot* out) const;
   SceneModelStats stats() const;
   int num_regions() const;
   int num_backgrounds() const;
@@ -107,6 +163,7 @@ class SceneModel {
   struct Entry {
     acq::PointRegion region;
     ArrivalInfo arrival;
+    uint64_t version = 0;  // model version when this entry was last replaced
   };
   UpdateVerdict Check(const acq::PointRegion& r) const;
   void Touch(const Entry& e);

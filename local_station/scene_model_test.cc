@@ -100,5 +100,49 @@ TEST(SceneModelTest, BadOptionsNameTheField) {
               ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("max_points")));
 }
 
+TEST(SceneModelTest, PiecesIfNewerListsEveryPieceAndCopiesOnlyTheChangedOnes) {
+  SceneModel m;
+  m.UpdateRegion(Region("t0", 1, 5, 10), {});  // v1
+  m.UpdateRegion(Region("t1", 2, 5, 4), {});   // v2
+  acq::PointRegion bg = Region("t0", 0, 0, 5);
+  bg.points.emplace_back(0.0f, 3.0f, 0.0f);  // outside the workspace: cropped
+  bg.colors.push_back({0, 0, 0});
+  m.UpdateBackground(bg, {});  // v3
+  PiecesSnapshot s;
+  ASSERT_TRUE(m.PiecesIfNewer(0, &s));
+  EXPECT_EQ(s.version, 3u);
+  // Key order: backgrounds first, then regions by (source, id).
+  ASSERT_EQ(s.present.size(), 3u);
+  EXPECT_EQ(s.present[0].key, (PieceKey{true, "t0", 0}));
+  EXPECT_EQ(s.present[0].version, 3u);
+  EXPECT_EQ(s.present[1].key, (PieceKey{false, "t0", 1}));
+  EXPECT_EQ(s.present[1].version, 1u);
+  EXPECT_EQ(s.present[2].key, (PieceKey{false, "t1", 2}));
+  EXPECT_EQ(s.present[2].version, 2u);
+  ASSERT_EQ(s.changed.size(), 3u);
+  EXPECT_EQ(s.changed[0].points.size(), 5u);  // the background, cropped
+  EXPECT_EQ(s.changed[0].points_total, 6);
+  EXPECT_EQ(s.changed[0].colors.size(), 5u);
+  EXPECT_EQ(s.present[0].key.ToString(), "t0 background");
+  EXPECT_EQ(s.present[2].key.ToString(), "t1 region 2");
+  EXPECT_FALSE(m.PiecesIfNewer(3, &s));
+  // One region replaced and one removed: only the replaced one is copied; the removed one is
+  // absent from `present`.
+  m.UpdateRegion(Region("t0", 1, 6, 7), {});  // v4
+  m.RemoveRegion("t1", 2, 6);                 // v5
+  ASSERT_TRUE(m.PiecesIfNewer(3, &s));
+  EXPECT_EQ(s.version, 5u);
+  ASSERT_EQ(s.present.size(), 2u);
+  ASSERT_EQ(s.changed.size(), 1u);
+  EXPECT_EQ(s.changed[0].key, (PieceKey{false, "t0", 1}));
+  EXPECT_EQ(s.changed[0].version, 4u);
+  EXPECT_EQ(s.changed[0].frame_index, 6);
+  EXPECT_EQ(s.changed[0].points.size(), 7u);
+  // The whole-scene snapshot still sees the same points.
+  SceneSnapshot w;
+  ASSERT_TRUE(m.SnapshotIfNewer(0, &w));
+  EXPECT_EQ(w.points.size(), 5u + 7u);
+}
+
 }  // namespace
 }  // namespace tp::station

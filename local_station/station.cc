@@ -13,18 +13,25 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
 #include <unordered_map>
 
+#include "calib/rig.h"
 #include "core/check.h"
 #include "core/stats.h"
+#include "datasets/dataset_io.h"
 #include "datasets/frame_source.h"
 #include "datasets/synthetic/scene.h"
+#include "haptic_ctrl/compensation_io.h"
 #include "local_station/overlay.h"
+#include "local_station/overlay_live.h"
 #include "local_station/registration.h"
+#include "local_station/session_plan.h"
 #include "local_station/voxel_mesh.h"
+#include "local_station/world_model.h"
 #include "sim/docking_scenario.h"
 #include "transport/region_subscriber.h"
 
@@ -44,63 +51,99 @@ double AngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 }  // namespace
 
 void StationOptions::Check() const {
+  TP_THROW_UNLESS(!site.path.empty(),
+                  "StationOptions.site: no site (load one: LoadSite, local_station --site FILE)");
   dds.Check();
   scene.Check();
   TP_THROW_UNLESS(voxel_m >= 0.001 && voxel_m <= 0.1,
                   "StationOptions.voxel_m must be in [0.001, 0.1] m, got " << voxel_m);
-  TP_THROW_UNLESS(haptic_rate_hz >= 100 && haptic_rate_hz <= 10000,
-                  "StationOptions.haptic_rate_hz must be in [100, 10000], got " << haptic_rate_hz);
   TP_THROW_UNLESS(min_points_per_voxel >= 1,
                   "StationOptions.min_points_per_voxel must be >= 1, got " << min_points_per_voxel);
-  TP_THROW_UNLESS(user_max_force > 0,
-                  "StationOptions.user_max_force must be > 0 N, got " << user_max_force);
   TP_THROW_UNLESS(haptic_seconds >= 0,
                   "StationOptions.haptic_seconds must be >= 0, got " << haptic_seconds);
   TP_THROW_UNLESS(snapshot_every >= 1,
                   "StationOptions.snapshot_every must be >= 1, got " << snapshot_every);
-  TP_THROW_UNLESS(overlay_rebuild_s >= 0, "StationOptions.overlay_rebuild_s must be >= 0");
-  TP_THROW_UNLESS((overlay_min.array() < overlay_max.array()).all(),
-                  "StationOptions.overlay_min must be below overlay_max");
-  TP_THROW_UNLESS(head_dataset.empty() || fs::exists(fs::path(head_dataset) / "dataset.yaml"),
-                  "StationOptions.head_dataset: " << head_dataset << "/dataset.yaml not found");
+  const std::string head = HeadDataset();
+  TP_THROW_UNLESS(head.empty() || fs::exists(fs::path(head) / "dataset.yaml"),
+                  (head_dataset.empty() ? site.path + ": head_camera.dataset: "
+                                        : std::string("StationOptions.head_dataset: "))
+                      << head << "/dataset.yaml not found (render it: local_station --site "
+                      << site.path << " --write-head-scene F.yaml; tp_synth F.yaml)");
+}
+
+std::string StationOptions::HeadDataset() const {
+  if (head_dataset == "none") return "";
+  if (!head_dataset.empty()) return head_dataset;
+  return site.head_source == "dataset" ? site.head_dataset : "";
 }
 
 struct Station::VisionResult {
   cv::Mat image;
   RegistrationOutput reg;
-  Rigid3d robot_from_tool;
+  Rigid3d
+      robot_from_tool;  // the arm's at the frame's time (forward kinematics on the session clock)
   bool have_tool = false;
   int64_t frame = -1;
+  double session_t = 0;   // the frame's time on the session's clock (s)
+  double arm_age_s = 0;   // how much older than the frame the arm pose is (s); 0 = current
+  double received_s = 0;  // when the vision thread took the frame (CLOCK_MONOTONIC s)
 };
 
 double Station::Now() { return haptic::RtLoop::MonotonicSeconds(); }
 
-Station::Station(const StationOptions& options) : options_(options), scene_(options.scene) {
+namespace {
+SceneModelOptions WithSiteWorkspace(SceneModelOptions o, const SiteConfig& site) {
+  o.workspace_min = site.workspace_min;
+  o.workspace_max = site.workspace_max;
+  return o;
+}
+}  // namespace
+
+Station::Station(const StationOptions& options)
+    : options_(options), scene_(WithSiteWorkspace(options.scene, options.site)) {
   options_.Check();
+  options_.scene = WithSiteWorkspace(options_.scene, options_.site);
+  WorldModelOptions wo;
+  wo.voxels = {options_.voxel_m, options_.min_points_per_voxel};
+  world_ = std::make_unique<WorldModel>(wo);
   participant_ = std::make_unique<transport::DdsParticipant>(options_.dds);
   vision_result_ = std::make_unique<VisionResult>();
   t0_ = Now();
   if (options_.haptics) {
-    wam_ = std::make_unique<haptic::WamModel>(haptic::WamModel::FromYaml(sim::DefaultWamConfig()));
+    const SiteConfig& site = options_.site;
+    wam_ = std::make_unique<haptic::WamModel>(haptic::WamModel::FromYaml(site.wam_config));
     device_ = std::make_unique<sim::SimulatedWamDevice>(*wam_, sim::TrueArm());
     haptic::HapticControllerConfig cfg;
-    cfg.rate_hz = options_.haptic_rate_hz;
-    cfg.contact_config = haptic::LoadContactConfig(sim::DefaultContactConfig());
+    cfg.rate_hz = site.rate_hz;
+    cfg.contact_config = haptic::LoadContactConfig(site.contact_config);
     cfg.contact_config.sample_period = 1.0 / cfg.rate_hz;
-    cfg.max_pose_age = 0.5;   // the builder refreshes the placement every 10 ms
+    // The placement is the site's, static: set once (StartHaptics); the pose watchdog guards a
+    // tracked placement, which a site with a fixed robot_from_world does not have. (A starved
+    // refresher thread latched pose_stale under load, with nothing wrong with the placement.)
+    cfg.max_pose_age = 1e9;
     cfg.max_model_age = 0.0;  // a lost node leaves the last model in use (issue 8, bad input)
     cfg.null_kd = 0.3;
+    // The compensation identified on the arm (the site's file, tp_eval_haptics identify): the
+    // simulator's true parameters are never read by the controller.
     controller_ = std::make_unique<haptic::HapticController>(
-        *wam_, sim::PerfectCompensation(*device_, *wam_), cfg);
-    const Rigid3d rs = sim::RobotFromStation();
-    const Vec3 start = sim::DockingStartInStation();
-    std::vector<sim::HandWaypoint> path = sim::ToRobot(sim::DockingPathInStation(), rs);
-    if (!options_.docking_user) path = {{rs * start, 5.0, "hold"}};
+        *wam_, haptic::LoadCompensationYaml(site.compensation), cfg);
+    const Rigid3d& rw = site.robot_from_world;
+    const sim::UserSessionSpec spec = SessionSpec(site);
+    double cycle_s = 0;
+    for (const SiteWaypoint& w : site.user_path) cycle_s += w.seconds;
+    cycle_s_ = cycle_s;
+    // As many whole cycles as the run time holds (at least one): the session is never idle.
+    const int cycles =
+        options_.haptic_seconds > 0
+            ? std::max(1, static_cast<int>(std::floor(options_.haptic_seconds / cycle_s)))
+            : 1;
+    std::vector<sim::HandWaypoint> path = sim::SessionPathInRobot(spec, cycles);
+    if (!options_.docking_user) path = {{rw * site.user_start, 5.0, "hold"}};
     sim::UserHandConfig hand_config;
-    hand_config.max_force = options_.user_max_force;
-    hand_ = std::make_unique<sim::UserHand>(hand_config, rs * start, path);
-    device_->Reset(
-        haptic::SolveToolPosition(*wam_, rs * start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
+    hand_config.max_force = site.user_max_force;
+    hand_ = std::make_unique<sim::UserHand>(hand_config, rw * site.user_start, path);
+    device_->Reset(haptic::SolveToolPosition(*wam_, rw * site.user_start,
+                                             haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
     device_->SetHand(hand_.get());
     loop_ = std::make_unique<haptic::RtLoop>(controller_.get(), device_.get());
     phase_end_ = hand_->SegmentEnds();
@@ -109,6 +152,7 @@ Station::Station(const StationOptions& options) : options_(options), scene_(opti
     for (const auto& w : path) report_.phases.push_back(w.phase);
     report_.phase_end_s = phase_end_;
     report_.hand_duration_s = hand_->duration();
+    report_.cycles = options_.docking_user ? cycles : 0;
   }
 }
 
@@ -128,8 +172,8 @@ void Station::Start() {
   stop_ = false;
   dds_thread_ = std::thread([this] { DdsThread(); });
   builder_thread_ = std::thread([this] { BuilderThread(); });
-  if (controller_) pose_thread_ = std::thread([this] { PoseThread(); });
-  if (!options_.head_dataset.empty()) {
+  if (controller_) controller_->SetStationPose(options_.site.robot_from_world, Now());
+  if (!options_.HeadDataset().empty()) {
     vision_thread_ = std::thread([this] { VisionThread(); });
     overlay_thread_ = std::thread([this] { OverlayThread(); });
   }
@@ -154,8 +198,8 @@ void Station::Stop() {
   stop_ = true;
   cv_.notify_all();
   if (loop_) loop_->Stop();
-  for (std::thread* t : {&haptic_thread_, &vision_thread_, &overlay_thread_, &builder_thread_,
-                         &pose_thread_, &dds_thread_})
+  for (std::thread* t :
+       {&haptic_thread_, &vision_thread_, &overlay_thread_, &builder_thread_, &dds_thread_})
     if (t->joinable()) t->join();
   if (controller_) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -172,12 +216,13 @@ void Station::DdsThread() {
   std::map<std::string, bool> was_dead;
   transport::SubscriberCallbacks cb;
   cb.on_region = [&](const acq::PointRegion& r, const transport::RegionInfo& info) {
-    scene_.UpdateRegion(r, {Now(), info.latency_s});
+    scene_.UpdateRegion(r, {Now(), info.latency_s, info.capture_to_take_s()});
     std::lock_guard<std::mutex> lock(mu_);
     ++report_.regions_received;
   };
   cb.on_background = [&](const acq::PointRegion& r, const transport::RegionInfo& info) {
-    const UpdateVerdict v = scene_.UpdateBackground(r, {Now(), info.latency_s});
+    const UpdateVerdict v =
+        scene_.UpdateBackground(r, {Now(), info.latency_s, info.capture_to_take_s()});
     {
       std::lock_guard<std::mutex> lock(mu_);
       ++report_.backgrounds_received;
@@ -222,9 +267,6 @@ void Station::DdsThread() {
 // ------------------------------------------------------------------------------------- builder
 
 void Station::BuilderThread() {
-  SceneSnapshot snap;
-  std::vector<Eigen::Vector3i> centres;
-  uint64_t have = 0;
   long swaps_known = 0;
   struct Pending {
     bool active = false;
@@ -242,80 +284,82 @@ void Station::BuilderThread() {
       report_.wire_latency_s.push_back(pending.arrival.wire_latency_s);
       report_.model_age_s.push_back(in_use - pending.arrival.received_s +
                                     pending.arrival.wire_latency_s);
+      if (std::isfinite(pending.arrival.capture_to_take_s)) {
+        report_.capture_to_take_s.push_back(pending.arrival.capture_to_take_s);
+        report_.capture_to_in_use_s.push_back(pending.arrival.capture_to_take_s + in_use -
+                                              pending.arrival.received_s);
+      }
       pending.active = false;
     }
     swaps_known = swaps;
   };
+  int64_t failures_seen = 0;
   while (!stop_) {
     if (controller_) {
       controller_->CollectRetiredModels();
       account();
     }
-    if (!scene_.SnapshotIfNewer(have, &snap)) {
+    // The world model rebuilds only the pieces that changed (world_model.h) and publishes a
+    // snapshot for the overlay; the haptic loop gets a model of the same pieces.
+    const double t_build = Now();
+    // Read before the update: a lower bound of the backgrounds the update sees.
+    const int scene_backgrounds = scene_.num_backgrounds();
+    std::shared_ptr<const WorldSnapshot> snap;
+    try {
+      snap = world_->Update(scene_);
+    } catch (const std::exception& e) {
+      Event(std::string("world model update failed: ") + e.what());
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    if (!snap) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
       continue;
     }
-    have = snap.version;
-    if (snap.points.empty()) continue;
-    const double t_build = Now();
-    centres = OccupiedVoxels(snap.points, {options_.voxel_m, options_.min_points_per_voxel});
-    if (centres.empty()) continue;
-    std::unique_ptr<haptic::CollisionModel> model;
-    try {
-      const std::string ctx = options_.name + " model v" + std::to_string(snap.version);
-      model =
-          haptic::CollisionModel::FromMesh(GreedyVoxelMesh(centres, options_.voxel_m, ctx), ctx);
-    } catch (const std::exception& e) {
-      std::lock_guard<std::mutex> lock(mu_);
-      ++report_.build_failures;
-      continue;  // the previous model stays in use
-    }
     const double build_s = Now() - t_build;
+    const WorldModelStats ws = world_->stats();
+    int points = 0, voxels = 0;
+    bool background_geometry = false;
+    for (const WorldPiece& p : snap->pieces) {
+      points += p.num_points;
+      voxels += p.num_voxels;
+      background_geometry |= p.key.background && p.collision != nullptr;
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
       report_.build_s.push_back(build_s);
-      ++report_.models_built;
-      report_.model_triangles = model->num_triangles();
-      report_.model_points = static_cast<int>(snap.points.size());
-      report_.model_voxels = static_cast<int>(centres.size());
-      last_mesh_ = model->mesh();
-      ++mesh_version_;
+      report_.build_failures = ws.failures;
+      if (ws.failures != failures_seen) report_.last_build_failure = ws.last_failure;
+      report_.pieces = static_cast<int>(snap->pieces.size());
+      report_.pieces_rebuilt += static_cast<int64_t>(snap->changed.size());
+      if (snap->collision) {
+        ++report_.models_built;
+        report_.model_triangles = snap->collision->num_triangles();
+        report_.model_points = points;
+        report_.model_voxels = voxels;
+        last_world_ = snap;
+      }
     }
+    failures_seen = ws.failures;
+    if (!snap->collision) continue;
     if (controller_) {
       // A model still pending (the loop has not ticked since) is replaced; its age is not counted.
       account();  // the previous model, if it went in while this one was built
-      pending = {haptics_started_.load() && !haptics_done_.load(), snap.newest};
-      controller_->PublishModel(std::move(model), Now());
+      pending = {haptics_started_.load() && !haptics_done_.load(), snap->newest};
+      controller_->PublishModel(world_->HapticModel(), Now());
     }
-    backgrounds_in_model_ = snap.num_backgrounds;
+    backgrounds_in_model_ = background_geometry ? scene_backgrounds : 0;
     models_built_.fetch_add(1);
   }
 }
 
-void Station::PoseThread() {
-  // Real-time priority below the haptic loop's when granted: a starved writer would let the
-  // controller's pose watchdog (max_pose_age) latch a fault although the placement is static.
-  sched_param sp{};
-  sp.sched_priority = 60;
-  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-  const Rigid3d rs = sim::RobotFromStation();
-  double last = -1, max_gap = 0;
-  while (!stop_) {
-    const double now = Now();
-    controller_->SetStationPose(rs, now);
-    if (last > 0 && now - last > max_gap) {
-      max_gap = now - last;
-      std::lock_guard<std::mutex> lock(mu_);
-      report_.pose_max_gap_s = max_gap;
-    }
-    last = now;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-}
-
 haptic::TriangleMesh Station::LastModelMesh() const {
-  std::lock_guard<std::mutex> lock(mu_);
-  return last_mesh_;
+  std::shared_ptr<const WorldSnapshot> w;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    w = last_world_;
+  }
+  return w && w->collision ? w->collision->ConcatenatedMesh() : haptic::TriangleMesh();
 }
 
 // -------------------------------------------------------------------------------------- haptic
@@ -348,6 +392,7 @@ void Station::HapticThread() {
       h.t = t;
       h.wall_t = static_cast<float>(s.t - t_start);
       h.force_in_robot = o.force_in_robot.cast<float>();
+      h.hand_force_in_robot = device_->sensor().force_in_robot.cast<float>();
       h.x_in_robot = o.x_in_robot.cast<float>();
       h.depth = static_cast<float>(o.contact.depth);
       h.region = static_cast<int8_t>(o.contact.region);
@@ -375,26 +420,88 @@ void Station::HapticThread() {
 
 // -------------------------------------------------------------------------------------- vision
 
+// The arm's forward kinematics as the registration's tool pose (ToolPoseSource): robot_from_tool
+// at session time t (the haptic loop's tick clock) from the loop's trace, with the held object's
+// axes the world's (the 4-DOF arm has no wrist; the contact renders translation only). Waits up to
+// `max_wait_s` for the loop to reach t; later than that it answers with the newest tick and
+// reports the pose's age (stale) through last_age_s().
+class Station::ArmToolSource : public ToolPoseSource {
+ public:
+  ArmToolSource(const Station* station, double max_wait_s) : st_(station), max_wait_s_(max_wait_s) {
+    R_ = st_->options_.site.robot_from_world.RotationMatrix();
+    offset_ = R_ * st_->options_.site.tool_from_object.translation;
+    rate_ = st_->options_.site.rate_hz;
+  }
+  bool RobotFromTool(int64_t /*frame*/, double t, Rigid3d* robot_from_tool) override {
+    const long want = static_cast<long>(std::llround(t * rate_));
+    const double give_up = Now() + max_wait_s_;
+    long n = st_->trace_n_.load(std::memory_order_acquire);
+    while (n <= want && !st_->haptics_done_.load() && !st_->stop_.load() && Now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+      n = st_->trace_n_.load(std::memory_order_acquire);
+    }
+    if (n <= 0) return false;
+    const long k = std::min(want, n - 1);
+    last_age_s_ = st_->haptics_done_.load() ? 0.0 : static_cast<double>(want - k) / rate_;
+    const Eigen::Vector3d x = st_->trace_[k].x_in_robot.cast<double>();
+    *robot_from_tool = Rigid3d(R_, x - offset_);
+    return true;
+  }
+  double last_age_s() const { return last_age_s_; }
+
+ private:
+  const Station* st_;
+  double max_wait_s_, rate_ = 1000;
+  Eigen::Matrix3d R_;
+  Eigen::Vector3d offset_;
+  double last_age_s_ = 0;
+};
+
 void Station::VisionThread() {
+  const SiteConfig& site = options_.site;
+  const std::string head_dir = options_.HeadDataset();
+  // On the session's clock, the head sequence starts with the haptic loop (frame k at k / fps s
+  // of tick time): the target it shows is where the arm holds it.
+  const bool sync = site.head_sync_session && controller_ && options_.docking_user;
+  if (sync) {
+    while (!stop_ && trace_n_.load(std::memory_order_acquire) == 0)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (stop_) return;
+  }
   RecordedSourceOptions ro;
   ro.pacing = options_.head_realtime ? Pacing::kRealTime : Pacing::kAsFastAsPossible;
   ro.loop = options_.head_loop;
   ro.read.depth = false;
   ro.read.masks = false;
-  RecordedFrameSource source(options_.head_dataset, ro);
-  const Scene head = LoadScene((fs::path(options_.head_dataset) / "scene.yaml").string());
-  const std::string cam_name = source.rig().camera(CameraId{0}).name;
+  RecordedFrameSource source(head_dir, ro);
+  const PinholeCamera camera = site.head_calibration.empty()
+                                   ? source.rig().camera(CameraId{0}).camera
+                                   : ReadRig(site.head_calibration).camera(CameraId{0}).camera;
   RegistrationOptions rops;
-  rops.fiducials_from_tool = head.Transform("fiducials", "tool", 0);
-  VisualRegistration reg(source.rig().camera(CameraId{0}).camera,
-                         SceneTargetLayout(head, "fiducials"), rops);
-  PoseStream robot_from_tool = source.reader().ReadPoses("robot_from_tool");
-  PoseStream truth;
+  rops.fiducials_from_tool = site.tool_from_fiducials.Inverse();  // the site's hand-eye
+  VisualRegistration reg(camera, MakeTargetLayout(site.fiducial_centers, site.path + ": target"),
+                         rops);
+  PoseStream truth;  // scoring only (the dataset's ground truth, when it has it)
   try {
     truth = source.reader().ReadPoses("hmd_from_fiducials");
   } catch (const InputError&) {
   }
-  PoseStreamToolSource tool(robot_from_tool);
+  // Without the session's clock (no haptics, or a free-running sequence), the dataset's recorded
+  // arm poses stand in for the arm.
+  std::unique_ptr<ToolPoseSource> tool_owner;
+  ArmToolSource* arm = nullptr;
+  if (sync) {
+    auto a = std::make_unique<ArmToolSource>(this, 0.05);
+    arm = a.get();
+    tool_owner = std::move(a);
+  } else {
+    tool_owner =
+        std::make_unique<PoseStreamToolSource>(source.reader().ReadPoses("robot_from_tool"));
+  }
+  ToolPoseSource& tool = *tool_owner;
+  const double fps = source.fps();
+  const int64_t seq_frames = source.reader().info().num_frames;
+  int64_t loops = 0, last_index = -1;
   FrameSet fs_in;
   RegistrationOutput out;
   std::vector<double> ms;
@@ -408,12 +515,16 @@ void Station::VisionThread() {
   } p1, p2;
   std::vector<double> e_stale_mm, e_pred_mm, e_stale_deg, e_pred_deg;
   const double t_begin = Now();
-  (void)cam_name;
   while (!stop_) {
     if (!source.Next(&fs_in)) break;
     const Frame& f = fs_in.frames[0];
+    if (f.frame_index < last_index) ++loops;
+    last_index = f.frame_index;
+    // The frame's time on the session's clock.
+    const double session_t =
+        sync ? (static_cast<double>(loops * seq_frames + f.frame_index)) / fps : f.timestamp_s;
     const double t0 = Now();
-    reg.Process(f.image, f.frame_index, f.timestamp_s, &tool, &out);
+    reg.Process(f.image, f.frame_index, session_t, &tool, &out);
     ms.push_back((Now() - t0) * 1e3);
     ++frames;
     if (out.target != TargetState::kLost) ++tracked;
@@ -442,7 +553,10 @@ void Station::VisionThread() {
       vision_result_->reg = out;
       vision_result_->frame = f.frame_index;
       vision_result_->have_tool =
-          tool.RobotFromTool(f.frame_index, f.timestamp_s, &vision_result_->robot_from_tool);
+          tool.RobotFromTool(f.frame_index, session_t, &vision_result_->robot_from_tool);
+      vision_result_->session_t = session_t;
+      vision_result_->received_s = t0;
+      vision_result_->arm_age_s = arm ? arm->last_age_s() : 0.0;
       ++vision_seq_;
       report_.vision_frames = frames;
       report_.vision_tracked = tracked;
@@ -468,27 +582,53 @@ void Station::VisionThread() {
 // -------------------------------------------------------------------------------------- overlay
 
 void Station::OverlayThread() {
-  // The CPU ray-traced overlay (~100-140 ms per stereo frame on 2 cores) runs at a lower priority
-  // (nice 10) than the dds, builder and vision threads, so it does not age the collision model;
-  // Embree's worker threads, created from here, inherit it.
-  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
-  const Scene head = LoadScene((fs::path(options_.head_dataset) / "scene.yaml").string());
-  const SceneCamera& cam = head.cameras.at(0);
+  const SiteConfig& site = options_.site;
+  const std::string head_dir = options_.HeadDataset();
+  const PinholeCamera camera = site.head_calibration.empty()
+                                   ? DatasetReader(head_dir).rig().camera(CameraId{0}).camera
+                                   : ReadRig(site.head_calibration).camera(CameraId{0}).camera;
   OverlayOptions oo;
-  // Where the remote scene appears in the head-camera scene's robot frame (as in tp_eval_pose).
-  oo.robot_from_world = Rigid3d(Eigen::Quaterniond::Identity(), Vec3(0.55, 0.20, -0.65));
-  std::vector<SceneObject> robot = SelectObjects(head, {"robot_link"}, false);
-  std::unique_ptr<OverlayRenderer> overlay;
-  uint64_t mesh_v = 0, seq = 0;
-  double last_rebuild = -1e9;
+  oo.robot_from_world = site.robot_from_world;  // the one placement (the haptics' too)
+  oo.laptop_size = site.object_size;
+  oo.fiducials_from_laptop = site.FiducialsFromObject();
+  oo.eye_offset_m = site.eye_offset_m;
+  // The robot's last link, to hide: the site's cylinder along the tool's -z.
+  SceneObject link;
+  link.name = "robot_link";
+  link.id = 11;
+  link.frame = "tool";
+  link.mesh.Append(
+      MakeCylinder(site.robot_hide_radius, site.robot_hide_length, 24),
+      Rigid3d(Eigen::Quaterniond::Identity(), Vec3(0, 0, -site.robot_hide_length / 2)));
+  // The live path (overlay_live.h): the world model's pieces in their received colours, one
+  // Embree geometry each, on this thread only.
+  LiveOverlay overlay(camera, {link}, oo);
+  const Rigid3d tool_from_fiducials = site.tool_from_fiducials;
+  // Seen contact: the drawn laptop box against the drawn model (the snapshot's collision model:
+  // the same pieces the haptic loop touches), at the arm's pose of the frame.
+  haptic::BoxProbe probe(site.object_size);
+  const Rigid3d world_from_robot = site.robot_from_world.Inverse();
+  const int max_cycles = std::max(1, report_.cycles);
+  const double head_fps = DatasetReader(head_dir).info().fps;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    report_.seen_touch_t.assign(max_cycles, -1.0);
+    report_.head_fps = head_fps;
+  }
+  // The overlay's pieces: world-model piece key -> (overlay key, the scene version drawn).
+  std::map<PieceKey, std::pair<uint64_t, uint64_t>> drawn;
+  uint64_t next_key = 1, world_v = 0, seq = 0;
+  std::shared_ptr<const WorldSnapshot> world;
   cv::VideoWriter video;
   std::string video_name;
   if (!options_.out_dir.empty()) fs::create_directories(options_.out_dir);
   OverlayFrame of;
-  SceneSnapshot osnap;
+  LiveOverlayStats ls;
   VisionResult vr;
   std::vector<double> ms;
-  int64_t n = 0, rebuilds = 0;
+  int64_t n = 0, rebuilds = 0, stale = 0, piece_errors = 0;
+  bool contact_saved = false;
+  const int video_every = std::max(1, static_cast<int>(std::lround(head_fps / 20.0)));
   const double t_begin = Now();
   while (!stop_) {
     {
@@ -503,68 +643,102 @@ void Station::OverlayThread() {
       vr.robot_from_tool = vision_result_->robot_from_tool;
       vr.have_tool = vision_result_->have_tool;
       vr.frame = vision_result_->frame;
-      if (Now() - last_rebuild >= options_.overlay_rebuild_s) {
-        lock.unlock();
-        // The remote object drawn: the received points inside the overlay box as 5 mm voxels (every
-        // point counts: this is for the eye, not for contact), merged into rectangles.
-        if (scene_.SnapshotIfNewer(mesh_v, &osnap)) {
-          mesh_v = osnap.version;
-          std::vector<Vec3> pts;
-          const Eigen::Array3f lo = options_.overlay_min.array(), hi = options_.overlay_max.array();
-          for (const Vec3& p : osnap.points) {
-            const Eigen::Array3f q = p.cast<float>().array();
-            if ((q >= lo).all() && (q <= hi).all()) pts.push_back(p);
-          }
-          const std::vector<Eigen::Vector3i> vox = OccupiedVoxels(pts, {0.005, 1});
-          if (!vox.empty()) {
-            const haptic::TriangleMesh m = GreedyVoxelMesh(vox, 0.005, options_.name + " overlay");
-            SceneObject obj;
-            obj.name = "remote_model";
-            obj.id = 1;
-            obj.frame = "world";
-            obj.texture.color = Eigen::Vector3f(0.35f, 0.55f, 0.85f);
-            obj.texture.color2 = Eigen::Vector3f(0.20f, 0.30f, 0.55f);
-            obj.texture.type = TextureType::kChecker;
-            obj.texture.scale = 0.02f;
-            for (const Vec3& v : m.vertices) {
-              obj.mesh.vertices.push_back(v.cast<float>());
-              obj.mesh.uv.emplace_back(static_cast<float>(v.x() + v.z()),
-                                       static_cast<float>(v.y() + v.z()));
-            }
-            obj.mesh.triangles = m.triangles;
-            overlay = std::make_unique<OverlayRenderer>(cam.camera, std::vector<SceneObject>{obj},
-                                                        robot, oo);
-            ++rebuilds;
-          }
-        }
-        last_rebuild = Now();
-      }
+      vr.session_t = vision_result_->session_t;
+      vr.arm_age_s = vision_result_->arm_age_s;
+      vr.received_s = vision_result_->received_s;
     }
-    if (!overlay || !vr.reg.has_robot || !vr.have_tool) continue;
+    // The newest world snapshot, reconciled piece by piece (only changed pieces are rebuilt).
+    if (std::shared_ptr<const WorldSnapshot> w = world_->snapshot(); w && w->version != world_v) {
+      world_v = w->version;
+      world = w;
+      std::map<PieceKey, bool> present;
+      for (const WorldPiece& p : w->pieces) {
+        present[p.key] = true;
+        auto it = drawn.find(p.key);
+        if (!p.colored) {
+          if (it != drawn.end()) {
+            overlay.RemovePiece(it->second.first);
+            drawn.erase(it);
+          }
+          continue;
+        }
+        if (it != drawn.end() && it->second.second == p.scene_version) continue;
+        const uint64_t key = it != drawn.end() ? it->second.first : next_key++;
+        try {
+          overlay.SetPiece(key, *p.colored);
+          drawn[p.key] = {key, p.scene_version};
+          ++rebuilds;
+        } catch (const InputError& e) {
+          ++piece_errors;  // the overlay keeps what it had for the piece
+        }
+      }
+      for (auto it = drawn.begin(); it != drawn.end();)
+        if (!present.count(it->first)) {
+          overlay.RemovePiece(it->second.first);
+          it = drawn.erase(it);
+        } else {
+          ++it;
+        }
+    }
+    if (!world || !vr.reg.has_robot || !vr.have_tool) continue;
     const double t0 = Now();
-    overlay->Render(vr.image, vr.reg.cam_from_robot, vr.reg.cam_from_fiducials, vr.robot_from_tool,
-                    &of);
+    // The laptop drawn where the arm holds it (forward kinematics at the frame's time: the laptop
+    // felt), not where the fiducials were seen. Ages: the head pose is the frame's; the arm pose
+    // is the frame's too, older by what the loop lagged.
+    const Rigid3d cam_from_laptop_fiducials =
+        vr.reg.cam_from_robot * vr.robot_from_tool * tool_from_fiducials;
+    PoseAges ages;
+    ages.head_s = std::max(0.0, t0 - vr.received_s);
+    ages.arm_s = ages.head_s + vr.arm_age_s;
+    overlay.Render(vr.image, vr.reg.cam_from_robot, cam_from_laptop_fiducials, vr.robot_from_tool,
+                   ages, &of, &ls);
     ms.push_back((Now() - t0) * 1e3);
     ++n;
+    stale += of.stale;
+    bool touch_first = false;
+    if (world->collision && cycle_s_ > 0) {
+      const Vec3 centre =
+          world_from_robot * (vr.robot_from_tool * site.tool_from_object.translation);
+      const int c = std::min(max_cycles - 1, static_cast<int>(vr.session_t / cycle_s_));
+      if (c >= 0 && probe.Collides(*world->collision, centre)) {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (report_.seen_touch_t[c] < 0) {
+          report_.seen_touch_t[c] = vr.session_t;
+          touch_first = c == 0;
+        }
+      }
+    }
     if (!options_.out_dir.empty()) {
       if (!video.isOpened()) {
         video_name = options_.name + "_overlay.avi";
         video.open((fs::path(options_.out_dir) / video_name).string(),
-                   cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 20.0, of.side_by_side.size());
+                   cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), head_fps / video_every,
+                   of.side_by_side.size());
       }
-      if (video.isOpened()) video.write(of.side_by_side);
-      if (n % options_.snapshot_every == 1) {
-        const std::string name = options_.name + "_overlay_" + std::to_string(vr.frame) + ".png";
+      if (video.isOpened() && n % video_every == 0) video.write(of.side_by_side);
+      if (n % options_.snapshot_every == 1 || (touch_first && !contact_saved)) {
+        const std::string name =
+            touch_first && !contact_saved
+                ? options_.name + "_contact_seen.png"
+                : options_.name + "_overlay_" + std::to_string(vr.frame) + ".png";
         cv::imwrite((fs::path(options_.out_dir) / name).string(), of.side_by_side);
         std::lock_guard<std::mutex> lock(mu_);
-        report_.snapshots.push_back(name);
+        if (touch_first && !contact_saved) {
+          report_.contact_snapshot = name;
+          contact_saved = true;
+        } else {
+          report_.snapshots.push_back(name);
+        }
       }
     }
     std::lock_guard<std::mutex> lock(mu_);
     report_.overlay_frames = n;
     report_.overlay_rebuilds = rebuilds;
+    report_.overlay_stale = stale;
+    report_.overlay_piece_errors = piece_errors;
     report_.overlay_seconds = Now() - t_begin;
     report_.overlay_ms_mean = Mean(ms);
+    report_.overlay_ms.push_back(ms.back());
     report_.video = video_name;
   }
 }
@@ -593,10 +767,36 @@ StationReport Station::Report() const {
     r.phase_region_ticks.assign(np, std::array<int, haptic::kNumRegions>{});
     if (n > 0)
       r.final_x_in_station =
-          sim::RobotFromStation().Inverse() * trace_[n - 1].x_in_robot.cast<double>();
+          options_.site.robot_from_world.Inverse() * trace_[n - 1].x_in_robot.cast<double>();
+    const Rigid3d world_from_robot = options_.site.robot_from_world.Inverse();
+    const int axis = options_.site.docked_axis;
+    r.phase_end_x_in_world.assign(np, Eigen::Vector3d::Zero());
+    // The residual free-space force: what the user's hand applies (the handle's force sensor) on
+    // the ticks without contact force, with the identified compensation in use: the arm's
+    // inertia plus what the compensation misses (sim/free_space_residual.h measures the parts).
+    r.free_space_hand_force_n.clear();
+    for (long k = 0; k < n; ++k)
+      if (trace_[k].force_in_robot.norm() == 0.0f)
+        r.free_space_hand_force_n.push_back(trace_[k].hand_force_in_robot.norm());
+    r.felt_touch_t.assign(std::max(1, r.cycles), -1.0);
+    r.cycle_max_coord.assign(r.cycles, -std::numeric_limits<double>::infinity());
+    r.cycle_max_x.assign(r.cycles, Eigen::Vector3d::Zero());
+    r.cycle_complete.assign(r.cycles, false);
+    const double t_last = n > 0 ? trace_[n - 1].t : 0.0;
+    for (int c = 0; c < r.cycles; ++c) r.cycle_complete[c] = t_last >= (c + 1) * cycle_s_ - 1e-3;
     for (long k = 0; k < n; ++k) {
       const HapticSample& h = trace_[k];
+      if (r.cycles > 0 && cycle_s_ > 0) {
+        const int c = std::min(r.cycles - 1, static_cast<int>(h.t / cycle_s_));
+        if (r.felt_touch_t[c] < 0 && h.force_in_robot.norm() > 0.5) r.felt_touch_t[c] = h.t;
+        const Eigen::Vector3d xw = world_from_robot * h.x_in_robot.cast<double>();
+        if (xw[axis] > r.cycle_max_coord[c]) {
+          r.cycle_max_coord[c] = xw[axis];
+          r.cycle_max_x[c] = xw;
+        }
+      }
       if (h.phase < 0) continue;
+      r.phase_end_x_in_world[h.phase] = world_from_robot * h.x_in_robot.cast<double>();
       ++r.phase_region_ticks[h.phase][h.region];
       const double f = h.force_in_robot.norm();
       r.phase_max_force_n[h.phase] = std::max(r.phase_max_force_n[h.phase], f);
@@ -610,7 +810,7 @@ void Station::WriteHapticCsv(const std::string& path, int every) const {
   std::ofstream f(path);
   TP_THROW_UNLESS(f.good(), path << ": cannot write");
   f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase\n";
-  const Rigid3d station_from_robot = sim::RobotFromStation().Inverse();
+  const Rigid3d station_from_robot = options_.site.robot_from_world.Inverse();
   f.precision(6);
   f << std::fixed;
   const long n = trace_n_.load(std::memory_order_acquire);
@@ -678,6 +878,9 @@ Json Station::ReportJson() const {
   model["in_use"] = r.models_in_use;
   model["swapped_in"] = r.models_swapped;
   model["build_failures"] = r.build_failures;
+  model["last_build_failure"] = r.last_build_failure;
+  model["pieces"] = r.pieces;
+  model["pieces_rebuilt"] = r.pieces_rebuilt;
   model["triangles"] = r.model_triangles;
   model["points"] = r.model_points;
   model["voxels"] = r.model_voxels;
@@ -687,6 +890,12 @@ Json Station::ReportJson() const {
   model["age_ms"] = dist(r.model_age_s, 1e3);
   model["station_age_ms"] = dist(r.station_age_s, 1e3);
   model["wire_latency_ms"] = dist(r.wire_latency_s, 1e3);
+  // The model age from capture, in its parts (issue 14 part 5): capture (the node's wall-clock
+  // stamp) -> take at this station -> collision model in use in the haptic loop. Per model swapped
+  // in, for its newest region; regions without a capture stamp are left out of the capture parts.
+  model["capture_to_in_use_ms"] = dist(r.capture_to_in_use_s, 1e3);
+  model["capture_to_take_ms"] = dist(r.capture_to_take_s, 1e3);
+  model["receive_to_in_use_ms"] = dist(r.station_age_s, 1e3);
   model["age_ms_samples"] = list(r.model_age_s, 1e3);
   model["build_ms_samples"] = list(r.build_s, 1e3);
 
@@ -700,7 +909,8 @@ Json Station::ReportJson() const {
   haptics["compute_mean_us"] = r.loop.compute.mean * 1e6;
   haptics["compute_max_us"] = r.loop.compute.n ? r.loop.compute.max * 1e6 : 0.0;
   haptics["faults"] = haptic::FaultNames(r.faults);
-  haptics["pose_max_gap_ms"] = r.pose_max_gap_s * 1e3;
+  haptics["compensation"] = options_.site.compensation;
+  haptics["free_space_hand_force_n"] = dist(r.free_space_hand_force_n, 1.0);
   Json phases = Json::array();
   for (size_t i = 0; i < r.phases.size(); ++i) {
     Json ph;
@@ -708,6 +918,8 @@ Json Station::ReportJson() const {
     ph["end_s"] = r.phase_end_s[i];
     if (i < r.phase_max_force_n.size()) {
       ph["max_force_n"] = r.phase_max_force_n[i];
+      const Eigen::Vector3d& e = r.phase_end_x_in_world[i];
+      ph["end_laptop_in_world"] = {e.x(), e.y(), e.z()};
       ph["contact_ticks"] = r.phase_contact_ticks[i];
       Json& ticks = ph["region_ticks"];
       for (int g = 0; g < haptic::kNumRegions; ++g)
@@ -719,18 +931,44 @@ Json Station::ReportJson() const {
   haptics["final_laptop_in_station"] = {r.final_x_in_station.x(), r.final_x_in_station.y(),
                                         r.final_x_in_station.z()};
   if (options_.docking_user && r.haptics_ran) {
-    // Docked: the laptop's centre ended past the slot's entrance half (station y > 0; the slot
-    // runs from the front face y = -0.10 to the back wall, centre at the back y = 0.07). Else the
-    // user stopped short, and why: where the laptop was held, with the push limit.
-    const Eigen::Vector3d& f = r.final_x_in_station;
-    std::ostringstream why;
-    if (f.y() > 0.0)
-      why << "docked";
+    // Per cycle: docked when the laptop's centre got past the site's threshold along its axis
+    // (docking_site.yaml: past the slot's entrance half); else the user stopped short, and where.
+    const char* axes = "xyz";
+    Json cycles = Json::array();
+    int docked = 0;
+    for (int c = 0; c < r.cycles; ++c) {
+      const Eigen::Vector3d& x = r.cycle_max_x[c];
+      std::ostringstream why;
+      if (!r.cycle_complete[c]) {
+        why << "incomplete: the session ended before the cycle did";
+      } else if (r.cycle_max_coord[c] > options_.site.docked_above) {
+        why << "docked";
+        ++docked;
+      } else {
+        why << "blocked: the laptop got no further than world (" << x.x() << ", " << x.y() << ", "
+            << x.z() << ") m (" << axes[options_.site.docked_axis]
+            << " <= " << options_.site.docked_above << "); the user pushed up to "
+            << options_.site.user_max_force << " N and stopped there";
+      }
+      cycles.push_back(
+          {{"cycle", c + 1},
+           {"max_coordinate_m",
+            std::isfinite(r.cycle_max_coord[c]) ? Json(r.cycle_max_coord[c]) : Json(nullptr)},
+           {"outcome", why.str()}});
+    }
+    haptics["cycles"] = std::move(cycles);
+    haptics["docked_cycles"] = docked;
+    std::ostringstream outcome;
+    int complete = 0;
+    for (int c = 0; c < r.cycles; ++c) complete += r.cycle_complete[c];
+    if (complete == 0)
+      outcome << "incomplete: no docking cycle ran to its end";
+    else if (docked == complete)
+      outcome << "docked";
     else
-      why << "blocked: the laptop stopped at station (" << f.x() << ", " << f.y() << ", " << f.z()
-          << ") m, short of the slot; the user pushed up to " << options_.user_max_force
-          << " N and stopped there";
-    haptics["docking_outcome"] = why.str();
+      outcome << "blocked in " << (complete - docked) << " of " << complete
+              << " cycles (haptics.cycles says where)";
+    haptics["docking_outcome"] = outcome.str();
   }
 
   Json& vision = j["vision"];
@@ -754,6 +992,35 @@ Json Station::ReportJson() const {
   overlay["hz"] = r.overlay_seconds > 0 ? r.overlay_frames / r.overlay_seconds : 0.0;
   overlay["ms_mean"] = r.overlay_ms_mean;
   overlay["model_rebuilds"] = r.overlay_rebuilds;
+  overlay["stale_frames"] = r.overlay_stale;
+  overlay["piece_errors"] = r.overlay_piece_errors;
+  overlay["ms"] = dist(r.overlay_ms, 1.0);
+  overlay["contact_snapshot"] = r.contact_snapshot;
+  // Seen and felt: per cycle, the first contact force and the first overlay frame showing the
+  // laptop touching the model, in head-camera frames of the session clock (frame = floor(t fps)).
+  {
+    Json cycles = Json::array();
+    Json worst = nullptr;
+    const size_t nc = std::min(r.seen_touch_t.size(), r.felt_touch_t.size());
+    for (size_t c = 0; c < nc; ++c) {
+      Json e;
+      e["cycle"] = static_cast<int>(c) + 1;
+      const double felt = r.felt_touch_t[c], seen = r.seen_touch_t[c];
+      e["felt_t"] = felt >= 0 ? Json(felt) : Json(nullptr);
+      e["seen_t"] = seen >= 0 ? Json(seen) : Json(nullptr);
+      if (felt >= 0 && seen >= 0 && r.head_fps > 0) {
+        const long gap = static_cast<long>(std::floor(seen * r.head_fps)) -
+                         static_cast<long>(std::floor(felt * r.head_fps));
+        e["gap_frames"] = gap;
+        if (worst.is_null() || std::labs(gap) > std::labs(worst.get<long>())) worst = gap;
+      } else {
+        e["gap_frames"] = nullptr;
+      }
+      cycles.push_back(std::move(e));
+    }
+    j["seen_felt"] = std::move(cycles);
+    j["seen_felt_gap_frames"] = worst;  // the largest |gap| over the cycles (signed); null: none
+  }
   overlay["video"] = r.video;
   overlay["snapshots"] = r.snapshots;
   return j;

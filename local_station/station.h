@@ -13,8 +13,6 @@
 //            rectangles (GreedyVoxelMesh, voxel_mesh.h), CollisionModel::FromMesh (FCL BVH),
 //            HapticController::PublishModel. The haptic loop swaps it in at its next tick
 //            (ModelExchange: no lock, no allocation in the loop). Also frees retired models.
-//   pose     refreshes the station pose (robot_from_station, the fixed placement) every 10 ms for
-//            the controller's watchdog (max_pose_age 0.5 s).
 //   haptic   RtLoop::Run at the controller's rate against the simulated WAM and the simulated user
 //            (the docking path of sim/docking_scenario.h). Its observer (on the loop's
 //            thread, no allocation, no lock) writes each tick into a preallocated trace and notes
@@ -52,6 +50,8 @@
 #include "haptic_ctrl/haptic_device.h"
 #include "haptic_ctrl/rt_loop.h"
 #include "local_station/scene_model.h"
+#include "local_station/site.h"
+#include "local_station/world_model.h"
 #include "sim/simulated_wam_device.h"
 #include "transport/dds_participant.h"
 
@@ -59,9 +59,13 @@ namespace tp::station {
 
 struct StationOptions {
   std::string name = "station";  // for logs and the report
+  // The site (site.h: LoadSite): the remote world's one placement, workspace, contact regions,
+  // arm and compensation, hand-eye, held object, target, head camera, overlay, simulated user.
+  // Required: Check() refuses an options without one (site.path empty).
+  SiteConfig site;
   transport::DdsOptions dds;
   std::vector<std::string> sources;  // accepted region sources; empty: any
-  SceneModelOptions scene;
+  SceneModelOptions scene;           // its workspace is replaced by the site's
   // Collision model: voxels of side voxel_m holding at least min_points_per_voxel received points,
   // their surface merged into rectangles (voxel_mesh.h), CollisionModel::FromMesh. Defaults
   // measured on the docking stream: the slot leaves 5 mm above and below the laptop and a voxel box
@@ -71,25 +75,23 @@ struct StationOptions {
   // runs measured, while the front face keeps ~1270 voxels (of ~2270 at 3 points).
   double voxel_m = 0.0025;
   int min_points_per_voxel = 4;
-  bool haptics = true;       // run the haptic loop (simulated WAM + user)
-  bool docking_user = true;  // the simulated user follows the docking path; else holds still
-  // The simulated user's push limit (sim::UserHandConfig::max_force), N, > 0: blocked, the user
-  // stops pressing harder instead of driving the rendered wall force into the arm's torque limit.
-  double user_max_force = 25.0;
-  double haptic_rate_hz = 1000.0;
-  double haptic_seconds = 0;  // loop run time; 0: the user's path + 0.5 s (then the hand holds)
-  // Head camera: a recorded dataset with one camera (tp_synth headcam_docking); empty: no vision
-  // loop.
+  bool haptics = true;  // run the haptic loop (simulated WAM + user)
+  bool docking_user =
+      true;  // the simulated user follows the site's docking cycle; else holds still
+  // Haptic loop run time; 0: one docking cycle + 0.5 s. Longer: the cycle repeats (the session is
+  // never idle) and the hand holds after the last whole cycle.
+  double haptic_seconds = 0;
+  // Head camera: "" = the site's (head_camera.dataset when its source is "dataset"); else a
+  // recorded dataset with one camera. "none" turns the vision loop off.
   std::string head_dataset;
   bool head_realtime = true;  // play at the recorded rate; false: as fast as possible
   bool head_loop = true;
-  std::string out_dir;             // overlay video and snapshots; empty: none written
-  int snapshot_every = 40;         // overlay frames between PNG snapshots
-  double overlay_rebuild_s = 1.0;  // at most this often the overlay's model mesh is rebuilt
-  Eigen::Vector3f overlay_min{-0.30f, -0.15f, 0.755f};  // station frame: the model part drawn
-  Eigen::Vector3f overlay_max{0.30f, 0.25f, 0.95f};
-  bool quiet = false;  // no event lines on stderr
-  void Check() const;  // throws InputError naming the field
+  std::string out_dir;       // overlay video and snapshots; empty: none written
+  int snapshot_every = 120;  // overlay frames between PNG snapshots
+  bool quiet = false;        // no event lines on stderr
+  void Check() const;        // throws InputError naming the field
+  // The head dataset in effect ("" when none).
+  std::string HeadDataset() const;
 };
 
 // One haptic tick as traced (Fig 9 data).
@@ -98,6 +100,7 @@ struct HapticSample {
   float wall_t = 0;  // s of CLOCK_MONOTONIC since the loop started
   Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
   Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
+  Eigen::Vector3f hand_force_in_robot = Eigen::Vector3f::Zero();  // the handle's force sensor
   float depth = 0;
   int8_t region = 0;  // haptic::Region
   int8_t phase = -1;  // index into the hand's path (-1 after its end)
@@ -115,20 +118,32 @@ struct StationReport {
   // Builder.
   int64_t models_built = 0, models_in_use = 0, build_failures = 0, models_swapped = 0;
   std::vector<double> build_s, model_age_s, station_age_s, wire_latency_s;
+  std::vector<double> capture_to_take_s, capture_to_in_use_s;  // regions with a capture stamp
   int model_triangles = 0, model_points = 0, model_voxels = 0;
+  int pieces = 0;              // world-model pieces (backgrounds + live regions)
+  int64_t pieces_rebuilt = 0;  // piece builds over the session (a region update rebuilds one)
+  std::string last_build_failure;
   // Haptics.
   bool haptics_ran = false;
   haptic::LoopStats loop;
   bool realtime_priority = false;  // SCHED_FIFO granted to the haptic thread
-  double pose_max_gap_s = 0;       // longest gap between station-pose writes (s)
   uint32_t faults = 0;
   std::vector<std::string> phases;  // the hand's path phases
   std::vector<double> phase_end_s;
-  std::vector<double> phase_max_force_n;  // per phase, max |F| while in it
-  std::vector<int> phase_contact_ticks;   // ticks with |F| > 0.5 N
+  std::vector<double> phase_max_force_n;        // per phase, max |F| while in it
+  std::vector<int> phase_contact_ticks;         // ticks with |F| > 0.5 N
+  std::vector<double> free_space_hand_force_n;  // |hand force| on ticks without contact force
   std::vector<std::array<int, haptic::kNumRegions>>
       phase_region_ticks;                                        // per phase, ticks per region
   Eigen::Vector3d final_x_in_station = Eigen::Vector3d::Zero();  // the laptop centre at the end
+  // Per phase: the laptop centre (world frame) at the phase's last tick.
+  std::vector<Eigen::Vector3d> phase_end_x_in_world;
+  int cycles = 0;  // docking cycles in the user's path
+  // Per cycle: the laptop centre's furthest world coordinate along the site's docked axis, and
+  // where it was then (world frame).
+  std::vector<double> cycle_max_coord;
+  std::vector<Eigen::Vector3d> cycle_max_x;
+  std::vector<bool> cycle_complete;  // the loop ran to the cycle's end
   double hand_duration_s = 0;
   // Vision and overlay.
   int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
@@ -136,7 +151,15 @@ struct StationReport {
   double vision_seconds = 0, vision_ms_mean = 0, vision_ms_p95 = 0;
   std::vector<double> vision_ms;  // per frame: tracking + pose
   std::vector<double> pred_err_stale_mm, pred_err_pred_mm, pred_err_stale_deg, pred_err_pred_deg;
-  int64_t overlay_frames = 0, overlay_rebuilds = 0;
+  int64_t overlay_frames = 0, overlay_rebuilds = 0, overlay_stale = 0, overlay_piece_errors = 0;
+  std::vector<double> overlay_ms;  // per stereo frame (live path)
+  std::string contact_snapshot;    // the first overlay frame showing contact (cycle 1)
+  // Seen and felt (issue 14 part 3), per docking cycle: the session time of the first tick with
+  // contact force (|F| > 0.5 N), and of the first overlay frame whose drawn laptop (at the arm's
+  // pose of that frame) overlaps the drawn model; -1 where none.
+  std::vector<double> seen_touch_t;  // filled by the overlay
+  std::vector<double> felt_touch_t;  // from the trace (Report)
+  double head_fps = 0;
   double overlay_seconds = 0, overlay_ms_mean = 0;
   std::vector<std::string> snapshots;  // file names in out_dir
   std::string video;
@@ -179,7 +202,6 @@ class Station {
   void HapticThread();
   void VisionThread();
   void OverlayThread();
-  void PoseThread();
   void Event(const std::string& line);
   static double Now();
 
@@ -195,6 +217,7 @@ class Station {
   std::atomic<long> trace_n_{0};
   std::vector<double> phase_end_;  // hand segment ends (s)
   double run_s_ = 0;               // haptic loop run time (s of tick time)
+  double cycle_s_ = 0;             // one docking cycle of the site's user path (s)
 
   std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
   std::atomic<long> swaps_seen_{0};
@@ -206,16 +229,16 @@ class Station {
   mutable std::mutex mu_;  // guards report_ (non-RT threads only)
   std::condition_variable cv_;
   StationReport report_;
-  haptic::TriangleMesh last_mesh_;
-  uint64_t mesh_version_ = 0;
+  std::unique_ptr<WorldModel> world_;                // written by the builder thread only
+  std::shared_ptr<const WorldSnapshot> last_world_;  // the latest with geometry (mu_)
 
   // Vision -> overlay hand-off (non-RT).
   struct VisionResult;
+  class ArmToolSource;
   std::unique_ptr<VisionResult> vision_result_;
   uint64_t vision_seq_ = 0;
 
-  std::thread pose_thread_, dds_thread_, builder_thread_, haptic_thread_, vision_thread_,
-      overlay_thread_;
+  std::thread dds_thread_, builder_thread_, haptic_thread_, vision_thread_, overlay_thread_;
 };
 
 }  // namespace tp::station

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <map>
 #include <random>
 #include <set>
 
@@ -94,6 +95,69 @@ TEST(VoxelMeshTest, MinPointsAndBadInput) {
   std::vector<Eigen::Vector3i> far{{0, 0, 0}, {5000, 0, 0}};
   EXPECT_THAT([&] { GreedyVoxelMesh(far, 0.01, "ctx"); },
               ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("exceeds 4096")));
+}
+
+// The coloured mesher with one colour class (rgb_quantum 256) is the plain one, triangle for
+// triangle; with exact colours it only splits rectangles, never changes the surface.
+TEST(VoxelMeshTest, ColouredMeshIsThePlainOneSplitByColour) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-0.03, 0.03);
+  std::uniform_int_distribution<int> c(0, 255);
+  std::vector<Vec3> pts;
+  std::vector<std::array<uint8_t, 3>> rgb;
+  for (int i = 0; i < 20000; ++i) {
+    pts.emplace_back(u(rng), u(rng), 0.2 * u(rng));
+    // Two colours split at x = 0, with noise: mean colours vary per voxel.
+    const uint8_t r = static_cast<uint8_t>(pts.back().x() < 0 ? 200 + c(rng) % 50 : c(rng) % 50);
+    rgb.push_back({r, 100, static_cast<uint8_t>(255 - r)});
+  }
+  const VoxelSetOptions o{0.005, 2};
+  std::vector<Eigen::Vector3i> voxels;
+  std::vector<std::array<uint8_t, 3>> vrgb;
+  OccupiedVoxelsColored(pts, rgb, o, &voxels, &vrgb);
+  EXPECT_EQ(voxels, OccupiedVoxels(pts, o));  // same voxels, same order
+  ASSERT_EQ(vrgb.size(), voxels.size());
+  const haptic::TriangleMesh plain = GreedyVoxelMesh(voxels, 0.005, "plain");
+  const ColoredMesh one = GreedyVoxelMeshColored(voxels, vrgb, 0.005, 256, "one class");
+  EXPECT_EQ(one.mesh.vertices, plain.vertices);
+  EXPECT_EQ(one.mesh.triangles, plain.triangles);
+  ASSERT_EQ(one.rgb.size(), plain.triangles.size());
+  double area_plain = 0, area_exact = 0;
+  auto area = [](const haptic::TriangleMesh& m, double* a) {
+    for (const auto& t : m.triangles)
+      *a += 0.5 *
+            (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
+  };
+  const ColoredMesh exact = GreedyVoxelMeshColored(voxels, vrgb, 0.005, 1, "exact");
+  area(plain, &area_plain);
+  area(exact.mesh, &area_exact);
+  EXPECT_NEAR(area_exact, area_plain, 1e-12);  // the same surface
+  EXPECT_GT(exact.mesh.triangles.size(), plain.triangles.size());
+  // Exact colours: every triangle has the mean colour of the voxel it bounds (the voxel whose
+  // centre is half a voxel inside the triangle's centroid, along its normal).
+  std::map<std::array<int, 3>, std::array<uint8_t, 3>> colour_of;
+  for (size_t i = 0; i < voxels.size(); ++i)
+    colour_of[{voxels[i].x(), voxels[i].y(), voxels[i].z()}] = vrgb[i];
+  const haptic::TriangleMesh& m = exact.mesh;
+  for (size_t t = 0; t < m.triangles.size(); t += 2) {
+    const auto& f = m.triangles[t];
+    const Vec3 n = (m.vertices[f[1]] - m.vertices[f[0]]).cross(m.vertices[f[2]] - m.vertices[f[0]]);
+    const Vec3 inner = m.vertices[f[0]] - 0.5 * 0.005 * n.normalized();  // a corner, moved inside
+    const Vec3 probe = inner + 0.25 * 0.005 *
+                                   ((m.vertices[f[1]] - m.vertices[f[0]]).normalized() +
+                                    (m.vertices[f[2]] - m.vertices[f[0]]).normalized());
+    const std::array<int, 3> k = {static_cast<int>(std::lround(probe.x() / 0.005)),
+                                  static_cast<int>(std::lround(probe.y() / 0.005)),
+                                  static_cast<int>(std::lround(probe.z() / 0.005))};
+    ASSERT_TRUE(colour_of.count(k)) << "triangle " << t;
+    EXPECT_EQ(exact.rgb[t], colour_of[k]) << "triangle " << t;
+  }
+  EXPECT_THAT([&] { GreedyVoxelMeshColored(voxels, {}, 0.005, 1, "piece t0 region 1"); },
+              ::testing::ThrowsMessage<InputError>(
+                  ::testing::HasSubstr("piece t0 region 1: 0 colours for")));
+  EXPECT_THAT(
+      [&] { GreedyVoxelMeshColored(voxels, vrgb, 0.005, 0, "piece"); },
+      ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("rgb_quantum must be in 1..256")));
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The main job (make demo): the whole tele-presence session on one machine, on loopback DDS.
-#   1. renders the synthetic datasets (remote docking site, seven cameras; head camera; cube), unless
-#      they are there already (DEMO_RERENDER=1 renders again);
+#   1. renders the synthetic datasets (remote docking site, seven cameras; head camera; cube), and
+#      the site's head-camera session (local_station --write-head-scene: the arm's simulated docking
+#      cycle as the end effector's keyframes, 60 frames/s), unless they are there already
+#      (DEMO_RERENDER=1 renders again);
 #   2. starts the remote acquisition cluster: one tp_acquire per triple (t0, t1, t2), replaying the
 #      docking dataset at its frame rate, looping, publishing over DDS;
 #   3. starts two local stations on the same remote model: `station` (vision loop on the head camera,
@@ -31,6 +33,12 @@ if [ "${DEMO_RERENDER:-0}" = 1 ] || [ ! -f "$out/docking_remote/dataset.yaml" ] 
 else
   echo "[demo] datasets already in $out (DEMO_RERENDER=1 renders them again)"
 fi
+site=local_station/config/docking_site.yaml
+if [ "${DEMO_RERENDER:-0}" = 1 ] || [ ! -f "$out/headcam_session/dataset.yaml" ]; then
+  echo "[demo] rendering the head-camera session of $site (one docking cycle at 60 frames/s; 2-5 minutes on 2 cores)"
+  "$build/bin/local_station" --site "$site" --write-head-scene "$out/headcam_session.yaml"
+  "$build/bin/tp_synth" --out "$out" --overwrite "$out/headcam_session.yaml"
+fi
 
 pids=()
 cleanup() {
@@ -54,13 +62,13 @@ for t in t0 t1 t2; do
 done
 
 echo "[demo] local stations: 'station' (vision + overlay + haptics) and 'station2' (haptics), ${session_s} s"
-"$build/bin/local_station" --name station --domain "$domain" --partition "$partition" --min-backgrounds 3 \
-  --head "$out/headcam_docking" --out "$sess" --duration "$session_s" --report "$sess/station.json" \
+"$build/bin/local_station" --site "$site" --name station --domain "$domain" --partition "$partition" --min-backgrounds 3 \
+  --head "$out/headcam_session" --out "$sess" --duration "$session_s" --report "$sess/station.json" \
   2>"$sess/station.log" &
 st1=$!
 pids+=("$st1")
-"$build/bin/local_station" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
-  --out "$sess" --duration "$session_s" --report "$sess/station2.json" 2>"$sess/station2.log" &
+"$build/bin/local_station" --site "$site" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
+  --head none --out "$sess" --duration "$session_s" --report "$sess/station2.json" 2>"$sess/station2.log" &
 st2=$!
 pids+=("$st2")
 

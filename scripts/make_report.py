@@ -114,6 +114,11 @@ def main(out):
         ages += m.get("age_ms_samples", [])
         metrics["stations"][name] = {
             "model_age_ms": m["age_ms"], "station_age_ms": m["station_age_ms"], "wire_latency_ms": m["wire_latency_ms"],
+            "capture_to_in_use_ms": m.get("capture_to_in_use_ms"), "capture_to_take_ms": m.get("capture_to_take_ms"),
+            "receive_to_in_use_ms": m.get("receive_to_in_use_ms"),
+            "seen_felt_gap_frames": r.get("seen_felt_gap_frames"), "seen_felt": r.get("seen_felt"),
+            "docking_outcome": h.get("docking_outcome"), "docked_cycles": h.get("docked_cycles"),
+            "cycles": h.get("cycles"), "overlay_stale_frames": o.get("stale_frames"),
             "model_build_ms": m["build_ms"], "models_built": m["built"], "models_swapped_in": m.get("swapped_in"),
             "model_triangles": m["triangles"], "model_voxels": m.get("voxels"),
             "haptic_ticks": h["ticks"], "haptic_overruns": h["overruns"], "haptic_realtime_priority": h.get("realtime_priority"),

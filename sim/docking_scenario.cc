@@ -96,4 +96,61 @@ std::vector<HandWaypoint> FreeSpacePath(const Vec3& s, double scale) {
   };
 }
 
+std::vector<HandWaypoint> SessionPathInRobot(const UserSessionSpec& spec, int cycles) {
+  TP_THROW_UNLESS(cycles >= 1, "SessionPathInRobot: cycles must be >= 1, got " << cycles);
+  TP_THROW_UNLESS(!spec.cycle_in_world.empty(), "UserSessionSpec.cycle_in_world is empty");
+  std::vector<HandWaypoint> out;
+  for (int k = 0; k < cycles; ++k)
+    for (HandWaypoint w : spec.cycle_in_world) {
+      w.target_in_robot = spec.robot_from_world * w.target_in_robot;
+      if (k > 0) w.phase += "#" + std::to_string(k + 1);
+      out.push_back(std::move(w));
+    }
+  return out;
+}
+
+std::vector<TrajectorySample> SimulateUserCycle(const UserSessionSpec& spec,
+                                                const TriangleMesh& world_mesh, double sample_hz) {
+  TP_THROW_UNLESS(sample_hz > 0 && sample_hz <= spec.rate_hz,
+                  "SimulateUserCycle: sample_hz must be in (0, rate_hz], got " << sample_hz);
+  const WamModel wam = WamModel::FromYaml(spec.wam_config);
+  SimulatedWamDevice device(wam, TrueArm());
+  haptic::HapticControllerConfig cfg;
+  cfg.rate_hz = spec.rate_hz;
+  cfg.contact_config = haptic::LoadContactConfig(spec.contact_config);
+  cfg.contact_config.sample_period = 1.0 / cfg.rate_hz;
+  cfg.max_pose_age = 1e9;  // static placement
+  cfg.max_model_age = 0.0;
+  cfg.null_kd = 0.3;
+  haptic::HapticController controller(wam, PerfectCompensation(device, wam), cfg);
+  controller.SetStationPose(spec.robot_from_world, 0.0);
+  controller.PublishModel(haptic::CollisionModel::FromMesh(world_mesh, "SimulateUserCycle"), 0.0);
+  UserHandConfig hc;
+  hc.max_force = spec.max_force;
+  const Vec3 start = spec.robot_from_world * spec.start_in_world;
+  UserHand hand(hc, start, SessionPathInRobot(spec, 1));
+  device.Reset(haptic::SolveToolPosition(wam, start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
+  device.SetHand(&hand);
+  const double T = 1.0 / cfg.rate_hz;
+  const long ticks = static_cast<long>(std::ceil(hand.duration() / T)) + 1;
+  const double every = cfg.rate_hz / sample_hz;
+  std::vector<TrajectorySample> out;
+  haptic::DeviceState s;
+  long next = 0;
+  for (long k = 0; k <= ticks; ++k) {
+    s.t = k * T;
+    device.Read(&s.q, &s.qd);
+    const haptic::StepOutput& o = controller.Step(s);
+    if (k >= next) {
+      out.push_back({s.t, o.x_in_robot});
+      next = static_cast<long>(std::llround(out.size() * every));
+    }
+    device.Write(o.tau);
+    device.Advance(T);
+  }
+  TP_THROW_UNLESS(controller.faults() == 0, "SimulateUserCycle: the controller latched "
+                                                << haptic::FaultNames(controller.faults()));
+  return out;
+}
+
 }  // namespace tp::sim

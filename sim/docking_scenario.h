@@ -44,6 +44,32 @@ Eigen::Vector3d DockingStartInStation();
 std::vector<HandWaypoint> ToRobot(const std::vector<HandWaypoint>& in_station,
                                   const Rigid3d& robot_from_station);
 
+// The simulated user's session, simulated ahead of time (no real-time clock) against a known
+// surface: what the head-camera sequence of a site is rendered from (tp_synth headcam_session), so
+// that the end effector the head camera sees moves as the arm will (issue 14: one shared
+// trajectory and clock). The controller, arm and hand are those of the station (same configs,
+// PerfectCompensation: this is the simulation of the user's motion, not the station's
+// controller).
+struct UserSessionSpec {
+  Rigid3d robot_from_world;
+  Eigen::Vector3d start_in_world = Eigen::Vector3d::Zero();
+  std::vector<HandWaypoint> cycle_in_world;  // one docking cycle, world frame
+  double max_force = 25.0;                   // UserHandConfig::max_force
+  std::string wam_config, contact_config;
+  double rate_hz = 1000;
+};
+// The hand path of `cycles` repetitions of the cycle, robot frame; phases of cycle k > 0 get a
+// "#k+1" suffix.
+std::vector<HandWaypoint> SessionPathInRobot(const UserSessionSpec& spec, int cycles);
+struct TrajectorySample {
+  double t = 0;                                          // s since the session start
+  Eigen::Vector3d x_in_robot = Eigen::Vector3d::Zero();  // the tool point (forward kinematics)
+};
+// Runs one cycle closed loop against `world_mesh` (world frame) and samples the tool point every
+// 1/sample_hz s from t = 0 to the cycle's end (inclusive). Throws tp::InputError for bad specs.
+std::vector<TrajectorySample> SimulateUserCycle(const UserSessionSpec& spec,
+                                                const TriangleMesh& world_mesh, double sample_hz);
+
 // A free-space loop in front of the dock (robot frame), `duration` s, for the transparency test.
 std::vector<HandWaypoint> FreeSpacePath(const Eigen::Vector3d& start_in_robot, double scale = 1.0);
 

@@ -150,6 +150,8 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   ASSERT_TRUE(node.running());
 
   StationOptions so;
+  so.site = LoadSite(DefaultSitePath());
+  so.head_dataset = "none";
   so.name = "e2e";
   so.dds.domain_id = domain;
   so.dds.partition = partition;
@@ -168,7 +170,7 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   // 1. Coverage of the ground-truth surface (rendered depth of frame 0: the static scene).
   SceneSnapshot snap;
   ASSERT_TRUE(station.scene().SnapshotIfNewer(0, &snap));
-  const std::vector<Vec3> truth = TruthSurface(dataset, 0, 2, so.scene);
+  const std::vector<Vec3> truth = TruthSurface(dataset, 0, 2, station.options().scene);
   ASSERT_GT(truth.size(), 5000u);
   std::vector<Vec3> missed;
   const double coverage = FractionWithin(truth, snap.points, 0.005, &missed);
@@ -213,7 +215,7 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   EXPECT_GE(coverage, 0.90);
 
   // 2. Docking through the phases, on the model built from received points.
-  ASSERT_EQ(r.phases.size(), 6u);
+  ASSERT_EQ(r.phases.size(), so.site.user_path.size());  // one docking cycle
   auto ticks = [&](const std::string& phase, haptic::Region g) {
     for (size_t i = 0; i < r.phases.size(); ++i)
       if (r.phases[i] == phase) return r.phase_region_ticks[i][static_cast<int>(g)];
@@ -233,9 +235,15 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
       ticks("slide_in", haptic::Region::kInside) + ticks("slide_in", haptic::Region::kInsideBottom),
       500);
   EXPECT_GT(ticks("touch_back", haptic::Region::kInside), 1000);  // in the slot at the end
-  EXPECT_NEAR(r.final_x_in_station.x(), 0.0, 0.01);
-  EXPECT_NEAR(r.final_x_in_station.z(), 0.7875, 0.004);  // between floor and ceiling
-  EXPECT_GT(r.final_x_in_station.y(), 0.0);              // deep in the slot
+  // Where touch_back ends (the cycle then withdraws to the start).
+  size_t back = 0;
+  while (back < r.phases.size() && r.phases[back] != "touch_back") ++back;
+  ASSERT_LT(back, r.phases.size());
+  const Vec3 docked = r.phase_end_x_in_world[back];
+  EXPECT_NEAR(docked.x(), 0.0, 0.01);
+  EXPECT_NEAR(docked.z(), 0.7875, 0.004);  // between floor and ceiling
+  EXPECT_GT(docked.y(), 0.0);              // deep in the slot
+  EXPECT_EQ(station.ReportJson()["haptics"]["docking_outcome"], "docked");
   // 3. No fault.
   EXPECT_EQ(r.faults, haptic::kFaultNone) << haptic::FaultNames(r.faults);
   EXPECT_GE(r.models_built, 2);
@@ -260,6 +268,8 @@ TEST(StationEndToEnd, NodeDeathKeepsTheModelAndTheStationReconnects) {
   };
   auto node = start("first");
   StationOptions so;
+  so.site = LoadSite(DefaultSitePath());
+  so.head_dataset = "none";
   so.name = "death";
   so.dds.domain_id = domain;
   so.dds.partition = partition;
@@ -309,6 +319,8 @@ TEST(StationEndToEnd, TwoStationsShareTheModelPlayedByTpReplay) {
             std::string(TP_E2E_DATA_DIR) + "/tp_replay_" + std::to_string(getpid()) + ".log");
   ASSERT_TRUE(node.running());
   StationOptions so;
+  so.site = LoadSite(DefaultSitePath());
+  so.head_dataset = "none";
   so.dds.domain_id = domain;
   so.dds.partition = partition;
   so.quiet = true;
@@ -361,6 +373,7 @@ TEST(StationEndToEnd, CorruptHeadCameraFrameIsSkippedAndCounted) {
     f << "not a png";
   }
   StationOptions so;
+  so.site = LoadSite(DefaultSitePath());
   so.name = "corrupt";
   so.dds.domain_id = 100 + static_cast<int>((getpid() + 25) % 100);
   so.dds.partition = "e2e_corrupt_" + std::to_string(getpid());
@@ -388,16 +401,19 @@ TEST(StationEndToEnd, CorruptHeadCameraFrameIsSkippedAndCounted) {
 
 // Bad options name the field (no DDS, no thread: Check only).
 TEST(StationOptionsTest, BadOptionsNameTheField) {
-  StationOptions o;
+  StationOptions base;
+  base.site = LoadSite(DefaultSitePath());
+  base.head_dataset = "none";
+  StationOptions o = base;
   EXPECT_NO_THROW(o.Check());
-  o.user_max_force = 0;
+  o.haptic_seconds = -1;
   EXPECT_THAT(tp::InputErrorMessage([&] { o.Check(); }),
-              ::testing::HasSubstr("StationOptions.user_max_force must be > 0 N, got 0"));
-  o = StationOptions();
+              ::testing::HasSubstr("StationOptions.haptic_seconds must be >= 0, got -1"));
+  o = base;
   o.voxel_m = 0.5;
   EXPECT_THAT(tp::InputErrorMessage([&] { o.Check(); }),
               ::testing::HasSubstr("StationOptions.voxel_m must be in [0.001, 0.1] m"));
-  o = StationOptions();
+  o = base;
   o.min_points_per_voxel = 0;
   EXPECT_THAT(tp::InputErrorMessage([&] { o.Check(); }),
               ::testing::HasSubstr("StationOptions.min_points_per_voxel must be >= 1"));

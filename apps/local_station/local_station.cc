@@ -4,8 +4,10 @@
 // user docking the laptop, and (with --head) the vision loop and the HMD overlay on head-camera
 // frames.
 //
-//   local_station --domain 3 --partition demo --head out/demo/headcam_docking --out
-//   out/demo/station local_station --no-haptics --duration 20 --report station.json
+//   local_station --site local_station/config/docking_site.yaml --domain 3 --partition demo \
+//     --out out/demo/station
+//   local_station --no-haptics --head none --duration 20 --report station.json
+//   local_station --site SITE --write-head-scene headcam_session.yaml   (then tp_synth it)
 //
 // Every second a line on stderr: regions received, model version and age, haptic ticks, overruns,
 // faults, vision and overlay rates. At the end: the report (JSON) and, with --out, the Fig 9 trace
@@ -19,7 +21,9 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/yaml.h"
 #include "haptic_ctrl/haptic_controller.h"
+#include "local_station/session_plan.h"
 #include "local_station/station.h"
 
 using namespace tp;
@@ -39,10 +43,20 @@ int main(int argc, char** argv) {
                  "loop and the HMD "
                  "overlay.");
   StationOptions o;
+  std::string site = DefaultSitePath(), write_head_scene,
+              head_template = DefaultHeadSessionTemplate();
   std::string sources, out, report;
   double duration = 0, wait_model = 30;
   int min_backgrounds = 1;
   bool no_haptics = false, hold = false, head_fast = false, json = false;
+  args.AddString("--site", &site, "FILE",
+                 "the site file: placement, workspace, contact, arm, hand-eye, head camera, "
+                 "overlay (local_station/site.h)");
+  args.AddString("--write-head-scene", &write_head_scene, "FILE",
+                 "write the site's head-camera scene (the arm's simulated docking cycle as the "
+                 "tool's keyframes) to FILE for tp_synth, and exit");
+  args.AddString("--head-template", &head_template, "FILE",
+                 "--write-head-scene: the scene template");
   args.AddString("--name", &o.name, "NAME", "station name (logs, report, file names)");
   args.AddInt("--domain", &o.dds.domain_id, "ID", "DDS domain id");
   args.AddString("--partition", &o.dds.partition, "NAME", "DDS partition");
@@ -58,9 +72,8 @@ int main(int argc, char** argv) {
                  "give up (exit 1) when no model arrives within S seconds");
   args.AddFlag("--no-haptics", &no_haptics, "do not run the haptic loop");
   args.AddFlag("--hold", &hold, "the simulated user holds still instead of docking");
-  args.AddString(
-      "--head", &o.head_dataset, "DIR",
-      "head-camera dataset (tp_synth headcam_docking): runs the vision loop and overlay");
+  args.AddString("--head", &o.head_dataset, "DIR|none",
+                 "head-camera dataset instead of the site's (none: no vision loop and overlay)");
   args.AddFlag("--head-fast", &head_fast,
                "play the head-camera frames as fast as possible (default: recorded rate)");
   args.AddString("--out", &out, "DIR",
@@ -80,6 +93,14 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   o.sources = SplitList(sources);
+  if (!write_head_scene.empty())
+    return RunWithExitCodes("local_station", [&]() -> int {
+      const SiteConfig s = LoadSite(site);
+      WriteTextFile(write_head_scene, HeadSessionSceneYaml(s, head_template));
+      std::fprintf(stderr, "local_station: head-camera scene of %s -> %s\n", site.c_str(),
+                   write_head_scene.c_str());
+      return kExitOk;
+    });
   o.haptic_seconds = duration;
   o.haptics = !no_haptics;
   o.docking_user = !hold;
@@ -88,6 +109,7 @@ int main(int argc, char** argv) {
   return RunWithExitCodes("local_station", [&]() -> int {
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
+    o.site = LoadSite(site);
     Station station(o);
     station.Start();
     const auto t_start = std::chrono::steady_clock::now();
