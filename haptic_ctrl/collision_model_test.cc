@@ -133,6 +133,7 @@ ContactConfig PathConfig() {
   c.laptop_size = Vec3(0.03, 0.02, 0.015);
   c.max_substep = 0.006;
   c.swap_fade_time = 0;
+  c.max_hit_triangles = BoxProbe::kMaxHits;  // canonical constraint triangles (pieces == whole)
   return c;
 }
 

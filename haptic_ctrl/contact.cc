@@ -12,6 +12,15 @@ using Vec3 = Eigen::Vector3d;
 
 ContactRenderer::ContactRenderer(const ContactConfig& config)
     : config_(config), probe_(config.laptop_size) {
+  // The constraint planes come from the first 8 triangles the box overlaps in FCL's traversal, as
+  // before the world model had pieces. Collecting 64 and keeping the 8 of lowest global index
+  // (BoxProbe's default, canonical across piece splits) picks planes by index, not by where the
+  // box is: on the received docking model (backgrounds first, overlapping region pieces) the
+  // laptop then caught on the slot's lips and both demo stations latched torque_limit (2 of 2
+  // cycles blocked, 77 N); with 8 both docked every cycle, no fault (make demo, 2026-12-16).
+  // Pieced and whole models then agree exactly only where at most 8 triangles overlap
+  // (ContactConfig::max_hit_triangles = 64 restores the canonical choice).
+  probe_.set_hit_capacity(config.max_hit_triangles);
   config_.Check("ContactConfig");
 }
 

@@ -85,6 +85,8 @@ void ContactConfig::Check(const std::string& context) const {
                   context << ": swap_fade_time must be in [0, 10] s, got " << swap_fade_time);
   TP_THROW_UNLESS(std::isfinite(swap_fade_min_force) && swap_fade_min_force >= 0,
                   context << ": swap_fade_min_force must be >= 0, got " << swap_fade_min_force);
+  TP_THROW_UNLESS(max_hit_triangles >= 1 && max_hit_triangles <= 64,
+                  context << ": max_hit_triangles must be in [1, 64], got " << max_hit_triangles);
 }
 
 namespace {
@@ -121,6 +123,7 @@ ContactConfig FromReader(const YamlReader& r, const std::string& name) {
   c.sample_period = root.GetDouble("sample_period", c.sample_period);
   c.swap_fade_time = root.GetDouble("swap_fade_time", c.swap_fade_time);
   c.swap_fade_min_force = root.GetDouble("swap_fade_min_force", c.swap_fade_min_force);
+  c.max_hit_triangles = root.GetInt("max_hit_triangles", c.max_hit_triangles);
   c.Check(name);
   return c;
 }

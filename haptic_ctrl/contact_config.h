@@ -39,6 +39,10 @@ struct ContactConfig {
   // one over swap_fade_time instead of in one tick; 0 = off. >= 0 each.
   double swap_fade_time = 0.5;       // s
   double swap_fade_min_force = 0.5;  // N
+  // Triangles a constraint query collects (BoxProbe::set_hit_capacity, 1..BoxProbe::kMaxHits):
+  // 8 = the first 8 FCL's traversal finds (the docking default; see contact.cc); kMaxHits = the 8
+  // of lowest global index among up to 64, identical for a model and any split of it into pieces.
+  int max_hit_triangles = 8;
 
   ContactConfig();  // fills `table` with the paper's Table 2
   // Throws tp::InputError (prefixed by `context`) for a negative or non-finite gain, a

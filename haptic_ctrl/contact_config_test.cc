@@ -48,6 +48,8 @@ TEST(ContactConfigTest, BadConfigsNameTheField) {
               HasSubstr("c.yaml: swap_fade_time must be in [0, 10] s, got -0.1"));
   EXPECT_THAT(ErrorOf(ConfigText(high, rot, "swap_fade_min_force: -1\n")),
               HasSubstr("c.yaml: swap_fade_min_force must be >= 0, got -1"));
+  EXPECT_THAT(ErrorOf(ConfigText(high, rot, "max_hit_triangles: 65\n")),
+              HasSubstr("c.yaml: max_hit_triangles must be in [1, 64], got 65"));
 }
 
 }  // namespace
