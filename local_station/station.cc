@@ -626,7 +626,7 @@ void Station::OverlayThread() {
   LiveOverlayStats ls;
   VisionResult vr;
   std::vector<double> ms;
-  int64_t n = 0, rebuilds = 0, stale = 0, piece_errors = 0;
+  int64_t n = 0, rebuilds = 0, stale = 0, piece_errors = 0, model_pixels = 0;
   bool contact_saved = false;
   const int video_every = std::max(1, static_cast<int>(std::lround(head_fps / 20.0)));
   const double t_begin = Now();
@@ -695,6 +695,7 @@ void Station::OverlayThread() {
     ms.push_back((Now() - t0) * 1e3);
     ++n;
     stale += of.stale;
+    model_pixels += cv::countNonZero(of.left_ids == LiveOverlay::kRemoteModelId);
     bool touch_first = false;
     if (world->collision && cycle_s_ > 0) {
       const Vec3 centre =
@@ -736,6 +737,9 @@ void Station::OverlayThread() {
     report_.overlay_rebuilds = rebuilds;
     report_.overlay_stale = stale;
     report_.overlay_piece_errors = piece_errors;
+    report_.overlay_model_pixels = model_pixels;
+    report_.overlay_pieces = static_cast<int>(overlay.num_pieces());
+    report_.overlay_triangles = overlay.num_triangles();
     report_.overlay_seconds = Now() - t_begin;
     report_.overlay_ms_mean = Mean(ms);
     report_.overlay_ms.push_back(ms.back());
@@ -994,6 +998,10 @@ Json Station::ReportJson() const {
   overlay["model_rebuilds"] = r.overlay_rebuilds;
   overlay["stale_frames"] = r.overlay_stale;
   overlay["piece_errors"] = r.overlay_piece_errors;
+  overlay["pieces"] = r.overlay_pieces;
+  overlay["triangles"] = r.overlay_triangles;
+  overlay["model_pixels_mean"] =
+      r.overlay_frames > 0 ? static_cast<double>(r.overlay_model_pixels) / r.overlay_frames : 0.0;
   overlay["ms"] = dist(r.overlay_ms, 1.0);
   overlay["contact_snapshot"] = r.contact_snapshot;
   // Seen and felt: per cycle, the first contact force and the first overlay frame showing the

@@ -8,24 +8,29 @@
 //            node leaves the model as it is ("keeping the last model" on stderr,
 //            stats().node_events), a node that comes back has its old regions dropped and streams
 //            again (DDS rediscovers it).
-//   builder  when the scene model's version changed: snapshot (points inside the workspace),
-//            voxels with at least min_points_per_voxel points, their exposed faces merged into
-//            rectangles (GreedyVoxelMesh, voxel_mesh.h), CollisionModel::FromMesh (FCL BVH),
-//            HapticController::PublishModel. The haptic loop swaps it in at its next tick
-//            (ModelExchange: no lock, no allocation in the loop). Also frees retired models.
+//   builder  when the scene model changed: WorldModel::Update (world_model.h) rebuilds only the
+//            changed pieces (merged background, one per live region: voxels, greedy mesh, FCL BVH,
+//            received colours) and publishes a snapshot; the haptic loop gets a CollisionModel of
+//            the same pieces through HapticController::PublishModel (ModelExchange: no lock, no
+//            allocation in the loop; retired models freed here).
 //   haptic   RtLoop::Run at the controller's rate against the simulated WAM and the simulated user
 //            (the docking path of sim/docking_scenario.h). Its observer (on the loop's
 //            thread, no allocation, no lock) writes each tick into a preallocated trace and notes
 //            when a new model was swapped in.
 //   vision   head-camera frames from a FrameSource (recorded dataset; RecordedFrameSource skips and
-//            counts a corrupt frame), fiducial tracking and pose (VisualRegistration), and the
-//            one-frame constant-velocity prediction of cam_from_fiducials that hides a frame of
-//            latency (measured against the dataset's ground truth when it has hmd_from_fiducials).
-//   overlay  renders the latest registration with OverlayRenderer: the received model (its points
-//            inside `overlay_min/max` as 5 mm voxels, merged; rebuilt at most every
-//            overlay_rebuild_s) and the virtual laptop, side by side; writes a video (MJPG .avi)
-//            and PNG snapshots. Runs at nice 10 (the CPU ray tracer takes ~100-140 ms per stereo
-//            frame here and would otherwise age the model).
+//            counts a corrupt frame), fiducial tracking and pose (VisualRegistration) with the
+//            arm's forward kinematics from the loop's trace at the frame's time (ArmToolSource),
+//            and the one-frame constant-velocity prediction of cam_from_fiducials that hides a
+//            frame of latency (measured against the dataset's ground truth when it has
+//            hmd_from_fiducials).
+//   overlay  LiveOverlay (overlay_live.h, one thread): the world snapshot's pieces in their
+//   received
+//            colours (reconciled piece by piece), the laptop at the arm's forward kinematics of the
+//            frame, the hand in front, the robot hidden, side by side; frames from poses older than
+//            0.1 s marked stale; seen contact = the drawn laptop box against the snapshot's
+//            CollisionModel (the one the loop touches); video (MJPG, 20 Hz) and PNG snapshots.
+// SITE: everything about the site comes from StationOptions::site (site.h); the head sequence is
+// played on the session clock (frame k at k / fps of tick time) when the site says sync: session.
 //
 // MODEL AGE (issue 8, "remote change to collision model in use"), per swapped-in model, on this
 // host's clocks: wire latency of the newest region in it (DDS source timestamp to take) plus the
@@ -152,8 +157,11 @@ struct StationReport {
   std::vector<double> vision_ms;  // per frame: tracking + pose
   std::vector<double> pred_err_stale_mm, pred_err_pred_mm, pred_err_stale_deg, pred_err_pred_deg;
   int64_t overlay_frames = 0, overlay_rebuilds = 0, overlay_stale = 0, overlay_piece_errors = 0;
-  std::vector<double> overlay_ms;  // per stereo frame (live path)
-  std::string contact_snapshot;    // the first overlay frame showing contact (cycle 1)
+  std::vector<double> overlay_ms;    // per stereo frame (live path)
+  int64_t overlay_model_pixels = 0;  // left-eye pixels showing the remote model, summed
+  int overlay_pieces = 0;
+  int64_t overlay_triangles = 0;
+  std::string contact_snapshot;  // the first overlay frame showing contact (cycle 1)
   // Seen and felt (issue 14 part 3), per docking cycle: the session time of the first tick with
   // contact force (|F| > 0.5 N), and of the first overlay frame whose drawn laptop (at the arm's
   // pose of that frame) overlaps the drawn model; -1 where none.

@@ -218,6 +218,33 @@ def main(out):
             [[p["name"], p["max_force_n"], p["contact_ticks"]] for p in s["phases"]],
             ["phase", "max |F| (N)", "ticks with |F| > 0.5 N"]))
         body.append("<p>Events: " + "; ".join(html.escape(e) for e in s["events"]) + "</p>")
+        if s.get("cycles"):
+            body.append(f"<p>Docking: <b>{html.escape(str(s.get('docking_outcome')))}</b></p>" + table(
+                [[c["cycle"], c["outcome"]] for c in s["cycles"]], ["cycle", "outcome"]))
+        parts = [("capture (node wall-clock stamp) to take", s.get("capture_to_take_ms")),
+                 ("receive to model in use", s.get("receive_to_in_use_ms")),
+                 ("capture to model in use", s.get("capture_to_in_use_ms"))]
+        if any(p and p.get("n") for _, p in parts):
+            body.append(f"<h3>{html.escape(name)}: model age in its parts</h3>" + table(
+                [[lab, p.get("p50"), p.get("p95"), p.get("max"), p.get("n")] for lab, p in parts if p],
+                ["part", "p50 (ms)", "p95 (ms)", "max (ms)", "models"]))
+        sf = s.get("seen_felt") or []
+        if sf:
+            trace = read_csv(os.path.join(sess, f"{name}_haptics.csv"))
+            def force_at(t):
+                if t is None or not trace:
+                    return None
+                for row in trace:
+                    if float(row["t"]) >= t:
+                        return float(row["f"])
+                return None
+            body.append(f"<h3>{html.escape(name)}: seen and felt</h3>" + table(
+                [[c["cycle"], c.get("felt_t"), fmt(force_at(c.get("felt_t"))), c.get("seen_t"), c.get("gap_frames")] for c in sf],
+                ["cycle", "first contact force (s)", "|F| then (N)", "first overlay frame showing contact (s)",
+                 "gap (head frames)"]))
+            snap = stations[name]["overlay"].get("contact_snapshot")
+            if snap:
+                body.append(f"<p>The frame seen at the first contact (cycle 1):</p><img src='session/{html.escape(snap)}' width='900'>")
         pr = s["prediction"]
         if pr["stale_mm"]["n"]:
             body.append(f"<p>Vision: {s['vision_frames']} frames, {s['vision_skipped']} skipped, {s['vision_tracked']} tracked. "
