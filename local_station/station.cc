@@ -92,6 +92,12 @@ struct Station::VisionResult {
 double Station::Now() { return haptic::RtLoop::MonotonicSeconds(); }
 
 namespace {
+// The head camera's calibration: the site's rig file, else the head dataset's own.
+PinholeCamera HeadCamera(const SiteConfig& site, const std::string& head_dir) {
+  return site.head_calibration.empty() ? DatasetReader(head_dir).rig().camera(CameraId{0}).camera
+                                       : ReadRig(site.head_calibration).camera(CameraId{0}).camera;
+}
+
 SceneModelOptions WithSiteWorkspace(SceneModelOptions o, const SiteConfig& site) {
   o.workspace_min = site.workspace_min;
   o.workspace_max = site.workspace_max;
@@ -474,9 +480,7 @@ void Station::VisionThread() {
   ro.read.depth = false;
   ro.read.masks = false;
   RecordedFrameSource source(head_dir, ro);
-  const PinholeCamera camera = site.head_calibration.empty()
-                                   ? source.rig().camera(CameraId{0}).camera
-                                   : ReadRig(site.head_calibration).camera(CameraId{0}).camera;
+  const PinholeCamera camera = HeadCamera(site, head_dir);
   RegistrationOptions rops;
   rops.fiducials_from_tool = site.tool_from_fiducials.Inverse();  // the site's hand-eye
   VisualRegistration reg(camera, MakeTargetLayout(site.fiducial_centers, site.path + ": target"),
@@ -584,9 +588,7 @@ void Station::VisionThread() {
 void Station::OverlayThread() {
   const SiteConfig& site = options_.site;
   const std::string head_dir = options_.HeadDataset();
-  const PinholeCamera camera = site.head_calibration.empty()
-                                   ? DatasetReader(head_dir).rig().camera(CameraId{0}).camera
-                                   : ReadRig(site.head_calibration).camera(CameraId{0}).camera;
+  const PinholeCamera camera = HeadCamera(site, head_dir);
   OverlayOptions oo;
   oo.robot_from_world = site.robot_from_world;  // the one placement (the haptics' too)
   oo.laptop_size = site.object_size;
@@ -625,7 +627,6 @@ void Station::OverlayThread() {
   OverlayFrame of;
   LiveOverlayStats ls;
   VisionResult vr;
-  std::vector<double> ms;
   int64_t n = 0, rebuilds = 0, stale = 0, piece_errors = 0, model_pixels = 0;
   bool contact_saved = false;
   const int video_every = std::max(1, static_cast<int>(std::lround(head_fps / 20.0)));
@@ -692,7 +693,7 @@ void Station::OverlayThread() {
     ages.arm_s = ages.head_s + vr.arm_age_s;
     overlay.Render(vr.image, vr.reg.cam_from_robot, cam_from_laptop_fiducials, vr.robot_from_tool,
                    ages, &of, &ls);
-    ms.push_back((Now() - t0) * 1e3);
+    const double frame_ms = (Now() - t0) * 1e3;
     ++n;
     stale += of.stale;
     model_pixels += cv::countNonZero(of.left_ids == LiveOverlay::kRemoteModelId);
@@ -741,8 +742,8 @@ void Station::OverlayThread() {
     report_.overlay_pieces = static_cast<int>(overlay.num_pieces());
     report_.overlay_triangles = overlay.num_triangles();
     report_.overlay_seconds = Now() - t_begin;
-    report_.overlay_ms_mean = Mean(ms);
-    report_.overlay_ms.push_back(ms.back());
+    report_.overlay_ms.push_back(frame_ms);
+    report_.overlay_ms_mean += (frame_ms - report_.overlay_ms_mean) / n;  // running mean
     report_.video = video_name;
   }
 }

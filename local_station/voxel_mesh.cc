@@ -29,9 +29,8 @@ std::vector<Eigen::Vector3i> OccupiedVoxels(const std::vector<Eigen::Vector3d>& 
     const Eigen::Vector3d q = p * inv;
     if (q.cwiseAbs().maxCoeff() > 1e6) continue;  // beyond the key's 21 bits per axis
     const int64_t x = std::llround(q.x()), y = std::llround(q.y()), z = std::llround(q.z());
-    const uint64_t key = (static_cast<uint64_t>(x + (1 << 20)) << 42) |
-                         (static_cast<uint64_t>(y + (1 << 20)) << 21) |
-                         static_cast<uint64_t>(z + (1 << 20));
+    const uint64_t key =
+        VoxelKey(Eigen::Vector3i(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z)));
     if (++count[key] == options.min_points)
       out.emplace_back(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z));
   }
@@ -222,9 +221,8 @@ void OccupiedVoxelsColored(const std::vector<Eigen::Vector3d>& points,
     const Eigen::Vector3d q = p * inv;
     if (q.cwiseAbs().maxCoeff() > 1e6) continue;  // beyond the key's 21 bits per axis
     const int64_t x = std::llround(q.x()), y = std::llround(q.y()), z = std::llround(q.z());
-    const uint64_t key = (static_cast<uint64_t>(x + (1 << 20)) << 42) |
-                         (static_cast<uint64_t>(y + (1 << 20)) << 21) |
-                         static_cast<uint64_t>(z + (1 << 20));
+    const uint64_t key =
+        VoxelKey(Eigen::Vector3i(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z)));
     auto [it, fresh] = cells.try_emplace(key);
     Cell& c = it->second;
     if (fresh && base) {  // the points base holds here
