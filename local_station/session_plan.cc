@@ -16,6 +16,9 @@ sim::UserSessionSpec SessionSpec(const SiteConfig& site) {
   for (const SiteWaypoint& w : site.user_path)
     s.cycle_in_world.push_back({w.to_in_world, w.seconds, w.phase});
   s.max_force = site.user_max_force;
+  s.lead_slow = site.user_lead_slow;
+  s.lead_stop = site.user_lead_stop;
+  s.give_up_after = site.user_give_up_after;
   s.wam_config = site.wam_config;
   s.contact_config = site.contact_config;
   s.rate_hz = site.rate_hz;

@@ -155,6 +155,22 @@ SiteConfig ParseSite(const std::string& text, const std::string& name,
   s.user_max_force = user.GetDouble("max_force", 25.0);
   TP_THROW_UNLESS(s.user_max_force > 0,
                   user.Location() << ".max_force: must be > 0 N, got " << s.user_max_force);
+  if (user.Has("waits_for_tool")) {
+    const YamlNode w = user["waits_for_tool"];
+    s.user_lead_slow = w.GetDouble("lead_slow");
+    s.user_lead_stop = w.GetDouble("lead_stop");
+    s.user_give_up_after = w.GetDouble("give_up_after");
+    TP_THROW_UNLESS(std::isfinite(s.user_lead_slow) && s.user_lead_slow > 0,
+                    w.Required("lead_slow").Location()
+                        << ": must be > 0 m, got " << s.user_lead_slow);
+    TP_THROW_UNLESS(std::isfinite(s.user_lead_stop) && s.user_lead_stop > s.user_lead_slow,
+                    w.Required("lead_stop").Location()
+                        << ": must be > lead_slow (" << s.user_lead_slow << " m), got "
+                        << s.user_lead_stop);
+    TP_THROW_UNLESS(s.user_give_up_after > 0, w.Required("give_up_after").Location()
+                                                  << ": must be > 0 s, got "
+                                                  << s.user_give_up_after);
+  }
   const YamlNode docked = user.Required("docked_when");
   const std::string axis = docked.GetString("axis");
   TP_THROW_UNLESS(axis == "x" || axis == "y" || axis == "z",

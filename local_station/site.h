@@ -21,6 +21,7 @@
 //   overlay: {box_min: [..], box_max: [..], eye_offset_m: 0.065, robot_hide: {radius, length}}
 //   simulated_user: {scene: FILE, object: NAME, start: [x,y,z], waypoints: [{to: [x,y,z], s: T,
 //   phase: NAME}], max_force: N,
+//                    waits_for_tool: {lead_slow: M, lead_stop: M, give_up_after: S},  # optional
 //                    docked_when: {axis: y, above: 0.0}}                # world frame
 // Every field is required unless shown with a default in SiteConfig. Errors are tp::InputError
 // naming the file and the field.
@@ -28,6 +29,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -72,6 +74,11 @@ struct SiteConfig {
   Eigen::Vector3d user_start = Eigen::Vector3d::Zero();  // world frame
   std::vector<SiteWaypoint> user_path;
   double user_max_force = 25.0;
+  // The user waits for the tool (sim::UserHandConfig::lead_slow, lead_stop, give_up_after);
+  // absent: the path runs on the session clock.
+  double user_lead_slow = std::numeric_limits<double>::infinity();
+  double user_lead_stop = std::numeric_limits<double>::infinity();
+  double user_give_up_after = std::numeric_limits<double>::infinity();
   int docked_axis = 1;  // 0 x, 1 y, 2 z: docked when the laptop ends with this coordinate above
   double docked_above = 0.0;
 

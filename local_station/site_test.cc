@@ -68,6 +68,10 @@ TEST(SiteTest, ShippedDockingSiteLoadsWithThePlacementOfTheSimulations) {
   EXPECT_TRUE(fs::exists(s.contact_config));
   EXPECT_TRUE(fs::exists(s.compensation));
   EXPECT_EQ(s.docked_axis, 1);
+  // The user waits for the laptop (sim::UserHandConfig; docking_scenario_test replays why).
+  EXPECT_EQ(s.user_lead_slow, 0.03);
+  EXPECT_EQ(s.user_lead_stop, 0.05);
+  EXPECT_EQ(s.user_give_up_after, 6.0);
 }
 
 TEST(SiteTest, MissingPlacementIsRefusedNamingTheField) {
@@ -98,6 +102,11 @@ TEST(SiteTest, BadFieldsAreRefusedNamingFileAndField) {
               HasSubstr("simulated_user.docked_when.axis: x, y or z, got 'w'"));
   EXPECT_THAT(ErrorOf("head_camera:", "head_camera: {source: webcam}"),
               HasSubstr("head_camera.source: 'dataset' or 'none', got 'webcam'"));
+  EXPECT_THAT(ErrorOf("waits_for_tool:",
+                      "  waits_for_tool: {lead_slow: 0.05, lead_stop: 0.03, give_up_after: 6}"),
+              HasSubstr("simulated_user.waits_for_tool.lead_stop: must be > lead_slow"));
+  EXPECT_THAT(ErrorOf("waits_for_tool:", "  waits_for_tool: {lead_slow: 0.03, lead_stop: 0.05}"),
+              HasSubstr("give_up_after"));
   EXPECT_THROW(LoadSite("/nonexistent/site.yaml"), InputError);
 }
 

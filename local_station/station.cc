@@ -145,8 +145,7 @@ Station::Station(const StationOptions& options)
             : 1;
     std::vector<sim::HandWaypoint> path = sim::SessionPathInRobot(spec, cycles);
     if (!options_.docking_user) path = {{rw * site.user_start, 5.0, "hold"}};
-    sim::UserHandConfig hand_config;
-    hand_config.max_force = site.user_max_force;
+    const sim::UserHandConfig hand_config = spec.Hand();
     hand_ = std::make_unique<sim::UserHand>(hand_config, rw * site.user_start, path);
     device_->Reset(haptic::SolveToolPosition(*wam_, rw * site.user_start,
                                              haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
@@ -160,6 +159,8 @@ Station::Station(const StationOptions& options)
     report_.hand_duration_s = hand_->duration();
     report_.cycles = options_.docking_user ? cycles : 0;
   }
+  report_.seen_touch_t.assign(std::max(1, report_.cycles), -1.0);
+  report_.drawn_touch_t.assign(std::max(1, report_.cycles), -1.0);
 }
 
 Station::~Station() { Stop(); }
@@ -393,9 +394,12 @@ void Station::HapticThread() {
     // The simulated arm and hand advance one period per tick (RtLoop::Run calls Advance(period)),
     // so the hand's path runs on tick time; a late tick delays it rather than skipping ahead.
     const double t = static_cast<double>(k) * period;
+    if (o.faults != haptic::kFaultNone && fault_tick_.load(std::memory_order_relaxed) < 0)
+      fault_tick_.store(k, std::memory_order_release);
     if (static_cast<size_t>(k) < cap) {
       HapticSample& h = trace_[k];
       h.t = t;
+      h.path_t = hand_ ? hand_->PathTime(t) : t;
       h.wall_t = static_cast<float>(s.t - t_start);
       h.force_in_robot = o.force_in_robot.cast<float>();
       h.hand_force_in_robot = device_->sensor().force_in_robot.cast<float>();
@@ -405,7 +409,7 @@ void Station::HapticThread() {
       h.constraints = static_cast<uint8_t>(o.contact.num_constraints);
       int8_t ph = -1;
       for (int i = 0; i < nphases; ++i)
-        if (t < phase_end_[i]) {
+        if (h.path_t < phase_end_[i]) {
           ph = static_cast<int8_t>(i);
           break;
         }
@@ -421,6 +425,7 @@ void Station::HapticThread() {
   report_.realtime_priority = rt;
   report_.loop = st;
   report_.faults = controller_->faults();
+  if (hand_) report_.user = hand_->path_stats();
   haptics_done_ = true;
 }
 
@@ -438,17 +443,28 @@ class Station::ArmToolSource : public ToolPoseSource {
     offset_ = R_ * st_->options_.site.tool_from_object.translation;
     rate_ = st_->options_.site.rate_hz;
   }
+  // t: the frame's time on the user's path clock; the tick is the first whose path time reaches
+  // it (path time never runs backwards).
   bool RobotFromTool(int64_t /*frame*/, double t, Rigid3d* robot_from_tool) override {
-    const long want = static_cast<long>(std::llround(t * rate_));
     const double give_up = Now() + max_wait_s_;
     long n = st_->trace_n_.load(std::memory_order_acquire);
-    while (n <= want && !st_->haptics_done_.load() && !st_->stop_.load() && Now() < give_up) {
+    auto reached = [&] { return n > 0 && st_->trace_[n - 1].path_t >= t - 0.5 / rate_; };
+    while (!reached() && !st_->haptics_done_.load() && !st_->stop_.load() && Now() < give_up) {
       std::this_thread::sleep_for(std::chrono::microseconds(500));
       n = st_->trace_n_.load(std::memory_order_acquire);
     }
     if (n <= 0) return false;
-    const long k = std::min(want, n - 1);
-    last_age_s_ = st_->haptics_done_.load() ? 0.0 : static_cast<double>(want - k) / rate_;
+    long lo = 0, hi = n - 1;  // the first k in [0, n) with path_t >= t (n - 1 if none)
+    while (lo < hi) {
+      const long mid = (lo + hi) / 2;
+      if (st_->trace_[mid].path_t >= t - 0.5 / rate_)
+        hi = mid;
+      else
+        lo = mid + 1;
+    }
+    const long k = lo;
+    last_age_s_ =
+        st_->haptics_done_.load() || reached() ? 0.0 : std::max(0.0, t - st_->trace_[k].path_t);
     const Eigen::Vector3d x = st_->trace_[k].x_in_robot.cast<double>();
     *robot_from_tool = Rigid3d(R_, x - offset_);
     return true;
@@ -475,7 +491,9 @@ void Station::VisionThread() {
     if (stop_) return;
   }
   RecordedSourceOptions ro;
-  ro.pacing = options_.head_realtime ? Pacing::kRealTime : Pacing::kAsFastAsPossible;
+  // On the session's clock the frames are taken as the user's path clock reaches them (below):
+  // the source itself is not paced.
+  ro.pacing = options_.head_realtime && !sync ? Pacing::kRealTime : Pacing::kAsFastAsPossible;
   ro.loop = options_.head_loop;
   ro.read.depth = false;
   ro.read.masks = false;
@@ -518,13 +536,40 @@ void Station::VisionThread() {
     Rigid3d pose;
   } p1, p2;
   std::vector<double> e_stale_mm, e_pred_mm, e_stale_deg, e_pred_deg;
+  haptic::BoxProbe seen_probe(site.object_size);
+  const Rigid3d world_from_robot = site.robot_from_world.Inverse();
+  int report_cycles = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    report_cycles = report_.cycles;
+  }
   const double t_begin = Now();
+  int64_t last_global = -1, dropped = 0, dropped_now = 0;
   while (!stop_) {
+    if (sync) {
+      // A live head camera on the user's clock: the newest frame at the path time the haptic loop
+      // has reached (frame g at g / fps s; the one-cycle sequence repeats with the cycles). A user
+      // standing still waiting for the laptop shows no new frame; frames the loop was too slow
+      // for are dropped (counted), as a camera's are.
+      const long n = trace_n_.load(std::memory_order_acquire);
+      const int64_t g =
+          n > 0 ? static_cast<int64_t>(std::floor(trace_[n - 1].path_t * fps + 1e-9)) : 0;
+      if (g <= last_global) {
+        if (haptics_done_.load()) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      dropped_now = last_global >= 0 ? g - last_global - 1 : 0;
+      dropped += dropped_now;
+      last_global = g;
+      loops = g / seq_frames;
+      source.Seek(g % seq_frames);
+    }
     if (!source.Next(&fs_in)) break;
     const Frame& f = fs_in.frames[0];
-    if (f.frame_index < last_index) ++loops;
+    if (!sync && f.frame_index < last_index) ++loops;
     last_index = f.frame_index;
-    // The frame's time on the session's clock.
+    // The frame's time on the session's clock (the user's path clock).
     const double session_t =
         sync ? (static_cast<double>(loops * seq_frames + f.frame_index)) / fps : f.timestamp_s;
     const double t0 = Now();
@@ -551,18 +596,45 @@ void Station::VisionThread() {
     } else {
       p1.valid = p2.valid = false;
     }
+    Rigid3d robot_from_tool;
+    const bool have_tool = tool.RobotFromTool(f.frame_index, session_t, &robot_from_tool);
+    const double arm_age_s = arm ? arm->last_age_s() : 0.0;
+    // Seen contact (StationReport::seen_touch_t) at every frame the camera delivered since the
+    // last one taken (those dropped too: the registration is checked, not the vision loop's
+    // rate): the laptop where the overlay draws it (the arm's pose of that frame), against the
+    // model it draws (the newest snapshot).
+    int seen_cycle = -1;
+    double seen_t = -1;
+    if (have_tool && sync && cycle_s_ > 0) {
+      const std::shared_ptr<const WorldSnapshot> w = world_->snapshot();
+      for (int64_t h = std::max<int64_t>(0, last_global - dropped_now);
+           h <= last_global && w && w->collision; ++h) {
+        const double th = static_cast<double>(h) / fps;
+        Rigid3d rt = robot_from_tool;
+        if (h != last_global && !tool.RobotFromTool(h % seq_frames, th, &rt)) continue;
+        const Vec3 centre = world_from_robot * (rt * site.tool_from_object.translation);
+        if (seen_probe.Collides(*w->collision, centre)) {
+          seen_cycle = std::min(std::max(1, report_cycles) - 1, static_cast<int>(th / cycle_s_));
+          seen_t = th;
+          break;
+        }
+      }
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
+      if (seen_cycle >= 0 && report_.seen_touch_t[seen_cycle] < 0)
+        report_.seen_touch_t[seen_cycle] = seen_t;
       vision_result_->image = f.image.clone();
       vision_result_->reg = out;
       vision_result_->frame = f.frame_index;
-      vision_result_->have_tool =
-          tool.RobotFromTool(f.frame_index, session_t, &vision_result_->robot_from_tool);
+      vision_result_->have_tool = have_tool;
+      vision_result_->robot_from_tool = robot_from_tool;
       vision_result_->session_t = session_t;
       vision_result_->received_s = t0;
-      vision_result_->arm_age_s = arm ? arm->last_age_s() : 0.0;
+      vision_result_->arm_age_s = arm_age_s;
       ++vision_seq_;
       report_.vision_frames = frames;
+      report_.vision_dropped = dropped;
       report_.vision_tracked = tracked;
       report_.vision_posed = posed;
       report_.vision_skipped = source.stats().skipped;
@@ -614,7 +686,6 @@ void Station::OverlayThread() {
   const double head_fps = DatasetReader(head_dir).info().fps;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    report_.seen_touch_t.assign(max_cycles, -1.0);
     report_.head_fps = head_fps;
   }
   // The overlay's pieces: world-model piece key -> (overlay key, the scene version drawn).
@@ -704,8 +775,8 @@ void Station::OverlayThread() {
       const int c = std::min(max_cycles - 1, static_cast<int>(vr.session_t / cycle_s_));
       if (c >= 0 && probe.Collides(*world->collision, centre)) {
         std::lock_guard<std::mutex> lock(mu_);
-        if (report_.seen_touch_t[c] < 0) {
-          report_.seen_touch_t[c] = vr.session_t;
+        if (report_.drawn_touch_t[c] < 0) {
+          report_.drawn_touch_t[c] = vr.session_t;
           touch_first = c == 0;
         }
       }
@@ -787,13 +858,17 @@ StationReport Station::Report() const {
     r.cycle_max_coord.assign(r.cycles, -std::numeric_limits<double>::infinity());
     r.cycle_max_x.assign(r.cycles, Eigen::Vector3d::Zero());
     r.cycle_complete.assign(r.cycles, false);
-    const double t_last = n > 0 ? trace_[n - 1].t : 0.0;
+    // Cycles on the user's path clock (a user who stood still did not start the next cycle).
+    const double t_last = n > 0 ? trace_[n - 1].path_t : 0.0;
     for (int c = 0; c < r.cycles; ++c) r.cycle_complete[c] = t_last >= (c + 1) * cycle_s_ - 1e-3;
+    const long fault_tick = fault_tick_.load(std::memory_order_acquire);
+    r.fault_t = fault_tick >= 0 ? fault_tick / options_.site.rate_hz : -1.0;
     for (long k = 0; k < n; ++k) {
       const HapticSample& h = trace_[k];
       if (r.cycles > 0 && cycle_s_ > 0) {
-        const int c = std::min(r.cycles - 1, static_cast<int>(h.t / cycle_s_));
-        if (r.felt_touch_t[c] < 0 && h.force_in_robot.norm() > 0.5) r.felt_touch_t[c] = h.t;
+        const int c = std::min(r.cycles - 1, static_cast<int>(h.path_t / cycle_s_));
+        // Felt on the path clock, as the head-camera sequence (and so the seen contact) runs.
+        if (r.felt_touch_t[c] < 0 && h.force_in_robot.norm() > 0.5) r.felt_touch_t[c] = h.path_t;
         const Eigen::Vector3d xw = world_from_robot * h.x_in_robot.cast<double>();
         if (xw[axis] > r.cycle_max_coord[c]) {
           r.cycle_max_coord[c] = xw[axis];
@@ -814,7 +889,7 @@ StationReport Station::Report() const {
 void Station::WriteHapticCsv(const std::string& path, int every) const {
   std::ofstream f(path);
   TP_THROW_UNLESS(f.good(), path << ": cannot write");
-  f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase\n";
+  f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t\n";
   const Rigid3d station_from_robot = options_.site.robot_from_world.Inverse();
   f.precision(6);
   f << std::fixed;
@@ -829,7 +904,7 @@ void Station::WriteHapticCsv(const std::string& path, int every) const {
       << (h.phase >= 0 && h.phase < static_cast<int>(report_.phases.size())
               ? report_.phases[h.phase]
               : "end")
-      << "\n";
+      << "," << h.path_t << "\n";
   }
   TP_THROW_UNLESS(f.good(), path << ": write failed");
 }
@@ -941,10 +1016,30 @@ Json Station::ReportJson() const {
     const char* axes = "xyz";
     Json cycles = Json::array();
     int docked = 0;
+    // The cycle of the first faulted tick (on the path clock), and the phase at a path time.
+    const long fault_tick = fault_tick_.load(std::memory_order_acquire);
+    const int fault_cycle =
+        fault_tick >= 0 && fault_tick < trace_n_.load() && cycle_s_ > 0
+            ? std::min(r.cycles - 1, static_cast<int>(trace_[fault_tick].path_t / cycle_s_))
+            : -1;
+    auto PhaseAt = [&](double path_t) -> std::string {
+      for (size_t i = 0; i < r.phase_end_s.size() && i < r.phases.size(); ++i)
+        if (path_t < r.phase_end_s[i]) return r.phases[i];
+      return "end";
+    };
+    const int gave_up_cycle =
+        r.user.gave_up && cycle_s_ > 0 ? static_cast<int>(r.user.gave_up_path_t / cycle_s_) : -1;
     for (int c = 0; c < r.cycles; ++c) {
       const Eigen::Vector3d& x = r.cycle_max_x[c];
       std::ostringstream why;
-      if (!r.cycle_complete[c]) {
+      if (c == fault_cycle) {
+        why << "fault: " << haptic::FaultNames(r.faults) << " latched at t = " << r.fault_t
+            << " s; the arm stopped there";
+      } else if (c == gave_up_cycle) {
+        why << "gave up: the laptop stood still for " << r.user.longest_stall_s << " s (path time "
+            << r.user.gave_up_path_t << " s, phase " << PhaseAt(r.user.gave_up_path_t)
+            << "); the user let go";
+      } else if (!r.cycle_complete[c]) {
         why << "incomplete: the session ended before the cycle did";
       } else if (r.cycle_max_coord[c] > options_.site.docked_above) {
         why << "docked";
@@ -971,14 +1066,29 @@ Json Station::ReportJson() const {
     else if (docked == complete)
       outcome << "docked";
     else
-      outcome << "blocked in " << (complete - docked) << " of " << complete
-              << " cycles (haptics.cycles says where)";
+      outcome << "not docked in " << (complete - docked) << " of " << complete
+              << " cycles (haptics.cycles says why)";
+    if (r.faults != haptic::kFaultNone)
+      outcome << "; fault " << haptic::FaultNames(r.faults) << " at t = " << r.fault_t << " s";
+    else if (r.user.gave_up)
+      outcome << "; the user gave up in cycle " << gave_up_cycle + 1;
     haptics["docking_outcome"] = outcome.str();
+    Json& user = haptics["user"];
+    user["waits_for_tool"] = std::isfinite(options_.site.user_lead_stop);
+    user["stalls"] = r.user.stalls;
+    user["stalled_s"] = r.user.stalled_s;
+    user["longest_stall_s"] = r.user.longest_stall_s;
+    user["first_stall_path_t"] =
+        r.user.first_stall_path_t >= 0 ? Json(r.user.first_stall_path_t) : Json(nullptr);
+    user["gave_up"] = r.user.gave_up;
+    user["gave_up_path_t"] = r.user.gave_up ? Json(r.user.gave_up_path_t) : Json(nullptr);
+    haptics["fault_t"] = r.fault_t >= 0 ? Json(r.fault_t) : Json(nullptr);
   }
 
   Json& vision = j["vision"];
   vision["frames"] = r.vision_frames;
   vision["skipped"] = r.vision_skipped;
+  vision["dropped"] = r.vision_dropped;
   vision["last_skip"] = r.vision_last_skip;
   vision["tracked"] = r.vision_tracked;
   vision["posed"] = r.vision_posed;
@@ -1011,20 +1121,25 @@ Json Station::ReportJson() const {
     Json cycles = Json::array();
     Json worst = nullptr;
     const size_t nc = std::min(r.seen_touch_t.size(), r.felt_touch_t.size());
+    auto gap = [&](double later, double felt) -> Json {
+      if (felt < 0 || later < 0 || r.head_fps <= 0) return nullptr;
+      return static_cast<long>(std::floor(later * r.head_fps + 1e-9)) -
+             static_cast<long>(std::floor(felt * r.head_fps + 1e-9));
+    };
     for (size_t c = 0; c < nc; ++c) {
       Json e;
       e["cycle"] = static_cast<int>(c) + 1;
       const double felt = r.felt_touch_t[c], seen = r.seen_touch_t[c];
+      const double drawn = c < r.drawn_touch_t.size() ? r.drawn_touch_t[c] : -1.0;
       e["felt_t"] = felt >= 0 ? Json(felt) : Json(nullptr);
       e["seen_t"] = seen >= 0 ? Json(seen) : Json(nullptr);
-      if (felt >= 0 && seen >= 0 && r.head_fps > 0) {
-        const long gap = static_cast<long>(std::floor(seen * r.head_fps)) -
-                         static_cast<long>(std::floor(felt * r.head_fps));
-        e["gap_frames"] = gap;
-        if (worst.is_null() || std::labs(gap) > std::labs(worst.get<long>())) worst = gap;
-      } else {
-        e["gap_frames"] = nullptr;
-      }
+      e["drawn_t"] = drawn >= 0 ? Json(drawn) : Json(nullptr);
+      e["gap_frames"] = gap(seen, felt);
+      e["drawn_gap_frames"] = gap(drawn, felt);
+      const Json& g = e["gap_frames"];
+      if (!g.is_null() &&
+          (worst.is_null() || std::labs(g.get<long>()) > std::labs(worst.get<long>())))
+        worst = g;
       cycles.push_back(std::move(e));
     }
     j["seen_felt"] = std::move(cycles);

@@ -101,7 +101,10 @@ struct StationOptions {
 
 // One haptic tick as traced (Fig 9 data).
 struct HapticSample {
-  double t = 0;      // s of simulated time (ticks x period) since the loop started
+  double t = 0;  // s of simulated time (ticks x period) since the loop started
+  // s on the user's path clock (sim::UserHand::PathTime: = t unless the user stood still waiting
+  // for the laptop); phases, cycles and the head-camera sequence run on it.
+  double path_t = 0;
   float wall_t = 0;  // s of CLOCK_MONOTONIC since the loop started
   Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
   Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
@@ -149,9 +152,14 @@ struct StationReport {
   std::vector<double> cycle_max_coord;
   std::vector<Eigen::Vector3d> cycle_max_x;
   std::vector<bool> cycle_complete;  // the loop ran to the cycle's end
+  // The user's path clock (sim::UserPathStats): stalls, and the give-up if any.
+  sim::UserPathStats user;
+  // The first tick with a fault latched (s of session time; -1: none), and its cycle.
+  double fault_t = -1;
   double hand_duration_s = 0;
   // Vision and overlay.
   int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
+  int64_t vision_dropped = 0;  // head frames the vision loop was too slow for (session clock)
   std::string vision_last_skip;
   double vision_seconds = 0, vision_ms_mean = 0, vision_ms_p95 = 0;
   std::vector<double> vision_ms;  // per frame: tracking + pose
@@ -162,11 +170,15 @@ struct StationReport {
   int overlay_pieces = 0;
   int64_t overlay_triangles = 0;
   std::string contact_snapshot;  // the first overlay frame showing contact (cycle 1)
-  // Seen and felt (issue 14 part 3), per docking cycle: the session time of the first tick with
-  // contact force (|F| > 0.5 N), and of the first overlay frame whose drawn laptop (at the arm's
-  // pose of that frame) overlaps the drawn model; -1 where none.
-  std::vector<double> seen_touch_t;  // filled by the overlay
-  std::vector<double> felt_touch_t;  // from the trace (Report)
+  // Seen and felt (issue 14 part 3), per docking cycle, on the user's path clock: the time of the
+  // first tick with contact force (|F| > 0.5 N); of the first head-camera frame in which the
+  // laptop as the overlay draws it (the arm's pose of that frame) overlaps the model as the
+  // overlay draws it (the newest world snapshot: the pieces the haptic loop touches); and of the
+  // first overlay frame actually drawn so (the overlay draws a subset of the head frames when it
+  // runs slower than the camera). -1 where none.
+  std::vector<double> seen_touch_t;   // filled by the vision thread, every frame it takes
+  std::vector<double> drawn_touch_t;  // filled by the overlay thread
+  std::vector<double> felt_touch_t;   // from the trace (Report)
   double head_fps = 0;
   double overlay_seconds = 0, overlay_ms_mean = 0;
   std::vector<std::string> snapshots;  // file names in out_dir
@@ -223,9 +235,10 @@ class Station {
   std::unique_ptr<haptic::RtLoop> loop_;
   std::vector<HapticSample> trace_;  // preallocated; written by the haptic thread only
   std::atomic<long> trace_n_{0};
-  std::vector<double> phase_end_;  // hand segment ends (s)
-  double run_s_ = 0;               // haptic loop run time (s of tick time)
-  double cycle_s_ = 0;             // one docking cycle of the site's user path (s)
+  std::atomic<long> fault_tick_{-1};  // the first tick with a fault latched (haptic thread)
+  std::vector<double> phase_end_;     // hand segment ends (s)
+  double run_s_ = 0;                  // haptic loop run time (s of tick time)
+  double cycle_s_ = 0;                // one docking cycle of the site's user path (s)
 
   std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
   std::atomic<long> swaps_seen_{0};

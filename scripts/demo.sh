@@ -11,7 +11,8 @@
 #      (a second user: haptics only);
 #   4. mid-docking, kills the t2 node and restarts it 6 s later (the stations keep the last model,
 #      say so, and reconnect);
-#   5. after about a minute, stops everything, runs the pose evaluation (Table 1, Fig 8; shortened),
+#   5. after about a minute, stops everything, runs the pose evaluation (Table 1, Fig 8; shortened;
+#      DEMO_SKIP_POSE_EVAL=1 keeps the last one, for repeated runs of the session),
 #      and writes out/demo/report.html with its figures in out/demo/metrics.json.
 # Usage: scripts/demo.sh BUILD_DIR OUT_DIR
 set -euo pipefail
@@ -98,9 +99,13 @@ trap - EXIT
 echo "[demo] stations exited with $rc1 and $rc2"
 tail -n 3 "$sess/station.log" "$sess/station2.log" | sed 's/^/  /'
 
-echo "[demo] pose evaluation (Table 1, Fig 8; shortened: 200 frames per distance, 400 cube frames)"
-"$build/bin/tp_eval_pose" --out "$out/eval_pose" --only table1,fig8 --frames 200 --fig8-frames 400 --quiet \
-  >"$out/eval_pose.log" 2>&1 || echo "[demo] tp_eval_pose failed (see $out/eval_pose.log)"
+if [ "${DEMO_SKIP_POSE_EVAL:-0}" = 1 ] && [ -f "$out/eval_pose/table1.csv" ]; then
+  echo "[demo] pose evaluation skipped (DEMO_SKIP_POSE_EVAL=1; the report uses $out/eval_pose as it is)"
+else
+  echo "[demo] pose evaluation (Table 1, Fig 8; shortened: 200 frames per distance, 400 cube frames)"
+  "$build/bin/tp_eval_pose" --out "$out/eval_pose" --only table1,fig8 --frames 200 --fig8-frames 400 --quiet \
+    >"$out/eval_pose.log" 2>&1 || echo "[demo] tp_eval_pose failed (see $out/eval_pose.log)"
+fi
 
 "$py" scripts/make_report.py "$out"
 echo "[demo] report: $out/report.html (figures in $out/metrics.json)"

@@ -118,7 +118,8 @@ def main(out):
             "receive_to_in_use_ms": m.get("receive_to_in_use_ms"),
             "seen_felt_gap_frames": r.get("seen_felt_gap_frames"), "seen_felt": r.get("seen_felt"),
             "docking_outcome": h.get("docking_outcome"), "docked_cycles": h.get("docked_cycles"),
-            "cycles": h.get("cycles"), "overlay_stale_frames": o.get("stale_frames"),
+            "cycles": h.get("cycles"), "user": h.get("user"), "haptic_fault_t": h.get("fault_t"),
+            "overlay_stale_frames": o.get("stale_frames"), "vision_dropped": v.get("dropped"),
             "model_build_ms": m["build_ms"], "models_built": m["built"], "models_swapped_in": m.get("swapped_in"),
             "model_triangles": m["triangles"], "model_voxels": m.get("voxels"),
             "haptic_ticks": h["ticks"], "haptic_overruns": h["overruns"], "haptic_realtime_priority": h.get("realtime_priority"),
@@ -221,6 +222,11 @@ def main(out):
         if s.get("cycles"):
             body.append(f"<p>Docking: <b>{html.escape(str(s.get('docking_outcome')))}</b></p>" + table(
                 [[c["cycle"], c["outcome"]] for c in s["cycles"]], ["cycle", "outcome"]))
+            u = s.get("user") or {}
+            if u.get("waits_for_tool"):
+                body.append(f"<p>The user waits for the laptop (the hand's path stops while it is held): "
+                            f"{u.get('stalls')} stall(s), {fmt(u.get('stalled_s'))} s in all, longest "
+                            f"{fmt(u.get('longest_stall_s'))} s; gave up: {u.get('gave_up')}.</p>")
         parts = [("capture (node wall-clock stamp) to take", s.get("capture_to_take_ms")),
                  ("receive to model in use", s.get("receive_to_in_use_ms")),
                  ("capture to model in use", s.get("capture_to_in_use_ms"))]
@@ -239,9 +245,13 @@ def main(out):
                         return float(row["f"])
                 return None
             body.append(f"<h3>{html.escape(name)}: seen and felt</h3>" + table(
-                [[c["cycle"], c.get("felt_t"), fmt(force_at(c.get("felt_t"))), c.get("seen_t"), c.get("gap_frames")] for c in sf],
-                ["cycle", "first contact force (s)", "|F| then (N)", "first overlay frame showing contact (s)",
-                 "gap (head frames)"]))
+                [[c["cycle"], c.get("felt_t"), fmt(force_at(c.get("felt_t"))), c.get("seen_t"), c.get("gap_frames"),
+                  c.get("drawn_t"), c.get("drawn_gap_frames")] for c in sf],
+                ["cycle", "first contact force (s)", "|F| then (N)", "first head frame showing contact (s)",
+                 "gap (head frames)", "first overlay frame drawn with contact (s)", "gap (head frames)"]) +
+                "<p>Times on the user's path clock. Seen: the laptop as the overlay draws it (the arm's pose at the "
+                "frame) against the model it draws, at every head-camera frame; drawn: the overlay frames actually "
+                "rendered (fewer when the overlay runs slower than the camera).</p>")
             snap = stations[name]["overlay"].get("contact_snapshot")
             if snap:
                 body.append(f"<p>The frame seen at the first contact (cycle 1):</p><img src='session/{html.escape(snap)}' width='900'>")

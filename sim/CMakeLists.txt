@@ -5,3 +5,4 @@ tp_library(NAME tp_sim SRCS simulated_wam_device.cc docking_scenario.cc DEPS tp_
 # The residual free-space force a Compensation leaves (issue 14 part 4): free_space_residual.h.
 target_sources(tp_sim PRIVATE free_space_residual.cc)
 tp_test(NAME free_space_residual_test SRCS free_space_residual_test.cc DEPS tp_sim tp_haptic_ctrl)
+tp_test(NAME docking_scenario_test SRCS docking_scenario_test.cc DEPS tp_sim tp_haptic_ctrl)

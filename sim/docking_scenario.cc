@@ -125,8 +125,7 @@ std::vector<TrajectorySample> SimulateUserCycle(const UserSessionSpec& spec,
   haptic::HapticController controller(wam, PerfectCompensation(device, wam), cfg);
   controller.SetStationPose(spec.robot_from_world, 0.0);
   controller.PublishModel(haptic::CollisionModel::FromMesh(world_mesh, "SimulateUserCycle"), 0.0);
-  UserHandConfig hc;
-  hc.max_force = spec.max_force;
+  const UserHandConfig hc = spec.Hand();
   const Vec3 start = spec.robot_from_world * spec.start_in_world;
   UserHand hand(hc, start, SessionPathInRobot(spec, 1));
   device.Reset(haptic::SolveToolPosition(wam, start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
@@ -151,6 +150,94 @@ std::vector<TrajectorySample> SimulateUserCycle(const UserSessionSpec& spec,
   TP_THROW_UNLESS(controller.faults() == 0, "SimulateUserCycle: the controller latched "
                                                 << haptic::FaultNames(controller.faults()));
   return out;
+}
+
+UserHandConfig UserSessionSpec::Hand() const {
+  UserHandConfig hc;
+  hc.max_force = max_force;
+  hc.lead_slow = lead_slow;
+  hc.lead_stop = lead_stop;
+  hc.give_up_after = give_up_after;
+  return hc;
+}
+
+SessionRun SimulateUserSession(const UserSessionSpec& spec, const TriangleMesh& world_mesh,
+                               const SessionSimOptions& options) {
+  const double sample_hz = options.sample_hz;
+  const Compensation* compensation = options.compensation;
+  const std::vector<TimedMesh>& swaps = options.swaps;
+  TP_THROW_UNLESS(options.run_s >= 0,
+                  "SimulateUserSession: run_s must be >= 0, got " << options.run_s);
+  TP_THROW_UNLESS(sample_hz > 0 && sample_hz <= spec.rate_hz,
+                  "SimulateUserSession: sample_hz must be in (0, rate_hz], got " << sample_hz);
+  const WamModel wam = WamModel::FromYaml(spec.wam_config);
+  SimulatedWamDevice device(wam, TrueArm());
+  haptic::HapticControllerConfig cfg;
+  cfg.rate_hz = spec.rate_hz;
+  cfg.contact_config = haptic::LoadContactConfig(spec.contact_config);
+  cfg.contact_config.sample_period = 1.0 / cfg.rate_hz;
+  cfg.max_pose_age = 1e9;
+  cfg.max_model_age = 0.0;
+  cfg.null_kd = 0.3;
+  haptic::HapticController controller(
+      wam, compensation ? *compensation : PerfectCompensation(device, wam), cfg);
+  controller.SetStationPose(spec.robot_from_world, 0.0);
+  controller.PublishModel(haptic::CollisionModel::FromMesh(world_mesh, "SimulateUserSession"), 0.0);
+  for (size_t i = 1; i < swaps.size(); ++i)
+    TP_THROW_UNLESS(swaps[i].t_s >= swaps[i - 1].t_s,
+                    "SimulateUserSession: swaps must be in time order (swap " << i << ")");
+  size_t next_swap = 0;
+  const UserHandConfig hc = spec.Hand();
+  const Vec3 start = spec.robot_from_world * spec.start_in_world;
+  SessionRun run;
+  run.path = SessionPathInRobot(spec, options.cycles);
+  UserHand hand(hc, start, run.path);
+  device.Reset(haptic::SolveToolPosition(wam, start, haptic::WamVector(0.0, 0.6, 0.0, 1.6)));
+  device.SetHand(&hand);
+  const std::vector<double> ends = hand.SegmentEnds();
+  const double T = 1.0 / cfg.rate_hz;
+  const long ticks =
+      static_cast<long>(std::ceil((options.run_s > 0 ? options.run_s : hand.duration()) / T)) + 1;
+  const double every = cfg.rate_hz / sample_hz;
+  haptic::DeviceState s;
+  long next = 0;
+  for (long k = 0; k <= ticks; ++k) {
+    s.t = k * T;
+    while (next_swap < swaps.size() && swaps[next_swap].t_s <= s.t) {
+      controller.PublishModel(
+          haptic::CollisionModel::FromMesh(swaps[next_swap].mesh,
+                                           "SimulateUserSession swap " + std::to_string(next_swap)),
+          s.t);
+      ++next_swap;
+    }
+    controller.CollectRetiredModels();
+    device.Read(&s.q, &s.qd);
+    const haptic::StepOutput& o = controller.Step(s);
+    if (controller.faults() != 0 && run.fault_t < 0) run.fault_t = s.t;
+    if (k >= next) {
+      SessionSample m;
+      m.t = s.t;
+      m.x_in_robot = o.x_in_robot;
+      m.force_in_robot = o.force_in_robot;
+      m.hand_force_in_robot = device.sensor().force_in_robot;
+      m.region = static_cast<int>(o.contact.region);
+      m.depth = o.contact.depth;
+      const double tau = hand.PathTime(s.t);
+      for (size_t i = 0; i < ends.size(); ++i)
+        if (tau < ends[i]) {
+          m.phase = static_cast<int>(i);
+          break;
+        }
+      run.samples.push_back(m);
+      next = static_cast<long>(std::llround(run.samples.size() * every));
+    }
+    device.Write(o.tau);
+    device.Advance(T);
+  }
+  run.faults = controller.faults();
+  run.user = hand.path_stats();
+  run.path_time_end = hand.PathTime(ticks * T);
+  return run;
 }
 
 }  // namespace tp::sim

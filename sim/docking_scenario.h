@@ -7,6 +7,7 @@
 // front face 0.60 m ahead of the shoulder, so insertion (station +y) is robot +x.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,11 @@ struct UserSessionSpec {
   Eigen::Vector3d start_in_world = Eigen::Vector3d::Zero();
   std::vector<HandWaypoint> cycle_in_world;  // one docking cycle, world frame
   double max_force = 25.0;                   // UserHandConfig::max_force
+  // UserHandConfig::lead_slow, lead_stop, give_up_after (infinite: the path on the session clock).
+  double lead_slow = std::numeric_limits<double>::infinity();
+  double lead_stop = std::numeric_limits<double>::infinity();
+  double give_up_after = std::numeric_limits<double>::infinity();
+  UserHandConfig Hand() const;  // the hand of the session (defaults, plus the fields above)
   std::string wam_config, contact_config;
   double rate_hz = 1000;
 };
@@ -69,6 +75,43 @@ struct TrajectorySample {
 // 1/sample_hz s from t = 0 to the cycle's end (inclusive). Throws tp::InputError for bad specs.
 std::vector<TrajectorySample> SimulateUserCycle(const UserSessionSpec& spec,
                                                 const TriangleMesh& world_mesh, double sample_hz);
+
+// A whole session of `cycles` cycles against `world_mesh` (world frame), offline, with the given
+// compensation (nullptr: PerfectCompensation), sampled every 1/sample_hz s: what the station's
+// haptic loop does against a received model, without its real-time clock (replays of a saved
+// model, robustness tests over many noisy models). Does not throw on a fault: reports it.
+struct SessionSample {
+  double t = 0;
+  Eigen::Vector3d x_in_robot = Eigen::Vector3d::Zero();
+  Eigen::Vector3d force_in_robot = Eigen::Vector3d::Zero();       // the contact's, on the user
+  Eigen::Vector3d hand_force_in_robot = Eigen::Vector3d::Zero();  // the user's, on the tool
+  int region = 0;                                                 // haptic::Region
+  int phase = -1;                                                 // index into the path
+  double depth = 0;
+};
+struct SessionRun {
+  std::vector<SessionSample> samples;
+  std::vector<HandWaypoint> path;  // robot frame
+  std::uint32_t faults = 0;
+  double fault_t = -1;       // s, the first tick with a fault latched
+  UserPathStats user;        // the user's path clock (stalls, give-up)
+  double path_time_end = 0;  // the path's time at the end (= the duration when never stopped)
+};
+// A model swapped in at session time t_s (world frame), as the station's builder does when a
+// region changes (a remote person's hand appearing in front of the slot, say).
+struct TimedMesh {
+  double t_s = 0;
+  TriangleMesh mesh;
+};
+struct SessionSimOptions {
+  int cycles = 1;
+  double sample_hz = 100;                      // in (0, spec.rate_hz]
+  const Compensation* compensation = nullptr;  // nullptr: PerfectCompensation
+  std::vector<TimedMesh> swaps;                // in time order
+  double run_s = 0;                            // s; 0: the path's duration on the session clock
+};
+SessionRun SimulateUserSession(const UserSessionSpec& spec, const TriangleMesh& world_mesh,
+                               const SessionSimOptions& options);
 
 // A free-space loop in front of the dock (robot frame), `duration` s, for the transparency test.
 std::vector<HandWaypoint> FreeSpacePath(const Eigen::Vector3d& start_in_robot, double scale = 1.0);

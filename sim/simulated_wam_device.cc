@@ -23,6 +23,14 @@ void UserHandConfig::Check() const {
   TP_THROW_UNLESS(
       std::isfinite(sensor_noise_torque) && sensor_noise_torque >= 0,
       "UserHandConfig.sensor_noise_torque = " << sensor_noise_torque << ": must be >= 0");
+  TP_THROW_UNLESS(lead_slow > 0, "UserHandConfig.lead_slow = " << lead_slow << ": must be > 0");
+  TP_THROW_UNLESS(
+      lead_stop > lead_slow || (std::isinf(lead_stop) && std::isinf(lead_slow)),
+      "UserHandConfig.lead_stop = " << lead_stop << ": must be > lead_slow (" << lead_slow << ")");
+  TP_THROW_UNLESS(give_up_after > 0,
+                  "UserHandConfig.give_up_after = " << give_up_after << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(release_s) && release_s > 0,
+                  "UserHandConfig.release_s = " << release_s << ": must be > 0");
 }
 
 UserHand::UserHand(const UserHandConfig& config, const Vec3& start, std::vector<HandWaypoint> path)
@@ -70,13 +78,61 @@ const std::string& UserHand::Phase(double t) const noexcept {
 std::vector<double> UserHand::SegmentEnds() const { return t_end_; }
 double UserHand::duration() const { return t_end_.back(); }
 
+double UserHand::PathTime(double t) const noexcept {
+  if (!waits_for_tool()) return t;
+  return tau_ + rate_ * std::max(0.0, t - t_tick_);
+}
+
+void UserHand::Tick(double t, double dt, const Vec3& x) noexcept {
+  if (!waits_for_tool()) {
+    tau_ = t;
+    t_tick_ = t;
+    return;
+  }
+  // Path time at t from the last tick's rate, then this tick's rate from the lag at t.
+  tau_ = PathTime(t);
+  t_tick_ = t;
+  if (stats_.gave_up) {
+    rate_ = 0;
+    return;
+  }
+  Vec3 xh, xdh;
+  Target(tau_, &xh, &xdh);
+  const double lag = (xh - x).norm();
+  rate_ = std::clamp((config_.lead_stop - lag) / (config_.lead_stop - config_.lead_slow), 0.0, 1.0);
+  // Stopped: the clock under a tenth of its rate (the lag holds at about lead_stop while the tool
+  // is held, so the rate flickers near 0); going again above half its rate (hysteresis: one stall
+  // is not counted as many).
+  const bool stopped = tau_ < duration() && (stalled_ ? rate_ < 0.5 : rate_ < 0.1);
+  if (stopped) {
+    if (!stalled_) {
+      ++stats_.stalls;
+      if (stats_.first_stall_path_t < 0) stats_.first_stall_path_t = tau_;
+      stall_run_s_ = 0;
+    }
+    stall_run_s_ += dt;
+    stats_.stalled_s += dt;
+    stats_.longest_stall_s = std::max(stats_.longest_stall_s, stall_run_s_);
+    if (stall_run_s_ >= config_.give_up_after) {
+      stats_.gave_up = true;
+      stats_.gave_up_t = t;
+      stats_.gave_up_path_t = tau_;
+    }
+  }
+  stalled_ = stopped;
+}
+
 Vec3 UserHand::Force(double t, const Vec3& x, const Vec3& xd) const noexcept {
   if (!enabled) return Vec3::Zero();
   Vec3 xh, xdh;
-  Target(t, &xh, &xdh);
-  const Vec3 f = config_.stiffness * (xh - x) + config_.damping * (xdh - xd) + push;
+  const double tau = PathTime(t);
+  Target(tau, &xh, &xdh);
+  if (waits_for_tool()) xdh *= rate_;  // d x_target / dt = (d x_target / d tau) (d tau / dt)
+  Vec3 f = config_.stiffness * (xh - x) + config_.damping * (xdh - xd) + push;
   const double n = f.norm();
-  return n > config_.max_force ? Vec3(f * (config_.max_force / n)) : f;
+  if (n > config_.max_force) f *= config_.max_force / n;
+  if (stats_.gave_up) f *= std::max(0.0, 1.0 - (t - stats_.gave_up_t) / config_.release_s);
+  return f;
 }
 
 // ---------------------------------------------------------------- device
@@ -155,6 +211,8 @@ bool SimulatedWamDevice::Write(const WamVector& tau) noexcept {
 }
 
 void SimulatedWamDevice::Advance(double dt) noexcept {
+  if (hand_ != nullptr)
+    hand_->Tick(sim_.time(), dt, sim_.true_model().RobotFromTool(sim_.q()).block<3, 1>(0, 3));
   const int n = std::max(1, static_cast<int>(std::lround(dt / config_.sim_dt)));
   const double h = dt / n;
   for (int i = 0; i < n; ++i) sim_.Step(tau_, h);

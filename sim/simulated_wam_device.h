@@ -19,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <random>
@@ -58,7 +59,29 @@ struct UserHandConfig {
   double sensor_noise_force = 0.0;                             // N, std
   double sensor_noise_torque = 0.0;                            // N m, std
   std::uint32_t seed = 5;
+  // THE USER WAITS FOR THE TOOL. A person whose laptop catches on something does not walk on with
+  // the hand until the arm breaks free and flies after it: the hand's path has its own clock,
+  // which runs at the session's rate while the tool point lags the hand's target by at most
+  // lead_slow, slows linearly beyond, and stops at lead_stop (m). Both infinite (default): the path
+  // runs on the session's clock (a pure time-driven impedance; transparency measurements,
+  // worst-case tests). Stopped for give_up_after s without interruption, the user gives up: the
+  // hand lets go (its force ramps to 0 over release_s) and the path ends there.
+  double lead_slow = std::numeric_limits<double>::infinity();      // m, > 0
+  double lead_stop = std::numeric_limits<double>::infinity();      // m, > lead_slow
+  double give_up_after = std::numeric_limits<double>::infinity();  // s, > 0
+  double release_s = 0.5;                                          // s, > 0
   void Check() const;  // throws tp::InputError naming the field
+};
+
+// What the user's path clock did (UserHand::Tick): how often and how long it stood still, and
+// whether the user gave up. Fixed size: the hand runs inside the real-time loop's device step.
+struct UserPathStats {
+  int stalls = 0;                  // times the clock stopped (lag >= lead_stop)
+  double stalled_s = 0;            // session time spent stopped, all stalls
+  double longest_stall_s = 0;      // s
+  double first_stall_path_t = -1;  // path time of the first stall (-1: none)
+  bool gave_up = false;
+  double gave_up_t = -1, gave_up_path_t = -1;  // session and path time of the give-up
 };
 
 class UserHand {
@@ -73,9 +96,20 @@ class UserHand {
   const std::string& Phase(double t) const noexcept;
   std::vector<double> SegmentEnds() const;
   double duration() const;
-  // Force on the tool (robot frame) for tool point x, velocity xd.
+  // Force on the tool (robot frame) for tool point x, velocity xd, at session time t (within the
+  // tick begun by the last Tick, or any t when the path runs on the session clock).
   Eigen::Vector3d Force(double t, const Eigen::Vector3d& x,
                         const Eigen::Vector3d& xd) const noexcept;
+  // Advances the path clock over the tick [t, t + dt) from the tool point x at t (the device calls
+  // it once per control period, before integrating). noexcept, no allocation.
+  void Tick(double t, double dt, const Eigen::Vector3d& x) noexcept;
+  // The path's time at session time t (= t when the path runs on the session clock).
+  double PathTime(double t) const noexcept;
+  // Path time at the start of the current tick, and the clock's rate in it (0..1).
+  double path_time() const noexcept { return tau_; }
+  double path_rate() const noexcept { return rate_; }
+  bool waits_for_tool() const noexcept { return std::isfinite(config_.lead_stop); }
+  const UserPathStats& path_stats() const noexcept { return stats_; }
 
   bool enabled = true;
   Eigen::Vector3d push = Eigen::Vector3d::Zero();  // constant extra force, robot frame, N
@@ -86,6 +120,10 @@ class UserHand {
   Eigen::Vector3d start_;
   std::vector<HandWaypoint> path_;
   std::vector<double> t_end_;
+  // The path clock (Tick): path time tau_ at session time t_tick_, rate_ over the tick.
+  double t_tick_ = 0, tau_ = 0, rate_ = 1, stall_run_s_ = 0;
+  bool stalled_ = false;
+  UserPathStats stats_;
 };
 
 struct ForceReading {
