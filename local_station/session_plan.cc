@@ -19,6 +19,7 @@ sim::UserSessionSpec SessionSpec(const SiteConfig& site) {
   s.lead_slow = site.user_lead_slow;
   s.lead_stop = site.user_lead_stop;
   s.give_up_after = site.user_give_up_after;
+  s.wiggle_m = site.user_wiggle_m;
   s.wam_config = site.wam_config;
   s.contact_config = site.contact_config;
   s.rate_hz = site.rate_hz;

@@ -160,6 +160,9 @@ SiteConfig ParseSite(const std::string& text, const std::string& name,
     s.user_lead_slow = w.GetDouble("lead_slow");
     s.user_lead_stop = w.GetDouble("lead_stop");
     s.user_give_up_after = w.GetDouble("give_up_after");
+    s.user_wiggle_m = w.GetDouble("wiggle_m", 0.0);
+    TP_THROW_UNLESS(std::isfinite(s.user_wiggle_m) && s.user_wiggle_m >= 0,
+                    w.Location() << ".wiggle_m: must be >= 0 m, got " << s.user_wiggle_m);
     TP_THROW_UNLESS(std::isfinite(s.user_lead_slow) && s.user_lead_slow > 0,
                     w.Required("lead_slow").Location()
                         << ": must be > 0 m, got " << s.user_lead_slow);

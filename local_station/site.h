@@ -21,7 +21,8 @@
 //   overlay: {box_min: [..], box_max: [..], eye_offset_m: 0.065, robot_hide: {radius, length}}
 //   simulated_user: {scene: FILE, object: NAME, start: [x,y,z], waypoints: [{to: [x,y,z], s: T,
 //   phase: NAME}], max_force: N,
-//                    waits_for_tool: {lead_slow: M, lead_stop: M, give_up_after: S},  # optional
+//                    waits_for_tool: {lead_slow: M, lead_stop: M, give_up_after: S,
+//                                     wiggle_m: M},                     # optional; wiggle 0
 //                    docked_when: {axis: y, above: 0.0}}                # world frame
 // Every field is required unless shown with a default in SiteConfig. Errors are tp::InputError
 // naming the file and the field.
@@ -79,6 +80,7 @@ struct SiteConfig {
   double user_lead_slow = std::numeric_limits<double>::infinity();
   double user_lead_stop = std::numeric_limits<double>::infinity();
   double user_give_up_after = std::numeric_limits<double>::infinity();
+  double user_wiggle_m = 0.0;
   int docked_axis = 1;  // 0 x, 1 y, 2 z: docked when the laptop ends with this coordinate above
   double docked_above = 0.0;
 

@@ -72,6 +72,7 @@ TEST(SiteTest, ShippedDockingSiteLoadsWithThePlacementOfTheSimulations) {
   EXPECT_EQ(s.user_lead_slow, 0.03);
   EXPECT_EQ(s.user_lead_stop, 0.05);
   EXPECT_EQ(s.user_give_up_after, 6.0);
+  EXPECT_EQ(s.user_wiggle_m, 0.003);
 }
 
 TEST(SiteTest, MissingPlacementIsRefusedNamingTheField) {

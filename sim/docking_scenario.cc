@@ -158,6 +158,7 @@ UserHandConfig UserSessionSpec::Hand() const {
   hc.lead_slow = lead_slow;
   hc.lead_stop = lead_stop;
   hc.give_up_after = give_up_after;
+  hc.wiggle_m = wiggle_m;
   return hc;
 }
 

@@ -60,6 +60,7 @@ struct UserSessionSpec {
   double lead_slow = std::numeric_limits<double>::infinity();
   double lead_stop = std::numeric_limits<double>::infinity();
   double give_up_after = std::numeric_limits<double>::infinity();
+  double wiggle_m = 0.0;        // UserHandConfig::wiggle_m
   UserHandConfig Hand() const;  // the hand of the session (defaults, plus the fields above)
   std::string wam_config, contact_config;
   double rate_hz = 1000;

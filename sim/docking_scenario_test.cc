@@ -122,8 +122,8 @@ TEST(DockingSessionTest, WaitingHandStopsAndResumesWithoutFault) {
   EXPECT_LT(MaxForce(r.run, kObstacleOn, 22.0), 25.0);
 }
 
-// An obstacle that stays: the user gives up after give_up_after s stopped and lets go; no fault,
-// and the stats say when and where (in slide_out).
+// An obstacle that stays: the user gives up after give_up_after s stopped, eases off and holds;
+// no fault, and the stats say when and where (in slide_out).
 TEST(DockingSessionTest, WaitingHandGivesUpOnAPermanentObstacle) {
   const Replayed r = Replay(Waiting(DockingSpec()), -1);
   EXPECT_EQ(r.run.faults, 0u) << haptic::FaultNames(r.run.faults);
@@ -131,8 +131,10 @@ TEST(DockingSessionTest, WaitingHandGivesUpOnAPermanentObstacle) {
   EXPECT_GT(r.run.user.gave_up_path_t, 11.5);  // in slide_out
   EXPECT_LT(r.run.user.gave_up_path_t, 14.0);
   EXPECT_NEAR(r.run.user.longest_stall_s, 6.0, 1e-3);  // give_up_after, to the tick
-  // Released: no force on the user at the end.
-  EXPECT_LT(r.run.samples.back().hand_force_in_robot.norm(), 0.5);
+  // Eased off and holding: the hand's force at the end is what holds the laptop against the
+  // obstacle's spring at the hand's stiffness, a few N, not the 20 N pull (and no fault: letting go
+  // outright threw the arm, velocity_limit, in a demo run).
+  EXPECT_LT(r.run.samples.back().hand_force_in_robot.norm(), 5.0);
 }
 
 // A session with no obstacle is the same with either user, to the tick, while the lag stays under
@@ -153,6 +155,39 @@ TEST(DockingSessionTest, WaitingHandWithoutObstacleKeepsTheSessionClock) {
   EXPECT_LT(d, 0.01);  // slowed only where the lag passed lead_slow (pressing phases)
 }
 
+// A lip 3 mm above the laptop's underside (a received surface that moved while the laptop was in
+// the slot: a rebuilt background piece), just inside the slot's mouth: pulled straight out, the
+// laptop catches on it. The user who only waits gives up; the one who jiggles (wiggle_m = 3 mm,
+// the site's) lifts it over and completes the cycle. Laptop underside at the path's z:
+// 0.7875 - 0.0125 = 0.775; the slot's ceiling 0.805 leaves 5 mm above its top. (Measured: the
+// contact's proxy climbs a 2 mm lip by itself; 5 mm stops both users.)
+TEST(DockingSessionTest, JigglingFreesTheLaptopFromALip) {
+  const TriangleMesh dock = DockMesh(DefaultScenePath());
+  SessionSimOptions o;
+  o.swaps = {{10.5, Concat(dock, Box(Vec3(-0.17, -0.09, 0.765), Vec3(0.17, -0.06, 0.778)))}};
+  o.run_s = 24.0;
+  UserSessionSpec still = Waiting(DockingSpec());
+  UserSessionSpec jiggle = still;
+  jiggle.wiggle_m = 0.003;
+  const SessionRun a = SimulateUserSession(still, dock, o);
+  const SessionRun b = SimulateUserSession(jiggle, dock, o);
+  const Rigid3d world_from_robot = still.robot_from_world.Inverse();
+  const Vec3 end_b = world_from_robot * b.samples.back().x_in_robot;
+  std::printf(
+      "lip: still: gave up %d at path time %.2f; jiggling: stalls %d (%.2f s), gave up %d, "
+      "path time %.2f, ends at (%.3f, %.3f, %.3f), faults %s\n",
+      a.user.gave_up, a.user.gave_up_path_t, b.user.stalls, b.user.stalled_s, b.user.gave_up,
+      b.path_time_end, end_b.x(), end_b.y(), end_b.z(), haptic::FaultNames(b.faults).c_str());
+  EXPECT_EQ(a.faults, 0u);
+  EXPECT_TRUE(a.user.gave_up);  // caught for good without the jiggle
+  EXPECT_GT(a.user.gave_up_path_t, 11.5);
+  EXPECT_EQ(b.faults, 0u) << haptic::FaultNames(b.faults);
+  EXPECT_GE(b.user.stalls, 1);
+  EXPECT_FALSE(b.user.gave_up);
+  EXPECT_GE(b.path_time_end, 16.0);
+  EXPECT_LT((end_b - DockingStartInStation()).norm(), 0.01);
+}
+
 TEST(DockingSessionTest, BadHandConfigIsRefused) {
   UserHandConfig c;
   c.lead_slow = 0.05;
@@ -160,6 +195,9 @@ TEST(DockingSessionTest, BadHandConfigIsRefused) {
   EXPECT_THROW(c.Check(), InputError);
   c.lead_stop = 0.08;
   c.give_up_after = 0;
+  EXPECT_THROW(c.Check(), InputError);
+  c.give_up_after = 6;
+  c.wiggle_m = -0.001;
   EXPECT_THROW(c.Check(), InputError);
 }
 

@@ -31,6 +31,10 @@ void UserHandConfig::Check() const {
                   "UserHandConfig.give_up_after = " << give_up_after << ": must be > 0");
   TP_THROW_UNLESS(std::isfinite(release_s) && release_s > 0,
                   "UserHandConfig.release_s = " << release_s << ": must be > 0");
+  TP_THROW_UNLESS(std::isfinite(wiggle_m) && wiggle_m >= 0,
+                  "UserHandConfig.wiggle_m = " << wiggle_m << ": must be >= 0");
+  TP_THROW_UNLESS(std::isfinite(wiggle_hz) && wiggle_hz > 0,
+                  "UserHandConfig.wiggle_hz = " << wiggle_hz << ": must be > 0");
 }
 
 UserHand::UserHand(const UserHandConfig& config, const Vec3& start, std::vector<HandWaypoint> path)
@@ -114,12 +118,19 @@ void UserHand::Tick(double t, double dt, const Vec3& x) noexcept {
     stats_.stalled_s += dt;
     stats_.longest_stall_s = std::max(stats_.longest_stall_s, stall_run_s_);
     if (stall_run_s_ >= config_.give_up_after) {
+      hold_ = x;
       stats_.gave_up = true;
       stats_.gave_up_t = t;
       stats_.gave_up_path_t = tau_;
     }
   }
   stalled_ = stopped;
+  // The jiggle: up and down while stopped, back to the path once it goes on.
+  if (stalled_ && config_.wiggle_m > 0)
+    wiggle_z_ = config_.wiggle_m * std::min(1.0, stall_run_s_) *
+                std::sin(2 * M_PI * config_.wiggle_hz * stall_run_s_);
+  else
+    wiggle_z_ *= std::exp(-dt / 0.3);
 }
 
 Vec3 UserHand::Force(double t, const Vec3& x, const Vec3& xd) const noexcept {
@@ -128,10 +139,15 @@ Vec3 UserHand::Force(double t, const Vec3& x, const Vec3& xd) const noexcept {
   const double tau = PathTime(t);
   Target(tau, &xh, &xdh);
   if (waits_for_tool()) xdh *= rate_;  // d x_target / dt = (d x_target / d tau) (d tau / dt)
+  xh.z() += wiggle_z_;
+  if (stats_.gave_up) {  // easing off towards where the tool was, then holding it there
+    const double s = std::clamp((t - stats_.gave_up_t) / config_.release_s, 0.0, 1.0);
+    xh += s * s * (3 - 2 * s) * (hold_ - xh);
+    xdh.setZero();
+  }
   Vec3 f = config_.stiffness * (xh - x) + config_.damping * (xdh - xd) + push;
   const double n = f.norm();
   if (n > config_.max_force) f *= config_.max_force / n;
-  if (stats_.gave_up) f *= std::max(0.0, 1.0 - (t - stats_.gave_up_t) / config_.release_s);
   return f;
 }
 

@@ -65,12 +65,20 @@ struct UserHandConfig {
   // lead_slow, slows linearly beyond, and stops at lead_stop (m). Both infinite (default): the path
   // runs on the session's clock (a pure time-driven impedance; transparency measurements,
   // worst-case tests). Stopped for give_up_after s without interruption, the user gives up: the
-  // hand lets go (its force ramps to 0 over release_s) and the path ends there.
+  // hand's target moves, over release_s (smooth step), from the path to where the tool was then,
+  // and stays: the user stops pulling and holds the laptop still (letting go of a handle pressed
+  // into a wall would let the contact's spring throw the arm), and the path ends there.
   double lead_slow = std::numeric_limits<double>::infinity();      // m, > 0
   double lead_stop = std::numeric_limits<double>::infinity();      // m, > lead_slow
   double give_up_after = std::numeric_limits<double>::infinity();  // s, > 0
   double release_s = 0.5;                                          // s, > 0
-  void Check() const;  // throws tp::InputError naming the field
+  // While stopped, the user jiggles the laptop up and down (robot z) to free it from a catch (a
+  // lip a millimetre high on the received surface): a sine of amplitude wiggle_m (m, >= 0; 0 = no
+  // jiggle) at wiggle_hz, faded in over the stall's first second and out (0.3 s time constant)
+  // once the laptop follows again.
+  double wiggle_m = 0.0;
+  double wiggle_hz = 1.0;  // > 0
+  void Check() const;      // throws tp::InputError naming the field
 };
 
 // What the user's path clock did (UserHand::Tick): how often and how long it stood still, and
@@ -110,6 +118,7 @@ class UserHand {
   double path_rate() const noexcept { return rate_; }
   bool waits_for_tool() const noexcept { return std::isfinite(config_.lead_stop); }
   const UserPathStats& path_stats() const noexcept { return stats_; }
+  double wiggle_z() const noexcept { return wiggle_z_; }  // the jiggle's offset now (m, robot z)
 
   bool enabled = true;
   Eigen::Vector3d push = Eigen::Vector3d::Zero();  // constant extra force, robot frame, N
@@ -121,7 +130,8 @@ class UserHand {
   std::vector<HandWaypoint> path_;
   std::vector<double> t_end_;
   // The path clock (Tick): path time tau_ at session time t_tick_, rate_ over the tick.
-  double t_tick_ = 0, tau_ = 0, rate_ = 1, stall_run_s_ = 0;
+  double t_tick_ = 0, tau_ = 0, rate_ = 1, stall_run_s_ = 0, wiggle_z_ = 0;
+  Eigen::Vector3d hold_ = Eigen::Vector3d::Zero();  // the tool point at the give-up
   bool stalled_ = false;
   UserPathStats stats_;
 };

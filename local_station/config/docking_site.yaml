@@ -70,9 +70,10 @@ simulated_user:
   max_force: 25.0
   # A person waits for the laptop: when it lags the hand's target by more than 3 cm (12 N of the
   # hand's 400 N/m) the hand's path slows, and at 5 cm (20 N) it stops until the laptop follows
-  # (a remote person's hand in front of the slot, a catch on the received surface). Stopped for
-  # 6 s, the user gives up and lets go; the report says where.
-  waits_for_tool: {lead_slow: 0.03, lead_stop: 0.05, give_up_after: 6.0}
+  # (a remote person's hand in front of the slot, a catch on the received surface). Stopped, the
+  # user jiggles the laptop up and down by 3 mm at 1 Hz (the slot leaves 5 mm above and below) to
+  # free it from a lip; stopped for 6 s, the user gives up and lets go; the report says where.
+  waits_for_tool: {lead_slow: 0.03, lead_stop: 0.05, give_up_after: 6.0, wiggle_m: 0.003}
   # Docked: the laptop's centre got past the slot entrance half (the slot runs from the front face
   # y = -0.10 to the back wall; centre at the back y = 0.07). Judged at the end of slide_in/touch_back.
   docked_when: {axis: y, above: 0.0}
