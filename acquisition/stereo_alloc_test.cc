@@ -71,6 +71,40 @@ TEST(StereoAllocTest, NoAllocationAfterTheFirstFrame) {
     }
 }
 
+// As in the pipeline, the regions of interest move and change size and number from frame to frame
+// (fixed seed). After one frame over the whole image (the largest region), none allocates.
+TEST(StereoAllocTest, NoAllocationWhenTheRoisChange) {
+  const Images a = MakeImages(1), b = MakeImages(2);
+  for (StereoMode mode : {StereoMode::kFast, StereoMode::kQuality}) {
+    StereoOptions o = StereoOptions::Defaults(mode);
+    o.num_disparities = 48;
+    TrinocularMatcher m(o);
+    cv::Mat disp;
+    m.Compute(a.ref, a.p0, a.p1, {0, -1}, {}, &disp);  // the whole image: buffers sized
+    cv::RNG rng(11);
+    std::vector<std::vector<cv::Rect>> frames(6);
+    for (auto& rois : frames) {
+      const int n = rng.uniform(1, 4);
+      for (int k = 0; k < n; ++k) {
+        const int w = rng.uniform(16, 400), h = rng.uniform(16, 300);
+        rois.emplace_back(rng.uniform(0, 640 - w), rng.uniform(0, 480 - h), w, h);
+      }
+    }
+    int64_t allocations = 0, computed = 0;
+    {
+      tp::testing::MallocCounter counter;
+      for (size_t i = 0; i < frames.size(); ++i) {
+        const Images& im = i % 2 ? a : b;
+        m.Compute(im.ref, im.p0, im.p1, {0, -1}, frames[i], &disp);
+        computed += m.stats().computed;
+      }
+      allocations = counter.count();
+    }
+    EXPECT_EQ(allocations, 0) << (mode == StereoMode::kFast ? "fast" : "quality");
+    EXPECT_GT(computed, 6 * 16 * 16);  // the regions were matched
+  }
+}
+
 TEST(StereoAllocTest, CounterSeesAllocations) {
   tp::testing::MallocCounter counter;
   cv::Mat m(10, 10, CV_8UC1);

@@ -521,6 +521,35 @@ void MedianValid3x3(const cv::Mat& in, cv::Mat* out, const cv::Rect& rect,
   }
 }
 
+// The gap filling of StereoOptions::fill_gap inside rect; texture_ok: [y][x] over the rect
+// (textureless pixels stay rejected). Returns the number of pixels filled.
+int64_t FillGaps(cv::Mat* disp, const cv::Rect& rect, const std::vector<uint8_t>* texture_ok,
+                 int max_gap, float range) {
+  int64_t filled = 0;
+  for (int yi = 0; yi < rect.height; ++yi) {
+    float* row = disp->ptr<float>(rect.y + yi) + rect.x;
+    const uint8_t* tex = texture_ok->data() + static_cast<size_t>(yi) * rect.width;
+    int last = -1;  // the last accepted pixel
+    for (int x = 0; x < rect.width; ++x) {
+      if (row[x] < 0) {
+        if (!tex[x]) last = -1;  // a textureless pixel breaks the run
+        continue;
+      }
+      if (last >= 0 && x - last > 1 && x - last - 1 <= max_gap) {
+        const float a = row[last], b = row[x];
+        const bool smooth = std::abs(a - b) <= range;
+        for (int k = last + 1; k < x; ++k)
+          row[k] = smooth
+                       ? a + (b - a) * static_cast<float>(k - last) / static_cast<float>(x - last)
+                       : std::min(a, b);
+        filled += x - last - 1;
+      }
+      last = x;
+    }
+  }
+  return filled;
+}
+
 }  // namespace
 
 double EstimateNoiseSigma(const cv::Mat& grey) {
@@ -693,6 +722,11 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0,
     std::fill(row, row + size_.width, kInvalidDisparity);
   }
   raw_disp_.create(size_, CV_32FC1);
+  confidence_.create(size_, CV_32FC1);
+  for (int y = 0; y < size_.height; ++y) {
+    float* row = confidence_.ptr<float>(y);
+    std::fill(row, row + size_.width, 0.f);
+  }
   const cv::Rect image(0, 0, size_.width, size_.height);
   const int h = options_.window / 2;
   const cv::Rect inner(h, h, size_.width - 2 * h, size_.height - 2 * h);
@@ -719,6 +753,12 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0,
         for (int x = c.x; x < c.x + c.width; ++x) after += disparity->at<float>(y, x) >= 0;
       stats_.rejected_speckle += before - after;
       stats_.valid -= before - after;
+    }
+    if (options_.fill_gap > 0) {
+      const int64_t filled = FillGaps(disparity, c, &texture_ok_, options_.fill_gap,
+                                      static_cast<float>(options_.fill_range));
+      stats_.filled += filled;
+      stats_.valid += filled;
     }
   };
   if (rois.empty()) {
@@ -864,6 +904,7 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
     }
     // Fast mode: winner-take-all on this row.
     float* out = disp->ptr<float>(y) + x0;
+    float* conf = confidence_.ptr<float>(y) + x0;
     std::fill(right_best_.begin(), right_best_.begin() + Wr, -2.f);
     // Right view: for partner-0 pixel xr (relative x - dmin - d), the best score over d.
     for (int d = 0; d < D; ++d)
@@ -897,6 +938,7 @@ void TrinocularMatcher::ComputeRect(const cv::Rect& rect, cv::Mat* disp) {
                                  score_row_[static_cast<size_t>(bd + 1) * Wr + x], true)
                 : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
+        conf[x] = best - second_[x];
       }
     }
   }
@@ -996,6 +1038,7 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
     }
     if (quality) continue;
     float* out = disp->ptr<float>(y) + x0;
+    float* conf = confidence_.ptr<float>(y) + x0;
     for (int xo = 0; xo < Wr; ++xo) {
       ++stats_.computed;
       out[xo] = kInvalidDisparity;
@@ -1010,11 +1053,14 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
       // complete only if every left pixel that sees it lies in the rect.
       const int k = xo + D - 1 - bd;
       const bool lr_known = k >= D - 1 && k < Wr;
+      float second = -3.f;
       if (AcceptFastMatch(
-              best, bd, [&] { return SecondPeak(sc, D, bd); }, lr_known ? right_arg_[k] : -1)) {
+              best, bd, [&] { return second = SecondPeak(sc, D, bd); },
+              lr_known ? right_arg_[k] : -1)) {
         const float delta =
             bd > 0 && bd + 1 < D ? ParabolaOffset(sc[bd - 1], best, sc[bd + 1], true) : 0.f;
         out[xo] = static_cast<float>(dmin + bd) + delta;
+        conf[xo] = best - second;
       }
     }
   }
@@ -1091,6 +1137,7 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
   for (int yi = 0; yi < Hr; ++yi) {
     const int y = y0 + yi;
     float* out = disp->ptr<float>(y) + x0;
+    float* conf = confidence_.ptr<float>(y) + x0;
     const uint16_t* arow = &agg_vol_[static_cast<size_t>(yi) * Wr * D];
     const uint8_t* tex = &texture_ok_[static_cast<size_t>(yi) * Wr];
     // Right view: the best d per partner pixel k = x + D - 1 - d (relative), incrementally.
@@ -1121,6 +1168,7 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
         const float delta =
             bd > 0 && bd + 1 < D ? ParabolaOffset(s[bd - 1], s[bd], s[bd + 1], false) : 0.f;
         out[x] = static_cast<float>(dmin + bd) + delta;
+        conf[x] = static_cast<float>(second - s[bd]) / static_cast<float>(std::max<int>(s[bd], 1));
         ++stats_.valid;
       }
     }

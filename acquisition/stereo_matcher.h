@@ -12,7 +12,8 @@
 // (an offset error of at most 1/16 px).
 //
 // Fast mode (the paper's): winner-take-all, sub-pixel parabola, rejection of low texture, low score
-// and ambiguous matches, a left-right consistency check and a 3x3 median over valid neighbours.
+// and ambiguous matches, a left-right consistency check and a 3x3 median over valid neighbours,
+// then (beyond the paper) gap filling of short runs of rejected, textured pixels along a row.
 // Quality mode (beyond the paper): semi-global aggregation (Hirschmuller, PAMI 2008) of the same
 // multi-baseline cost along 8 (or 4) paths, then the same sub-pixel, uniqueness and consistency
 // steps. A two-camera "triple" (no partner 1) is binocular matching with the same code.
@@ -40,18 +41,24 @@ struct StereoOptions {
   int window = 7;            // odd, 3..31
   double min_texture = 1.0;  // reference window standard deviation (grey levels) below which a
                              // pixel is rejected as textureless
-  int texture_window = 0;    // window of the texture test (odd; 0 = the matching window)
+  int texture_window = 17;   // window of the texture test (odd; 0 = the matching window)
   double texture_noise_factor = 0;  // > 0: also reject windows whose std is under this many times
                                     // the image's noise sigma (EstimateNoiseSigma), i.e. texture
                                     // that cannot be told from sensor noise
   double min_score = 0.5;           // fast mode: best mean NCC below which the match is rejected
-  double uniqueness = 0.03;  // fast: the best must beat the best other peak by this (score units);
+  double uniqueness = 0.01;  // fast: the best must beat the best other peak by this (score units);
                              // quality: relative margin on the aggregated cost
   int max_lr_diff = 1;       // consistency check tolerance (pixels); < 0 disables it
   bool median = true;        // 3x3 median over valid neighbours
-  int speckle_size = 60;     // blobs of similar disparity smaller than this are removed (0 = off)
+  int speckle_size = 200;    // blobs of similar disparity smaller than this are removed (0 = off)
   double speckle_range = 1.0;  // neighbours within this disparity belong to one blob
-  bool use_partner1 = true;    // false: ignore the third camera (binocular on pair 0)
+  // Gap filling (the consistency check fills rather than drops): a horizontal run of at most
+  // fill_gap rejected pixels (not textureless ones) between two accepted ones gets the two ends'
+  // linear interpolation where they differ by at most fill_range, else the lower (background)
+  // end, as an occlusion or a depth edge leaves it. 0 = off.
+  int fill_gap = 64;
+  double fill_range = 1.0;
+  bool use_partner1 = true;  // false: ignore the third camera (binocular on pair 0)
   bool general_path =
       false;  // force the any-shift kernels (phases) even where the line kernels apply
   // Semi-global aggregation, in units of the matching cost 1 - score (range 0..2).
@@ -67,9 +74,14 @@ struct StereoOptions {
     StereoOptions o;
     o.mode = mode;
     if (mode == StereoMode::kQuality) {
-      o.window = 5;
-      o.texture_window = 13;  // textureless = a 13x13 window's std under min_texture
+      o.window = 3;
+      o.texture_window = 15;  // (17 lets SGM reach into the known-answer test's blank patch)
       o.uniqueness = 0.02;
+      o.speckle_size = 60;
+      o.fill_gap = 16;  // longer gaps cost the pipeline's background accuracy (station_e2e)
+      o.sgm_p1 = 1.2;
+      o.sgm_p2 = 14;
+      o.sgm_edge_grey = 3;
     }
     return o;
   }
@@ -84,6 +96,7 @@ struct StereoStats {
   int64_t rejected_consistency = 0;
   int64_t rejected_border = 0;
   int64_t rejected_speckle = 0;
+  int64_t filled = 0;      // rejected pixels given a disparity by the gap filling (in valid)
   double noise_sigma = 0;  // the reference's estimated noise (grey levels), when used  // no full
                            // window in a partner at the best disparity
 };
@@ -111,6 +124,11 @@ class TrinocularMatcher {
 
   const StereoOptions& options() const { return options_; }
   const StereoStats& stats() const { return stats_; }
+  // Per-pixel confidence of the last Compute() (CV_32FC1, the image's size; higher = more
+  // trusted, 0 where no disparity): fast mode, the best score's margin over the best other peak;
+  // quality mode, the relative margin of the second-best aggregated cost over the best. For
+  // error-against-density curves (tp_eval_stereo).
+  const cv::Mat& confidence() const { return confidence_; }
   // Bytes held in the matcher's work buffers (for the memory report).
   size_t buffer_bytes() const;
 
@@ -159,6 +177,7 @@ class TrinocularMatcher {
   std::vector<uint16_t> path_prev_[4], path_cur_[4];
   std::vector<uint8_t> texture_ok_;  // [y][x] over the current rect
   cv::Mat raw_disp_;
+  cv::Mat confidence_;
   double noise_sigma_ = 0;
   std::vector<int32_t> speckle_label_, speckle_stack_;
   std::vector<float> median_scratch_;

@@ -29,6 +29,10 @@ void StereoOptions::Check() const {
                   "StereoOptions.uniqueness = " << uniqueness << ": must be >= 0");
   TP_THROW_UNLESS(std::isfinite(speckle_range) && speckle_range >= 0,
                   "StereoOptions.speckle_range = " << speckle_range << ": must be >= 0");
+  TP_THROW_UNLESS(fill_gap >= 0 && fill_gap <= 1024,
+                  "StereoOptions.fill_gap = " << fill_gap << ": must be in 0..1024");
+  TP_THROW_UNLESS(std::isfinite(fill_range) && fill_range >= 0,
+                  "StereoOptions.fill_range = " << fill_range << ": must be >= 0");
   TP_THROW_UNLESS(sgm_paths == 4 || sgm_paths == 8,
                   "StereoOptions.sgm_paths = " << sgm_paths << ": must be 4 or 8");
   TP_THROW_UNLESS(std::isfinite(sgm_p1) && sgm_p1 >= 0,

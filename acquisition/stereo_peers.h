@@ -6,18 +6,32 @@
 #include <cstdint>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace tp::acq {
 
 // OpenCV needs a multiple of 16 disparities; every method is given this rounded range.
 inline int RoundUpToMultipleOf16(int n) { return (n + 15) / 16 * 16; }
 
-// StereoBM with a `window` x `window` SAD window over [min_disparity, min_disparity + ndisp).
+// StereoBM with a `window` x `window` SAD window over [min_disparity, min_disparity + ndisp), with
+// OpenCV's defaults otherwise (no left-right check, no speckle filter): the peer "as today".
 cv::Ptr<cv::StereoBM> MakePeerStereoBm(int min_disparity, int ndisp, int window);
 
+// StereoBM on the same terms as our fast mode: the same window, its left-right check
+// (disp12MaxDiff 1 px, as ours), uniqueness ratio kPeerBmUniqueness and its speckle filter (window
+// kPeerBmSpeckleWindow, range 2 px). The two constants were chosen by a sweep on Tsukuba and Venus
+// only (README, stereo results), the same discipline as our own parameters.
+constexpr int kPeerBmUniqueness = 10;
+constexpr int kPeerBmSpeckleWindow = 100;
+cv::Ptr<cv::StereoBM> MakePeerStereoBmChecked(int min_disparity, int ndisp, int window,
+                                              int uniqueness = kPeerBmUniqueness,
+                                              int speckle_window = kPeerBmSpeckleWindow);
+
 // StereoSGBM, 5x5 blocks, OpenCV's documented P1 = 8 bs^2, P2 = 32 bs^2 (one channel), uniqueness
-// 10, speckle window 100 / range 2, left-right check 1 px, MODE_SGBM.
-cv::Ptr<cv::StereoSGBM> MakePeerStereoSgbm(int min_disparity, int ndisp);
+// 10, speckle window 100 / range 2, left-right check 1 px; mode MODE_SGBM (5 paths) or MODE_HH
+// (8 paths, as our quality mode).
+cv::Ptr<cv::StereoSGBM> MakePeerStereoSgbm(int min_disparity, int ndisp,
+                                           int mode = cv::StereoSGBM::MODE_SGBM);
 
 // OpenCV's 16x fixed-point disparity to ours: float pixels, kInvalidDisparity (-1) where OpenCV
 // gives less than min_disparity (its "no match" value is min_disparity - 1, times 16).
@@ -44,5 +58,25 @@ struct DisparityScore {
 // Throws if the sizes or types differ or gt_scale is not positive.
 DisparityScore ScoreDisparity(const cv::Mat& disp, const cv::Mat& gt, double gt_scale,
                               const cv::Mat& mask);
+
+// The same hole filling for every method, for a dense comparison (as the Middlebury v3 evaluation
+// fills sparse submissions): each missing pixel takes the nearest valid disparity to its left and
+// to its right on its own scanline, and of the two the LOWER one (the background: a hole next to an
+// occlusion or an object's edge belongs to the farther surface). Where only one side has a valid
+// pixel, that one; a row without any valid pixel becomes 0 (the smallest disparity). The result is
+// dense (no kInvalidDisparity left), so its score's density is 1 and both bad-pixel rates agree.
+cv::Mat FillHolesBackground(const cv::Mat& disp);
+
+// Error against density for a method with a per-pixel confidence (higher = more trusted): the
+// evaluated pixels the method estimated, sorted by decreasing confidence; point k gives, for the
+// `steps` prefixes of equal size, the density (prefix / known pixels) and the bad-2.0 (% of the
+// prefix off by more than 2 px). Ties keep image order. `confidence` is CV_32FC1 of disp's size.
+struct CurvePoint {
+  double density = 0;
+  double bad2 = 0;
+};
+std::vector<CurvePoint> ErrorDensityCurve(const cv::Mat& disp, const cv::Mat& confidence,
+                                          const cv::Mat& gt, double gt_scale, const cv::Mat& mask,
+                                          int steps);
 
 }  // namespace tp::acq

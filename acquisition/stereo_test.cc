@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
@@ -411,30 +412,18 @@ namespace tp::acq {
 namespace {
 
 // Real two-view data through the same code (a "triple" without partner 1): Middlebury Tsukuba and
-// Venus (../shared/datasets or $TP_DATASETS), non-occluded mask, scored by ScoreDisparity for every
-// method. OpenCV's StereoBM (9x9) and StereoSGBM run in the test on the same pair, range and thread
-// count, so the comparisons are checked here, not copied from a past run.
-//  - What we claim (README): fast mode has a lower bad-2.0 than StereoBM and quality mode a lower
-//    one than StereoSGBM, over the pixels each method gives. Asserted against the peers' numbers of
-//    this run.
-//  - What we do not claim: counting missing pixels as bad, both modes lose to the peers today
-//    (issue 15 sets the targets that will be asserted here). Until then the missing-counted error
-//    may not grow: bound = the value measured on 2026-12-16 + 5 % of it (the matcher is
-//    deterministic; the margin absorbs compiler/OpenCV rounding only).
-//  - Density floors per mode: measured on 2026-12-16 minus 0.02 (a mode that drops 2 % more of the
-//    known pixels fails, where the old common floor of 0.7 let quality drop a quarter of them).
-struct MiddleburyCase {
-  const char* folder;
-  double scale;
-  int ndisp;
-  // Measured 2026-12-16 (this code): bad-2.0 with missing counted, and density, per mode.
-  double fast_missing_bad, fast_density, quality_missing_bad, quality_density;
-  // The peers' bad-2.0 of estimated pixels measured on 2026-12-16 (StereoBM, StereoSGBM): a peer
-  // that ran with other settings, or not at all, would make "ours is lower" hollow, so each must
-  // come within 10 % of its measured value.
-  double bm_bad2, sgbm_bad2;
-};
-
+// Venus (the tuning set, non-occluded masks) and Aloe (validation, never tuned on; no mask is
+// shipped, so every pixel with ground truth counts), from ../shared/datasets or $TP_DATASETS. Every
+// peer runs in the test on the same pair, range and thread count: StereoBM as before (9x9, no
+// checks) and on our fast mode's terms (MakePeerStereoBmChecked), StereoSGBM in MODE_SGBM and
+// MODE_HH. Issue 15's targets, on every measure (bad-1 / bad-2 over estimated pixels, the same with
+// missing pixels counted, density, bad-1 / bad-2 after FillHolesBackground): fast no worse than the
+// better StereoBM, quality no worse than the better StereoSGBM ("better" per measure).
+//  - Where a target is met it is asserted against the peers of this run.
+//  - Where it is not met (listed in kNotMet with the measured gap, and in the README) the test
+//    asserts instead that ours does not get worse: bound = this code's value measured 2026-12-17 +
+//    2 % of it + 0.02 (the matcher is deterministic; the margin absorbs compiler/OpenCV rounding).
+//  - Density floor per mode and scene: the measured density minus 0.01.
 // ScoreDisparity by hand: ground truth (value / 8 px) 0 (unknown), 80 (10 px), 80, 80, 160 (20 px);
 // disparities 5 (unknown ground truth: not counted), 10.5 (good), 12.5 (bad-2), missing, 21.5
 // (bad-1 only); the mask leaves out nothing. known 4, estimated 3, bad-1 2, bad-2 1.
@@ -466,28 +455,105 @@ TEST(StereoPeersTest, ScoreDisparityByHand) {
               ::testing::HasSubstr("gt_scale"));
 }
 
-TEST(StereoMiddleburyTest, BinocularAgainstOpenCvOnTheSamePixels) {
+TEST(StereoPeersTest, HoleFillingTakesTheLowerNeighbour) {
+  // Row 0: holes between 5 and 2 take 2 (the background); a hole at the start takes its only
+  // neighbour. Row 1: no valid pixel: 0. Row 2: a hole at the end takes its left neighbour.
+  cv::Mat disp = (cv::Mat_<float>(3, 5) << -1, 5, -1, -1, 2,  //
+                  -1, -1, -1, -1, -1,                         //
+                  7, 8, -1, 3, -1);
+  const cv::Mat f = FillHolesBackground(disp);
+  const cv::Mat want = (cv::Mat_<float>(3, 5) << 5, 5, 2, 2, 2, 0, 0, 0, 0, 0, 7, 8, 3, 3, 3);
+  EXPECT_EQ(cv::countNonZero(f != want), 0) << f;
+  // Error against density: confidences order the pixels; the most confident half is all good.
+  cv::Mat d = (cv::Mat_<float>(1, 4) << 10, 10, 30, 30);
+  cv::Mat gt = (cv::Mat_<uint8_t>(1, 4) << 80, 80, 80, 80);  // 10 px at scale 8
+  cv::Mat conf = (cv::Mat_<float>(1, 4) << 0.9f, 0.8f, 0.1f, 0.2f);
+  const std::vector<CurvePoint> c = ErrorDensityCurve(d, conf, gt, 8.0, cv::Mat(), 2);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_DOUBLE_EQ(c[0].density, 0.5);
+  EXPECT_DOUBLE_EQ(c[0].bad2, 0.0);
+  EXPECT_DOUBLE_EQ(c[1].density, 1.0);
+  EXPECT_DOUBLE_EQ(c[1].bad2, 50.0);
+  EXPECT_THAT(InputErrorMessage([&] { ErrorDensityCurve(d, conf.colRange(0, 2), gt, 8, {}, 2); }),
+              ::testing::HasSubstr("confidence"));
+  EXPECT_THAT(InputErrorMessage([&] { FillHolesBackground(gt); }),
+              ::testing::HasSubstr("CV_32FC1"));
+  EXPECT_THAT(InputErrorMessage([&] { MakePeerStereoSgbm(0, 16, 7); }),
+              ::testing::HasSubstr("mode 7"));
+}
+
+// The measures of one method on one scene, in the order of kMeasureNames.
+constexpr int kMeasures = 7;
+const char* const kMeasureNames[kMeasures] = {
+    "bad1", "bad2", "bad1_missing", "bad2_missing", "density", "bad1_filled", "bad2_filled"};
+std::array<double, kMeasures> Measure(const cv::Mat& disp, const cv::Mat& G, double scale,
+                                      const cv::Mat& M) {
+  const DisparityScore s = ScoreDisparity(disp, G, scale, M);
+  const DisparityScore f = ScoreDisparity(FillHolesBackground(disp), G, scale, M);
+  return {s.Bad1OfEstimated(), s.Bad2OfEstimated(), s.Bad1MissingBad(), s.Bad2MissingBad(),
+          s.Density(),         f.Bad1MissingBad(),  f.Bad2MissingBad()};
+}
+
+// A target not met (issue 15 part 4): scene, mode, measure, and this code's value (2026-12-17).
+struct NotMet {
+  const char* scene;
+  bool fast;
+  int measure;
+  double ours;
+};
+// clang-format off
+const NotMet kNotMet[] = {
+    {"tsukuba", true, 0, 6.89},  {"tsukuba", true, 1, 4.00},  {"tsukuba", true, 5, 7.51},
+    {"tsukuba", true, 6, 4.38},  {"tsukuba", false, 0, 4.06}, {"tsukuba", false, 5, 4.27},
+    {"venus", true, 0, 2.45},    {"venus", true, 1, 1.60},    {"venus", true, 5, 2.69},
+    {"venus", true, 6, 1.60},    {"venus", false, 2, 6.41},   {"venus", false, 3, 6.02},
+    {"venus", false, 4, 0.943},
+    {"aloe", true, 0, 15.48},    {"aloe", true, 1, 7.21},     {"aloe", false, 0, 9.41},
+    {"aloe", false, 1, 3.24},    {"aloe", false, 2, 34.39},   {"aloe", false, 4, 0.724},
+    {"aloe", false, 5, 25.15},   {"aloe", false, 6, 16.25},
+};
+// clang-format on
+
+struct MiddleburyScene {
+  const char* name;
+  std::string left, right, gt, mask;
+  double scale;
+  int ndisp;
+  double fast_density, quality_density;  // measured 2026-12-17
+};
+
+TEST(StereoMiddleburyTest, TargetsAgainstOpenCvOnEveryMeasure) {
   TP_REQUIRE_DATASET(root, "middlebury2001_tsukuba_venus");
+  TP_REQUIRE_DATASET(aloe_root, "middlebury2006_aloe_opencv");
   cv::setNumThreads(1);
-  for (const MiddleburyCase& c :
-       {MiddleburyCase{"tsukuba", 16, 16, 27.47, 0.748, 6.33, 0.956, 3.19, 2.68},
-        MiddleburyCase{"venus", 8, 32, 22.38, 0.790, 8.06, 0.925, 1.93, 0.71}}) {
-    const std::string dir = root + "/" + c.folder + "/";
-    const cv::Mat L = cv::imread(dir + "imL.png", cv::IMREAD_GRAYSCALE);
-    const cv::Mat R = cv::imread(dir + "imR.png", cv::IMREAD_GRAYSCALE);
-    const cv::Mat G = cv::imread(dir + "groundtruth.png", cv::IMREAD_GRAYSCALE);
-    const cv::Mat M = cv::imread(dir + "nonocc.png", cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(L.empty() || R.empty() || G.empty() || M.empty()) << dir;
+  const std::string mb = root + "/";
+  const std::string al = aloe_root + "/";
+  const MiddleburyScene scenes[] = {
+      {"tsukuba", mb + "tsukuba/imL.png", mb + "tsukuba/imR.png", mb + "tsukuba/groundtruth.png",
+       mb + "tsukuba/nonocc.png", 16, 16, 0.948, 0.996},
+      {"venus", mb + "venus/imL.png", mb + "venus/imR.png", mb + "venus/groundtruth.png",
+       mb + "venus/nonocc.png", 8, 32, 0.925, 0.943},
+      {"aloe", al + "aloeL.jpg", al + "aloeR.jpg", al + "aloeGT.png", "", 1, 212, 0.760, 0.724},
+  };
+  for (const MiddleburyScene& c : scenes) {
+    const cv::Mat L = cv::imread(c.left, cv::IMREAD_GRAYSCALE);
+    const cv::Mat R = cv::imread(c.right, cv::IMREAD_GRAYSCALE);
+    const cv::Mat G = cv::imread(c.gt, cv::IMREAD_GRAYSCALE);
+    const cv::Mat M = c.mask.empty() ? cv::Mat() : cv::imread(c.mask, cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(L.empty() || R.empty() || G.empty() || (!c.mask.empty() && M.empty())) << c.left;
     const int nd = RoundUpToMultipleOf16(c.ndisp);
-    cv::Mat d16, bm_disp, sgbm_disp;
-    MakePeerStereoBm(0, nd, 9)->compute(L, R, d16);
-    bm_disp = PeerDisparityToFloat(d16, 0);
-    MakePeerStereoSgbm(0, nd)->compute(L, R, d16);
-    sgbm_disp = PeerDisparityToFloat(d16, 0);
-    const DisparityScore bm = ScoreDisparity(bm_disp, G, c.scale, M);
-    const DisparityScore sgbm = ScoreDisparity(sgbm_disp, G, c.scale, M);
-    EXPECT_NEAR(bm.Bad2OfEstimated(), c.bm_bad2, 0.1 * c.bm_bad2) << "StereoBM on " << c.folder;
-    EXPECT_NEAR(sgbm.Bad2OfEstimated(), c.sgbm_bad2, 0.1 * c.sgbm_bad2) << "SGBM on " << c.folder;
+    auto peer = [&](cv::StereoMatcher* m) {
+      cv::Mat d16;
+      m->compute(L, R, d16);
+      return Measure(PeerDisparityToFloat(d16, 0), G, c.scale, M);
+    };
+    const std::array<double, kMeasures> bm[2] = {
+        peer(MakePeerStereoBm(0, nd, 9).get()),
+        peer(MakePeerStereoBmChecked(0, nd, StereoOptions::Defaults(StereoMode::kFast).window)
+                 .get())};
+    const std::array<double, kMeasures> sgbm[2] = {
+        peer(MakePeerStereoSgbm(0, nd, cv::StereoSGBM::MODE_SGBM).get()),
+        peer(MakePeerStereoSgbm(0, nd, cv::StereoSGBM::MODE_HH).get())};
     for (StereoMode mode : {StereoMode::kFast, StereoMode::kQuality}) {
       const bool fast = mode == StereoMode::kFast;
       StereoOptions o = StereoOptions::Defaults(mode);
@@ -495,18 +561,33 @@ TEST(StereoMiddleburyTest, BinocularAgainstOpenCvOnTheSamePixels) {
       TrinocularMatcher m(o);
       cv::Mat disp;
       m.Compute(L, R, cv::Mat(), {0, 0}, {}, &disp);
-      const DisparityScore ours = ScoreDisparity(disp, G, c.scale, M);
-      const DisparityScore& peer = fast ? bm : sgbm;
-      std::printf(
-          "[measured] %s %s: bad-2.0 %.2f %% of estimated (%s %.2f %%), %.2f %% missing counted "
-          "(%s %.2f %%), density %.3f (%s %.3f)\n",
-          c.folder, fast ? "fast" : "quality", ours.Bad2OfEstimated(), fast ? "StereoBM" : "SGBM",
-          peer.Bad2OfEstimated(), ours.Bad2MissingBad(), fast ? "StereoBM" : "SGBM",
-          peer.Bad2MissingBad(), ours.Density(), fast ? "StereoBM" : "SGBM", peer.Density());
-      EXPECT_LT(ours.Bad2OfEstimated(), peer.Bad2OfEstimated()) << c.folder;
-      EXPECT_LT(ours.Bad2MissingBad(), 1.05 * (fast ? c.fast_missing_bad : c.quality_missing_bad))
-          << c.folder;
-      EXPECT_GT(ours.Density(), (fast ? c.fast_density : c.quality_density) - 0.02) << c.folder;
+      const std::array<double, kMeasures> ours = Measure(disp, G, c.scale, M);
+      const std::array<double, kMeasures>* peers = fast ? bm : sgbm;
+      for (int k = 0; k < kMeasures; ++k) {
+        const bool density = k == 4;
+        const double better =
+            density ? std::max(peers[0][k], peers[1][k]) : std::min(peers[0][k], peers[1][k]);
+        const NotMet* gap = nullptr;
+        for (const NotMet& n : kNotMet)
+          if (std::string(n.scene) == c.name && n.fast == fast && n.measure == k) gap = &n;
+        std::printf("[measured] %s %s %s: ours %.3f, better %s %.3f%s\n", c.name,
+                    fast ? "fast" : "quality", kMeasureNames[k], ours[k],
+                    fast ? "StereoBM" : "StereoSGBM", better, gap ? " (target not met)" : "");
+        const std::string what =
+            std::string(c.name) + (fast ? " fast " : " quality ") + kMeasureNames[k];
+        if (!gap) {
+          if (density)
+            EXPECT_GE(ours[k], better) << what;
+          else
+            EXPECT_LE(ours[k], better) << what;
+        } else if (density) {
+          EXPECT_GE(ours[k], gap->ours - 0.01) << what << " (not met: may not get worse)";
+        } else {
+          EXPECT_LE(ours[k], 1.02 * gap->ours + 0.02) << what << " (not met: may not get worse)";
+        }
+      }
+      EXPECT_GE(ours[4], (fast ? c.fast_density : c.quality_density) - 0.01)
+          << c.name << " density floor";
     }
   }
 }

@@ -10,11 +10,13 @@ trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 
 "$ev" --help > "$tmp/help.txt" || fail "--help exited $?"
-for flag in --left --right --third --gt --gt-scale --ndisp --mask --scene --json; do
+for flag in --left --right --third --gt --gt-scale --ndisp --mask --scene --suite --json; do
   grep -q -- "$flag" "$tmp/help.txt" || fail "--help does not list $flag"
 done
 "$ev" > /dev/null 2>&1; code=$?
 [ $code -eq 2 ] || fail "no mode exited $code, expected 2"
+"$ev" --suite "$tmp" --scene x.yaml > /dev/null 2>&1; code=$?
+[ $code -eq 2 ] || fail "--suite with --scene exited $code, expected 2"
 "$ev" --left "$tmp/nope.png" --right "$tmp/nope.png" --gt "$tmp/nope.png" > /dev/null 2> "$tmp/err.txt"; code=$?
 [ $code -eq 3 ] || fail "missing image exited $code, expected 3"
 grep -q "nope.png" "$tmp/err.txt" || fail "error does not name the file: $(cat "$tmp/err.txt")"
@@ -37,13 +39,27 @@ grep -q "groundtruth.png" "$tmp/err2.txt" || fail "error does not name the file:
 import json, sys
 for path in sys.argv[1:]:
     methods = json.load(open(path))["methods"]
-    for m in ("ours_fast", "ours_quality", "opencv_bm", "opencv_sgbm"):
+    for m in ("ours_fast", "ours_quality", "opencv_bm", "opencv_bm_checked", "opencv_sgbm",
+              "opencv_sgbm_hh"):
         e = methods[m]
         assert 0 <= e["bad2"] <= e["bad1"] <= 100, (path, m, e)
         assert 0 < e["density"] <= 1, (path, m, e)
         assert e["bad2_missing_bad"] >= e["bad2"], (path, m, e)
+        assert e["bad1_missing_bad"] >= e["bad2_missing_bad"], (path, m, e)
+        # Filling can only turn missing pixels into good or bad ones.
+        assert e["bad2_filled"] <= e["bad2_missing_bad"] + 1e-9, (path, m, e)
+        assert e["bad2_filled"] <= e["bad1_filled"], (path, m, e)
+    targets = json.load(open(path))["targets"]
+    for t in ("fast_vs_better_bm", "quality_vs_better_sgbm"):
+        assert len(targets[t]) == 7, (path, t, targets[t])
+    curves = json.load(open(path))["curves"]
+    for m in ("ours_fast", "ours_quality"):
+        c = curves[m]
+        assert len(c) == 20 and abs(c[-1][0] - methods[m]["density"]) < 1e-9, (path, m, c)
+        assert abs(c[-1][1] - methods[m]["bad2"]) < 1e-9, (path, m, c)
 PY
-for m in ours_fast ours_quality opencv_bm opencv_sgbm; do
+[ -s "$tmp/out/error_density.png" ] || fail "no error-against-density curve"
+for m in ours_fast ours_quality opencv_bm opencv_bm_checked opencv_sgbm opencv_sgbm_hh; do
   [ -s "$tmp/out/$m.png" ] || fail "no disparity image for $m"
   [ -s "$tmp/out/${m}_errors.png" ] || fail "no error image for $m"
 done

@@ -93,10 +93,124 @@ void WriteDisparityPng(const std::string& path, const cv::Mat& disp, double max_
   cv::imwrite(path, colour);
 }
 
-int RunPair(const std::string& left, const std::string& right, const std::string& third,
-            const std::string& shift_text, const std::string& gt_path, double gt_scale, int ndisp,
-            const std::string& mask_path, int runs, const std::string& out, bool json,
-            const std::string& only) {
+// One method's measures on one pair: bad-1 / bad-2 over the pixels it estimates, the same with
+// missing pixels counted as bad, density, and bad-1 / bad-2 after the same hole filling for every
+// method (FillHolesBackground).
+Json Measures(const cv::Mat& disp, const cv::Mat& G, double gt_scale, const cv::Mat& M) {
+  const DisparityScore score = ScoreDisparity(disp, G, gt_scale, M);
+  const DisparityScore filled = ScoreDisparity(FillHolesBackground(disp), G, gt_scale, M);
+  Json m;
+  m["bad1"] = score.Bad1OfEstimated();
+  m["bad2"] = score.Bad2OfEstimated();
+  m["bad1_missing_bad"] = score.Bad1MissingBad();
+  m["bad2_missing_bad"] = score.Bad2MissingBad();
+  m["density"] = score.Density();
+  m["bad1_filled"] = filled.Bad1MissingBad();
+  m["bad2_filled"] = filled.Bad2MissingBad();
+  m["known"] = score.known;
+  return m;
+}
+
+// The measures of the targets (issue 15 part 4): lower is better except density.
+const char* const kMeasureKeys[] = {
+    "bad1",    "bad2",        "bad1_missing_bad", "bad2_missing_bad",
+    "density", "bad1_filled", "bad2_filled"};
+
+// Per measure: ours against the better of the peers present (the lower error, the higher density).
+Json TargetCheck(const Json& methods, const std::string& ours,
+                 const std::vector<std::string>& peers, bool* all_met) {
+  Json t;
+  if (!methods.contains(ours)) return t;
+  for (const char* key : kMeasureKeys) {
+    const bool higher_better = std::string(key) == "density";
+    double best = higher_better ? -1e9 : 1e9;
+    std::string who;
+    for (const std::string& p : peers) {
+      if (!methods.contains(p)) continue;
+      const double v = methods[p][key].get<double>();
+      if (higher_better ? v > best : v < best) {
+        best = v;
+        who = p;
+      }
+    }
+    if (who.empty()) continue;
+    const double v = methods[ours][key].get<double>();
+    const bool met = higher_better ? v >= best : v <= best;
+    Json& e = t[key];
+    e["ours"] = v;
+    e["better_peer"] = who;
+    e["peer"] = best;
+    e["met"] = met;
+    *all_met = *all_met && met;
+  }
+  return t;
+}
+
+// Error-against-density curves of the methods with a confidence, and the peers as single points,
+// drawn into one PNG (x: density 0..1, y: bad-2.0 over the estimated pixels, 0..y_max %).
+void WriteCurvePng(const std::string& path, const std::vector<std::string>& names,
+                   const std::vector<std::vector<CurvePoint>>& curves, const Json& methods) {
+  const int W = 720, H = 480, L = 60, R = 20, T = 20, B = 50;
+  double y_max = 5;
+  for (const auto& c : curves)
+    for (const CurvePoint& p : c) y_max = std::max(y_max, p.bad2);
+  for (auto it = methods.begin(); it != methods.end(); ++it)
+    if (it.value().contains("bad2")) y_max = std::max(y_max, it.value()["bad2"].get<double>());
+  y_max = std::ceil(y_max / 5) * 5;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  auto px = [&](double density, double bad2) {
+    return cv::Point(L + static_cast<int>(density * (W - L - R)),
+                     H - B - static_cast<int>(bad2 / y_max * (H - T - B)));
+  };
+  cv::rectangle(img, px(0, 0), px(1, y_max), cv::Scalar(0, 0, 0));
+  for (int i = 0; i <= 10; ++i) {
+    const double dx = i / 10.0, by = y_max * i / 10.0;
+    cv::line(img, px(dx, 0), px(dx, y_max), cv::Scalar(225, 225, 225));
+    cv::line(img, px(0, by), px(1, by), cv::Scalar(225, 225, 225));
+    char t[32];
+    std::snprintf(t, sizeof(t), "%.1f", dx);
+    cv::putText(img, t, px(dx, 0) + cv::Point(-10, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0));
+    std::snprintf(t, sizeof(t), "%.1f", by);
+    cv::putText(img, t, px(0, by) + cv::Point(-45, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                cv::Scalar(0, 0, 0));
+  }
+  cv::putText(img, "density", cv::Point(W / 2 - 30, H - 12), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(0, 0, 0));
+  cv::putText(img, "bad-2.0 of estimated (%)", cv::Point(L + 5, T + 15), cv::FONT_HERSHEY_SIMPLEX,
+              0.5, cv::Scalar(0, 0, 0));
+  const cv::Scalar colours[] = {cv::Scalar(200, 60, 0),  cv::Scalar(0, 140, 0),
+                                cv::Scalar(0, 0, 210),   cv::Scalar(150, 0, 150),
+                                cv::Scalar(0, 120, 200), cv::Scalar(90, 90, 90),
+                                cv::Scalar(180, 180, 0), cv::Scalar(0, 200, 200)};
+  int legend = 0;
+  auto label = [&](const std::string& name, const cv::Scalar& c) {
+    const cv::Point at(L + 15, T + 40 + 18 * legend++);
+    cv::line(img, at + cv::Point(0, -4), at + cv::Point(20, -4), c, 2);
+    cv::putText(img, name, at + cv::Point(26, 0), cv::FONT_HERSHEY_SIMPLEX, 0.45, c);
+  };
+  for (size_t i = 0; i < curves.size(); ++i) {
+    const cv::Scalar& c = colours[i % 8];
+    for (size_t k = 1; k < curves[i].size(); ++k)
+      cv::line(img, px(curves[i][k - 1].density, curves[i][k - 1].bad2),
+               px(curves[i][k].density, curves[i][k].bad2), c, 2, cv::LINE_AA);
+    label(names[i] + " (curve)", c);
+  }
+  int j = static_cast<int>(curves.size());
+  for (auto it = methods.begin(); it != methods.end(); ++it) {
+    if (!it.value().contains("bad2")) continue;
+    const cv::Scalar& c = colours[j++ % 8];
+    cv::circle(img, px(it.value()["density"].get<double>(), it.value()["bad2"].get<double>()), 5, c,
+               -1, cv::LINE_AA);
+    label(it.key(), c);
+  }
+  cv::imwrite(path, img);
+}
+
+Json RunPair(const std::string& left, const std::string& right, const std::string& third,
+             const std::string& shift_text, const std::string& gt_path, double gt_scale, int ndisp,
+             const std::string& mask_path, int runs, const std::string& out,
+             const std::string& only) {
   const cv::Mat L = ReadGrey(left, "left"), R = ReadGrey(right, "right");
   TP_THROW_UNLESS(L.size() == R.size(), right << ": size " << R.cols << "x" << R.rows
                                               << " differs from the left's " << L.cols << "x"
@@ -128,23 +242,23 @@ int RunPair(const std::string& left, const std::string& right, const std::string
   StereoOptions quality = g_quality;
   quality.num_disparities = nd;
   TrinocularMatcher ours_fast(fast), ours_quality(quality);
+  // StereoBM as today (9x9, no checks), and on our fast mode's terms (its window and checks).
   cv::Ptr<cv::StereoBM> bm = MakePeerStereoBm(0, nd, 9);
-  cv::Ptr<cv::StereoSGBM> sgbm = MakePeerStereoSgbm(0, nd);
+  cv::Ptr<cv::StereoBM> bm_checked = MakePeerStereoBmChecked(0, nd, fast.window);
+  cv::Ptr<cv::StereoSGBM> sgbm = MakePeerStereoSgbm(0, nd, cv::StereoSGBM::MODE_SGBM);
+  cv::Ptr<cv::StereoSGBM> sgbm_hh = MakePeerStereoSgbm(0, nd, cv::StereoSGBM::MODE_HH);
+  auto peer = [](cv::StereoMatcher* m, const cv::Mat& a, const cv::Mat& b, cv::Mat* d) {
+    cv::Mat d16;
+    m->compute(a, b, d16);
+    *d = PeerDisparityToFloat(d16, 0);
+  };
   std::vector<Method> methods = {
       {"ours_fast", [&](cv::Mat* d) { ours_fast.Compute(L, R, T, shift, {}, d); }},
       {"ours_quality", [&](cv::Mat* d) { ours_quality.Compute(L, R, T, shift, {}, d); }},
-      {"opencv_bm",
-       [&](cv::Mat* d) {
-         cv::Mat d16;
-         bm->compute(L, R, d16);
-         *d = PeerDisparityToFloat(d16, 0);
-       }},
-      {"opencv_sgbm",
-       [&](cv::Mat* d) {
-         cv::Mat d16;
-         sgbm->compute(L, R, d16);
-         *d = PeerDisparityToFloat(d16, 0);
-       }},
+      {"opencv_bm", [&](cv::Mat* d) { peer(bm.get(), L, R, d); }},
+      {"opencv_bm_checked", [&](cv::Mat* d) { peer(bm_checked.get(), L, R, d); }},
+      {"opencv_sgbm", [&](cv::Mat* d) { peer(sgbm.get(), L, R, d); }},
+      {"opencv_sgbm_hh", [&](cv::Mat* d) { peer(sgbm_hh.get(), L, R, d); }},
   };
   fs::create_directories(out);
   Json js;
@@ -152,17 +266,24 @@ int RunPair(const std::string& left, const std::string& right, const std::string
   js["left"] = left;
   js["num_disparities"] = nd;
   js["third"] = !T.empty();
+  js["mask"] = mask_path.empty() ? "none (every pixel with ground truth)" : mask_path;
   js["threads"] = 1;
   js["runs"] = runs;
+  js["hole_filling"] =
+      "each missing pixel: the lower (background) of the nearest valid disparities left and right "
+      "on its scanline";
   Json& methods_json = js["methods"];
   methods_json = Json::object();
+  std::vector<std::string> curve_names;
+  std::vector<std::vector<CurvePoint>> curves;
   for (size_t i = 0; i < methods.size(); ++i) {
     if (!only.empty() && ("," + only + ",").find("," + methods[i].name + ",") == std::string::npos)
       continue;
     cv::Mat disp;
     const double ms = TimeRuns(runs, [&] { methods[i].run(&disp); });
-    const DisparityScore score = ScoreDisparity(disp, G, gt_scale, M);
-    TP_THROW_UNLESS(score.known > 0, gt_path << ": no pixel with known disparity inside the mask");
+    Json m = Measures(disp, G, gt_scale, M);
+    TP_THROW_UNLESS(m["known"].get<int64_t>() > 0,
+                    gt_path << ": no pixel with known disparity inside the mask");
     // Error image: grey = the left image, red = off by more than 2 px, blue = missing.
     cv::Mat err_img;
     cv::cvtColor(L, err_img, cv::COLOR_GRAY2BGR);
@@ -177,16 +298,16 @@ int RunPair(const std::string& left, const std::string& right, const std::string
       }
     cv::imwrite((fs::path(out) / (methods[i].name + "_errors.png")).string(), err_img);
     WriteDisparityPng((fs::path(out) / (methods[i].name + ".png")).string(), disp, nd);
-    Json& m = methods_json[methods[i].name];
-    m["bad1"] = score.Bad1OfEstimated();
-    m["bad2"] = score.Bad2OfEstimated();
-    m["bad1_missing_bad"] = score.Bad1MissingBad();
-    m["bad2_missing_bad"] = score.Bad2MissingBad();
-    m["density"] = score.Density();
     m["median_ms"] = ms;
+    methods_json[methods[i].name] = m;
     if (methods[i].name.rfind("ours", 0) == 0) {
-      const StereoStats& st = (methods[i].name == "ours_fast" ? ours_fast : ours_quality).stats();
-      Json& r = methods_json[methods[i].name + "_rejections"];
+      const TrinocularMatcher& matcher = methods[i].name == "ours_fast" ? ours_fast : ours_quality;
+      const StereoStats& st = matcher.stats();
+      curve_names.push_back(methods[i].name);
+      curves.push_back(ErrorDensityCurve(disp, matcher.confidence(), G, gt_scale, M, 20));
+      Json& c = js["curves"][methods[i].name];
+      for (const CurvePoint& p : curves.back()) c.push_back({p.density, p.bad2});
+      Json& r = js["rejections"][methods[i].name];
       r["texture"] = st.rejected_texture;
       r["score"] = st.rejected_score;
       r["ambiguous"] = st.rejected_ambiguous;
@@ -197,7 +318,71 @@ int RunPair(const std::string& left, const std::string& right, const std::string
       r["valid"] = st.valid;
     }
   }
+  if (!curves.empty())
+    WriteCurvePng((fs::path(out) / "error_density.png").string(), curve_names, curves,
+                  methods_json);
+  bool fast_met = true, quality_met = true;
+  js["targets"]["fast_vs_better_bm"] =
+      TargetCheck(methods_json, "ours_fast", {"opencv_bm", "opencv_bm_checked"}, &fast_met);
+  js["targets"]["quality_vs_better_sgbm"] =
+      TargetCheck(methods_json, "ours_quality", {"opencv_sgbm", "opencv_sgbm_hh"}, &quality_met);
+  js["targets"]["fast_all_met"] = fast_met;
+  js["targets"]["quality_all_met"] = quality_met;
   WriteJsonFile((fs::path(out) / "eval_stereo.json").string(), js);
+  return js;
+}
+
+// The Middlebury suite: Tsukuba and Venus (the tuning set, non-occluded masks) and Aloe
+// (validation, never tuned on; no mask is shipped, so every pixel with ground truth counts).
+int RunSuite(const std::string& datasets, int runs, const std::string& out, bool json,
+             const std::string& only) {
+  struct Case {
+    const char* name;
+    const char* role;
+    std::string left, right, gt, mask;
+    double scale;
+    int ndisp;
+  };
+  const std::string mb = datasets + "/middlebury2001_tsukuba_venus/";
+  const std::string aloe = datasets + "/middlebury2006_aloe_opencv/";
+  const std::vector<Case> cases = {
+      {"tsukuba", "tuning", mb + "tsukuba/imL.png", mb + "tsukuba/imR.png",
+       mb + "tsukuba/groundtruth.png", mb + "tsukuba/nonocc.png", 16, 16},
+      {"venus", "tuning", mb + "venus/imL.png", mb + "venus/imR.png", mb + "venus/groundtruth.png",
+       mb + "venus/nonocc.png", 8, 32},
+      {"aloe", "validation (not tuned on)", aloe + "aloeL.jpg", aloe + "aloeR.jpg",
+       aloe + "aloeGT.png", "", 1, 212},
+  };
+  Json js;
+  js["mode"] = "suite";
+  bool all = true;
+  std::printf("%-8s %-18s %6s %6s %7s %7s %7s %7s %7s %8s\n", "scene", "method", "bad1", "bad2",
+              "b1miss", "b2miss", "density", "b1fill", "b2fill", "ms");
+  for (const Case& c : cases) {
+    Json r = RunPair(c.left, c.right, "", "0,0", c.gt, c.scale, c.ndisp, c.mask, runs,
+                     (fs::path(out) / c.name).string(), only);
+    r["role"] = c.role;
+    for (auto it = r["methods"].begin(); it != r["methods"].end(); ++it) {
+      const Json& m = it.value();
+      std::printf("%-8s %-18s %6.2f %6.2f %7.2f %7.2f %7.3f %7.2f %7.2f %8.1f\n", c.name,
+                  it.key().c_str(), m["bad1"].get<double>(), m["bad2"].get<double>(),
+                  m["bad1_missing_bad"].get<double>(), m["bad2_missing_bad"].get<double>(),
+                  m["density"].get<double>(), m["bad1_filled"].get<double>(),
+                  m["bad2_filled"].get<double>(), m["median_ms"].get<double>());
+    }
+    for (const char* t : {"fast_vs_better_bm", "quality_vs_better_sgbm"})
+      for (auto it = r["targets"][t].begin(); it != r["targets"][t].end(); ++it)
+        if (!it.value()["met"].get<bool>())
+          std::printf("  %s %s: %s %.3f vs %s %.3f NOT MET\n", c.name, t, it.key().c_str(),
+                      it.value()["ours"].get<double>(),
+                      it.value()["better_peer"].get<std::string>().c_str(),
+                      it.value()["peer"].get<double>());
+    all = all && r["targets"]["fast_all_met"].get<bool>() &&
+          r["targets"]["quality_all_met"].get<bool>();
+    js["scenes"][c.name] = r;
+  }
+  js["all_targets_met"] = all;
+  WriteJsonFile((fs::path(out) / "eval_stereo_suite.json").string(), js);
   if (json) std::printf("%s\n", DumpJson(js).c_str());
   return kExitOk;
 }
@@ -372,7 +557,7 @@ int main(int argc, char** argv) {
   ArgParser args("tp_eval_stereo",
                  "Evaluates our trinocular matcher against OpenCV StereoBM/SGBM (see the header of "
                  "tp_eval_stereo.cc).");
-  std::string left, right, third, shift = "0,-1", gt, mask, only, scene, triple = "t0",
+  std::string left, right, third, shift = "0,-1", gt, mask, only, scene, suite, triple = "t0",
                                   out = "out/eval_stereo";
   double gt_scale = 1;
   int ndisp = 64, min_d = 40, frame = 8, runs = 5;
@@ -388,9 +573,26 @@ int main(int argc, char** argv) {
                  "both modes: minimum window std dev (grey levels); default per mode");
   args.AddInt("--texture-window", &g_quality.texture_window, "N",
               "quality mode: window of the texture test");
+  args.AddInt("--fast-texture-window", &g_fast.texture_window, "N",
+              "fast mode: window of the texture test (0 = the matching window)");
+  args.AddDouble("--fast-noise-factor", &g_fast.texture_noise_factor, "K",
+                 "fast mode: reject texture under K x noise sigma");
   args.AddDouble("--noise-factor", &g_quality.texture_noise_factor, "K",
                  "quality mode: reject texture under K x noise sigma");
   args.AddInt("--quality-window", &g_quality.window, "N", "quality mode: cost window (odd)");
+  args.AddInt("--fill-gap", &g_fast.fill_gap, "N", "fast mode: longest gap filled (0 off)");
+  args.AddDouble("--fill-range", &g_fast.fill_range, "D",
+                 "fast mode: gap ends within D px are interpolated, else the lower one");
+  args.AddInt("--quality-fill-gap", &g_quality.fill_gap, "N",
+              "quality mode: longest gap filled (0 off)");
+  args.AddDouble("--quality-fill-range", &g_quality.fill_range, "D",
+                 "quality mode: gap ends within D px are interpolated, else the lower one");
+  args.AddInt("--speckle", &g_fast.speckle_size, "N", "fast mode: speckle size (0 off)");
+  args.AddInt("--quality-speckle", &g_quality.speckle_size, "N",
+              "quality mode: speckle size (0 off)");
+  args.AddInt("--lr-diff", &g_fast.max_lr_diff, "N", "fast mode: consistency tolerance (<0 off)");
+  args.AddInt("--quality-lr-diff", &g_quality.max_lr_diff, "N",
+              "quality mode: consistency tolerance (<0 off)");
   args.AddDouble("--p1", &g_quality.sgm_p1, "P",
                  "quality mode: SGM small-jump penalty (cost units)");
   args.AddDouble("--p2", &g_quality.sgm_p2, "P",
@@ -413,6 +615,9 @@ int main(int argc, char** argv) {
   args.AddInt("--ndisp", &ndisp, "N",
               "number of disparities (rounded up to a multiple of 16 in pair mode)");
   args.AddString("--mask", &mask, "PNG", "pair mode: evaluate only pixels of value 255");
+  args.AddString("--suite", &suite, "DIR",
+                 "suite mode: Tsukuba, Venus (tuning) and Aloe (validation) under this datasets "
+                 "folder, every measure and target");
   args.AddString("--scene", &scene, "YAML",
                  "synthetic mode: a scene file (datasets/synthetic/scenes)");
   args.AddString("--triple", &triple, "NAME", "synthetic mode: the triple to evaluate");
@@ -420,15 +625,20 @@ int main(int argc, char** argv) {
   args.AddInt("--min-disparity", &min_d, "D", "synthetic mode: smallest disparity searched");
   args.AddInt("--runs", &runs, "N", "timed runs per method (the median is reported)");
   args.AddString("--out", &out, "DIR", "output folder (JSON and disparity PNGs)");
-  args.AddString(
-      "--methods", &only, "LIST",
-      "pair mode: comma-separated subset of ours_fast,ours_quality,opencv_bm,opencv_sgbm");
+  args.AddString("--methods", &only, "LIST",
+                 "pair/suite mode: comma-separated subset of ours_fast,ours_quality,opencv_bm,"
+                 "opencv_bm_checked,opencv_sgbm,opencv_sgbm_hh");
   args.AddFlag("--json", &json, "print the summary JSON on stdout");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   if (min_texture >= 0) g_fast.min_texture = g_quality.min_texture = min_texture;
   const bool pair = !left.empty() || !right.empty() || !gt.empty();
-  if (pair == !scene.empty() || (pair && (left.empty() || right.empty() || gt.empty()))) {
+  if (!suite.empty() && (pair || !scene.empty())) {
+    std::fprintf(stderr, "tp_eval_stereo: --suite runs alone (no --left/--right/--gt/--scene)\n");
+    return kExitUsage;
+  }
+  if (suite.empty() &&
+      (pair == !scene.empty() || (pair && (left.empty() || right.empty() || gt.empty())))) {
     std::fprintf(stderr,
                  "tp_eval_stereo: give either --left --right --gt (pair mode) or --scene "
                  "(synthetic mode)\n%s",
@@ -440,8 +650,13 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   return RunWithExitCodes("tp_eval_stereo", [&]() -> int {
-    if (pair)
-      return RunPair(left, right, third, shift, gt, gt_scale, ndisp, mask, runs, out, json, only);
+    if (!suite.empty()) return RunSuite(suite, runs, out, json, only);
+    if (pair) {
+      const Json js =
+          RunPair(left, right, third, shift, gt, gt_scale, ndisp, mask, runs, out, only);
+      if (json) std::printf("%s\n", DumpJson(js).c_str());
+      return kExitOk;
+    }
     return RunSynthetic(scene, triple, frame, min_d, ndisp, runs, out, json, quiet);
   });
 }
