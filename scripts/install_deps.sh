@@ -11,7 +11,7 @@ PACKAGES=(
   cyclonedds-dev cyclonedds-tools libzstd-dev liblz4-dev libdraco-dev iproute2
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy
-  python3-numpy python3-matplotlib python3-opencv
+  python3-numpy python3-matplotlib python3-opencv python3-venv
 )
 
 missing=()
