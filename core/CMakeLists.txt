@@ -11,3 +11,7 @@ if(TP_BUILD_TESTS)
 endif()
 
 tp_test(NAME core_tests SRCS yaml_test.cc cli_test.cc stats_json_test.cc subprocess_test.cc DEPS tp_core)
+
+# The shared pieces of every report's JSON (distributions, samples, the writer): core/report_json.h.
+target_sources(tp_core PRIVATE report_json.cc)
+tp_test(NAME core_report_json_tests SRCS report_json_test.cc DEPS tp_core)

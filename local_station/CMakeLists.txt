@@ -27,3 +27,10 @@ tp_benchmark(NAME overlay_benchmark SRCS overlay_benchmark.cc voxel_mesh.cc DEPS
 target_sources(tp_station PRIVATE world_model.cc)
 tp_test(NAME world_model_tests SRCS world_model_test.cc DEPS tp_station)
 tp_benchmark(NAME world_model_benchmark SRCS world_model_benchmark.cc DEPS tp_station)
+# The station as stages (issue 14 part 6): model builder, pose predictor, overlay model, report;
+# the haptic rig passed in (the simulated WAM and user by default). Each stage unit-tested alone.
+target_sources(tp_station PRIVATE model_builder.cc pose_predictor.cc overlay_model.cc
+  session_report.cc haptic_rig.cc)
+tp_test(NAME station_stage_tests
+  SRCS model_builder_test.cc pose_predictor_test.cc overlay_model_test.cc session_report_test.cc
+  DEPS tp_station)

@@ -2,6 +2,14 @@
 // scene over DDS, keeps the scene model, rebuilds the collision model in the background and hands
 // it to the 1 kHz haptic loop, and runs the vision loop and the HMD overlay on head-camera frames.
 //
+// STAGES (issue 14 part 6): each thread is a small runner around a stage that owns its state, has a
+// synchronous step and is unit-tested without threads: the builder around ModelBuilder
+// (model_builder.h), the vision loop around PosePredictor, HeadFrameClock and FirstSeenContact
+// (pose_predictor.h), the overlay around OverlayModel (overlay_model.h), and Report / ReportJson /
+// WriteHapticCsv around the report stage (session_report.h: AnalyzeTrace, a pure function of the
+// trace and the SessionDescription, and StationReportJson). The haptic device comes from
+// StationOptions::haptic_rig (haptic_rig.h; default: the simulated WAM and user).
+//
 // THREADS (each its own std::thread, all stopped and joined by Stop()):
 //   dds      RegionSubscriber::Poll; regions, removals and backgrounds into the SceneModel
 //            (checked, bad updates rejected and counted, scene_model.h); node liveliness: a lost
@@ -54,7 +62,10 @@
 #include "haptic_ctrl/haptic_controller.h"
 #include "haptic_ctrl/haptic_device.h"
 #include "haptic_ctrl/rt_loop.h"
+#include "local_station/haptic_rig.h"
+#include "local_station/model_builder.h"
 #include "local_station/scene_model.h"
+#include "local_station/session_report.h"
 #include "local_station/site.h"
 #include "local_station/world_model.h"
 #include "sim/simulated_wam_device.h"
@@ -80,7 +91,10 @@ struct StationOptions {
   // runs measured, while the front face keeps ~1270 voxels (of ~2270 at 3 points).
   double voxel_m = 0.0025;
   int min_points_per_voxel = 4;
-  bool haptics = true;  // run the haptic loop (simulated WAM + user)
+  bool haptics = true;  // run the haptic loop (the rig below)
+  // The arm and the user the haptic loop drives (haptic_rig.h); empty: MakeSimulatedRig (the
+  // simulated WAM and user, what apps/local_station builds).
+  HapticRigFactory haptic_rig;
   bool docking_user =
       true;  // the simulated user follows the site's docking cycle; else holds still
   // Haptic loop run time; 0: one docking cycle + 0.5 s. Longer: the cycle repeats (the session is
@@ -97,92 +111,6 @@ struct StationOptions {
   void Check() const;        // throws InputError naming the field
   // The head dataset in effect ("" when none).
   std::string HeadDataset() const;
-};
-
-// One haptic tick as traced (Fig 9 data).
-struct HapticSample {
-  double t = 0;  // s of simulated time (ticks x period) since the loop started
-  // s on the user's path clock (sim::UserHand::PathTime: = t unless the user stood still waiting
-  // for the laptop); phases, cycles and the head-camera sequence run on it.
-  double path_t = 0;
-  float wall_t = 0;  // s of CLOCK_MONOTONIC since the loop started
-  Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
-  Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
-  Eigen::Vector3f hand_force_in_robot = Eigen::Vector3f::Zero();  // the handle's force sensor
-  float depth = 0;
-  int8_t region = 0;  // haptic::Region
-  int8_t phase = -1;  // index into the hand's path (-1 after its end)
-  uint8_t constraints = 0;
-};
-
-struct StationReport {
-  // Scene and transport.
-  int64_t regions_received = 0, backgrounds_received = 0, removed_received = 0;
-  int64_t transport_rejected = 0, model_rejected = 0;
-  std::map<std::string, int64_t> model_rejected_by_reason;
-  std::map<std::string, bool> nodes_alive;
-  std::vector<std::string> node_events;           // "t=..s t0 lost (keeping model v12)", "t0 back"
-  std::map<std::string, double> node_latency_ms;  // remote capture -> emit (NodeStatus)
-  // Builder.
-  int64_t models_built = 0, models_in_use = 0, build_failures = 0, models_swapped = 0;
-  std::vector<double> build_s, model_age_s, station_age_s, wire_latency_s;
-  std::vector<double> capture_to_take_s, capture_to_in_use_s;  // regions with a capture stamp
-  int model_triangles = 0, model_points = 0, model_voxels = 0;
-  int pieces = 0;              // world-model pieces (backgrounds + live regions)
-  int64_t pieces_rebuilt = 0;  // piece builds over the session (a region update rebuilds one)
-  std::string last_build_failure;
-  // Haptics.
-  bool haptics_ran = false;
-  haptic::LoopStats loop;
-  bool realtime_priority = false;  // SCHED_FIFO granted to the haptic thread
-  uint32_t faults = 0;
-  std::vector<std::string> phases;  // the hand's path phases
-  std::vector<double> phase_end_s;
-  std::vector<double> phase_max_force_n;        // per phase, max |F| while in it
-  std::vector<int> phase_contact_ticks;         // ticks with |F| > 0.5 N
-  std::vector<double> free_space_hand_force_n;  // |hand force| on ticks without contact force
-  std::vector<std::array<int, haptic::kNumRegions>>
-      phase_region_ticks;                                        // per phase, ticks per region
-  Eigen::Vector3d final_x_in_station = Eigen::Vector3d::Zero();  // the laptop centre at the end
-  // Per phase: the laptop centre (world frame) at the phase's last tick.
-  std::vector<Eigen::Vector3d> phase_end_x_in_world;
-  int cycles = 0;  // docking cycles in the user's path
-  // Per cycle: the laptop centre's furthest world coordinate along the site's docked axis, and
-  // where it was then (world frame).
-  std::vector<double> cycle_max_coord;
-  std::vector<Eigen::Vector3d> cycle_max_x;
-  std::vector<bool> cycle_complete;  // the loop ran to the cycle's end
-  // The user's path clock (sim::UserPathStats): stalls, and the give-up if any.
-  sim::UserPathStats user;
-  // The first tick with a fault latched (s of session time; -1: none), and its cycle.
-  double fault_t = -1;
-  double hand_duration_s = 0;
-  // Vision and overlay.
-  int64_t vision_frames = 0, vision_skipped = 0, vision_tracked = 0, vision_posed = 0;
-  int64_t vision_dropped = 0;  // head frames the vision loop was too slow for (session clock)
-  std::string vision_last_skip;
-  double vision_seconds = 0, vision_ms_mean = 0, vision_ms_p95 = 0;
-  std::vector<double> vision_ms;  // per frame: tracking + pose
-  std::vector<double> pred_err_stale_mm, pred_err_pred_mm, pred_err_stale_deg, pred_err_pred_deg;
-  int64_t overlay_frames = 0, overlay_rebuilds = 0, overlay_stale = 0, overlay_piece_errors = 0;
-  std::vector<double> overlay_ms;    // per stereo frame (live path)
-  int64_t overlay_model_pixels = 0;  // left-eye pixels showing the remote model, summed
-  int overlay_pieces = 0;
-  int64_t overlay_triangles = 0;
-  std::string contact_snapshot;  // the first overlay frame showing contact (cycle 1)
-  // Seen and felt (issue 14 part 3), per docking cycle, on the user's path clock: the time of the
-  // first tick with contact force (|F| > 0.5 N); of the first head-camera frame in which the
-  // laptop as the overlay draws it (the arm's pose of that frame) overlaps the model as the
-  // overlay draws it (the newest world snapshot: the pieces the haptic loop touches); and of the
-  // first overlay frame actually drawn so (the overlay draws a subset of the head frames when it
-  // runs slower than the camera). -1 where none.
-  std::vector<double> seen_touch_t;   // filled by the vision thread, every frame it takes
-  std::vector<double> drawn_touch_t;  // filled by the overlay thread
-  std::vector<double> felt_touch_t;   // from the trace (Report)
-  double head_fps = 0;
-  double overlay_seconds = 0, overlay_ms_mean = 0;
-  std::vector<std::string> snapshots;  // file names in out_dir
-  std::string video;
 };
 
 class Station {
@@ -204,9 +132,12 @@ class Station {
   void Stop();
 
   StationReport Report() const;
-  // The report as JSON: summary statistics ({n, mean, min, p50, p95, max}; null where a statistic
-  // has no samples) and the raw model-age, build and vision-time samples.
+  // The report as JSON (StationReportJson, session_report.h): summary statistics ({n, mean, min,
+  // p50, p95, max}; null where a statistic has no samples) and the raw model-age, build and
+  // vision-time samples.
   Json ReportJson() const;
+  // What the report knows of the session (phases, cycles, the site's docked test, ...).
+  const SessionDescription& session() const { return session_; }
   // Fig 9 trace as CSV (t, fx, fy, fz in robot frame, |F|, region, phase), every `every`-th tick.
   void WriteHapticCsv(const std::string& path, int every = 5) const;
   // The scene model's points inside the workspace (PLY), and the collision model's mesh (OBJ).
@@ -229,9 +160,9 @@ class Station {
   SceneModel scene_;
   std::unique_ptr<transport::DdsParticipant> participant_;
   std::unique_ptr<haptic::WamModel> wam_;
-  std::unique_ptr<sim::SimulatedWamDevice> device_;
+  HapticRig rig_;  // the device (and the simulated user, when there is one)
   std::unique_ptr<haptic::HapticController> controller_;
-  std::unique_ptr<sim::UserHand> hand_;
+  sim::UserHand* hand_ = nullptr;  // rig_.hand's, or null
   std::unique_ptr<haptic::RtLoop> loop_;
   std::vector<HapticSample> trace_;  // preallocated; written by the haptic thread only
   std::atomic<long> trace_n_{0};
@@ -250,8 +181,10 @@ class Station {
   mutable std::mutex mu_;  // guards report_ (non-RT threads only)
   std::condition_variable cv_;
   StationReport report_;
-  std::unique_ptr<WorldModel> world_;                // written by the builder thread only
+  std::unique_ptr<ModelBuilder> builder_;            // the builder thread's stage
+  const WorldModel* world_ = nullptr;                // builder_'s (snapshot(): any thread)
   std::shared_ptr<const WorldSnapshot> last_world_;  // the latest with geometry (mu_)
+  SessionDescription session_;
 
   // Vision -> overlay hand-off (non-RT).
   struct VisionResult;

@@ -4,7 +4,7 @@
 //   1. the station's scene model covers the ground-truth surface: of the surface the three
 //   reference
 //      cameras see inside the station's workspace (their rendered depth, frame 0), the fraction
-//      with a received point within 5 mm (measured 0.929; bound 0.90, see below);
+//      with a received point within 5 mm (measured 0.955; bound 0.95, see below);
 //   2. the simulated user docks the laptop against the collision model the station built from the
 //      received points, with contact in each phase the cameras can see (see below), and the laptop
 //      ends inside the slot;
@@ -207,12 +207,11 @@ TEST(StationEndToEnd, NodeAndStationOnLoopbackDockTheLaptop) {
   // edges. The bound 0.96 catches a station or a placement that moves the scene by a few mm
   // (the background raised by 4 mm in the scene model gives 0.85).
   EXPECT_GE(accuracy, 0.96);
-  // Measured 0.929 in every run (10-frame dataset, three triples): the misses are the slot floor
-  // deeper than the partner cameras see (~50 %), the dock's top face seen at grazing angles (~40 %)
-  // and its side faces (~15 %): acquisition's coverage, which the station keeps whole (every
-  // received point is in the scene model). The issue's example bound (95 %) is not met; the bound
-  // below sits under the measurement to catch a station that loses regions.
-  EXPECT_GE(coverage, 0.90);
+  // Measured 0.9549-0.9550 (three runs, 2026-12-17; 0.929 before the quality mode's gap filling,
+  // issue 15): the misses are the slot floor deeper than the partner cameras see, the dock's top
+  // face seen at grazing angles and its side faces: acquisition's coverage, which the station keeps
+  // whole (every received point is in the scene model). The bound is issue 14's target (95 %).
+  EXPECT_GE(coverage, 0.95);
 
   // 2. Docking through the phases, on the model built from received points.
   ASSERT_EQ(r.phases.size(), so.site.user_path.size());  // one docking cycle

@@ -21,6 +21,7 @@
 
 #include "core/check.h"
 #include "core/cli.h"
+#include "core/report_json.h"
 #include "core/yaml.h"
 #include "haptic_ctrl/haptic_controller.h"
 #include "local_station/session_plan.h"
@@ -110,6 +111,9 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     o.site = LoadSite(site);
+    // The arm and the user the haptic loop drives (local_station/haptic_rig.h): the simulated WAM
+    // and user here; a real arm is a factory returning its HapticDevice.
+    o.haptic_rig = MakeSimulatedRig;
     Station station(o);
     station.Start();
     const auto t_start = std::chrono::steady_clock::now();
@@ -131,7 +135,7 @@ int main(int argc, char** argv) {
                      "domain %d, partition '%s'?)\n",
                      wait_model, o.dds.domain_id, o.dds.partition.c_str());
       station.Stop();
-      if (!report.empty()) WriteJsonFile(report, station.ReportJson());
+      EmitReport(station.ReportJson(), report, false);
       return g_stop ? kExitOk : kExitFailure;
     }
     if (o.haptics) station.StartHaptics();
@@ -167,8 +171,7 @@ int main(int argc, char** argv) {
       station.WriteModel((std::filesystem::path(out) / (o.name + "_scene.ply")).string(),
                          (std::filesystem::path(out) / (o.name + "_collision.obj")).string());
     }
-    if (!report.empty()) WriteJsonFile(report, js);
-    if (json) std::printf("%s\n", DumpJson(js).c_str());
+    EmitReport(js, report, json);  // the reports' shared writer (core/report_json.h)
     const StationReport r = station.Report();
     if (!o.quiet)
       std::fprintf(stderr,

@@ -2,6 +2,10 @@
 // (a thread each) on frames from a recorded dataset, live cameras (OpenCV VideoCapture) or the
 // synthetic world, and emits textured point regions of what changed against the static background:
 // over Cyclone DDS (--publish), as PLY files (--ply), or both. Prints per-stage timings and drops.
+// With --ros2 it also publishes ROS 2 topics (transport/ros2/ros2_bridge.h): each region as a
+// sensor_msgs/PointCloud2 on /tp/scene/points, the background on /tp/scene/background,
+// world->camera on /tf_static and each camera's CameraInfo, so `ros2 topic echo` and RViz see the
+// scene.
 //
 //   tp_acquire --dataset out/demo/docking_remote --publish --triples t0
 //   tp_acquire --scene datasets/synthetic/scenes/docking_remote.yaml --ply out/regions
@@ -22,11 +26,13 @@
 #include "core/check.h"
 #include "core/cli.h"
 #include "core/json.h"
+#include "core/report_json.h"
 #include "core/yaml.h"
 #include "datasets/frame_source.h"
 #include "datasets/synthetic/scene.h"
 #include "transport/dds_participant.h"
 #include "transport/dds_region_sink.h"
+#include "transport/ros2/ros2_bridge.h"
 
 using namespace tp;
 using namespace tp::acq;
@@ -70,14 +76,14 @@ int main(int argc, char** argv) {
   ArgParser args(
       "tp_acquire",
       "Remote acquisition node: trinocular depth of changed regions, streamed as textured points.");
-  std::string dataset, scene, rig_path, cameras, triples, mode = "fast", ply, record, stats_json,
-                                                          partition = "tp", background_dir;
+  std::string dataset, scene, rig_path, cameras, triples,
+      mode = "fast", ply, record, stats_json, partition = "tp", background_dir, ros2_partition;
   int background_frames = 1;
   int domain = 0, frames = -1, queue = 2, stride = 1, ply_every = 1, min_d = -1, ndisp = -1,
       learn = 5;
   double speed = 1.0, max_depth = 6.0;
   bool realtime = false, loop = false, publish = false, quiet = false, json = false,
-       no_background = false;
+       no_background = false, ros2 = false;
   args.AddString("--dataset", &dataset, "DIR", "source: a recorded dataset (datasets/README.md)");
   args.AddString("--scene", &scene, "YAML", "source: render the synthetic world live");
   args.AddString("--rig", &rig_path, "YAML",
@@ -107,6 +113,10 @@ int main(int argc, char** argv) {
                "publish over Cyclone DDS (loopback unless CYCLONEDDS_URI says otherwise)");
   args.AddInt("--domain", &domain, "ID", "DDS domain id");
   args.AddString("--partition", &partition, "NAME", "DDS partition");
+  args.AddFlag("--ros2", &ros2,
+               "also publish ROS 2 topics (PointCloud2 scene, /tf_static, CameraInfo) on --domain");
+  args.AddString("--ros2-partition", &ros2_partition, "NAME",
+                 "DDS partition of the ROS 2 topics (default none: what ROS 2 uses)");
   args.AddString("--ply", &ply, "DIR", "write regions (and backgrounds) as PLY files into DIR");
   args.AddInt("--ply-every", &ply_every, "N", "with --ply: only every n-th frame's regions");
   args.AddString("--record", &record, "DIR", "record the frame sets seen to a dataset");
@@ -176,15 +186,28 @@ int main(int argc, char** argv) {
     std::unique_ptr<PlyRegionSink> ply_sink;
     std::unique_ptr<transport::DdsParticipant> participant;
     std::unique_ptr<transport::DdsRegionSink> dds_sink;
+    std::unique_ptr<transport::ros2::Ros2Publisher> ros2_sink;
     if (!ply.empty()) {
       ply_sink = std::make_unique<PlyRegionSink>(ply, ply_every);
       sink.Add(ply_sink.get());
     }
-    if (publish) {
+    if (publish || ros2) {
       transport::DdsOptions dopt;
       dopt.domain_id = domain;
       dopt.partition = partition;
       participant = std::make_unique<transport::DdsParticipant>(dopt);
+    }
+    if (ros2) {
+      transport::ros2::Ros2Options ro;
+      ro.partition = ros2_partition;
+      ros2_sink = std::make_unique<transport::ros2::Ros2Publisher>(*participant, ro);
+      sink.Add(ros2_sink.get());
+      if (!quiet)
+        std::fprintf(stderr, "[tp_acquire] ROS 2 topics on domain %d, %s\n", domain,
+                     ros2_partition.empty() ? "no partition"
+                                            : ("partition '" + ros2_partition + "'").c_str());
+    }
+    if (publish) {
       transport::PublisherOptions popt;
       // No "starting" status under a node name: every triple publishes its own status (source = the
       // triple's name, as the subscriber expects) from the start and then every second.
@@ -222,9 +245,21 @@ int main(int argc, char** argv) {
               static_cast<long long>(fr.input), static_cast<long long>(fr.output), ply.c_str());
       }
     }
-    const Json js = report.ToJson();
-    if (!stats_json.empty()) WriteJsonFile(stats_json, js);
-    if (json) std::printf("%s\n", DumpJson(js).c_str());
+    Json js = report.ToJson();
+    if (ros2_sink) {
+      const transport::ros2::Ros2Stats rs = ros2_sink->stats();
+      js["ros2"] = {{"clouds_written", rs.clouds_written},
+                    {"backgrounds_written", rs.backgrounds_written},
+                    {"regions_skipped_empty", rs.regions_skipped_empty},
+                    {"regions_rejected", rs.regions_rejected},
+                    {"points_dropped_nonfinite", rs.points_dropped_nonfinite},
+                    {"camera_infos_written", rs.camera_infos_written},
+                    {"tf_static_written", rs.tf_static_written},
+                    {"write_timeouts", rs.write_timeouts},
+                    {"cloud_data_bytes", rs.cloud_data_bytes},
+                    {"last_error", rs.last_error}};
+    }
+    EmitReport(js, stats_json, json);  // the reports' shared writer (core/report_json.h)
     if (!quiet) {
       std::fprintf(stderr,
                    "[tp_acquire] %lld frame sets in %.1f s (%.1f rig frames/s), %lld unreadable, "
