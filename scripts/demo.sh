@@ -20,6 +20,8 @@ build=${1:-build}
 out=${2:-out/demo}
 session_s=${DEMO_SESSION_S:-50}
 domain=${DEMO_DOMAIN:-42}
+# Frame sets queued per triple at the nodes before the oldest is dropped (tp_acquire --queue).
+node_queue=${DEMO_NODE_QUEUE:-2}
 partition=demo_$$
 py=/usr/bin/python3
 [ -x "$py" ] || py=python3
@@ -49,7 +51,7 @@ cleanup() {
 trap cleanup EXIT
 
 start_node() {  # triple, log suffix
-  "$build/bin/tp_acquire" --dataset "$out/docking_remote" --triples "$1" --publish --realtime --loop \
+  "$build/bin/tp_acquire" --dataset "$out/docking_remote" --triples "$1" --publish --realtime --loop --queue "$node_queue" \
     --domain "$domain" --partition "$partition" --quiet --stats-json "$sess/node_$1$2.json" \
     >"$sess/node_$1$2.log" 2>&1 &
   echo $!
