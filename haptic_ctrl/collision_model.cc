@@ -4,6 +4,7 @@
 #include <fcl/geometry/shape/box.h>
 #include <fcl/geometry/shape/triangle_p.h>
 #include <fcl/geometry/shape/utility.h>
+#include <fcl/math/bv/AABB.h>
 #include <fcl/math/bv/OBBRSS.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
@@ -18,6 +19,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <mutex>
+#include <type_traits>
 #include <unordered_set>
 
 #include "core/check.h"
@@ -26,37 +29,82 @@ namespace tp::haptic {
 
 using Vec3 = Eigen::Vector3d;
 using Bvh = fcl::BVHModel<fcl::OBBRSSd>;
+using AabbBvh = fcl::BVHModel<fcl::AABBd>;
 using Vector3l = Eigen::Matrix<long, 3, 1>;
 
 struct CollisionPiece::Impl {
+  // Box collision queries (the 1 kHz loop): an AABB tree. The box is axis-aligned in the station
+  // frame, so AABB-vs-AABB node tests are exact for it and cheap; and the tree builds in a fifth
+  // of the time of an OBBRSS tree (2026-12-17, a 52 160-triangle received model: 100 ms against
+  // 500 ms, CPU time; queries along a docking session 5 times faster).
+  std::shared_ptr<AabbBvh> aabb;
+  // Distance queries (BoxProbe::Nearest, not used by the loop): FCL's mesh-mesh distance needs an
+  // RSS-type tree, built on the first Nearest.
+  std::once_flag distance_once;
   std::shared_ptr<Bvh> bvh;
   std::unique_ptr<fcl::CollisionObjectd> object;
 };
 
 namespace {
 // Broad-phase margin, m: a piece is skipped when the box's AABB misses the piece's AABB grown by
-// this. FCL's GJK reports a box-triangle overlap at separations below its tolerance (1e-6 m), so
-// the margin (ten times that) never skips a piece whose triangles the leaf test would accept.
+// this. The leaf test (BoxTriangleOverlap) is exact, FCL's GJK (other shapes) reports an overlap at
+// separations below its tolerance (1e-6 m), so the margin (ten times that) never skips a piece
+// whose triangles the leaf test would accept.
 constexpr double kBroadPhaseMargin = 1e-5;
 }  // namespace
 
+bool BoxTriangleOverlap(const Vec3& half, const Vec3& a, const Vec3& b, const Vec3& c) noexcept {
+  // The box's face normals: the triangle's bounds against the box's.
+  for (int k = 0; k < 3; ++k) {
+    if (std::min({a[k], b[k], c[k]}) > half[k] || std::max({a[k], b[k], c[k]}) < -half[k])
+      return false;
+  }
+  // The triangle's plane: the box's projection radius on the normal against the plane's offset.
+  const Vec3 e[3] = {b - a, c - b, a - c};
+  const Vec3 n = e[0].cross(e[1]);
+  if (std::abs(n.dot(a)) > half.dot(n.cwiseAbs())) return false;
+  // Box axis k x edge j. The triangle projects onto the axis at two distinct values at most (the
+  // edge's two ends coincide), so test all three vertices (a degenerate axis gives 0 <= 0: no
+  // separation, as it must).
+  for (const Vec3& d : e) {
+    const Vec3 axes[3] = {Vec3(0, -d.z(), d.y()), Vec3(d.z(), 0, -d.x()), Vec3(-d.y(), d.x(), 0)};
+    for (const Vec3& u : axes) {
+      const double pa = u.dot(a), pb = u.dot(b), pc = u.dot(c);
+      const double r = half.dot(u.cwiseAbs());
+      if (std::min({pa, pb, pc}) > r || std::max({pa, pb, pc}) < -r) return false;
+    }
+  }
+  return true;
+}
+
 // FCL's GJKSolver_indep runs EPA (which allocates) on every overlapping box-triangle pair even when
 // no contact information is asked for. The traversal calls the solver's shapeTriangleIntersect by
-// name (a template, not virtual), so this solver hides it with a boolean GJK-only test.
+// name (a template, not virtual), so this solver hides it with a boolean test: for a box (the
+// laptop; the only shape the probe queries) the separating-axis test above, exact and about 20
+// times cheaper than GJK, which on a dense received mesh was most of the haptic loop's time
+// (2026-12-17: about 340 leaf tests a tick with the laptop held at the slot's mouth); GJK for
+// any other shape.
 struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
   template <typename Shape>
   bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf1, const Vec3& P1,
                               const Vec3& P2, const Vec3& P3, const fcl::Transform3d& tf2,
                               Vec3* /*contact_points*/, double* /*penetration_depth*/,
                               Vec3* /*normal*/) const {
-    fcl::TriangleP<double> tri(P1, P2, P3);
-    fcl::detail::MinkowskiDiff<double> shape;
-    shape.shapes[0] = &s;
-    shape.shapes[1] = &tri;
-    shape.toshape1.noalias() = tf2.linear().transpose() * tf1.linear();
-    shape.toshape0 = tf1.inverse(Eigen::Isometry) * tf2;
-    fcl::detail::GJK<double> gjk(gjk_max_iterations, gjk_tolerance);
-    return gjk.evaluate(shape, -Vec3(1, 0, 0)) == fcl::detail::GJK<double>::Inside;
+    if constexpr (std::is_same_v<Shape, fcl::Boxd>) {
+      // The triangle in the box's frame.
+      const fcl::Transform3d box_from_mesh = tf1.inverse(Eigen::Isometry) * tf2;
+      return BoxTriangleOverlap(0.5 * s.side, box_from_mesh * P1, box_from_mesh * P2,
+                                box_from_mesh * P3);
+    } else {
+      fcl::TriangleP<double> tri(P1, P2, P3);
+      fcl::detail::MinkowskiDiff<double> shape;
+      shape.shapes[0] = &s;
+      shape.shapes[1] = &tri;
+      shape.toshape1.noalias() = tf2.linear().transpose() * tf1.linear();
+      shape.toshape0 = tf1.inverse(Eigen::Isometry) * tf2;
+      fcl::detail::GJK<double> gjk(gjk_max_iterations, gjk_tolerance);
+      return gjk.evaluate(shape, -Vec3(1, 0, 0)) == fcl::detail::GJK<double>::Inside;
+    }
   }
   template <typename Shape>
   bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf, const Vec3& P1,
@@ -67,7 +115,7 @@ struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
   }
 };
 using Solver = BooleanGjkSolver;
-using BoxNode = fcl::detail::MeshShapeCollisionTraversalNodeOBBRSS<fcl::Boxd, Solver>;
+using BoxNode = fcl::detail::MeshShapeCollisionTraversalNode<fcl::AABBd, fcl::Boxd, Solver>;
 
 struct BoxProbe::Impl {
   // Collision: FCL's mesh-vs-box traversal (OBBRSS nodes vs the box's BV, box-triangle GJK at the
@@ -76,6 +124,7 @@ struct BoxProbe::Impl {
   // translated per query (a pure translation moves OBB and RSS origins only).
   fcl::Boxd box_shape{1, 1, 1};
   fcl::OBBRSSd bv0;
+  fcl::AABBd aabb0;
   Solver solver;
   std::shared_ptr<Bvh> box;  // the box as 12 triangles, for distance queries
   std::unique_ptr<fcl::CollisionObjectd> object;
@@ -166,13 +215,26 @@ std::shared_ptr<const CollisionPiece> CollisionPiece::FromMesh(const TriangleMes
     }
   }
   m->impl_ = std::make_unique<Impl>();
-  m->impl_->bvh = std::make_shared<Bvh>();
-  m->impl_->bvh->beginModel(static_cast<int>(tris.size()), nv);
-  m->impl_->bvh->addSubModel(mesh.vertices, tris);
-  m->impl_->bvh->endModel();
-  m->impl_->object =
-      std::make_unique<fcl::CollisionObjectd>(m->impl_->bvh, fcl::Transform3d::Identity());
+  m->impl_->aabb = std::make_shared<AabbBvh>();
+  m->impl_->aabb->beginModel(static_cast<int>(tris.size()), nv);
+  m->impl_->aabb->addSubModel(mesh.vertices, tris);
+  m->impl_->aabb->endModel();
   return m;
+}
+
+const fcl::CollisionObjectd& CollisionPiece::DistanceObject() const {
+  std::call_once(impl_->distance_once, [this] {
+    std::vector<fcl::Triangle> tris;
+    tris.reserve(mesh_.triangles.size());
+    for (const Eigen::Vector3i& f : mesh_.triangles) tris.emplace_back(f[0], f[1], f[2]);
+    impl_->bvh = std::make_shared<Bvh>();
+    impl_->bvh->beginModel(static_cast<int>(tris.size()), static_cast<int>(mesh_.vertices.size()));
+    impl_->bvh->addSubModel(mesh_.vertices, tris);
+    impl_->bvh->endModel();
+    impl_->object =
+        std::make_unique<fcl::CollisionObjectd>(impl_->bvh, fcl::Transform3d::Identity());
+  });
+  return *impl_->object;
 }
 
 CollisionPiece::~CollisionPiece() = default;
@@ -257,6 +319,7 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
   impl_ = std::make_unique<Impl>();
   impl_->box_shape = fcl::Boxd(size.x(), size.y(), size.z());
   fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->bv0);
+  fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->aabb0);
   // The box as a 12-triangle BVH (distance queries): FCL's mesh-vs-primitive path allocates
   // (Box::getBoundVertices returns a std::vector on every query), mesh-vs-mesh (OBBRSS) does not.
   // Triangle-triangle tests miss only a model triangle lying wholly inside the box, which the
@@ -303,7 +366,7 @@ namespace {
 void BoxQuery(BoxProbe::Impl* im, const CollisionPiece& piece, const Vec3& c,
               const fcl::CollisionRequestd& req, fcl::CollisionResultd* res) noexcept {
   res->clear();
-  const Bvh& m1 = *piece.impl().bvh;
+  const AabbBvh& m1 = *piece.impl().aabb;
   BoxNode node;
   node.model1 = &m1;
   node.tf1.setIdentity();
@@ -311,9 +374,9 @@ void BoxQuery(BoxProbe::Impl* im, const CollisionPiece& piece, const Vec3& c,
   node.tf2.setIdentity();
   node.tf2.translation() = c;
   node.nsolver = &im->solver;
-  node.model2_bv = im->bv0;
-  node.model2_bv.obb.To += c;
-  node.model2_bv.rss.To += c;
+  node.model2_bv = im->aabb0;
+  node.model2_bv.min_ += c;
+  node.model2_bv.max_ += c;
   node.vertices = m1.vertices;
   node.tri_indices = m1.tri_indices;
   node.request = req;
@@ -364,7 +427,7 @@ int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int*
     for (int i = 0; i < nc && n < cap; ++i) {
       const fcl::Contactd& c = impl_->hres.getContact(i);
       // The mesh's primitive id; the box's is NONE (-1).
-      const intptr_t id = c.o1 == piece.impl().bvh.get() ? c.b1 : c.b2;
+      const intptr_t id = c.o1 == piece.impl().aabb.get() ? c.b1 : c.b2;
       if (id >= 0 && id < piece.num_triangles())
         found[n++] = model.offset(k) + static_cast<int>(id);
     }
@@ -383,7 +446,7 @@ int BoxProbe::HitTriangles(const CollisionModel& model, const Vec3& center, int*
 }
 
 bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* distance,
-                       int* triangle, Vec3* p_box, Vec3* p_model) noexcept {
+                       int* triangle, Vec3* p_box, Vec3* p_model) {
   ++queries_;
   const Vec3 h = 0.5 * size_;
   impl_->object->setTranslation(center);
@@ -392,8 +455,9 @@ bool BoxProbe::Nearest(const CollisionModel& model, const Vec3& center, double* 
     const CollisionPiece& piece = model.piece(k);
     if (any && LowerBound(piece, center, h) > *distance) continue;
     impl_->dres.clear();
-    fcl::distance(impl_->object.get(), piece.impl().object.get(), impl_->dreq, impl_->dres);
-    const bool mesh_first = impl_->dres.o1 == piece.impl().bvh.get();
+    const fcl::CollisionObjectd& other = piece.DistanceObject();
+    fcl::distance(impl_->object.get(), &other, impl_->dreq, impl_->dres);
+    const bool mesh_first = impl_->dres.o1 == other.collisionGeometry().get();
     const int tri = static_cast<int>(mesh_first ? impl_->dres.b1 : impl_->dres.b2);
     if (tri < 0 || tri >= piece.num_triangles()) continue;
     if (any && !(impl_->dres.min_distance < *distance)) continue;  // ties: the first piece

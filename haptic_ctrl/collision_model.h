@@ -8,15 +8,17 @@
 // frame of Table 2 is station_from_task (columns: task x = insertion axis "front/back", y =
 // "left/right", z = "top/bottom", in station coordinates).
 //
-// COLLISION MODEL. CollisionModel holds an FCL BVH (OBBRSS) of triangles, built either from a
+// COLLISION MODEL. CollisionModel holds an FCL BVH (AABB) of triangles, built either from a
 // triangle mesh (FromMesh) or from a point set (FromPoints: points -> occupied voxels -> the
 // exposed faces of one box per voxel). Models are immutable after construction, so the 1 kHz loop
 // can read one while another thread builds the next (see ModelExchange in haptic_controller.h).
-// Queries (BoxProbe) use FCL's own GJK (GST_INDEP), boolean collision and distance only, on
-// preallocated results: no heap allocation, no EPA (tested in haptic_alloc_test.cc by counting
-// allocations). PIECES: a model may be composed of independently built CollisionPieces (one per
-// received region, local_station/world_model.h); a query visits the pieces whose bounds the box
-// reaches (a broad phase over per-piece AABBs) and answers as the model of the concatenated mesh.
+// Collision queries (BoxProbe) run FCL's BVH traversal with an exact separating-axis box-triangle
+// test at the leaves (BoxTriangleOverlap), boolean only, on preallocated results: no heap
+// allocation (tested in haptic_alloc_test.cc by counting allocations). Distance queries (Nearest,
+// off the loop) use FCL's own GJK (GST_INDEP) on an OBBRSS tree built on first use. PIECES: a model
+// may be composed of independently built CollisionPieces (one per received region,
+// local_station/world_model.h); a query visits the pieces whose bounds the box reaches (a broad
+// phase over per-piece AABBs) and answers as the model of the concatenated mesh.
 //
 #pragma once
 
@@ -25,12 +27,26 @@
 #include <string>
 #include <vector>
 
+namespace fcl {
+template <typename S>
+class CollisionObject;
+}  // namespace fcl
+
 namespace tp::haptic {
 
 struct TriangleMesh {
   std::vector<Eigen::Vector3d> vertices;   // station frame, m
   std::vector<Eigen::Vector3i> triangles;  // indices into vertices
 };
+
+// Whether the axis-aligned box of half sides `half` centred at the origin and the triangle (a, b,
+// c) overlap (touching counts), by the separating-axis test of Akenine-Moller, "Fast 3D
+// triangle-box overlap testing", J. Graphics Tools 6(1), 2001: the box's 3 face normals, the
+// triangle's normal and the 9 cross products of the box's axes with the triangle's edges. Exact up
+// to rounding (FCL's GJK, which it replaces at the leaves of the box queries, reports overlap up to
+// its tolerance, 1e-6 m), and about 20 times cheaper. noexcept, no allocation.
+bool BoxTriangleOverlap(const Eigen::Vector3d& half, const Eigen::Vector3d& a,
+                        const Eigen::Vector3d& b, const Eigen::Vector3d& c) noexcept;
 
 // The exposed faces of one axis-aligned box of side `voxel` per occupied voxel (voxel centres at
 // integer multiples of `voxel`). Throws tp::InputError for no points, a non-finite point or a voxel
@@ -39,7 +55,8 @@ TriangleMesh VoxelBoxMesh(const std::vector<Eigen::Vector3d>& points, double vox
                           const std::string& context);
 
 // One immutable piece of a collision model: a triangle mesh, its outward normals, its FCL BVH
-// (OBBRSS) and its axis-aligned bounds. Built once (the BVH build is the cost), then shared by
+// (AABB, for the box queries) and its axis-aligned bounds. Built once (the BVH build is the cost;
+// the OBBRSS tree of the distance queries is built on the first Nearest), then shared by
 // every CollisionModel composed of it (FromPieces) through shared_ptr<const>: a model of pieces
 // never rebuilds a piece's BVH. Thread-safe to read from any number of threads.
 class CollisionPiece {
@@ -60,6 +77,8 @@ class CollisionPiece {
 
   struct Impl;  // FCL objects (kept out of this header)
   const Impl& impl() const { return *impl_; }
+  // The piece's FCL object for distance queries: built on the first call (allocates; thread-safe).
+  const fcl::CollisionObject<double>& DistanceObject() const;
 
  private:
   CollisionPiece() = default;
@@ -122,8 +141,8 @@ class CollisionModel {
 };
 
 // A box of fixed size, axis-aligned in the station frame, queried against a model. Owns
-// preallocated FCL request/result objects: construct outside the loop; queries are noexcept and do
-// not allocate. Not thread-safe (one per loop).
+// preallocated FCL request/result objects: construct outside the loop; the collision queries
+// (Collides, HitTriangles) are noexcept and do not allocate. Not thread-safe (one per loop).
 class BoxProbe {
  public:
   explicit BoxProbe(const Eigen::Vector3d& size);  // full side lengths, m, > 0 (tp::InputError)
@@ -138,9 +157,10 @@ class BoxProbe {
   // (global index) and the points realising it. Returns false when FCL reports no triangle. A
   // model of pieces: the minimum over its pieces (the first piece on a tie), so the distance is
   // that of the concatenated model; where two triangles are equally near, which one is reported
-  // depends on the BVH.
+  // depends on the BVH. NOT for the 1 kHz loop: the first Nearest on a piece builds its distance
+  // tree (allocates, may throw std::bad_alloc).
   bool Nearest(const CollisionModel& model, const Eigen::Vector3d& center, double* distance,
-               int* triangle, Eigen::Vector3d* p_box, Eigen::Vector3d* p_model) noexcept;
+               int* triangle, Eigen::Vector3d* p_box, Eigen::Vector3d* p_model);
   // Triangles overlapping the box at `center`: the `max` (<= 8) of lowest global index, ascending;
   // returns their number (0 when free). Canonical (independent of how the model is split into
   // pieces and of FCL's traversal order) as long as at most hit capacity (kMaxHits unless set)

@@ -1,5 +1,8 @@
 #include "haptic_ctrl/collision_model.h"
 
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/triangle_p.h>
+#include <fcl/narrowphase/detail/gjk_solver_indep.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -39,6 +42,89 @@ TEST(CollisionModelTest, BoxProbeKnownAnswers) {
   EXPECT_NEAR(d, 0.02, 1e-9);  // 0.08 - 0.01 - 0.05
   EXPECT_NEAR(model->normal(tri).x(), 1.0, 1e-12);
   EXPECT_NEAR(pm.x(), 0.05, 1e-9);
+}
+
+// Hand-derived cases of the separating-axis test: each separating axis kind, and touching.
+TEST(CollisionModelTest, BoxTriangleOverlapKnownAnswers) {
+  const Vec3 h(0.1, 0.2, 0.3);
+  // Wholly inside; a big triangle through the box with no vertex inside.
+  EXPECT_TRUE(BoxTriangleOverlap(h, Vec3(0, 0, 0), Vec3(0.01, 0, 0), Vec3(0, 0.01, 0)));
+  EXPECT_TRUE(BoxTriangleOverlap(h, Vec3(-5, -5, 0), Vec3(5, -5, 0), Vec3(0, 5, 0)));
+  // Separated by a box face normal (x = 0.1 + 0.001), and touching it exactly (x = 0.1).
+  EXPECT_FALSE(BoxTriangleOverlap(h, Vec3(0.101, 0, 0), Vec3(0.2, 0, 0), Vec3(0.2, 0.1, 0)));
+  EXPECT_TRUE(BoxTriangleOverlap(h, Vec3(0.1, 0, 0), Vec3(0.2, 0, 0), Vec3(0.2, 0.1, 0)));
+  // Separated by the triangle's plane only: the plane x + y + z = d cuts the box iff
+  // |d| <= 0.1 + 0.2 + 0.3 = 0.6; a big triangle in the plane d = 0.61 overlaps every box face
+  // slab and every edge axis, so only the normal separates it.
+  const double d = 0.61;
+  EXPECT_FALSE(BoxTriangleOverlap(h, Vec3(d + 10, -10, 0), Vec3(d - 10, 10, 0),
+                                  Vec3(d, 0, 0) - Vec3(10, 10, -20)));
+  const double d2 = 0.59;
+  EXPECT_TRUE(BoxTriangleOverlap(h, Vec3(d2 + 10, -10, 0), Vec3(d2 - 10, 10, 0),
+                                 Vec3(d2, 0, 0) - Vec3(10, 10, -20)));
+  // Separated by an edge axis: the edge A-B runs along x + y = 0.31 at z = 0 beside the box's edge
+  // (x, y) = (0.1, 0.2) (the box reaches x + y = 0.3), and C (x + y = 1) tilts the triangle away,
+  // so every point of it has x + y >= 0.31: the axis z x (B - A) = (1, 1, 0) separates. Its bounds
+  // overlap the box's on every axis and its plane, x + y - 0.31 = 0.138 z, cuts the box (at
+  // z = -0.3 it passes x + y = 0.269), so neither the face normals nor the plane separate it.
+  EXPECT_FALSE(
+      BoxTriangleOverlap(h, Vec3(-0.84, 1.15, 0), Vec3(1.16, -0.85, 0), Vec3(0.5, 0.5, 5)));
+  // The same moved by 0.02 towards the box: A-B passes (0.1, 0.19, 0), inside the box.
+  EXPECT_TRUE(
+      BoxTriangleOverlap(h, Vec3(-0.86, 1.15, 0), Vec3(1.14, -0.85, 0), Vec3(0.48, 0.5, 5)));
+}
+
+// The distance from the box (half sides h, at the origin) to the nearest of 201 x 201 barycentric
+// samples of the triangle: 0 proves an overlap (a sample inside the box).
+double SampledDistance(const Vec3& h, const Vec3& a, const Vec3& b, const Vec3& c) {
+  double best = 1e300;
+  for (int i = 0; i <= 200; ++i)
+    for (int j = 0; i + j <= 200; ++j) {
+      const Vec3 q = a + (i / 200.0) * (b - a) + (j / 200.0) * (c - a);
+      best = std::min(best, (q.cwiseAbs() - h).cwiseMax(0.0).norm());
+    }
+  return best;
+}
+
+// Against an independent peer, FCL's GJK (the leaf test it replaces), on random boxes and
+// triangles, wherever the answer is unambiguous at GJK's tolerance (the box grown and shrunk by
+// 1e-5 m, ten times GJK's 1e-6, give the same answer). Measured (seed 17): 19997 pairs compared,
+// 6310 overlapping, 10 disagreements, in every one GJK reports no overlap where a triangle sample
+// lies inside the box (distance 0): FCL's GJK misses about 1 overlap in 2000 (its early exit);
+// the separating-axis test misses none. So: every disagreement must be such a GJK miss, and they
+// must stay rare (at most 1 in 1000, twice the measured rate).
+TEST(CollisionModelTest, BoxTriangleOverlapAgreesWithFclGjk) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1, 1), side(0.01, 0.4);
+  fcl::detail::GJKSolver_indep<double> gjk;
+  int compared = 0, overlaps = 0, disagree = 0, gjk_misses = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Vec3 h(side(rng), side(rng), side(rng));
+    const double scale = 0.05 + 0.5 * std::abs(u(rng));
+    const Vec3 a = Vec3(u(rng), u(rng), u(rng)) * 0.4, b = a + scale * Vec3(u(rng), u(rng), u(rng)),
+               c = a + scale * Vec3(u(rng), u(rng), u(rng));
+    if ((b - a).cross(c - a).norm() < 1e-6) continue;
+    const bool grown = BoxTriangleOverlap(h + Vec3::Constant(1e-5), a, b, c);
+    const bool shrunk = BoxTriangleOverlap(h - Vec3::Constant(1e-5), a, b, c);
+    if (grown != shrunk) continue;
+    const bool ours = BoxTriangleOverlap(h, a, b, c);
+    const fcl::Boxd box(2 * h.x(), 2 * h.y(), 2 * h.z());
+    const bool peer = gjk.shapeTriangleIntersect(box, fcl::Transform3d::Identity(), a, b, c,
+                                                 nullptr, nullptr, nullptr);
+    ++compared;
+    overlaps += ours;
+    if (ours != peer) {
+      ++disagree;
+      gjk_misses += ours && !peer && SampledDistance(h, a, b, c) == 0.0;
+    }
+  }
+  std::printf("compared %d, overlapping %d, disagreements %d (GJK misses %d)\n", compared, overlaps,
+              disagree, gjk_misses);
+  EXPECT_GT(compared, 19000);
+  EXPECT_GT(overlaps, 3000);  // both answers well represented
+  EXPECT_LT(overlaps, compared - 3000);
+  EXPECT_EQ(disagree, gjk_misses);
+  EXPECT_LE(disagree, compared / 1000);
 }
 
 TEST(CollisionModelTest, FromPointsBlocksLikeTheSurface) {

@@ -28,6 +28,7 @@ void ContactRenderer::Reset(const Vec3& x) noexcept {
   proxy_ = x;
   initialised_ = true;
   last_model_ = nullptr;  // check the proxy against the model at the next Step
+  stuck_ = false;
   fade_step_.setZero();
   fade_total_ = 0;
   state_ = ContactState();
@@ -139,6 +140,18 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
   if (&model != last_model_) {
     last_model_ = &model;
     RecoverAfterSwap(model, x, prev, n_prev, &p);
+  } else if (stuck_) {
+    // Still inside the model that a swap put around the proxy: released when the device point is
+    // free (the proxy joins it there), else no contact force this tick either. Sweeping on from an
+    // overlapping proxy would take the planes of the triangles around it as constraints and render
+    // K times the whole proxy-device distance (2026-12-17: a swap left the proxy 90 mm from the
+    // device and the next ticks' force latched torque_limit).
+    ++state_.queries;
+    if (!probe_.Collides(model, x)) {
+      p = x;
+      stuck_ = false;
+    }
+    state_.proxy_stuck = stuck_;
   }
   bool done = state_.proxy_stuck;
   if (!done && (x - p).norm() < 1e-12) {
@@ -208,6 +221,7 @@ void ContactRenderer::RecoverAfterSwap(const CollisionModel& model, const Vec3& 
     }
     state_.proxy_stuck = !fixed;
   }
+  stuck_ = state_.proxy_stuck;
 }
 
 bool ContactRenderer::Slide(const CollisionModel& model, const Vec3& x,

@@ -23,7 +23,8 @@
 // above. After a model swap (a different model pointer) the proxy is checked: if the box overlaps
 // the new model (a surface from received points moved a little under a proxy in contact), it is
 // pushed out along last tick's constraint normals (up to 2 sub-steps, then bisected back to the
-// surface); else moved to x when x is free; else `proxy_stuck` (no force while stuck).
+// surface); else moved to x when x is free; else `proxy_stuck`: no contact force, every tick,
+// until x is free (the proxy then joins it) or the next swap.
 // SWAP FADE: a model swap that changes the force by more than swap_fade_min_force (a spurious
 // surface from stereo noise vanishing under a device pressed into it: the force would drop from
 // tens of N to 0 in one tick and the user's own push would throw the arm) renders
@@ -72,7 +73,7 @@ struct ContactState {
   unsigned active_regions = 1;    // bit r set when Region r is active
   Eigen::Vector3d k_task = Eigen::Vector3d::Zero(), b_task = Eigen::Vector3d::Zero();
   int queries = 0;           // FCL queries this step
-  bool proxy_stuck = false;  // proxy found inside the model (model swap)
+  bool proxy_stuck = false;  // proxy inside the model since a swap: no contact force (x not free)
   // Model-swap fade (ContactConfig::swap_fade_time): the part of `force` that is the previous
   // model's force blending out, and the ticks left of the blend (0 = none).
   Eigen::Vector3d fade_force = Eigen::Vector3d::Zero();
@@ -132,6 +133,7 @@ class ContactRenderer {
   Eigen::Vector3d proxy_ = Eigen::Vector3d::Zero();
   bool initialised_ = false;
   const CollisionModel* last_model_ = nullptr;
+  bool stuck_ = false;  // the proxy is inside the model since a swap (until x is free)
   ContactState state_;
   // The swap fade: the force step (old - new) at the swap, blended out linearly over fade_total_.
   Eigen::Vector3d fade_step_ = Eigen::Vector3d::Zero();

@@ -136,6 +136,24 @@ TEST(ContactRendererTest, ModelSwappedInAroundTheProxy) {
   const ContactState& s2 = r2.Step(*c, Vec3(0.05, 0, 0), Vec3::Zero());
   EXPECT_TRUE(s2.proxy_stuck);
   EXPECT_EQ(s2.force.norm(), 0.0);
+  // It stays stuck, with no force, while the device slides 40 mm along c's face overlapping it
+  // (50 ticks; a proxy swept on from inside would take the face as a constraint and render K times
+  // the proxy-device distance, up to 40 N), and is released when the device is free: the proxy
+  // joins it there (c's face at x = 0.05, the probe's half side 0.01: free below 0.04).
+  for (int i = 1; i <= 50; ++i) {
+    const ContactState& si = r2.Step(*c, Vec3(0.05, 0.0008 * i, 0), Vec3::Zero());
+    ASSERT_TRUE(si.proxy_stuck) << "tick " << i;
+    ASSERT_EQ(si.force.norm(), 0.0) << "tick " << i;
+  }
+  const ContactState& s3 = r2.Step(*c, Vec3(0.035, 0, 0), Vec3::Zero());
+  EXPECT_FALSE(s3.proxy_stuck);
+  EXPECT_EQ(s3.proxy.x(), 0.035);
+  EXPECT_EQ(s3.force.norm(), 0.0);
+  // Then contact as usual: 3 mm into the face, K * 3 mm outwards.
+  const ContactState& s4 = r2.Step(*c, Vec3(0.043, 0, 0), Vec3::Zero());
+  EXPECT_FALSE(s4.proxy_stuck);
+  EXPECT_NEAR(s4.proxy.x(), 0.04, kBisectionTol);
+  EXPECT_NEAR(s4.force.x(), -1000 * 0.003, 1000 * kBisectionTol);
 }
 
 // The swap fade: a swap that changes the force blends from the old force to the new one, linearly

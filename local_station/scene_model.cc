@@ -92,6 +92,16 @@ UpdateVerdict SceneModel::UpdateBackground(const acq::PointRegion& background,
     ++stats_.rejected[static_cast<int>(v)];
     return v;
   }
+  auto held = backgrounds_.find(background.source);
+  if (held != backgrounds_.end() && held->second.region.frame_index == background.frame_index &&
+      held->second.region.points == background.points &&
+      held->second.region.colors == background.colors) {
+    // The same background again (a late-joining reader's transient-local replay, a re-publication
+    // by its node): nothing changed, so no new version, and no rebuild of the merged background
+    // piece downstream (about 150 ms on the demo's scene each time).
+    ++stats_.background_repeats;
+    return v;
+  }
   Entry& e = backgrounds_[background.source];
   e.region = background;
   e.arrival = arrival;

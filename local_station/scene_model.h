@@ -123,6 +123,9 @@ struct PiecesSnapshot {
 
 struct SceneModelStats {
   int64_t accepted = 0, removed = 0;
+  // Backgrounds received again unchanged (same frame, points and colours): accepted, no new
+  // version.
+  int64_t background_repeats = 0;
   int64_t rejected[kNumVerdicts] = {};
   int64_t rejected_total() const {
     int64_t n = 0;

@@ -48,6 +48,44 @@ TEST(SceneModelTest, KeepsTheLatestVersionOfEachRegionAndCropsToTheWorkspace) {
   EXPECT_EQ(m.stats().removed, 1);
 }
 
+// A background received again unchanged gives no new version (no rebuild downstream); the same
+// frame with other points, or a new frame, does.
+TEST(SceneModelTest, AnUnchangedBackgroundAgainIsNotANewVersion) {
+  SceneModel m;
+  const acq::PointRegion bg = Region("t0", 0, 3, 5);
+  ASSERT_EQ(m.UpdateBackground(bg, {}), UpdateVerdict::kAccepted);
+  const uint64_t v = m.version();
+  EXPECT_EQ(m.UpdateBackground(bg, {}), UpdateVerdict::kAccepted);
+  EXPECT_EQ(m.version(), v);
+  EXPECT_EQ(m.stats().background_repeats, 1);
+  EXPECT_EQ(m.stats().accepted, 1);
+  SceneSnapshot s;
+  EXPECT_FALSE(m.SnapshotIfNewer(v, &s));
+  // Another source's identical points are its own background.
+  acq::PointRegion other = bg;
+  other.source = "t1";
+  EXPECT_EQ(m.UpdateBackground(other, {}), UpdateVerdict::kAccepted);
+  EXPECT_GT(m.version(), v);
+  // Same frame index, one point moved; same points, one colour changed; a new frame: new versions.
+  uint64_t w = m.version();
+  acq::PointRegion moved = bg;
+  moved.points[2].z() += 0.001f;
+  moved.UpdateBox();
+  EXPECT_EQ(m.UpdateBackground(moved, {}), UpdateVerdict::kAccepted);
+  EXPECT_GT(m.version(), w);
+  w = m.version();
+  acq::PointRegion recoloured = moved;
+  recoloured.colors[0] = {1, 2, 3};
+  EXPECT_EQ(m.UpdateBackground(recoloured, {}), UpdateVerdict::kAccepted);
+  EXPECT_GT(m.version(), w);
+  w = m.version();
+  acq::PointRegion later = recoloured;
+  later.frame_index = 4;
+  EXPECT_EQ(m.UpdateBackground(later, {}), UpdateVerdict::kAccepted);
+  EXPECT_GT(m.version(), w);
+  EXPECT_EQ(m.stats().background_repeats, 1);
+}
+
 TEST(SceneModelTest, BadUpdatesAreRejectedCountedAndThePreviousVersionKept) {
   SceneModel m;
   ASSERT_EQ(m.UpdateRegion(Region("t1", 7, 10, 6), {}), UpdateVerdict::kAccepted);

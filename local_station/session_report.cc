@@ -199,6 +199,7 @@ Json StationReportJson(const StationReport& r, const SessionDescription& d) {
   scene["removed_received"] = r.removed_received;
   scene["transport_rejected"] = r.transport_rejected;
   scene["model_rejected"] = r.model_rejected;
+  scene["background_repeats"] = r.background_repeats;
   scene["model_rejected_by_reason"] = Json::object();
   for (const auto& [k, v] : r.model_rejected_by_reason) scene["model_rejected_by_reason"][k] = v;
   scene["nodes_alive"] = Json::object();

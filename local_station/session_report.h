@@ -49,6 +49,7 @@ struct StationReport {
   // Scene and transport.
   int64_t regions_received = 0, backgrounds_received = 0, removed_received = 0;
   int64_t transport_rejected = 0, model_rejected = 0;
+  int64_t background_repeats = 0;  // backgrounds received again unchanged (no rebuild)
   std::map<std::string, int64_t> model_rejected_by_reason;
   std::map<std::string, bool> nodes_alive;
   std::vector<std::string> node_events;           // "t=..s t0 lost (keeping model v12)", "t0 back"

@@ -784,6 +784,7 @@ StationReport Station::Report() const {
   }
   const SceneModelStats s = scene_.stats();
   r.model_rejected = s.rejected_total();
+  r.background_repeats = s.background_repeats;
   for (int i = 1; i < kNumVerdicts; ++i)
     r.model_rejected_by_reason[VerdictName(static_cast<UpdateVerdict>(i))] = s.rejected[i];
   if (controller_) {
