@@ -1,5 +1,6 @@
 #include "acquisition/point_region.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -130,10 +131,10 @@ double ReadBinary(const char* p, PlyType t) {
 
 }  // namespace
 
-void ReadPly(const std::string& path, std::vector<Eigen::Vector3f>* points,
-             std::vector<Rgb8>* colors) {
-  std::ifstream in(path, std::ios::binary);
-  TP_THROW_UNLESS(in.good(), path << ": cannot open");
+namespace {
+
+void ReadPlyStream(std::istream& in, const std::string& path, std::vector<Eigen::Vector3f>* points,
+                   std::vector<Rgb8>* colors) {
   std::string line;
   std::getline(in, line);
   TP_THROW_UNLESS(line == "ply" || line == "ply\r", path << ": line 1: not a PLY file");
@@ -206,7 +207,11 @@ void ReadPly(const std::string& path, std::vector<Eigen::Vector3f>* points,
   TP_THROW_UNLESS(ix >= 0 && iy >= 0 && iz >= 0, path << ": vertex element lacks x, y or z");
   const bool rgb = ir >= 0 && ig >= 0 && ib >= 0;
   points->clear();
-  points->reserve(num_vertices);
+  // The header's count is not trusted for the allocation (a count of 1e11 asked for 1.2 TB): at
+  // most kPlyReserveVertices up front; a file shorter than its count fails at its first missing
+  // vertex.
+  constexpr int64_t kPlyReserveVertices = int64_t{1} << 20;
+  points->reserve(static_cast<size_t>(std::min(num_vertices, kPlyReserveVertices)));
   if (colors) colors->clear();
   std::vector<char> rec(stride);
   std::vector<double> vals(props.size());
@@ -225,10 +230,32 @@ void ReadPly(const std::string& path, std::vector<Eigen::Vector3f>* points,
       }
     }
     points->emplace_back(vals[ix], vals[iy], vals[iz]);
+    if (rgb) {
+      for (const int c : {ir, ig, ib}) {
+        TP_THROW_UNLESS(vals[c] >= 0 && vals[c] <= 255, path << ": vertex " << v << ": colour '"
+                                                             << props[c].name << "' is " << vals[c]
+                                                             << ", outside 0..255");
+      }
+    }
     if (colors && rgb)
       colors->push_back({static_cast<uint8_t>(vals[ir]), static_cast<uint8_t>(vals[ig]),
                          static_cast<uint8_t>(vals[ib])});
   }
+}
+
+}  // namespace
+
+void ReadPly(const std::string& path, std::vector<Eigen::Vector3f>* points,
+             std::vector<Rgb8>* colors) {
+  std::ifstream in(path, std::ios::binary);
+  TP_THROW_UNLESS(in.good(), path << ": cannot open");
+  ReadPlyStream(in, path, points, colors);
+}
+
+void ParsePly(const std::string& data, const std::string& name,
+              std::vector<Eigen::Vector3f>* points, std::vector<Rgb8>* colors) {
+  std::istringstream in(data, std::ios::binary);
+  ReadPlyStream(in, name, points, colors);
 }
 
 PlyRegionSink::PlyRegionSink(std::string dir, int every_nth_frame)

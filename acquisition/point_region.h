@@ -101,6 +101,9 @@ void WritePly(const std::string& path, const PointRegion& region);
 // colour. Throws InputError naming the file and the header line or vertex at fault.
 void ReadPly(const std::string& path, std::vector<Eigen::Vector3f>* points,
              std::vector<Rgb8>* colors);
+// The same from the file's bytes in memory; `name` stands for the path in messages.
+void ParsePly(const std::string& data, const std::string& name,
+              std::vector<Eigen::Vector3f>* points, std::vector<Rgb8>* colors);
 
 // Writes <dir>/background_<source>.ply once and <dir>/<source>_f<frame>_r<id>.ply per region
 // (optionally only every n-th frame); thread-safe.

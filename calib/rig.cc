@@ -385,7 +385,12 @@ void WriteCameraInfo(const std::string& camera_name, const PinholeCamera& camera
 }
 
 PinholeCamera ReadCameraInfo(const std::string& path, std::string* name) {
-  const YamlReader reader(path);
+  return ParseCameraInfo(ReadTextFile(path), path, name);
+}
+
+PinholeCamera ParseCameraInfo(const std::string& yaml_text, const std::string& path,
+                              std::string* name) {
+  const YamlReader reader = YamlReader::FromString(yaml_text, path);
   const YamlNode root = YamlNode::Root(reader);
   TP_THROW_UNLESS(root.node.isMap(), path << ": expected a ROS camera_info map");
   const std::string camera_name = root.GetString("camera_name", "");

@@ -112,5 +112,8 @@ void WriteCameraInfo(const std::string& camera_name, const PinholeCamera& camera
 std::string CameraInfoToYaml(const std::string& camera_name, const PinholeCamera& camera);
 // Returns the camera and stores its camera_name in *name if given.
 PinholeCamera ReadCameraInfo(const std::string& path, std::string* name = nullptr);
+// The same from YAML text; `name_for_messages` stands for the path in messages.
+PinholeCamera ParseCameraInfo(const std::string& yaml_text, const std::string& name_for_messages,
+                              std::string* name = nullptr);
 
 }  // namespace tp

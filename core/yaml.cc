@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <sstream>
 
@@ -55,6 +56,10 @@ void YamlReader::Open(const std::string& text) {
     fs_.open(body, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
     TP_THROW(path_ << ": not valid YAML: " << e.err);
+  } catch (const std::exception& e) {
+    // OpenCV 4.6's YAML parser throws std::length_error (not cv::Exception) for an empty key in
+    // a nested map ("a:\n  b: 1\n  : x"), found by issue 17's fuzzers.
+    TP_THROW(path_ << ": not valid YAML (" << e.what() << ")");
   }
   TP_THROW_UNLESS(fs_.isOpened(), path_ << ": not valid YAML");
 }
@@ -96,7 +101,10 @@ double YamlNode::AsDouble() const {
 int YamlNode::AsInt() const {
   if (node.isReal()) {
     const double v = static_cast<double>(node);
-    TP_THROW_UNLESS(v == static_cast<double>(static_cast<int>(v)),
+    // Range first: casting a double outside int's range (e.g. 6.7e87, found by issue 17's fuzzer)
+    // is undefined behaviour.
+    TP_THROW_UNLESS(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max() &&
+                        v == static_cast<double>(static_cast<int>(v)),
                     Location() << ": expected an integer, got " << v);
     return static_cast<int>(v);
   }

@@ -243,8 +243,9 @@ void WritePfm(const std::string& path, const cv::Mat& image_32f) {
   WriteTextFile(path, data);
 }
 
-cv::Mat ReadPfm(const std::string& path) {
-  const std::string data = ReadTextFile(path);
+cv::Mat ReadPfm(const std::string& path) { return ParsePfm(ReadTextFile(path), path); }
+
+cv::Mat ParsePfm(const std::string& data, const std::string& path) {
   size_t pos = 0;
   auto is_space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
   auto token = [&](const char* what) {
@@ -322,7 +323,11 @@ void WritePoseStream(const std::string& path, const PoseStream& stream) {
 }
 
 PoseStream ReadPoseStream(const std::string& path) {
-  const std::vector<std::string> lines = SplitLines(ReadTextFile(path));
+  return ParsePoseStream(ReadTextFile(path), path);
+}
+
+PoseStream ParsePoseStream(const std::string& text, const std::string& path) {
+  const std::vector<std::string> lines = SplitLines(text);
   PoseStream stream;
   const std::string kHeaderTail = ": frame_index timestamp_s";
   for (size_t i = 0; i < lines.size(); ++i) {
@@ -371,7 +376,11 @@ PoseStream ReadPoseStream(const std::string& path) {
 // dataset.yaml
 
 DatasetInfo ReadDatasetInfo(const std::string& path) {
-  const YamlReader reader(path);
+  return ParseDatasetInfo(ReadTextFile(path), path);
+}
+
+DatasetInfo ParseDatasetInfo(const std::string& text, const std::string& path) {
+  const YamlReader reader = YamlReader::FromString(text, path);
   const YamlNode root = YamlNode::Root(reader);
   const std::string format = root.GetString("format");
   TP_THROW_UNLESS(format == kFormatName, root["format"].Location() << ": expected '" << kFormatName
@@ -602,6 +611,25 @@ void DatasetWriter::Close() {
 // ---------------------------------------------------------------------------------------------
 // DatasetReader
 
+std::vector<double> ParseTimestamps(const std::string& text, const std::string& path) {
+  const std::vector<std::string> lines = SplitLines(text);
+  std::vector<double> ts;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (IsBlankOrComment(lines[i])) continue;
+    const std::vector<std::string> tok = SplitWhitespace(lines[i]);
+    int64_t idx = -1;
+    double t = 0;
+    TP_THROW_UNLESS(
+        tok.size() == 2 && ParseInt64(tok[0], &idx) && ParseDouble(tok[1], &t) && std::isfinite(t),
+        path << ":" << i + 1 << ": expected 'frame_index timestamp_s', got '" << lines[i] << "'");
+    TP_THROW_UNLESS(idx == static_cast<int64_t>(ts.size()),
+                    path << ":" << i + 1 << ": frame index " << idx << ", expected " << ts.size()
+                         << " (indices must run 0, 1, 2, ...)");
+    ts.push_back(t);
+  }
+  return ts;
+}
+
 DatasetReader::DatasetReader(const std::string& root) : root_(root) {
   TP_THROW_UNLESS(fs::is_directory(root_), root_ << ": dataset folder not found");
   const std::string info_path = JoinPath(root_, "dataset.yaml");
@@ -616,22 +644,8 @@ DatasetReader::DatasetReader(const std::string& root) : root_(root) {
   }
   for (const std::string& cam : info_.cameras) {
     const std::string path = JoinPath(JoinPath(root_, cam), "timestamps.txt");
-    const std::vector<std::string> lines = SplitLines(ReadTextFile(path));
     std::vector<double>& ts = timestamps_[cam];
-    for (size_t i = 0; i < lines.size(); ++i) {
-      if (IsBlankOrComment(lines[i])) continue;
-      const std::vector<std::string> tok = SplitWhitespace(lines[i]);
-      int64_t idx = -1;
-      double t = 0;
-      TP_THROW_UNLESS(
-          tok.size() == 2 && ParseInt64(tok[0], &idx) && ParseDouble(tok[1], &t) &&
-              std::isfinite(t),
-          path << ":" << i + 1 << ": expected 'frame_index timestamp_s', got '" << lines[i] << "'");
-      TP_THROW_UNLESS(idx == static_cast<int64_t>(ts.size()),
-                      path << ":" << i + 1 << ": frame index " << idx << ", expected " << ts.size()
-                           << " (indices must run 0, 1, 2, ...)");
-      ts.push_back(t);
-    }
+    ts = ParseTimestamps(ReadTextFile(path), path);
     TP_THROW_UNLESS(static_cast<int64_t>(ts.size()) == info_.num_frames,
                     path << ": has " << ts.size() << " frames, " << info_path
                          << " says num_frames: " << info_.num_frames);

@@ -43,10 +43,18 @@ struct DatasetInfo {
 // stored bottom to top as the format specifies; little-endian (negative scale) on write.
 void WritePfm(const std::string& path, const cv::Mat& image_32f);
 cv::Mat ReadPfm(const std::string& path);
+// The same from the file's bytes in memory; `name` stands for the path in messages.
+cv::Mat ParsePfm(const std::string& data, const std::string& name);
 
 // Pose stream text files.
 void WritePoseStream(const std::string& path, const PoseStream& stream);
 PoseStream ReadPoseStream(const std::string& path);
+// The same from text; `name` stands for the path in messages (and gives the default stream name).
+PoseStream ParsePoseStream(const std::string& text, const std::string& name);
+
+// A camera's timestamps.txt ("frame_index timestamp_s" per line, indices 0, 1, 2, ...): the
+// timestamps in frame order. Throws InputError naming `name` and the line at fault.
+std::vector<double> ParseTimestamps(const std::string& text, const std::string& name);
 
 // Writes a dataset frame by frame. Timestamps are appended and flushed per frame, so an interrupted
 // recording leaves a readable prefix; dataset.yaml is rewritten by Close() with the final count.
@@ -110,6 +118,8 @@ class DatasetReader {
 };
 
 DatasetInfo ReadDatasetInfo(const std::string& path);
+// The same from text; `name` stands for the path in messages.
+DatasetInfo ParseDatasetInfo(const std::string& text, const std::string& name);
 void WriteDatasetInfo(const DatasetInfo& info, const std::string& path);
 
 }  // namespace tp

@@ -35,7 +35,11 @@ std::string FileField(const YamlNode& parent, const std::string& key, const fs::
   const std::string s = n.AsString();
   TP_THROW_UNLESS(!s.empty(), n.Location() << ": empty path");
   const fs::path p = fs::path(s).is_absolute() ? fs::path(s) : base / s;
-  TP_THROW_UNLESS(fs::exists(p), n.Location() << ": " << p.string() << " does not exist");
+  // The error_code form: a path the OS refuses (too long, issue 17's fuzzer) is a bad field, not
+  // a std::filesystem_error.
+  std::error_code ec;
+  TP_THROW_UNLESS(fs::exists(p, ec), n.Location() << ": " << p.string() << " does not exist"
+                                                  << (ec ? " (" + ec.message() + ")" : ""));
   return p.lexically_normal().string();
 }
 

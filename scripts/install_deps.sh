@@ -2,6 +2,7 @@
 # Installs the Debian 12 packages the project needs, only those that are missing.
 # Safe to run repeatedly; does nothing (and needs no network) when all are present.
 # Usage: scripts/install_deps.sh [--check]   (--check: list what is missing, exit 1 if any)
+#        scripts/install_deps.sh --fuzz [--check]   the fuzzing list instead (`make fuzz`)
 set -euo pipefail
 
 PACKAGES=(
@@ -13,6 +14,15 @@ PACKAGES=(
   clang-format clang-tidy
   python3-numpy python3-matplotlib python3-opencv python3-venv
 )
+
+# Fuzzing (issue 17, `make fuzz`): clang 14, its libFuzzer/sanitizer runtimes and its OpenMP (the
+# whole project configures with clang there; anatomy/ needs OpenMP); not installed by
+# default.
+FUZZ_PACKAGES=(clang-14 libclang-rt-14-dev libomp-14-dev)
+if [[ "${1:-}" == "--fuzz" ]]; then
+  PACKAGES=("${FUZZ_PACKAGES[@]}")
+  shift
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -47,15 +47,22 @@ double Seconds(std::chrono::steady_clock::duration d) {
 void FillRegionTimes(int64_t capture_wall_ns, int64_t write_wall_ns, int64_t take_wall_ns,
                      RegionInfo* info) {
   info->take_wall_s = static_cast<double>(take_wall_ns) * 1e-9;
-  info->latency_s = static_cast<double>(take_wall_ns - write_wall_ns) * 1e-9;
+  // The source timestamp is the remote writer's: any int64. A difference beyond int64 (issue 17's
+  // fuzzer) is taken in double, as absurd as the stamp but defined.
+  int64_t latency_ns = 0;
+  info->latency_s =
+      __builtin_sub_overflow(take_wall_ns, write_wall_ns, &latency_ns)
+          ? (static_cast<double>(take_wall_ns) - static_cast<double>(write_wall_ns)) * 1e-9
+          : static_cast<double>(latency_ns) * 1e-9;
   info->capture_wall_s = std::numeric_limits<double>::quiet_NaN();
   info->capture_to_write_s = std::numeric_limits<double>::quiet_NaN();
   info->clock_skew = false;
   if (capture_wall_ns == 0) return;  // unknown: the capture parts stay NaN
   info->capture_wall_s = static_cast<double>(capture_wall_ns) * 1e-9;
   const int64_t tolerance_ns = static_cast<int64_t>(kClockSkewToleranceS * 1e9);
-  if (capture_wall_ns < 0 || capture_wall_ns > write_wall_ns + tolerance_ns ||
-      capture_wall_ns > take_wall_ns + tolerance_ns) {
+  // capture - tolerance cannot overflow once capture >= 0; write + tolerance could.
+  if (capture_wall_ns < 0 || capture_wall_ns - tolerance_ns > write_wall_ns ||
+      capture_wall_ns - tolerance_ns > take_wall_ns) {
     info->clock_skew = true;
     return;
   }

@@ -1,0 +1,26 @@
+# tp dataset description (datasets/README.md)
+format: tp-dataset
+version: 1
+name: "headcam_cube"
+fps: 15
+num_frames: 120
+cameras: ["hmd"]
+has_depth: false
+has_masks: true
+objects:
+  - id: 1
+    name: "table"
+  - id: 10
+    name: "cube"
+  - id: 20
+    name: "fiducial0"
+  - id: 21
+    name: "fiducial1"
+  - id: 22
+    name: "fiducial2"
+  - id: 23
+    name: "fiducial3"
+  - id: 24
+    name: "vertex5"
+pose_streams: ["hmd_from_cube", "robot_from_hmd"]
+description: "rendered by tp_synth from headcam_cube.yaml (seed 23)"

@@ -1,0 +1,3 @@
+camera_matrix:
+  rows: 3
+  : x

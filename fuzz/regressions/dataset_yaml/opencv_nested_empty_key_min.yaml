@@ -1,0 +1,4 @@
+format: tp-dataset
+objects:
+  - id: 1
+    : maen"x"

@@ -1,0 +1,4 @@
+rig_name: r
+cameras:
+  - name: t0
+    :[ 1]

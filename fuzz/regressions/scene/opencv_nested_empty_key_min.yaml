@@ -1,0 +1,4 @@
+name: s
+frames:
+  a:
+    : x
