@@ -28,5 +28,18 @@ tp_binary(NAME tp_eval_pose SRCS tp_eval_pose/tp_eval_pose.cc DEPS tp_local_stat
 target_compile_definitions(tp_eval_pose PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 tp_binary(NAME local_station SRCS local_station/local_station.cc DEPS tp_station)
-# Dataset player into the acquisition cluster.
-tp_binary(NAME tp_replay SRCS tp_replay/tp_replay.cc DEPS tp_acquisition tp_transport)
+# Dataset player into the acquisition cluster; --mcap plays a tp_record recording (issue 18).
+tp_binary(NAME tp_replay SRCS tp_replay/tp_replay.cc DEPS tp_acquisition tp_transport tp_mcap)
+# Skin and bone surfaces from a CT volume (issue 16 part 1); the CT registered to the acquired
+# patient, ours against Open3D (part 3; the peer's venv: scripts/py_open3d.sh BUILD).
+tp_binary(NAME tp_anatomy SRCS tp_anatomy/tp_anatomy.cc DEPS tp_ct_anatomy)
+tp_binary(NAME tp_bench_registration SRCS tp_bench_registration/tp_bench_registration.cc
+  DEPS tp_ct_registration tp_patient_view tp_ct_anatomy)
+target_compile_definitions(tp_bench_registration PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  TP_BINARY_DIR="${CMAKE_BINARY_DIR}")
+# MCAP recorder (issue 18): records, repairs and lists MCAP files (transport/mcap/).
+tp_binary(NAME tp_record SRCS tp_record/tp_record.cc DEPS tp_mcap)
+if(TP_BUILD_BENCHMARKS)  # benchmark program: tp_record against tp_listen on one stream, JSON
+  tp_binary(NAME tp_bench_record SRCS tp_record/tp_bench_record.cc DEPS tp_core)
+  add_dependencies(tp_bench_record tp_record tp_listen tp_publish_synthetic)
+endif()

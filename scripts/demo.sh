@@ -57,6 +57,13 @@ start_node() {  # triple, log suffix
   echo $!
 }
 
+echo "[demo] recording the session to $out/session.mcap (tp_record, domain $domain, partition $partition)"
+"$build/bin/tp_record" --domain "$domain" --partition "$partition" --out "$out/session.mcap" \
+  --stats-json "$sess/record.json" 2>"$sess/record.log" &
+rec=$!
+pids+=("$rec")
+sleep 1  # discovery of the recorder's participant before the nodes start writing
+
 echo "[demo] remote cluster: tp_acquire x 3 (t0 t1 t2), domain $domain, partition $partition"
 declare -A node
 for t in t0 t1 t2; do
@@ -96,6 +103,12 @@ wait "$st1" || rc1=$?
 wait "$st2" || rc2=$?
 for t in t0 t1 t2; do kill -INT "${node[$t]}" 2>/dev/null || true; done
 sleep 1
+kill -INT "$rec" 2>/dev/null || true
+rec_rc=0
+wait "$rec" || rec_rc=$?
+[ "$rec_rc" = 0 ] || echo "[demo] tp_record exited with $rec_rc (see $sess/record.log)"
+"$build/bin/tp_record" --info "$out/session.mcap" >"$out/session_info.json" 2>>"$sess/record.log" ||
+  echo "[demo] tp_record --info failed (see $sess/record.log)"
 cleanup
 trap - EXIT
 echo "[demo] stations exited with $rc1 and $rc2"

@@ -91,6 +91,43 @@ def fmt(x):
     return "" if x is None else str(x)
 
 
+def recording_section(out, metrics, body):
+    """The session recording (tp_record, issue 18): file size and message counts per topic."""
+    path = os.path.join(out, "session.mcap")
+    info = load_json(os.path.join(out, "session_info.json"))
+    if not os.path.exists(path) or not info:
+        body.append("<h2>Recording</h2><p>No session.mcap (tp_record did not run).</p>")
+        return
+    rec = load_json(os.path.join(out, "session", "record.json")) or {}
+    topics = info.get("topics", {})
+    metrics["recording"] = {
+        "file": "session.mcap", "bytes": os.path.getsize(path), "messages": info.get("messages"),
+        "chunks": info.get("chunks"), "source": info.get("source"),
+        "duration_s": info.get("duration_s"),
+        "topics": {t: v.get("messages") for t, v in topics.items()},
+        "recorder_mb_per_s": rec.get("mb_per_s"),
+        "recorder_cpu_fraction_of_one_core": rec.get("cpu_fraction_of_one_core"),
+        "recorder_cpu_percent_per_10mbps": rec.get("cpu_percent_per_10mbps"),
+        "recorder_dds_lost": rec.get("dds_lost"),
+    }
+    rows = [(t, v.get("schema", ""), v.get("schema_encoding", ""), v.get("messages"))
+            for t, v in sorted(topics.items())]  # table() escapes
+    mb = os.path.getsize(path) / 1e6
+    note = "" if info.get("source") == "summary" else (
+        " <b>The file has no summary</b> (" + html.escape(str(info.get("summary_missing"))) +
+        "); repair it with <code>tp_record --repair</code>.")
+    duration = "" if info.get("duration_s") is None else f", {info['duration_s']:.1f} s"
+    body.append(
+        "<h2>Recording</h2><p><a href='session.mcap'>session.mcap</a>: "
+        f"{mb:.1f} MB, {info.get('messages')} messages in {info.get('chunks')} chunks{duration}; "
+        f"recorder: {fmt(rec.get('mb_per_s'))} MB/s, CPU "
+        f"{fmt(100 * rec['cpu_fraction_of_one_core'] if 'cpu_fraction_of_one_core' in rec else None)}"
+        f" % of one core ({fmt(rec.get('cpu_percent_per_10mbps'))} % per 10 MB/s), "
+        f"DDS losses {fmt(rec.get('dds_lost'))}. Opens in Foxglove; "
+        f"<code>rosbags.rosbag2.Reader</code> reads it as rosbag2 MCAP.{note}</p>"
+        + table(rows, ["topic", "schema", "encoding", "messages"]))
+
+
 def main(out):
     sess = os.path.join(out, "session")
     stations = {}
@@ -196,6 +233,8 @@ def main(out):
                 "the station part and transport are measured per model, the remote part per frame by the node",
     }
 
+    recording_body = []  # the session recording (issue 18), placed before the timing table
+    recording_section(out, metrics, recording_body)
     with open(os.path.join(out, "metrics.json"), "w") as f:
         json.dump(metrics, f, indent=1)
 
@@ -274,6 +313,7 @@ def main(out):
              "translation error median (mm)"]))
     if os.path.exists(os.path.join(ep, "fig8.png")):
         body.append("<h2>Fig 8: pose accuracy</h2><img src='eval_pose/fig8.png' width='800'>")
+    body.extend(recording_body)
     body.append("<h2>Timing of every stage</h2>" + table(timing, ["where", "stage", "p50 (ms)", "p95 (ms)", "n"]))
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>tele-presence demo</title><style>"
             "body{font-family:sans-serif;max-width:1000px;margin:auto} table{border-collapse:collapse;margin:8px 0}"

@@ -82,3 +82,6 @@ if(TP_BUILD_TESTS)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ros2/ros2_require_test.sh
       $<TARGET_FILE:transport_ros2_interop_tests> ${CMAKE_SOURCE_DIR}/scripts/py_readers.sh)
 endif()
+
+# MCAP recording and replay (issue 18 parts 3-4): transport/mcap/.
+add_subdirectory(mcap)

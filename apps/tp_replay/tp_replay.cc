@@ -10,6 +10,15 @@
 //
 // As fast as possible (--fast), every frame set is processed (the reader waits for the triples);
 // at the recorded rate, a triple that falls behind drops its oldest frame set (counted).
+//
+// --mcap FILE (issue 18 part 4) plays a tp_record recording back onto the domain instead: every
+// recorded topic on its own writer (transport/mcap/mcap_player.h), at the recorded rate x --speed
+// (ros2 bag play's --rate; --fast: as fast as possible), from --seek S seconds after its first
+// message, looping with --loop. A truncated or corrupt file: the messages before the damage are
+// played, then the error names the offset and the record, exit code 3.
+//
+//   tp_replay --mcap out/demo/session.mcap --partition lab --speed 2 --seek 10 --loop
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <sstream>
@@ -22,13 +31,67 @@
 #include "datasets/frame_source.h"
 #include "transport/dds_participant.h"
 #include "transport/dds_region_sink.h"
+#include "transport/mcap/mcap_player.h"
 
 using namespace tp;
 
 namespace {
 acq::AcquisitionNode* g_node = nullptr;
+std::atomic<bool> g_stop{false};
 void OnSignal(int) {
+  g_stop = true;
   if (g_node) g_node->Stop();
+}
+
+int ReplayMcap(const std::string& path, const transport::DdsOptions& dds,
+               const transport::mcap::PlayerOptions& po, bool quiet, bool json,
+               const std::string& stats_json) {
+  transport::DdsParticipant participant(dds);
+  transport::mcap::McapPlayer player(participant, path, po);
+  const transport::mcap::McapScanResult& scan = player.scan();
+  if (scan.damaged())
+    std::fprintf(stderr,
+                 "tp_replay: %s: damaged at %s; playing the %llu messages (%llu chunks) before "
+                 "it\n",
+                 path.c_str(), scan.damage.c_str(), static_cast<unsigned long long>(scan.messages),
+                 static_cast<unsigned long long>(scan.chunks));
+  if (!quiet)
+    std::fprintf(stderr,
+                 "[tp_replay] %s: %llu messages on %zu channels, domain %d, partition '%s' (ROS "
+                 "2: '%s'), speed %s%s\n",
+                 path.c_str(), static_cast<unsigned long long>(scan.messages), scan.channels.size(),
+                 dds.domain_id, dds.partition.c_str(), po.ros2_partition.c_str(),
+                 po.speed > 0 ? std::to_string(po.speed).c_str() : "as fast as possible",
+                 po.loop ? ", looping" : "");
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const transport::mcap::PlayReport rep = player.Play(g_stop);
+  for (const std::string& s : rep.skipped_channels)
+    std::fprintf(stderr, "tp_replay: skipped channel %s\n", s.c_str());
+  Json js;
+  js["file"] = path;
+  js["messages_played"] = rep.messages;
+  js["loops"] = rep.loops;
+  js["decode_errors"] = rep.decode_errors;
+  js["write_errors"] = rep.write_errors;
+  js["per_topic"] = rep.per_topic;
+  js["complete"] = !scan.damaged();
+  if (scan.damaged()) {
+    js["damage_offset"] = scan.damage_offset;
+    js["damage"] = scan.damage;
+  }
+  if (!rep.last_error.empty()) js["last_error"] = rep.last_error;
+  if (!stats_json.empty()) WriteJsonFile(stats_json, js);
+  if (json) std::printf("%s\n", DumpJson(js).c_str());
+  if (!quiet)
+    std::fprintf(stderr, "[tp_replay] %lld messages played, %lld loops, %lld decode errors\n",
+                 static_cast<long long>(rep.messages), static_cast<long long>(rep.loops),
+                 static_cast<long long>(rep.decode_errors));
+  if (scan.damaged()) {
+    std::fprintf(stderr, "tp_replay: error: %s: %s\n", path.c_str(), scan.damage.c_str());
+    return kExitBadInput;
+  }
+  return rep.decode_errors > 0 ? kExitBadInput : kExitOk;
 }
 }  // namespace
 
@@ -59,7 +122,35 @@ int main(int argc, char** argv) {
                  "write the node's report (timings, drops) as JSON");
   args.AddFlag("--json", &json, "print the report JSON on stdout");
   args.AddFlag("--quiet", &quiet, "no progress on stderr");
+  std::string mcap;
+  transport::mcap::PlayerOptions po;
+  double seek = 0, wait = 1.0;
+  std::string topics;
+  args.AddString("--mcap", &mcap, "FILE",
+                 "play a tp_record MCAP recording onto the domain instead of a dataset");
+  args.AddDouble("--seek", &seek, "S", "--mcap: start S seconds after the first message");
+  args.AddString("--topics", &topics, "LIST", "--mcap: topics to play (default all)");
+  args.AddString("--ros2-partition", &po.ros2_partition, "NAME",
+                 "--mcap: partition of the ROS 2 topics (default none, as ROS 2)");
+  args.AddDouble("--wait", &wait, "S",
+                 "--mcap: seconds between creating the writers and the first message");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
+  if (!mcap.empty()) {
+    if (!dataset.empty() || speed <= 0 || seek < 0 || wait < 0) {
+      std::fprintf(stderr,
+                   "tp_replay: --mcap excludes --dataset; --speed > 0, --seek >= 0, --wait >= "
+                   "0\n%s",
+                   args.Usage().c_str());
+      return kExitUsage;
+    }
+    po.speed = fast ? 0.0 : speed;
+    po.seek_s = seek;
+    po.loop = loop;
+    po.topics = SplitList(topics);
+    po.wait_for_readers_s = wait;
+    return RunWithExitCodes("tp_replay",
+                            [&]() { return ReplayMcap(mcap, dds, po, quiet, json, stats_json); });
+  }
   if (dataset.empty() || speed <= 0 || start < 0 || learn < 1) {
     std::fprintf(
         stderr,
