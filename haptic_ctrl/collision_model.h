@@ -172,7 +172,7 @@ class BoxProbe {
   long queries() const { return queries_; }
   long hit_overflows() const { return hit_overflows_; }
   // How many overlapping triangles HitTriangles collects before ranking (1..kMaxHits, default
-  // kMaxHits): fewer is cheaper where many overlap (each is a GJK test) but canonical only up to
+  // kMaxHits): fewer is cheaper where many overlap (each is a leaf test) but canonical only up to
   // that many. Not thread-safe; set outside the loop.
   void set_hit_capacity(int n) { hit_capacity_ = n < 1 ? 1 : (n > kMaxHits ? kMaxHits : n); }
   struct Impl;
