@@ -51,6 +51,19 @@ namespace {
 // separations below its tolerance (1e-6 m), so the margin (ten times that) never skips a piece
 // whose triangles the leaf test would accept.
 constexpr double kBroadPhaseMargin = 1e-5;
+
+// FCL's BVH of a (checked) triangle mesh.
+template <typename BV>
+std::shared_ptr<fcl::BVHModel<BV>> BuildBvh(const TriangleMesh& mesh) {
+  std::vector<fcl::Triangle> tris;
+  tris.reserve(mesh.triangles.size());
+  for (const Eigen::Vector3i& f : mesh.triangles) tris.emplace_back(f[0], f[1], f[2]);
+  auto bvh = std::make_shared<fcl::BVHModel<BV>>();
+  bvh->beginModel(static_cast<int>(tris.size()), static_cast<int>(mesh.vertices.size()));
+  bvh->addSubModel(mesh.vertices, tris);
+  bvh->endModel();
+  return bvh;
+}
 }  // namespace
 
 bool BoxTriangleOverlap(const Vec3& half, const Vec3& a, const Vec3& b, const Vec3& c) noexcept {
@@ -84,7 +97,7 @@ bool BoxTriangleOverlap(const Vec3& half, const Vec3& a, const Vec3& b, const Ve
 // times cheaper than GJK, which on a dense received mesh was most of the haptic loop's time
 // (2026-12-17: about 340 leaf tests a tick with the laptop held at the slot's mouth); GJK for
 // any other shape.
-struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
+struct BooleanSolver : fcl::detail::GJKSolver_indep<double> {
   template <typename Shape>
   bool shapeTriangleIntersect(const Shape& s, const fcl::Transform3d& tf1, const Vec3& P1,
                               const Vec3& P2, const Vec3& P3, const fcl::Transform3d& tf2,
@@ -114,16 +127,15 @@ struct BooleanGjkSolver : fcl::detail::GJKSolver_indep<double> {
                                   normal);
   }
 };
-using Solver = BooleanGjkSolver;
+using Solver = BooleanSolver;
 using BoxNode = fcl::detail::MeshShapeCollisionTraversalNode<fcl::AABBd, fcl::Boxd, Solver>;
 
 struct BoxProbe::Impl {
-  // Collision: FCL's mesh-vs-box traversal (OBBRSS nodes vs the box's BV, box-triangle GJK at the
-  // leaves), set up here instead of through fcl::collide, whose set-up computes the box's BV from
-  // Box::getBoundVertices (a std::vector per call). The box's BV is computed once at the origin and
-  // translated per query (a pure translation moves OBB and RSS origins only).
+  // Collision: FCL's mesh-vs-box traversal (AABB nodes vs the box's AABB, the separating-axis
+  // test at the leaves), set up here instead of through fcl::collide, whose set-up computes the
+  // box's BV from Box::getBoundVertices (a std::vector per call). The box's AABB is computed once
+  // at the origin and translated per query.
   fcl::Boxd box_shape{1, 1, 1};
-  fcl::OBBRSSd bv0;
   fcl::AABBd aabb0;
   Solver solver;
   std::shared_ptr<Bvh> box;  // the box as 12 triangles, for distance queries
@@ -195,8 +207,6 @@ std::shared_ptr<const CollisionPiece> CollisionPiece::FromMesh(const TriangleMes
     TP_THROW_UNLESS(mesh.vertices[i].allFinite(), context << ": vertex " << i << " is not finite");
   std::shared_ptr<CollisionPiece> m(new CollisionPiece());
   m->mesh_ = mesh;
-  std::vector<fcl::Triangle> tris;
-  tris.reserve(mesh.triangles.size());
   m->normals_.reserve(mesh.triangles.size());
   m->box_min_ = m->box_max_ = mesh.vertices[mesh.triangles[0][0]];
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -208,29 +218,19 @@ std::shared_ptr<const CollisionPiece> CollisionPiece::FromMesh(const TriangleMes
     TP_THROW_UNLESS(n.norm() > 1e-14,
                     context << ": triangle " << t << " is degenerate (zero area)");
     m->normals_.push_back(n.normalized());
-    tris.emplace_back(f[0], f[1], f[2]);
     for (int k = 0; k < 3; ++k) {
       m->box_min_ = m->box_min_.cwiseMin(mesh.vertices[f[k]]);
       m->box_max_ = m->box_max_.cwiseMax(mesh.vertices[f[k]]);
     }
   }
   m->impl_ = std::make_unique<Impl>();
-  m->impl_->aabb = std::make_shared<AabbBvh>();
-  m->impl_->aabb->beginModel(static_cast<int>(tris.size()), nv);
-  m->impl_->aabb->addSubModel(mesh.vertices, tris);
-  m->impl_->aabb->endModel();
+  m->impl_->aabb = BuildBvh<fcl::AABBd>(mesh);
   return m;
 }
 
 const fcl::CollisionObjectd& CollisionPiece::DistanceObject() const {
   std::call_once(impl_->distance_once, [this] {
-    std::vector<fcl::Triangle> tris;
-    tris.reserve(mesh_.triangles.size());
-    for (const Eigen::Vector3i& f : mesh_.triangles) tris.emplace_back(f[0], f[1], f[2]);
-    impl_->bvh = std::make_shared<Bvh>();
-    impl_->bvh->beginModel(static_cast<int>(tris.size()), static_cast<int>(mesh_.vertices.size()));
-    impl_->bvh->addSubModel(mesh_.vertices, tris);
-    impl_->bvh->endModel();
+    impl_->bvh = BuildBvh<fcl::OBBRSSd>(mesh_);
     impl_->object =
         std::make_unique<fcl::CollisionObjectd>(impl_->bvh, fcl::Transform3d::Identity());
   });
@@ -318,7 +318,6 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
   TP_THROW_UNLESS(size.allFinite() && size.minCoeff() > 0, "BoxProbe: box size must be positive");
   impl_ = std::make_unique<Impl>();
   impl_->box_shape = fcl::Boxd(size.x(), size.y(), size.z());
-  fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->bv0);
   fcl::computeBV(impl_->box_shape, fcl::Transform3d::Identity(), impl_->aabb0);
   // The box as a 12-triangle BVH (distance queries): FCL's mesh-vs-primitive path allocates
   // (Box::getBoundVertices returns a std::vector on every query), mesh-vs-mesh (OBBRSS) does not.
@@ -336,12 +335,7 @@ BoxProbe::BoxProbe(const Vec3& size) : size_(size) {
     for (const auto& t : f) m.triangles.emplace_back(t[0], t[1], t[2]);
     return m;
   }();
-  std::vector<fcl::Triangle> tris;
-  for (const auto& t : bm.triangles) tris.emplace_back(t[0], t[1], t[2]);
-  impl_->box = std::make_shared<Bvh>();
-  impl_->box->beginModel(12, 8);
-  impl_->box->addSubModel(bm.vertices, tris);
-  impl_->box->endModel();
+  impl_->box = BuildBvh<fcl::OBBRSSd>(bm);
   impl_->object = std::make_unique<fcl::CollisionObjectd>(impl_->box, fcl::Transform3d::Identity());
   impl_->creq.num_max_contacts = 1;
   impl_->creq.enable_contact = false;

@@ -28,7 +28,6 @@ void ContactRenderer::Reset(const Vec3& x) noexcept {
   proxy_ = x;
   initialised_ = true;
   last_model_ = nullptr;  // check the proxy against the model at the next Step
-  stuck_ = false;
   fade_step_.setZero();
   fade_total_ = 0;
   state_ = ContactState();
@@ -131,6 +130,7 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
   // Constraints of the previous tick, kept only if the device still pushes into them.
   const int n_prev = state_.num_constraints;
   const std::array<Vec3, 3> prev = state_.normals;
+  const bool was_stuck = state_.proxy_stuck;  // inside the model since a swap (Reset clears it)
   state_.num_constraints = 0;
   state_.queries = 0;
   state_.proxy_stuck = false;
@@ -140,18 +140,17 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
   if (&model != last_model_) {
     last_model_ = &model;
     RecoverAfterSwap(model, x, prev, n_prev, &p);
-  } else if (stuck_) {
+  } else if (was_stuck) {
     // Still inside the model that a swap put around the proxy: released when the device point is
     // free (the proxy joins it there), else no contact force this tick either. Sweeping on from an
     // overlapping proxy would take the planes of the triangles around it as constraints and render
     // K times the whole proxy-device distance (2026-12-17: a swap left the proxy 90 mm from the
     // device and the next ticks' force latched torque_limit).
     ++state_.queries;
-    if (!probe_.Collides(model, x)) {
+    if (!probe_.Collides(model, x))
       p = x;
-      stuck_ = false;
-    }
-    state_.proxy_stuck = stuck_;
+    else
+      state_.proxy_stuck = true;
   }
   bool done = state_.proxy_stuck;
   if (!done && (x - p).norm() < 1e-12) {
@@ -221,7 +220,6 @@ void ContactRenderer::RecoverAfterSwap(const CollisionModel& model, const Vec3& 
     }
     state_.proxy_stuck = !fixed;
   }
-  stuck_ = state_.proxy_stuck;
 }
 
 bool ContactRenderer::Slide(const CollisionModel& model, const Vec3& x,

@@ -133,7 +133,6 @@ class ContactRenderer {
   Eigen::Vector3d proxy_ = Eigen::Vector3d::Zero();
   bool initialised_ = false;
   const CollisionModel* last_model_ = nullptr;
-  bool stuck_ = false;  // the proxy is inside the model since a swap (until x is free)
   ContactState state_;
   // The swap fade: the force step (old - new) at the swap, blended out linearly over fade_total_.
   Eigen::Vector3d fade_step_ = Eigen::Vector3d::Zero();

@@ -223,7 +223,6 @@ SessionRun SimulateUserSession(const UserSessionSpec& spec, const TriangleMesh& 
       m.hand_force_in_robot = device.sensor().force_in_robot;
       m.region = static_cast<int>(o.contact.region);
       m.depth = o.contact.depth;
-      m.queries = o.contact.queries;
       const double tau = hand.PathTime(s.t);
       for (size_t i = 0; i < ends.size(); ++i)
         if (tau < ends[i]) {

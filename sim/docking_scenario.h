@@ -89,7 +89,6 @@ struct SessionSample {
   int region = 0;                                                 // haptic::Region
   int phase = -1;                                                 // index into the path
   double depth = 0;
-  int queries = 0;  // the contact's FCL queries this tick (its cost, deterministic)
 };
 struct SessionRun {
   std::vector<SessionSample> samples;
