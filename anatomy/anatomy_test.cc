@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -13,6 +14,15 @@
 
 namespace tp {
 namespace {
+
+// Removes a test's scratch directory when the test ends, passed or failed.
+struct RemoveOnExit {
+  std::string dir;
+  ~RemoveOnExit() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+};
 
 // A volume holding a sphere: value = kSlope * (radius - distance from the centre), in "HU", so the
 // iso-value 0 is the sphere and the field is linear across it (trilinear interpolation of a
@@ -41,6 +51,7 @@ TEST(IsoSurface, SphereWithinHalfAVoxel) {
   const CtVolume volume = SphereVolume(radius, centre);
   // Through a file too: the MetaImage writer and reader keep the CT frame.
   const std::string dir = testing::MakeTempDir("anatomy_sphere");
+  const RemoveOnExit cleanup{dir};
   WriteCtVolumeMha(volume, dir + "/sphere.mha", /*compress=*/true);
   const CtVolume read = ReadCtVolume(dir + "/sphere.mha");
   ASSERT_EQ(read.dims, volume.dims);
@@ -99,6 +110,7 @@ std::string MhaHeader(const std::string& dims, const std::string& spacing) {
 
 TEST(ReadCtVolume, HeaderDimensionsDoNotMatchTheData) {
   const std::string dir = testing::MakeTempDir("anatomy_bad");
+  const RemoveOnExit cleanup{dir};
   const std::string path = dir + "/short.mha";
   // 10 x 10 x 10 int16 needs 2000 bytes; the file holds 500.
   WriteText(path, MhaHeader("10 10 10", "1 1 1") + std::string(500, '\0'));
@@ -110,6 +122,7 @@ TEST(ReadCtVolume, HeaderDimensionsDoNotMatchTheData) {
 
 TEST(ReadCtVolume, NonPositiveSpacing) {
   const std::string dir = testing::MakeTempDir("anatomy_bad");
+  const RemoveOnExit cleanup{dir};
   for (const std::string spacing : {"1 0 1", "1 1 -1.5"}) {
     const std::string path = dir + "/spacing.mha";
     WriteText(path, MhaHeader("4 4 4", spacing) + std::string(128, '\0'));
@@ -134,6 +147,7 @@ TEST(ReadCtVolume, MissingAndUnknownFiles) {
   EXPECT_NE(InputErrorMessage([] { ReadCtVolume("/nonexistent/x.mha"); }).find("no such file"),
             std::string::npos);
   const std::string dir = testing::MakeTempDir("anatomy_bad");
+  const RemoveOnExit cleanup{dir};
   WriteText(dir + "/x.tif", "x");
   EXPECT_NE(InputErrorMessage([&] { ReadCtVolume(dir + "/x.tif"); }).find("unknown volume format"),
             std::string::npos);

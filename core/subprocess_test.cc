@@ -58,7 +58,7 @@ TEST(SubprocessTest, TerminateKillAndTryWait) {
   EXPECT_FALSE(st.exited);
   EXPECT_EQ(st.signal, SIGTERM);
   // A child that ignores SIGTERM is killed after the grace period.
-  Subprocess stubborn({"sh", "-c", "trap '' TERM; sleep 30"});
+  Subprocess stubborn({"sh", "-c", "trap '' TERM; exec sleep 30"});  // no orphan left
   usleep(200000);  // let the shell install its trap
   st = stubborn.Terminate(0.3);
   EXPECT_EQ(st.signal, SIGKILL);

@@ -2,12 +2,19 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <string>
 
 #include "core/check.h"
 #include "core/stats.h"
@@ -108,14 +115,77 @@ TruthFrame RenderFrame(Renderer& renderer, int frame, const RenderOptions& optio
   return f;
 }
 
-// The whole 160-frame sequence with the scene's shadows and sensor noise, rendered once (~8 s).
+// The whole 160-frame sequence with the scene's shadows and sensor noise. CTest runs each test in
+// its own process, and six tests use the sequence, so the first process to need it renders it
+// (~8 s alone, ~30 s under the suite's load) and leaves the images and masks as PNG (lossless) in
+// a cache directory beside the test binary (in the build tree); the others read them back. The
+// directory is keyed by this binary's modification time and size and by the scene file's text, so
+// a rebuilt renderer or an edited scene never reads a stale cache (and a new cache removes the
+// stale ones). It is written under a private name and renamed into place, so a process never reads
+// a half-written cache. The truth is recomputed from the mask either way.
+std::string SequenceCacheDir() {
+  namespace fs = std::filesystem;
+  struct stat st {};
+  const bool have_exe = ::stat("/proc/self/exe", &st) == 0;
+  const std::string scene_path = std::string(TP_SCENES_DIR) + "/headcam_docking.yaml";
+  std::ifstream in(scene_path);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!have_exe || text.empty()) return "";
+  const size_t key = std::hash<std::string>()(text + "|" + std::to_string(st.st_mtime) + "|" +
+                                              std::to_string(st.st_size));
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) return "";
+  return (exe.parent_path() / ("tp_fiducials_sequence_" + std::to_string(key))).string();
+}
+
 const std::vector<TruthFrame>& Sequence() {
   static const std::vector<TruthFrame> frames = [] {
-    Renderer renderer(HeadScene());
+    namespace fs = std::filesystem;
+    const int n = HeadScene().num_frames;
+    const std::string dir = SequenceCacheDir();
+    auto name = [](const std::string& d, int i, const char* what) {
+      return d + "/" + std::to_string(i) + "_" + what + ".png";
+    };
     std::vector<TruthFrame> v;
-    v.reserve(HeadScene().num_frames);
-    for (int i = 0; i < HeadScene().num_frames; ++i)
-      v.push_back(RenderFrame(renderer, i, RenderOptions{}));
+    v.reserve(n);
+    if (!dir.empty() && fs::exists(dir + "/complete")) {
+      for (int i = 0; i < n; ++i) {
+        TruthFrame f;
+        f.frame = i;
+        f.image = cv::imread(name(dir, i, "image"), cv::IMREAD_UNCHANGED);
+        f.mask = cv::imread(name(dir, i, "mask"), cv::IMREAD_UNCHANGED);
+        if (f.image.empty() || f.mask.empty()) break;  // damaged: render instead
+        ComputeTruth(HeadScene(), &f);
+        v.push_back(f);
+      }
+      if (static_cast<int>(v.size()) == n) return v;
+      v.clear();
+    }
+    Renderer renderer(HeadScene());
+    for (int i = 0; i < n; ++i) v.push_back(RenderFrame(renderer, i, RenderOptions{}));
+    if (!dir.empty()) {
+      const std::string tmp = dir + ".tmp" + std::to_string(::getpid());
+      std::error_code ec;
+      fs::create_directories(tmp, ec);
+      bool ok = !ec;
+      const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
+      for (int i = 0; ok && i < n; ++i)
+        ok = cv::imwrite(name(tmp, i, "image"), v[i].image, png) &&
+             cv::imwrite(name(tmp, i, "mask"), v[i].mask, png);
+      if (ok) ok = static_cast<bool>(std::ofstream(tmp + "/complete") << "ok\n");
+      if (!ok || (fs::rename(tmp, dir, ec), ec)) {
+        fs::remove_all(tmp, ec);  // another process won
+      } else {
+        const fs::path parent = fs::path(dir).parent_path(), mine = fs::path(dir).filename();
+        for (const auto& e : fs::directory_iterator(parent, ec)) {
+          const std::string n = e.path().filename().string();
+          if (n.rfind("tp_fiducials_sequence_", 0) == 0 && e.path().filename() != mine &&
+              n.find(".tmp") == std::string::npos)
+            fs::remove_all(e.path(), ec);  // a stale cache of an older binary or scene
+        }
+      }
+    }
     return v;
   }();
   return frames;

@@ -4,10 +4,12 @@ if(TP_BUILD_TESTS)
 endif()
 tp_test(NAME rig_calibration_test SRCS rig_calibration_test.cc DEPS tp_calib tp_datasets)
 # COLMAP on 21 rendered images: label it slow and give it time (applied after gtest discovery); 60-90 s
-# on a quiet 2-core machine, 790 s measured when five builds shared it (load 8), hence 1200 s.
+# on a quiet 2-core machine, 790 s measured when five builds shared it (load 8), hence 1200 s. COST
+# makes ctest start it first: on a clean clone there is no cost data, and started last it alone
+# would make the suite's last three minutes.
 if(TP_BUILD_TESTS)
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/rig_calibration_test_properties.cmake
-    "set_tests_properties(RigCalibration.SyntheticSevenCameraRigFromThreeShots PROPERTIES LABELS slow TIMEOUT 1200)\n")
+    "set_tests_properties(RigCalibration.SyntheticSevenCameraRigFromThreeShots PROPERTIES LABELS slow TIMEOUT 1200 COST 10000)\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
     ${CMAKE_CURRENT_BINARY_DIR}/rig_calibration_test_properties.cmake)
 endif()
