@@ -43,3 +43,8 @@ if(TP_BUILD_BENCHMARKS)  # benchmark program: tp_record against tp_listen on one
   tp_binary(NAME tp_bench_record SRCS tp_record/tp_bench_record.cc DEPS tp_core)
   add_dependencies(tp_bench_record tp_record tp_listen tp_publish_synthetic)
 endif()
+# Collaboration (issue 19): a synthetic user on tp_user_state, the remote site's view of the local
+# users, and the user-state latency benchmark (against ddsperf).
+add_subdirectory(tp_user_sim)
+add_subdirectory(tp_remote_view)
+add_subdirectory(tp_bench_user_state)

@@ -21,3 +21,7 @@ endif()
 # Identified compensation files (issue 14 part 4): compensation_io.h, config/wam_identified.yaml.
 target_sources(tp_haptic_ctrl PRIVATE compensation_io.cc)
 tp_test(NAME compensation_io_test SRCS compensation_io_test.cc DEPS tp_haptic_ctrl tp_sim)
+# Delayed coupling between two users' held objects (issue 19 part 2): wave variables; its own
+# binary because it counts allocations (core/malloc_counter.h).
+target_sources(tp_haptic_ctrl PRIVATE delayed_coupling.cc)
+tp_test(NAME haptic_delayed_coupling_test SRCS delayed_coupling_test.cc DEPS tp_haptic_ctrl)

@@ -85,3 +85,13 @@ endif()
 
 # MCAP recording and replay (issue 18 parts 3-4): transport/mcap/.
 add_subdirectory(mcap)
+
+# User state (issue 19 part 1): each station's user (head, held object, contact force, status) on
+# tp_user_state; transport/user_state.h. The liveliness test SIGKILLs a tp_user_sim child.
+idlc_generate(TARGET tp_user_state_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/tp_user_state.idl)
+tp_library(NAME tp_user_state SRCS user_state.cc DEPS tp_transport tp_user_state_idl tp_calib)
+tp_test(NAME transport_user_state_tests SRCS user_state_test.cc DEPS tp_user_state)
+if(TARGET transport_user_state_tests)
+  add_dependencies(transport_user_state_tests tp_user_sim)
+  target_compile_definitions(transport_user_state_tests PRIVATE TP_USER_SIM="$<TARGET_FILE:tp_user_sim>")
+endif()
