@@ -48,3 +48,5 @@ endif()
 add_subdirectory(tp_user_sim)
 add_subdirectory(tp_remote_view)
 add_subdirectory(tp_bench_user_state)
+# Live view over the Foxglove WebSocket protocol (issue 18 part 5): tp_foxglove, tp_bench_foxglove.
+add_subdirectory(tp_foxglove)

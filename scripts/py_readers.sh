@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Developer-side independent readers for the ROS 2 wire-layout tests (issue 18): a Python venv under
 # the build folder with rosbags (ROS 2 message definitions, an independent CDR (de)serialiser,
-# rosbag2 readers) and mcap + mcap-ros2-support (MCAP readers), at pinned versions.
+# rosbag2 readers) and mcap + mcap-ros2-support (MCAP readers), at pinned versions; websockets (the
+# Foxglove live-view test's client, transport/foxglove/).
 #
 # Usage: scripts/py_readers.sh BUILD_DIR        -> BUILD_DIR/pyenv/bin/python
 # Idempotent: a venv that already has the pinned versions is kept (no network needed then).
@@ -11,7 +12,7 @@ set -u
 build=${1:?usage: py_readers.sh BUILD_DIR}
 venv="$build/pyenv"
 stamp="$venv/.tp_readers_ok"
-pins=(rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0)
+pins=(rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0 websockets==15.0.1)
 py=${TP_PYTHON:-/usr/bin/python3}  # Debian's (python3-venv, scripts/install_deps.sh)
 [ -x "$py" ] || py=python3
 
@@ -35,7 +36,8 @@ mkdir -p "$build" || missing "cannot create $build"
 "$venv/bin/pip" install --disable-pip-version-check --timeout 30 --retries 1 "${pins[@]}" \
   >> "$build/pyenv_setup.log" 2>&1 ||
   missing "pip could not install ${pins[*]} (no network?): $(tail -2 "$build/pyenv_setup.log")"
-"$venv/bin/python" -c "import rosbags, mcap, mcap_ros2" >> "$build/pyenv_setup.log" 2>&1 ||
+"$venv/bin/python" -c "import rosbags, mcap, mcap_ros2, websockets" \
+  >> "$build/pyenv_setup.log" 2>&1 ||
   missing "installed readers do not import: $(tail -2 "$build/pyenv_setup.log")"
 echo "${pins[*]}" > "$stamp"
 echo "py_readers: $venv ready (${pins[*]})"

@@ -85,6 +85,8 @@ endif()
 
 # MCAP recording and replay (issue 18 parts 3-4): transport/mcap/.
 add_subdirectory(mcap)
+# Live view over the Foxglove WebSocket protocol (issue 18 part 5): transport/foxglove/.
+add_subdirectory(foxglove)
 
 # User state (issue 19 part 1): each station's user (head, held object, contact force, status) on
 # tp_user_state; transport/user_state.h. The liveliness test SIGKILLs a tp_user_sim child.
