@@ -12,7 +12,7 @@ tp_library(NAME tp_stereo_peers SRCS stereo_peers.cc DEPS tp_stereo opencv_calib
 # -O3 and IEEE relaxations that let the compare-and-select loops vectorise (the kernels see only
 # finite values: 8-bit images, scores with a clamped denominator).
 set_source_files_properties(stereo_matcher.cc PROPERTIES COMPILE_OPTIONS
-  "-O3;-fno-trapping-math;-fno-math-errno;-ffinite-math-only;-fno-signed-zeros")
+  "-O3;-fno-trapping-math;-fno-math-errno;-ffinite-math-only;-fno-signed-zeros;-ffp-contract=off")
 tp_test(NAME stereo_tests SRCS stereo_test.cc DEPS tp_stereo tp_stereo_peers tp_datasets)
 
 # Fusion of all triples' points (issue 3 part 5): PCL stays inside fusion.cc. Only the components
@@ -27,4 +27,5 @@ tp_test(NAME fusion_tests SRCS fusion_test.cc DEPS tp_fusion)
 tp_library(NAME tp_acquisition SRCS triple_pipeline.cc acquisition_node.cc DEPS tp_stereo tp_change tp_point_region tp_datasets)
 tp_test(NAME acquisition_tests SRCS triple_pipeline_test.cc DEPS tp_acquisition)
 tp_benchmark(NAME stereo_benchmark SRCS stereo_benchmark.cc DEPS tp_stereo opencv_calib3d)
+tp_benchmark(NAME change_benchmark SRCS change_benchmark.cc DEPS tp_change)
 tp_test(NAME stereo_alloc_tests SRCS stereo_alloc_test.cc DEPS tp_stereo)

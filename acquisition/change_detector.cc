@@ -91,58 +91,125 @@ void BackgroundModel::Add(const cv::Mat& bgr) {
 
 namespace {
 
+// The kernels are compiled for AVX-512 and AVX2 as well as the baseline; the loader picks one.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define TP_CHANGE_KERNEL __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#else
+#define TP_CHANGE_KERNEL
+#endif
+
+// out[x] = OR of in[x .. x + n - 1] (0/1 bytes) for x < len, by doubling (a pass per bit of n);
+// in holds len + n - 1 entries, a and b len + n scratch entries each.
+TP_CHANGE_KERNEL void WindowOr(const uint8_t* in, int n, int len, uint8_t* out, uint8_t* a,
+                               uint8_t* b) {
+  const uint8_t* src = in;  // src[x] = OR of in[x .. x + span - 1]
+  int span = 1, offset = 0, avail = len + n - 1;
+  bool started = false;
+  uint8_t* bufs[2] = {a, b};
+  int which = 0;
+  for (int bits = n; bits; bits >>= 1) {
+    if (bits & 1) {
+      if (!started) {
+        for (int x = 0; x < len; ++x) out[x] = src[x + offset];
+        started = true;
+      } else {
+        for (int x = 0; x < len; ++x) out[x] |= src[x + offset];
+      }
+      offset += span;
+    }
+    if (bits >> 1) {
+      uint8_t* dst = bufs[which];
+      which ^= 1;
+      avail -= span;
+      for (int x = 0; x < avail; ++x) dst[x] = src[x] | src[x + span];
+      src = dst;
+      span *= 2;
+    }
+  }
+}
+
+// line[x] = (s[x] != 0) ^ invert, as 0/1.
+TP_CHANGE_KERNEL void ToBits(const uint8_t* __restrict s, int w, uint8_t invert,
+                             uint8_t* __restrict line) {
+  for (int x = 0; x < w; ++x) line[x] = static_cast<uint8_t>((s[x] != 0) ^ invert);
+}
+
+// cnt[x] += add[x] - sub[x] (either may be null); o[x] = 255 where (cnt[x] > 0) ^ invert.
+TP_CHANGE_KERNEL void SlideCount(const uint8_t* __restrict add, const uint8_t* __restrict sub,
+                                 int w, uint8_t invert, uint8_t* __restrict cnt,
+                                 uint8_t* __restrict o) {
+  if (add)
+    for (int x = 0; x < w; ++x) cnt[x] = static_cast<uint8_t>(cnt[x] + add[x]);
+  if (sub)
+    for (int x = 0; x < w; ++x) cnt[x] = static_cast<uint8_t>(cnt[x] - sub[x]);
+  for (int x = 0; x < w; ++x)
+    o[x] = static_cast<uint8_t>(-static_cast<uint8_t>((cnt[x] != 0) ^ invert));
+}
+
+// The per-pixel test of one row: flags[3x + c] = 1 where channel c of pixel x differs from the
+// gain-scaled background by more than its threshold; with r, also r[x] = 255 where any channel
+// does (0 elsewhere), returning how many do.
+TP_CHANGE_KERNEL int TestRow(const uint8_t* __restrict s, const float* __restrict m,
+                             const float* __restrict t, int w, float g, float min_abs,
+                             uint8_t* __restrict flags, uint8_t* __restrict r) {
+  for (int i = 0; i < 3 * w; ++i) {
+    const float d = std::fabs(static_cast<float>(s[i]) - g * m[i]);
+    flags[i] = d > std::max(g * t[i], min_abs) ? 1 : 0;
+  }
+  if (r == nullptr) return 0;
+  int count = 0;
+  for (int x = 0; x < w; ++x) {
+    const uint8_t any = flags[3 * x] | flags[3 * x + 1] | flags[3 * x + 2];
+    r[x] = static_cast<uint8_t>(-any);  // 1 -> 255
+    count += any;
+  }
+  return count;
+}
+
+// Number of non-zero bytes in p[0, n).
+TP_CHANGE_KERNEL int CountNonZero(const uint8_t* p, int n) {
+  int count = 0;
+  for (int x = 0; x < n; ++x) count += p[x] != 0;
+  return count;
+}
+
 // Separable square morphology: out = OR (dilate) or AND (erode) of the (2r+1) neighbours along a
 // row, then along a column. Out-of-image neighbours are skipped, which is "outside = 0" for the OR
-// and "outside = 1" for the AND. Loops are arranged so the compiler vectorises them (inner loop
-// over contiguous bytes). `tmp` holds the row-pass result (rows 0..h-1, columns 0..w-1) and, in row
-// h, a padded copy of the current source row; it only grows.
+// and "outside = 1" for the AND; the AND is computed as NOT (OR of NOT), outside 0. The row pass
+// takes the window OR by doubling (log2 passes), the column pass a running count of set rows
+// (independent of r). `tmp` holds the row-pass result as 0/1 (rows 0..h-1) and, in rows h..h+3,
+// the padded source row, doubling scratch and the counts; it only grows.
 void Morph(const cv::Mat& src, int r, bool erode, cv::Mat* dst, cv::Mat* tmp) {
   TP_CHECK(src.type() == CV_8UC1 && !src.empty());
   TP_CHECK(tmp != &src && tmp != dst);
+  TP_CHECK(r <= 127);  // counts of 2r + 1 rows fit a byte
   const int w = src.cols, h = src.rows;
   dst->create(src.size(), CV_8UC1);
   if (r <= 0) {
     if (dst->data != src.data) src.copyTo(*dst);
     return;
   }
-  if (tmp->type() != CV_8UC1 || tmp->rows < h + 1 || tmp->cols < w + 2 * r)
-    tmp->create(h + 1, std::max(tmp->type() == CV_8UC1 ? tmp->cols : 0, w + 2 * r), CV_8UC1);
-  const uint8_t pad = erode ? 255 : 0;
+  const int n = 2 * r + 1;
+  if (tmp->type() != CV_8UC1 || tmp->rows < h + 4 || tmp->cols < w + n)
+    tmp->create(h + 4, std::max(tmp->type() == CV_8UC1 ? tmp->cols : 0, w + n), CV_8UC1);
+  const uint8_t inv = erode ? 1 : 0;
   uint8_t* line = tmp->ptr<uint8_t>(h);
-  std::memset(line, pad, static_cast<size_t>(r));
-  std::memset(line + r + w, pad, static_cast<size_t>(r));
+  uint8_t* a = tmp->ptr<uint8_t>(h + 1);
+  uint8_t* b = tmp->ptr<uint8_t>(h + 2);
+  uint8_t* cnt = tmp->ptr<uint8_t>(h + 3);
+  std::memset(line, 0, static_cast<size_t>(r));
+  std::memset(line + r + w, 0, static_cast<size_t>(r));
   for (int y = 0; y < h; ++y) {
-    const uint8_t* s = src.ptr<uint8_t>(y);
-    for (int x = 0; x < w; ++x) line[r + x] = s[x] ? 255 : 0;
-    uint8_t* t = tmp->ptr<uint8_t>(y);
-    std::memcpy(t, line, static_cast<size_t>(w));
-    if (erode) {
-      for (int d = 1; d <= 2 * r; ++d) {
-        const uint8_t* l = line + d;
-        for (int x = 0; x < w; ++x) t[x] &= l[x];
-      }
-    } else {
-      for (int d = 1; d <= 2 * r; ++d) {
-        const uint8_t* l = line + d;
-        for (int x = 0; x < w; ++x) t[x] |= l[x];
-      }
-    }
+    ToBits(src.ptr<uint8_t>(y), w, inv, line + r);
+    WindowOr(line, n, w, tmp->ptr<uint8_t>(y), a, b);
   }
+  std::memset(cnt, 0, static_cast<size_t>(w));
+  for (int y = 0; y < std::min(r, h); ++y)
+    SlideCount(tmp->ptr<uint8_t>(y), nullptr, w, inv, cnt, dst->ptr<uint8_t>(0));
   for (int y = 0; y < h; ++y) {
-    const int y0 = std::max(0, y - r), y1 = std::min(h - 1, y + r);
-    uint8_t* o = dst->ptr<uint8_t>(y);
-    std::memcpy(o, tmp->ptr<uint8_t>(y0), static_cast<size_t>(w));
-    if (erode) {
-      for (int yy = y0 + 1; yy <= y1; ++yy) {
-        const uint8_t* t = tmp->ptr<uint8_t>(yy);
-        for (int x = 0; x < w; ++x) o[x] &= t[x];
-      }
-    } else {
-      for (int yy = y0 + 1; yy <= y1; ++yy) {
-        const uint8_t* t = tmp->ptr<uint8_t>(yy);
-        for (int x = 0; x < w; ++x) o[x] |= t[x];
-      }
-    }
+    const uint8_t* add = y + r < h ? tmp->ptr<uint8_t>(y + r) : nullptr;
+    const uint8_t* sub = y - r - 1 >= 0 ? tmp->ptr<uint8_t>(y - r - 1) : nullptr;
+    SlideCount(add, sub, w, inv, cnt, dst->ptr<uint8_t>(y));
   }
 }
 
@@ -166,8 +233,6 @@ ChangeDetector::ChangeDetector(std::string camera, int width, int height,
   inv_thresh_base_.create(sz, CV_32FC3);
   tmp_a_.create(sz, CV_8UC1);
   tmp_b_.create(sz, CV_8UC1);
-  cc_labels_.create(sz, CV_32SC1);
-  stack_.reserve(static_cast<size_t>(sz.area()));
   row_flags_.resize(static_cast<size_t>(sz.width) * 3);
   // At most one 8-connected component per 2x2 cell.
   cc_regions_.reserve(static_cast<size_t>(sz.area()) / 4 + 1);
@@ -252,60 +317,101 @@ double ChangeDetector::EstimateGain(const cv::Mat& bgr) {
 
 void ChangeDetector::Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv::Mat* kept,
                            std::vector<ChangeRegion>* regions) {
+  // Run-based 8-connected labelling: the runs of each row are joined (union-find) with the runs
+  // of the row above that touch them, diagonals included. Each set's root is its first run in
+  // raster order, so labels are numbered by each component's first pixel in raster order.
   const int w = bin.cols, h = bin.rows;
-  labels->create(bin.size(), CV_32SC1);
-  for (int y = 0; y < h; ++y)
-    std::memset(labels->ptr<int32_t>(y), 0, sizeof(int32_t) * static_cast<size_t>(w));
+  if (labels != nullptr) labels->create(bin.size(), CV_32SC1);
   regions->clear();
   const size_t need = static_cast<size_t>(w) * static_cast<size_t>(h) / 4 + 1;
   if (regions->capacity() < need) regions->reserve(need);  // first frame only
-  if (stack_.capacity() < static_cast<size_t>(w) * h) stack_.reserve(static_cast<size_t>(w) * h);
-  for (int y0 = 0; y0 < h; ++y0) {
-    const uint8_t* b0 = bin.ptr<uint8_t>(y0);
-    int32_t* l0 = labels->ptr<int32_t>(y0);
-    for (int x0 = 0; x0 < w; ++x0) {
-      if (b0[x0] == 0 || l0[x0] != 0) continue;
-      const int label = static_cast<int>(regions->size()) + 1;
-      int xmin = x0, xmax = x0, ymin = y0, ymax = y0, area = 0;
-      stack_.clear();
-      stack_.push_back(static_cast<uint32_t>(y0) << 16 | static_cast<uint32_t>(x0));
-      l0[x0] = label;
-      while (!stack_.empty()) {
-        const uint32_t p = stack_.back();
-        stack_.pop_back();
-        const int x = static_cast<int>(p & 0xffffu), y = static_cast<int>(p >> 16);
-        ++area;
-        xmin = std::min(xmin, x);
-        xmax = std::max(xmax, x);
-        ymin = std::min(ymin, y);
-        ymax = std::max(ymax, y);
-        for (int dy = -1; dy <= 1; ++dy) {
-          const int yy = y + dy;
-          if (yy < 0 || yy >= h) continue;
-          const uint8_t* b = bin.ptr<uint8_t>(yy);
-          int32_t* l = labels->ptr<int32_t>(yy);
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int xx = x + dx;
-            if (xx < 0 || xx >= w || b[xx] == 0 || l[xx] != 0) continue;
-            l[xx] = label;
-            stack_.push_back(static_cast<uint32_t>(yy) << 16 | static_cast<uint32_t>(xx));
-          }
-        }
+  const size_t max_runs = static_cast<size_t>(w / 2 + 1) * static_cast<size_t>(h);
+  if (runs_.capacity() < max_runs) runs_.reserve(max_runs);
+  if (run_parent_.capacity() < max_runs) run_parent_.reserve(max_runs);
+  if (row_first_run_.size() < static_cast<size_t>(h) + 1) row_first_run_.resize(h + 1);
+  runs_.clear();
+  run_parent_.clear();
+  auto find = [this](int32_t i) {
+    int32_t r = i;
+    while (run_parent_[r] != r) r = run_parent_[r];
+    while (run_parent_[i] != r) {
+      const int32_t next = run_parent_[i];
+      run_parent_[i] = r;
+      i = next;
+    }
+    return r;
+  };
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* b = bin.ptr<uint8_t>(y);
+    row_first_run_[y] = static_cast<int32_t>(runs_.size());
+    int x = 0;
+    while (x < w) {
+      // Skip zero bytes eight at a time.
+      while (x + 8 <= w) {
+        uint64_t word;
+        std::memcpy(&word, b + x, sizeof(word));
+        if (word != 0) break;
+        x += 8;
       }
-      ChangeRegion r;
-      r.label = label;
-      r.box = cv::Rect(xmin, ymin, xmax - xmin + 1, ymax - ymin + 1);
-      r.area = area;
-      regions->push_back(r);
+      while (x < w && b[x] == 0) ++x;
+      if (x >= w) break;
+      const int x0 = x;
+      while (x < w && b[x] != 0) ++x;
+      runs_.push_back(Run{y, x0, x});
+      run_parent_.push_back(static_cast<int32_t>(runs_.size() - 1));
+    }
+    if (y == 0) continue;
+    // Join with the touching runs of the row above (two sweeping indices).
+    int32_t a = row_first_run_[y - 1];
+    const int32_t a_end = row_first_run_[y], b_end = static_cast<int32_t>(runs_.size());
+    for (int32_t r = a_end; r < b_end; ++r) {
+      const Run& run = runs_[r];
+      while (a < a_end && runs_[a].x1 < run.x0) ++a;  // ends before the diagonal neighbour
+      for (int32_t k = a; k < a_end && runs_[k].x0 <= run.x1; ++k) {
+        const int32_t ra = find(k), rb = find(r);
+        if (ra != rb) run_parent_[std::max(ra, rb)] = std::min(ra, rb);
+      }
     }
   }
+  row_first_run_[h] = static_cast<int32_t>(runs_.size());
+  // Labels in raster order of each set's first run; boxes and areas.
+  const int32_t n_runs = static_cast<int32_t>(runs_.size());
+  for (int32_t r = 0; r < n_runs; ++r) {
+    const Run& run = runs_[r];
+    const int32_t root = find(r);
+    int label;
+    if (root == r) {
+      label = static_cast<int>(regions->size()) + 1;
+      ChangeRegion region;
+      region.label = label;
+      region.box = cv::Rect(run.x0, run.y, run.x1 - run.x0, 1);
+      region.area = 0;
+      regions->push_back(region);
+    } else {
+      label = runs_[root].label;
+    }
+    runs_[r].label = label;
+    ChangeRegion& region = (*regions)[label - 1];
+    region.area += run.x1 - run.x0;
+    const int xmin = std::min(region.box.x, run.x0);
+    const int xmax = std::max(region.box.x + region.box.width, run.x1);
+    region.box = cv::Rect(xmin, region.box.y, xmax - xmin, run.y - region.box.y + 1);
+  }
+  for (int y = 0; labels != nullptr && y < h; ++y) {
+    int32_t* l = labels->ptr<int32_t>(y);
+    std::memset(l, 0, sizeof(int32_t) * static_cast<size_t>(w));
+    for (int32_t r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r)
+      std::fill(l + runs_[r].x0, l + runs_[r].x1, runs_[r].label);
+  }
   if (kept != nullptr) {
+    // (kept may be bin itself: bin is not read any more)
     kept->create(bin.size(), CV_8UC1);
     for (int y = 0; y < h; ++y) {
-      const int32_t* l = labels->ptr<int32_t>(y);
       uint8_t* k = kept->ptr<uint8_t>(y);
-      for (int x = 0; x < w; ++x)
-        k[x] = (l[x] > 0 && (*regions)[l[x] - 1].area >= min_area) ? 255 : 0;
+      std::memset(k, 0, static_cast<size_t>(w));
+      for (int32_t r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r)
+        if ((*regions)[runs_[r].label - 1].area >= min_area)
+          std::memset(k + runs_[r].x0, 255, static_cast<size_t>(runs_[r].x1 - runs_[r].x0));
     }
   }
 }
@@ -337,13 +443,14 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
     const float* __restrict t = inv_thresh_base_.ptr<float>(y);
     uint8_t* __restrict r = out->raw.ptr<uint8_t>(y);
     // Per channel value (contiguous, vectorised), then per pixel.
-    for (int i = 0; i < 3 * w; ++i) {
-      const float d = std::fabs(static_cast<float>(s[i]) - g * m[i]);
-      flags[i] = d > std::max(g * t[i], min_abs) ? 1 : 0;
+    if (!shadows) {
+      raw_pixels += TestRow(s, m, t, w, g, min_abs, flags, r);
+      continue;
     }
+    TestRow(s, m, t, w, g, min_abs, flags, nullptr);
     for (int x = 0; x < w; ++x) {
       bool changed = (flags[3 * x] | flags[3 * x + 1] | flags[3 * x + 2]) != 0;
-      if (changed && shadows) {
+      if (changed) {
         float im = 0, mm = 0;
         for (int c = 0; c < 3; ++c) {
           const float mu = g * m[3 * x + c];
@@ -375,23 +482,19 @@ void ChangeDetector::Detect(const cv::Mat& bgr, ChangeResult* out) {
   DilateSquare(tmp_b_, options_.open_radius, &out->mask, &tmp_a_);
   DilateSquare(out->mask, options_.close_radius, &tmp_b_, &tmp_a_);
   ErodeSquare(tmp_b_, options_.close_radius, &out->mask, &tmp_a_);
-  Label(out->mask, &cc_labels_, options_.min_region_area, &out->mask, &cc_regions_);
+  Label(out->mask, nullptr, options_.min_region_area, &out->mask, &cc_regions_);
 
   // 3. Dilation and the regions of the dilated mask.
   DilateSquare(out->mask, options_.dilate_margin, &out->dilated, &tmp_a_);
   Label(out->dilated, &out->labels, 0, nullptr, &out->regions);
+  // Over the runs of the dilated mask that the labelling left (the mask lies inside them).
   int changed_pixels = 0, dilated_pixels = 0;
-  for (int y = 0; y < h; ++y) {
-    const uint8_t* m = out->mask.ptr<uint8_t>(y);
-    const int32_t* l = out->labels.ptr<int32_t>(y);
-    for (int x = 0; x < w; ++x) {
-      if (l[x] == 0) continue;
-      ++dilated_pixels;
-      if (m[x] != 0) {
-        ++changed_pixels;
-        ++out->regions[l[x] - 1].changed_area;
-      }
-    }
+  for (const Run& run : runs_) {
+    const uint8_t* m = out->mask.ptr<uint8_t>(run.y);
+    dilated_pixels += run.x1 - run.x0;
+    const int changed = CountNonZero(m + run.x0, run.x1 - run.x0);
+    changed_pixels += changed;
+    out->regions[run.label - 1].changed_area += changed;
   }
   out->gain = gain;
   out->raw_pixels = raw_pixels;

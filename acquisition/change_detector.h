@@ -27,9 +27,9 @@
 //
 // Nothing allocates after the first Detect of a given image size: every buffer (cv::Mat and
 // std::vector) is owned by the detector or by the caller's ChangeResult and reused; the labelling
-// is our own flood fill (cv::connectedComponentsWithStats re-creates its stats/centroids outputs
-// whenever the number of components changes, i.e. almost every frame). Morphology is our own
-// separable filter for the same reason (OpenCV's filter engine allocates per call).
+// is our own run-based labelling (cv::connectedComponentsWithStats re-creates its stats/centroids
+// outputs whenever the number of components changes, i.e. almost every frame). Morphology is our
+// own separable filter for the same reason (OpenCV's filter engine allocates per call).
 //
 // Errors: an image of the wrong size or type throws tp::InputError naming the camera; Detect before
 // any background was learned or given throws tp::InputError naming the camera; bad options throw
@@ -144,6 +144,8 @@ class ChangeDetector {
   void CheckImage(const cv::Mat& bgr, const char* what) const;
   void PrepareThresholds();
   double EstimateGain(const cv::Mat& bgr);
+  // The 8-connected components of bin: labels (CV_32S; nullptr = not written), regions, and in
+  // kept (may be bin) the components of at least min_area pixels.
   void Label(const cv::Mat& bin, cv::Mat* labels, int min_area, cv::Mat* kept,
              std::vector<ChangeRegion>* regions);
 
@@ -153,8 +155,15 @@ class ChangeDetector {
   bool thresholds_ready_ = false;
   cv::Mat inv_thresh_base_;  // CV_32FC3: k_sigma * max(sigma, sigma_floor) per pixel and channel
   cv::Mat tmp_a_, tmp_b_;    // CV_8UC1 morphology scratch
-  cv::Mat cc_labels_;        // CV_32SC1 labels of the cleaned mask (minimum-area pass)
-  std::vector<uint32_t> stack_;  // flood-fill stack (w*h), y << 16 | x
+  // Labelling: the runs of non-zero pixels (row y, columns [x0, x1)), their union-find parents and
+  // each row's first run.
+  struct Run {
+    int y, x0, x1;
+    int label = 0;
+  };
+  std::vector<Run> runs_;
+  std::vector<int32_t> run_parent_;
+  std::vector<int32_t> row_first_run_;
   std::vector<float> gain_samples_;
   std::vector<uint8_t> row_flags_;  // per-channel test results of one row (3w)
   std::vector<ChangeRegion> cc_regions_;

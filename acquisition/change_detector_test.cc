@@ -372,6 +372,88 @@ TEST(MorphologyTest, SquareKnownAnswers) {
   EXPECT_EQ(cv::countNonZero(ours != theirs_e), 0);
 }
 
+// The row-doubling and running-count morphology against OpenCV's (same squares, the same
+// outside values) for every radius the detector's defaults use and more, on random masks of a
+// width that is not a multiple of any vector size.
+TEST(MorphologyTest, EveryRadiusMatchesOpenCv) {
+  cv::RNG rng(21);
+  cv::Mat tmp, ours;
+  for (int r = 1; r <= 9; ++r) {
+    for (int density : {3, 40, 90}) {  // percent of set pixels
+      cv::Mat rnd(37 + 5 * r, 53 + 7 * r, CV_8UC1);
+      rng.fill(rnd, cv::RNG::UNIFORM, 0, 100);
+      rnd = rnd < density;
+      const cv::Mat square =
+          cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1));
+      cv::Mat theirs;
+      DilateSquare(rnd, r, &ours, &tmp);
+      cv::dilate(rnd, theirs, square, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+      EXPECT_EQ(cv::countNonZero(ours != theirs), 0) << "dilate r " << r << " density " << density;
+      ErodeSquare(rnd, r, &ours, &tmp);
+      cv::erode(rnd, theirs, square, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(255));
+      EXPECT_EQ(cv::countNonZero(ours != theirs), 0) << "erode r " << r << " density " << density;
+    }
+  }
+}
+
+// The run-based labelling against OpenCV's connected components (8-connected) on random masks
+// whose blobs join only through diagonals and U shapes (a run that merges two earlier sets): the
+// same partition (a one-to-one map between the label images), the same areas and boxes, and our
+// labels numbered in raster order of each component's first pixel.
+TEST(ChangeDetectorTest, RegionsMatchOpenCvConnectedComponents) {
+  ChangeDetectorOptions opt;
+  opt.open_radius = 0;
+  opt.close_radius = 0;
+  opt.min_region_area = 1;
+  opt.dilate_margin = 0;
+  opt.normalise_gain = false;
+  const cv::Mat bg(kH, kW, CV_8UC3, cv::Scalar(60, 60, 60));
+  ChangeDetector det("cam0", kW, kH, opt);
+  det.SetBackground({bg});
+  cv::RNG rng(5);
+  ChangeResult res;
+  for (int trial = 0; trial < 6; ++trial) {
+    cv::Mat pattern(kH, kW, CV_8UC1);
+    rng.fill(pattern, cv::RNG::UNIFORM, 0, 100);
+    pattern = pattern < 30 + 10 * trial;  // from isolated pixels to one large component
+    cv::Mat frame = bg.clone();
+    frame.setTo(kObjectColour, pattern);
+    det.Detect(frame, &res);
+    ASSERT_EQ(cv::countNonZero(res.dilated != pattern), 0);
+    cv::Mat cv_labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(pattern, cv_labels, stats, centroids, 8, CV_32S);
+    ASSERT_EQ(static_cast<int>(res.regions.size()), n - 1) << "trial " << trial;
+    std::vector<int> to_cv(n, -1), to_ours(n, -1);
+    int next_first = 1;  // raster order of first pixels
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        const int a = res.labels.at<int32_t>(y, x), b = cv_labels.at<int32_t>(y, x);
+        ASSERT_EQ(a == 0, b == 0);
+        if (a == 0) continue;
+        if (to_cv[a] < 0) {
+          ASSERT_EQ(a, next_first) << "labels not in raster order, trial " << trial;
+          ++next_first;
+          to_cv[a] = b;
+          ASSERT_LT(to_ours[b], 0) << "two of our labels for one OpenCV component";
+          to_ours[b] = a;
+        }
+        ASSERT_EQ(to_cv[a], b) << "one of our labels over two OpenCV components";
+      }
+    for (int a = 1; a < n; ++a) {
+      const ChangeRegion& r = res.regions[a - 1];
+      const int b = to_cv[a];
+      EXPECT_EQ(r.label, a);
+      EXPECT_EQ(r.area, stats.at<int>(b, cv::CC_STAT_AREA));
+      EXPECT_EQ(r.changed_area, r.area);
+      EXPECT_EQ(
+          r.box,
+          cv::Rect(stats.at<int>(b, cv::CC_STAT_LEFT), stats.at<int>(b, cv::CC_STAT_TOP),
+                   stats.at<int>(b, cv::CC_STAT_WIDTH), stats.at<int>(b, cv::CC_STAT_HEIGHT)));
+    }
+    EXPECT_EQ(res.dilated_pixels, cv::countNonZero(pattern));
+  }
+}
+
 TEST(RemapMaskTest, ShiftMapsNearestNeighbour) {
   cv::Mat mask = cv::Mat::zeros(30, 40, CV_8UC1);
   mask(cv::Rect(10, 5, 8, 6)).setTo(255);

@@ -9,7 +9,7 @@
 
 // The kernels are compiled for AVX2 as well as the baseline; the loader picks one (GCC ifunc).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define TP_KERNEL __attribute__((target_clones("avx2", "default")))
+#define TP_KERNEL __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #else
 #define TP_KERNEL
 #endif
@@ -226,6 +226,86 @@ TP_KERNEL uint16_t PathStep(const uint16_t* cost, const uint16_t* prev, uint16_t
   return m;
 }
 
+// GCC vector extensions: 32 disparities of uint16 per operation, compiled for each clone's
+// widest registers (one AVX-512 register, two AVX2 or four SSE2 ones).
+// (The helpers are always inlined into the kernels, so GCC's note on the vector ABI does not
+// apply; it is silenced for the whole file as GCC emits it where the clones are generated.)
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef uint16_t U16x32 __attribute__((vector_size(64)));
+[[gnu::always_inline]] inline U16x32 Load32(const uint16_t* p) {
+  U16x32 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+[[gnu::always_inline]] inline void Store32(uint16_t* p, U16x32 v) { std::memcpy(p, &v, sizeof(v)); }
+[[gnu::always_inline]] inline U16x32 Min32(U16x32 a, U16x32 b) { return a < b ? a : b; }
+[[gnu::always_inline]] inline uint16_t HorizontalMin32(U16x32 v) {
+  typedef int16_t I16x32 __attribute__((vector_size(64)));
+  const I16x32 m16 = {16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
+                      0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 14, 15};
+  const I16x32 m8 = {8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7,
+                     8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7};
+  const I16x32 m4 = {4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3,
+                     4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3};
+  const I16x32 m2 = {2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1,
+                     2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1};
+  const I16x32 m1 = {1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0,
+                     1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0};
+  v = Min32(v, __builtin_shuffle(v, m16));
+  v = Min32(v, __builtin_shuffle(v, m8));
+  v = Min32(v, __builtin_shuffle(v, m4));
+  v = Min32(v, __builtin_shuffle(v, m2));
+  v = Min32(v, __builtin_shuffle(v, m1));
+  return v[0];
+}
+
+// The four paths of one pass at one pixel, fused (the cost is read and the aggregate written
+// once): PathStep's rule on each path k from q[k] (sentinels at [-1] and [D]) with its previous
+// minimum qm[k] and large-jump bound big[k] = qm[k] + P2, into o[k] with its minimum in mins[k].
+// A path without a predecessor passes a zero row with qm = 0, which gives L = C (PathStart).
+// first: the aggregate is set (the pass that visits the pixel first) rather than added to.
+// The arithmetic is PathStep's in uint16 (no value exceeds kBigCost + P1).
+TP_KERNEL void PathSteps4(const uint16_t* c, const uint16_t* const* q, const int* qm,
+                          const int* big, int D, int p1, bool first, uint16_t* const* o,
+                          uint16_t* agg, uint16_t* mins) {
+  uint16_t n[4] = {0xFFFF, 0xFFFF, 0xFFFF, 0xFFFF};
+  int d = 0;
+  if (D >= 32) {
+    U16x32 vn[4];
+    for (int k = 0; k < 4; ++k) vn[k] = U16x32{} + static_cast<uint16_t>(0xFFFF);
+    for (; d + 32 <= D; d += 32) {
+      const U16x32 cd = Load32(c + d);
+      U16x32 sum = first ? U16x32{} : Load32(agg + d);
+      for (int k = 0; k < 4; ++k) {
+        const uint16_t* qk = q[k] + d;
+        U16x32 v =
+            Min32(Load32(qk), Min32(Load32(qk - 1), Load32(qk + 1)) + static_cast<uint16_t>(p1));
+        v = Min32(v, U16x32{} + static_cast<uint16_t>(big[k]));
+        const U16x32 l = cd + v - static_cast<uint16_t>(qm[k]);
+        Store32(o[k] + d, l);
+        sum += l;
+        vn[k] = Min32(vn[k], l);
+      }
+      Store32(agg + d, sum);
+    }
+    for (int k = 0; k < 4; ++k) n[k] = HorizontalMin32(vn[k]);
+  }
+  for (; d < D; ++d) {
+    uint16_t sum = first ? 0 : agg[d];
+    for (int k = 0; k < 4; ++k) {
+      const uint16_t* qk = q[k];
+      uint16_t v = std::min(qk[d], static_cast<uint16_t>(std::min(qk[d - 1], qk[d + 1]) + p1));
+      v = std::min(v, static_cast<uint16_t>(big[k]));
+      const uint16_t l = static_cast<uint16_t>(c[d] + v - qm[k]);
+      o[k][d] = l;
+      sum = static_cast<uint16_t>(sum + l);
+      n[k] = std::min(n[k], l);
+    }
+    agg[d] = sum;
+  }
+  for (int k = 0; k < 4; ++k) mins[k] = n[k];
+}
+
 TP_KERNEL uint16_t PathStart(const uint16_t* cost, int D, uint16_t* out, uint16_t* agg) {
   uint16_t m = 0xFFFF;
   for (int d = 0; d < D; ++d) {
@@ -239,39 +319,56 @@ TP_KERNEL uint16_t PathStart(const uint16_t* cost, int D, uint16_t* out, uint16_
 // Invalidates 4-connected blobs of similar disparity (neighbours within max_diff) smaller than
 // max_size pixels inside rect: isolated wrong matches (as cv::filterSpeckles does for OpenCV's
 // matchers). label and stack are caller-owned scratch (rect-sized), so nothing is allocated.
-void RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max_diff,
-                    std::vector<int32_t>* label, std::vector<int32_t>* stack) {
+int64_t RemoveSpeckles(cv::Mat* disp, const cv::Rect& rect, int max_size, float max_diff,
+                       std::vector<int32_t>* label, std::vector<int32_t>* stack) {
   const int W = rect.width, H = rect.height;
   const size_t n = static_cast<size_t>(W) * H;
   if (label->size() < n) label->resize(n);
   if (stack->size() < n) stack->resize(n);
   std::fill(label->begin(), label->begin() + n, 0);
-  auto at = [&](int i) -> float& { return disp->at<float>(rect.y + i / W, rect.x + i % W); };
+  // Pixel i = y * W + x of the rect is base[y * stride + x] (no division per neighbour).
+  float* base = disp->ptr<float>(rect.y) + rect.x;
+  const ptrdiff_t stride = static_cast<ptrdiff_t>(disp->step1());
+  auto at = [&](int x, int y) -> float& { return base[y * stride + x]; };
+  int32_t* lab = label->data();
+  int32_t* stk = stack->data();
   int32_t next = 0;
-  for (int start = 0; start < static_cast<int>(n); ++start) {
-    if ((*label)[start] != 0 || at(start) < 0) continue;
-    ++next;
-    int top = 0, count = 0;
-    (*stack)[top++] = start;
-    (*label)[start] = next;
-    // The stack doubles as the blob's member list: entries [0, count) are visited members.
-    while (count < top) {
-      const int i = (*stack)[count++];
-      const int x = i % W, y = i / W;
-      const float v = at(i);
-      const int nb[4] = {x > 0 ? i - 1 : -1, x + 1 < W ? i + 1 : -1, y > 0 ? i - W : -1,
-                         y + 1 < H ? i + W : -1};
-      for (int j : nb) {
-        if (j < 0 || (*label)[j] != 0) continue;
-        const float u = at(j);
-        if (u < 0 || std::abs(u - v) > max_diff) continue;
-        (*label)[j] = next;
-        (*stack)[top++] = j;
+  int64_t removed = 0;
+  for (int sy = 0; sy < H; ++sy) {
+    for (int sx = 0; sx < W; ++sx) {
+      const int start = sy * W + sx;
+      if (lab[start] != 0 || at(sx, sy) < 0) continue;
+      ++next;
+      int top = 0, count = 0;
+      stk[top++] = start;
+      lab[start] = next;
+      // The stack doubles as the blob's member list: entries [0, count) are visited members.
+      while (count < top) {
+        const int i = stk[count++];
+        const int y = i / W, x = i - y * W;
+        const float v = at(x, y);
+        auto visit = [&](int j, int jx, int jy) {
+          if (lab[j] != 0) return;
+          const float u = at(jx, jy);
+          if (u < 0 || std::abs(u - v) > max_diff) return;
+          lab[j] = next;
+          stk[top++] = j;
+        };
+        if (x > 0) visit(i - 1, x - 1, y);
+        if (x + 1 < W) visit(i + 1, x + 1, y);
+        if (y > 0) visit(i - W, x, y - 1);
+        if (y + 1 < H) visit(i + W, x, y + 1);
+      }
+      if (count >= max_size) continue;
+      removed += count;
+      for (int k = 0; k < count; ++k) {
+        const int i = stk[k];
+        const int y = i / W;
+        at(i - y * W, y) = kInvalidDisparity;
       }
     }
-    if (count < max_size)
-      for (int k = 0; k < count; ++k) at((*stack)[k]) = kInvalidDisparity;
   }
+  return removed;
 }
 
 // Line-path kernels: one pixel, all disparities (contiguous), as OpenCV's block matcher does.
@@ -287,11 +384,6 @@ TP_KERNEL void InitBox(const int32_t* __restrict cs, int w, int D, int32_t* __re
     for (int d = 0; d < D; ++d) box[d] += cs[k * D + d];
 }
 
-TP_KERNEL void SlideBox(const int32_t* __restrict add, const int32_t* __restrict sub, int D,
-                        int32_t* __restrict box) {
-  for (int d = 0; d < D; ++d) box[d] += add[d] - sub[d];
-}
-
 // Mean NCC of the pairs in use, for all disparities of one pixel; -1 where no pair is in use.
 // Argmax key of a score (see ArgMax).
 inline int32_t ScoreKey(float score, int d, int mask) {
@@ -301,22 +393,46 @@ inline int32_t ScoreKey(float score, int d, int mask) {
   return (bits & ~mask) | (mask - d);
 }
 
-// Returns the disparity index of the best score (ArgMax's rule) as well.
-TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restrict box1, float nw,
+// Returns the disparity index of the best score (ArgMax's rule) as well. var0/var1: the partner
+// windows' nw * sum of squares - sum^2 (PartnerVariance). add/sub (nullptr: none): the column
+// sums entering and leaving the windows, slid into box0 (add0, sub0) and box1 (add1, sub1) first.
+TP_KERNEL int LineScores(int32_t* __restrict box0, int32_t* __restrict box1,
+                         const int32_t* __restrict add0, const int32_t* __restrict sub0,
+                         const int32_t* __restrict add1, const int32_t* __restrict sub1, float nw,
                          float sr, float srr, const float* __restrict sp0,
-                         const float* __restrict spp0, const float* __restrict sp1,
-                         const float* __restrict spp1, bool use0, bool use1, int D, int mask,
+                         const float* __restrict var0, const float* __restrict sp1,
+                         const float* __restrict var1, bool use0, bool use1, int D, int mask,
                          float* __restrict sc) {
   const float vr = nw * srr - sr * sr;
   int32_t m = 0;
+  if (use0 && use1 && add0 && add1) {
+    for (int d = 0; d < D; ++d) {
+      const int32_t b0 = box0[d] + add0[d] - sub0[d], b1 = box1[d] + add1[d] - sub1[d];
+      box0[d] = b0;
+      box1[d] = b1;
+      const float c0 = nw * static_cast<float>(b0) - sr * sp0[d];
+      const float e0 = vr + var0[d];
+      const float c1 = nw * static_cast<float>(b1) - sr * sp1[d];
+      const float e1 = vr + var1[d];
+      // c0 / e0 + c1 / e1 (= the mean of the two 2 cov / (var + var) scores) with one division; a
+      // pair without variance contributes 0.
+      const float E0 = std::max(e0, 1.f), E1 = std::max(e1, 1.f);
+      const float n0 = e0 > 1.f ? c0 * E1 : 0.f, n1 = e1 > 1.f ? c1 * E0 : 0.f;
+      sc[d] = (n0 + n1) / (E0 * E1);
+      m = std::max(m, ScoreKey(sc[d], d, mask));
+    }
+    return mask - (m & mask);
+  }
+  if (add0)
+    for (int d = 0; d < D; ++d) box0[d] += add0[d] - sub0[d];
+  if (add1)
+    for (int d = 0; d < D; ++d) box1[d] += add1[d] - sub1[d];
   if (use0 && use1) {
     for (int d = 0; d < D; ++d) {
       const float c0 = nw * static_cast<float>(box0[d]) - sr * sp0[d];
-      const float e0 = vr + (nw * spp0[d] - sp0[d] * sp0[d]);
+      const float e0 = vr + var0[d];
       const float c1 = nw * static_cast<float>(box1[d]) - sr * sp1[d];
-      const float e1 = vr + (nw * spp1[d] - sp1[d] * sp1[d]);
-      // c0 / e0 + c1 / e1 (= the mean of the two 2 cov / (var + var) scores) with one division; a
-      // pair without variance contributes 0.
+      const float e1 = vr + var1[d];
       const float E0 = std::max(e0, 1.f), E1 = std::max(e1, 1.f);
       const float n0 = e0 > 1.f ? c0 * E1 : 0.f, n1 = e1 > 1.f ? c1 * E0 : 0.f;
       sc[d] = (n0 + n1) / (E0 * E1);
@@ -325,10 +441,10 @@ TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restri
   } else if (use0 || use1) {
     const int32_t* box = use0 ? box0 : box1;
     const float* sp = use0 ? sp0 : sp1;
-    const float* spp = use0 ? spp0 : spp1;
+    const float* var = use0 ? var0 : var1;
     for (int d = 0; d < D; ++d) {
       const float c = nw * static_cast<float>(box[d]) - sr * sp[d];
-      const float e = vr + (nw * spp[d] - sp[d] * sp[d]);
+      const float e = vr + var[d];
       sc[d] = e > 1.f ? 2.f * c / std::max(e, 1.f) : 0.f;
       m = std::max(m, ScoreKey(sc[d], d, mask));
     }
@@ -337,6 +453,13 @@ TP_KERNEL int LineScores(const int32_t* __restrict box0, const int32_t* __restri
     return 0;
   }
   return mask - (m & mask);
+}
+
+// var[x] = nw * sqsum[x] - sum[x]^2 (in place over sqsum) for n entries: the partner's window
+// variance term of the line kernels, computed once per partner pixel instead of per disparity.
+TP_KERNEL void PartnerVariance(const float* __restrict sum, float nw, int n,
+                               float* __restrict sqsum) {
+  for (int x = 0; x < n; ++x) sqsum[x] = nw * sqsum[x] - sum[x] * sum[x];
 }
 
 // The index of the largest score is found with an integer max over keys: the scores (in [-1, 1])
@@ -692,7 +815,7 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
     // per-pixel kernels run over d with contiguous loads.
     cv::flip(phase_img_[0][0], line0_, 1);
     cv::flip(phase_sum_[0][0], line0_sum_, 1);
-    cv::flip(phase_sqsum_[0][0], line0_sqsum_, 1);
+    cv::flip(phase_sqsum_[0][0], line0_var_, 1);
     if (num_pairs_ == 2) {
       auto to_line = [&](const cv::Mat& src, cv::Mat* dst) {
         if (line_sign_ < 0) {
@@ -704,8 +827,15 @@ void TrinocularMatcher::Prepare(const cv::Mat& ref, const cv::Mat& p0, const cv:
       };
       to_line(phase_img_[1][0], &line1_);
       to_line(phase_sum_[1][0], &line1_sum_);
-      to_line(phase_sqsum_[1][0], &line1_sqsum_);
+      to_line(phase_sqsum_[1][0], &line1_var_);
     }
+    const float nw = static_cast<float>(options_.window * options_.window);
+    auto to_var = [&](const cv::Mat& sum, cv::Mat* var) {
+      for (int y = 0; y < var->rows; ++y)
+        PartnerVariance(sum.ptr<float>(y), nw, var->cols, var->ptr<float>(y));
+    };
+    to_var(line0_sum_, &line0_var_);
+    if (num_pairs_ == 2) to_var(line1_sum_, &line1_var_);
   }
 }
 
@@ -744,15 +874,12 @@ void TrinocularMatcher::Compute(const cv::Mat& ref, const cv::Mat& partner0,
       raw_disp_(c).copyTo((*disparity)(c));
     }
     if (options_.speckle_size > 0) {
-      int64_t before = 0, after = 0;
-      for (int y = c.y; y < c.y + c.height; ++y)
-        for (int x = c.x; x < c.x + c.width; ++x) before += disparity->at<float>(y, x) >= 0;
-      RemoveSpeckles(disparity, c, options_.speckle_size,
-                     static_cast<float>(options_.speckle_range), &speckle_label_, &speckle_stack_);
-      for (int y = c.y; y < c.y + c.height; ++y)
-        for (int x = c.x; x < c.x + c.width; ++x) after += disparity->at<float>(y, x) >= 0;
-      stats_.rejected_speckle += before - after;
-      stats_.valid -= before - after;
+      // (every pixel of a removed blob was valid)
+      const int64_t removed = RemoveSpeckles(disparity, c, options_.speckle_size,
+                                             static_cast<float>(options_.speckle_range),
+                                             &speckle_label_, &speckle_stack_);
+      stats_.rejected_speckle += removed;
+      stats_.valid -= removed;
     }
     if (options_.fill_gap > 0) {
       const int64_t filled = FillGaps(disparity, c, &texture_ok_, options_.fill_gap,
@@ -1011,20 +1138,17 @@ void TrinocularMatcher::ComputeRectLines(const cv::Rect& rect, cv::Mat* disp) {
     std::fill(right_best_.begin(), right_best_.begin() + Wr + D, -3.f);
     for (int xo = 0; xo < Wr; ++xo) {
       const int x = x0 + xo;
-      if (xo > 0) {
-        SlideBox(cs0 + static_cast<size_t>(xo + w - 1) * D, cs0 + static_cast<size_t>(xo - 1) * D,
-                 D, box0);
-        if (two)
-          SlideBox(cs1 + static_cast<size_t>(xo + w - 1) * D, cs1 + static_cast<size_t>(xo - 1) * D,
-                   D, box1);
-      }
+      const bool slide = xo > 0;
+      const size_t add = static_cast<size_t>(xo + w - 1) * D, sub = static_cast<size_t>(xo - 1) * D;
       const bool col0 = x - dmin - (D - 1) - h >= 0 && x - dmin + h <= W - 1;
       float* sc = &score_row_[row_stride * xo + 1];
       const int bd = LineScores(
-          box0, box1, nw, sr[xo], srr[xo], reinterpret_cast<const float*>(p0(line0_sum_, y, x)),
-          reinterpret_cast<const float*>(p0(line0_sqsum_, y, x)),
+          box0, two ? box1 : nullptr, slide ? cs0 + add : nullptr, slide ? cs0 + sub : nullptr,
+          slide && two ? cs1 + add : nullptr, slide && two ? cs1 + sub : nullptr, nw, sr[xo],
+          srr[xo], reinterpret_cast<const float*>(p0(line0_sum_, y, x)),
+          reinterpret_cast<const float*>(p0(line0_var_, y, x)),
           two ? reinterpret_cast<const float*>(p1(line1_sum_, y, x)) : nullptr,
-          two ? reinterpret_cast<const float*>(p1(line1_sqsum_, y, x)) : nullptr, col0, row1, D,
+          two ? reinterpret_cast<const float*>(p1(line1_var_, y, x)) : nullptr, col0, row1, D,
           d_mask, sc);
       tex[xo] = (tss[xo] * (tw * tw) - ts[xo] * ts[xo]) * inv_n2 >= min_var;
       if (quality) {
@@ -1075,7 +1199,15 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
   // Semi-global aggregation over the rect's cost volume [y][x][d].
   const int p1 = static_cast<int>(std::lround(o.sgm_p1 * kCostScale));
   const int p2 = static_cast<int>(std::lround(o.sgm_p2 * kCostScale));
-  std::fill(agg_vol_.begin(), agg_vol_.begin() + static_cast<size_t>(Wr) * Hr * D, 0);
+  // Intensity-adaptive large-jump penalty (Hirschmuller 2008): jumps are cheaper across an
+  // intensity edge, where depth discontinuities are. By grey step g = 0..255.
+  int p2_by_step[256];
+  for (int g = 0; g < 256; ++g)
+    p2_by_step[g] =
+        o.sgm_edge_grey > 0 ? std::max(p1 + 1, p2 * o.sgm_edge_grey / (o.sgm_edge_grey + g)) : p2;
+  const bool fused = o.sgm_paths == 8;  // the four paths of a pass in one kernel
+  // (the fused kernel sets the aggregate on its first visit)
+  if (!fused) std::fill(agg_vol_.begin(), agg_vol_.begin() + static_cast<size_t>(Wr) * Hr * D, 0);
   const int npaths = o.sgm_paths / 2;  // per pass
   const size_t slot =
       static_cast<size_t>(D) + 3;  // [-1] sentinel, [0, D) values, [D] sentinel, [D+1] min
@@ -1086,55 +1218,12 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
       path_cur_[k].resize(row_len);
     }
   }
-  // Path directions per pass (dx, dy) relative to the predecessor: forward uses x-1 / y-1
-  // neighbours.
-  const int dirs[4][2] = {{-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
-  for (int pass = 0; pass < 2; ++pass) {
-    const int sgn = pass == 0 ? 1 : -1;
-    for (int k = 0; k < npaths; ++k) {
-      std::fill(path_prev_[k].begin(), path_prev_[k].begin() + row_len, kBigCost);
-      std::fill(path_cur_[k].begin(), path_cur_[k].begin() + row_len, kBigCost);
-    }
-    for (int yi = 0; yi < Hr; ++yi) {
-      const int y = pass == 0 ? yi : Hr - 1 - yi;
-      for (int xi = 0; xi < Wr; ++xi) {
-        const int x = pass == 0 ? xi : Wr - 1 - xi;
-        const uint16_t* c = &cost_vol_[(static_cast<size_t>(y) * Wr + x) * D];
-        uint16_t* a = &agg_vol_[(static_cast<size_t>(y) * Wr + x) * D];
-        for (int k = 0; k < npaths; ++k) {
-          // With 4 paths: horizontal and vertical only.
-          const int dk = o.sgm_paths == 8 ? k : (k == 0 ? 0 : 2);
-          const int px = x + sgn * dirs[dk][0], py = y + sgn * dirs[dk][1];
-          uint16_t* cur = &path_cur_[k][static_cast<size_t>(x + 1) * slot + 1];
-          const bool has_prev = px >= 0 && px < Wr && py >= 0 && py < Hr;
-          uint16_t m;
-          if (!has_prev) {
-            m = PathStart(c, D, cur, a);
-          } else {
-            const bool same_row = py == y;
-            const uint16_t* prev = same_row
-                                       ? &path_cur_[k][static_cast<size_t>(px + 1) * slot + 1]
-                                       : &path_prev_[k][static_cast<size_t>(px + 1) * slot + 1];
-            // Intensity-adaptive large-jump penalty (Hirschmuller 2008): jumps are cheaper across
-            // an intensity edge, where depth discontinuities are.
-            int p2_here = p2;
-            if (o.sgm_edge_grey > 0) {
-              const int g =
-                  std::abs(static_cast<int>(ref_pad_.at<uint8_t>(y0 + y + P, x0 + x + P)) -
-                           static_cast<int>(ref_pad_.at<uint8_t>(y0 + py + P, x0 + px + P)));
-              p2_here = std::max(p1 + 1, p2 * o.sgm_edge_grey / (o.sgm_edge_grey + g));
-            }
-            m = PathStep(c, prev, prev[D + 1], D, p1, p2_here, cur, a);
-          }
-          cur[D + 1] = m;
-        }
-      }
-      for (int k = 0; k < npaths; ++k) std::swap(path_prev_[k], path_cur_[k]);
-    }
-  }
-  // Winner-take-all on the aggregated cost, with the same checks as the fast mode.
+  // A path without predecessor steps from a zero row (L = C); D <= 1024.
+  uint16_t zero_row[1024 + 3] = {0};
+  const uint16_t* zero = zero_row + 1;
   Grow(&right_min_, static_cast<size_t>(Wr) + D);
-  for (int yi = 0; yi < Hr; ++yi) {
+  // Winner-take-all on one row's final aggregated cost, with the same checks as the fast mode.
+  auto select_row = [&](int yi) {
     const int y = y0 + yi;
     float* out = disp->ptr<float>(y) + x0;
     float* conf = confidence_.ptr<float>(y) + x0;
@@ -1171,6 +1260,62 @@ void TrinocularMatcher::SemiGlobal(const cv::Rect& rect, cv::Mat* disp) {
         conf[x] = static_cast<float>(second - s[bd]) / static_cast<float>(std::max<int>(s[bd], 1));
         ++stats_.valid;
       }
+    }
+  };
+  // Path directions per pass (dx, dy) relative to the predecessor: forward uses x-1 / y-1
+  // neighbours.
+  const int dirs[4][2] = {{-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
+  for (int pass = 0; pass < 2; ++pass) {
+    const int sgn = pass == 0 ? 1 : -1;
+    for (int k = 0; k < npaths; ++k) {
+      std::fill(path_prev_[k].begin(), path_prev_[k].begin() + row_len, kBigCost);
+      std::fill(path_cur_[k].begin(), path_cur_[k].begin() + row_len, kBigCost);
+    }
+    for (int yi = 0; yi < Hr; ++yi) {
+      const int y = pass == 0 ? yi : Hr - 1 - yi;
+      const uint8_t* grey = ref_pad_.ptr<uint8_t>(y0 + y + P) + x0 + P;
+      for (int xi = 0; xi < Wr; ++xi) {
+        const int x = pass == 0 ? xi : Wr - 1 - xi;
+        const uint16_t* c = &cost_vol_[(static_cast<size_t>(y) * Wr + x) * D];
+        uint16_t* a = &agg_vol_[(static_cast<size_t>(y) * Wr + x) * D];
+        const uint16_t* q[4];
+        uint16_t* cur[4];
+        int qm[4], big[4];
+        for (int k = 0; k < npaths; ++k) {
+          // With 4 paths: horizontal and vertical only.
+          const int dk = o.sgm_paths == 8 ? k : (k == 0 ? 0 : 2);
+          const int px = x + sgn * dirs[dk][0], py = y + sgn * dirs[dk][1];
+          cur[k] = &path_cur_[k][static_cast<size_t>(x + 1) * slot + 1];
+          const bool has_prev = px >= 0 && px < Wr && py >= 0 && py < Hr;
+          if (!has_prev) {
+            q[k] = zero;
+            qm[k] = 0;
+            big[k] = p2;
+            continue;
+          }
+          q[k] = py == y ? &path_cur_[k][static_cast<size_t>(px + 1) * slot + 1]
+                         : &path_prev_[k][static_cast<size_t>(px + 1) * slot + 1];
+          qm[k] = q[k][D + 1];
+          const int g = std::abs(
+              static_cast<int>(grey[x]) -
+              static_cast<int>(
+                  grey[static_cast<ptrdiff_t>(py - y) * static_cast<ptrdiff_t>(ref_pad_.step[0]) +
+                       px]));
+          big[k] = qm[k] + p2_by_step[g];
+        }
+        if (fused) {
+          uint16_t mins[4];
+          PathSteps4(c, q, qm, big, D, p1, pass == 0, cur, a, mins);
+          for (int k = 0; k < 4; ++k) cur[k][D + 1] = mins[k];
+        } else {
+          for (int k = 0; k < npaths; ++k)
+            cur[k][D + 1] = q[k] == zero ? PathStart(c, D, cur[k], a)
+                                         : PathStep(c, q[k], static_cast<uint16_t>(qm[k]), D, p1,
+                                                    big[k] - qm[k], cur[k], a);
+        }
+      }
+      for (int k = 0; k < npaths; ++k) std::swap(path_prev_[k], path_cur_[k]);
+      if (pass == 1) select_row(y);  // the row's aggregate is final
     }
   }
 }

@@ -160,7 +160,8 @@ class TrinocularMatcher {
   // Line path (binocular, or partner 1 stepping one row per disparity): see Prepare().
   bool use_lines_ = false;
   int line_sign_ = 0;
-  cv::Mat line0_, line0_sum_, line0_sqsum_, line1_, line1_sum_, line1_sqsum_, line_tmp_;
+  // line*_var_: nw * window sum of squares - sum^2 per partner pixel.
+  cv::Mat line0_, line0_sum_, line0_var_, line1_, line1_sum_, line1_var_, line_tmp_;
   // Row work buffers.
   std::vector<int32_t> colsum_;   // [pair][d][x]
   std::vector<float> score_row_;  // [d][x] mean score

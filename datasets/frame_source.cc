@@ -1,6 +1,8 @@
 #include "datasets/frame_source.h"
 
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <opencv2/videoio.hpp>
 #include <thread>
 
@@ -36,6 +38,17 @@ void RecordedSourceOptions::Check() const {
   read.Check();
 }
 
+struct RecordedFrameSource::Ahead {
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::thread worker;
+  bool stop = false;
+  int64_t requested = -1;  // the index asked for (-1: none)
+  bool done = false;       // requested has been decoded (or failed)
+  FrameSet frames;
+  std::string error;  // non-empty: the requested frame set could not be read
+};
+
 RecordedFrameSource::RecordedFrameSource(const std::string& root, RecordedSourceOptions options)
     : reader_(root), options_(options) {
   options_.Check();
@@ -46,6 +59,122 @@ RecordedFrameSource::RecordedFrameSource(const std::string& root, RecordedSource
                   root << ": frame range [" << options_.start_frame << ", " << end_
                        << ") is outside the dataset's " << n << " frames");
   next_ = options_.start_frame;
+  if (options_.preload) {
+    const int64_t count = end_ - options_.start_frame;
+    preloaded_.resize(static_cast<size_t>(count));
+    preload_error_.resize(static_cast<size_t>(count));
+    for (int64_t i = 0; i < count; ++i) {
+      try {
+        reader_.Read(options_.start_frame + i, options_.read, &preloaded_[i]);
+        ++preloaded_frames_;
+        for (const Frame& f : preloaded_[i].frames)
+          preloaded_bytes_ += f.image.total() * f.image.elemSize() +
+                              f.depth.total() * f.depth.elemSize() +
+                              f.mask.total() * f.mask.elemSize();
+      } catch (const InputError& e) {
+        preload_error_[i] = e.what();
+        preloaded_[i] = FrameSet{};
+      }
+    }
+  } else if (options_.decode_ahead) {
+    ahead_ = std::make_unique<Ahead>();
+    ahead_->worker = std::thread([this] { AheadLoop(); });
+  }
+}
+
+RecordedFrameSource::~RecordedFrameSource() {
+  if (!ahead_) return;
+  {
+    std::lock_guard<std::mutex> lock(ahead_->mutex);
+    ahead_->stop = true;
+  }
+  ahead_->cv.notify_all();
+  ahead_->worker.join();
+}
+
+void RecordedFrameSource::AheadLoop() {
+  Ahead& a = *ahead_;
+  std::unique_lock<std::mutex> lock(a.mutex);
+  while (true) {
+    a.cv.wait(lock, [&] { return a.stop || (a.requested >= 0 && !a.done); });
+    if (a.stop) return;
+    const int64_t index = a.requested;
+    FrameSet frames;  // fresh buffers: the caller may still hold the last ones
+    std::string error;
+    lock.unlock();
+    try {
+      reader_.Read(index, options_.read, &frames);
+    } catch (const InputError& e) {
+      error = e.what();
+    }
+    lock.lock();
+    if (a.requested == index) {  // (not re-requested meanwhile)
+      a.frames = std::move(frames);
+      a.error = std::move(error);
+      a.done = true;
+      a.cv.notify_all();
+    }
+  }
+}
+
+void RecordedFrameSource::RequestAhead(int64_t index) {
+  {
+    std::lock_guard<std::mutex> lock(ahead_->mutex);
+    ahead_->requested = index;
+    ahead_->done = false;
+  }
+  ahead_->cv.notify_all();
+}
+
+int64_t RecordedFrameSource::IndexAfter(int64_t index) const {
+  const int64_t next = index + 1;
+  if (next < end_) return next;
+  return options_.loop ? options_.start_frame : -1;
+}
+
+void RecordedFrameSource::Fetch(int64_t index, FrameSet* out) {
+  if (options_.preload) {
+    const size_t i = static_cast<size_t>(index - options_.start_frame);
+    TP_THROW_UNLESS(preload_error_[i].empty(), preload_error_[i]);
+    const FrameSet& src = preloaded_[i];
+    out->index = src.index;
+    out->timestamp_s = src.timestamp_s;
+    out->frames.resize(src.frames.size());
+    for (size_t k = 0; k < src.frames.size(); ++k) {
+      const Frame& f = src.frames[k];
+      Frame& o = out->frames[k];
+      o.camera = f.camera;
+      o.camera_name = f.camera_name;
+      o.frame_index = f.frame_index;
+      o.timestamp_s = f.timestamp_s;
+      // A copy, as a camera delivers a new buffer: consumers may keep or change theirs.
+      f.image.copyTo(o.image);
+      f.depth.copyTo(o.depth);
+      f.mask.copyTo(o.mask);
+    }
+    return;
+  }
+  if (ahead_) {
+    Ahead& a = *ahead_;
+    std::unique_lock<std::mutex> lock(a.mutex);
+    if (a.requested != index) {  // first call, or after a Seek: ask now
+      a.requested = index;
+      a.done = false;
+      a.cv.notify_all();
+    }
+    a.cv.wait(lock, [&] { return a.done; });
+    std::string error = std::move(a.error);
+    FrameSet frames = std::move(a.frames);
+    a.error.clear();
+    a.frames = FrameSet{};
+    lock.unlock();
+    const int64_t after = IndexAfter(index);
+    if (after >= 0) RequestAhead(after);  // decoded while the caller works
+    TP_THROW_UNLESS(error.empty(), error);
+    *out = std::move(frames);
+    return;
+  }
+  reader_.Read(index, options_.read, out);
 }
 
 void RecordedFrameSource::Seek(int64_t frame) {
@@ -74,7 +203,7 @@ bool RecordedFrameSource::Next(FrameSet* out) {
       SleepUntil(pace_origin_ + Seconds((stamp - pace_first_stamp_) / options_.speed));
     }
     try {
-      reader_.Read(index, options_.read, out);
+      Fetch(index, out);
     } catch (const InputError& e) {
       ++stats_.skipped;
       stats_.last_error = e.what();

@@ -50,6 +50,13 @@ struct RecordedSourceOptions {
   int64_t start_frame = 0;  // first frame set to deliver
   int64_t end_frame = -1;   // one past the last; -1 = to the end
   bool loop = false;        // start again at start_frame after the last
+  // Decode every frame set of [start_frame, end_frame) into memory when the source is made, so
+  // that Next() delivers frames as a camera would (a copy, no decoding). A frame set that cannot
+  // be read is skipped and counted each time its turn comes, as without preloading.
+  bool preload = false;
+  // Without preload: decode the next frame set on a worker thread while the caller works on the
+  // last one (and while a real-time replay waits for its timestamp), off the critical path.
+  bool decode_ahead = false;
   DatasetReadOptions read;  // what to load (images, depth, masks)
   void Check() const;       // throws tp::InputError naming the field
 };
@@ -58,6 +65,9 @@ class RecordedFrameSource : public FrameSource {
  public:
   // Throws InputError if the dataset cannot be opened or the frame range is invalid.
   RecordedFrameSource(const std::string& root, RecordedSourceOptions options = {});
+  ~RecordedFrameSource() override;
+  RecordedFrameSource(const RecordedFrameSource&) = delete;
+  RecordedFrameSource& operator=(const RecordedFrameSource&) = delete;
   const Rig& rig() const override { return reader_.rig(); }
   double fps() const override { return reader_.info().fps; }
   bool Next(FrameSet* out) override;
@@ -66,8 +76,18 @@ class RecordedFrameSource : public FrameSource {
   const DatasetReader& reader() const { return reader_; }
   // Jumps so that the next frame set delivered is `frame`.
   void Seek(int64_t frame);
+  // Bytes of decoded images held by preload (0 without it).
+  size_t preloaded_bytes() const { return preloaded_bytes_; }
+  // Frame sets decoded by preload (the unreadable ones not counted).
+  int64_t preloaded_frames() const { return preloaded_frames_; }
 
  private:
+  // Reads frame set `index` into out: from memory (preload), from the worker (decode_ahead) or
+  // from the files. Throws InputError for an unreadable one.
+  void Fetch(int64_t index, FrameSet* out);
+  int64_t IndexAfter(int64_t index) const;  // the frame set Next() delivers after index
+  void AheadLoop();
+  void RequestAhead(int64_t index);
   DatasetReader reader_;
   RecordedSourceOptions options_;
   int64_t next_ = 0;
@@ -76,6 +96,14 @@ class RecordedFrameSource : public FrameSource {
   std::chrono::steady_clock::time_point pace_origin_;
   double pace_first_stamp_ = 0;
   bool pace_started_ = false;
+  // preload: frame sets by index - start_frame; an empty error = readable.
+  std::vector<FrameSet> preloaded_;
+  std::vector<std::string> preload_error_;
+  size_t preloaded_bytes_ = 0;
+  int64_t preloaded_frames_ = 0;
+  // decode_ahead: one frame set decoded by a worker thread.
+  struct Ahead;
+  std::unique_ptr<Ahead> ahead_;
 };
 
 // Live cameras or video files, one per rig camera, in rig order. Each spec is a device index

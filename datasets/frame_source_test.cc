@@ -120,6 +120,58 @@ TEST(RecordedFrameSourceTest, SeeksLoopsAndRejectsBadRanges) {
   }
 }
 
+// Preloading and decoding ahead deliver exactly what plain reading does, in the same order,
+// looping over a sub-range, with a corrupt frame skipped and counted on each pass, and a Seek
+// honoured; the preloaded copy is the caller's own (changing it leaves the next pass intact).
+TEST(RecordedFrameSourceTest, PreloadAndDecodeAheadDeliverWhatReadingDoes) {
+  const std::string root = WriteSmallDataset(4);
+  { std::ofstream(root + "/cam5/image/000002.png", std::ios::trunc) << "not a png"; }
+  struct Delivered {
+    std::vector<int64_t> index;
+    std::vector<cv::Mat> cam0;
+    FrameSourceStats stats;
+    size_t preloaded_bytes = 0;
+  };
+  auto play = [&](bool preload, bool ahead) {
+    RecordedSourceOptions o;
+    o.start_frame = 1;
+    o.loop = true;
+    o.preload = preload;
+    o.decode_ahead = ahead;
+    RecordedFrameSource source(root, o);
+    Delivered d;
+    FrameSet set;
+    for (int i = 0; i < 5; ++i) {
+      if (i == 4) source.Seek(3);
+      EXPECT_TRUE(source.Next(&set));
+      d.index.push_back(set.index);
+      EXPECT_EQ(set.frames.size(), 7u);
+      for (const Frame& f : set.frames) EXPECT_EQ(f.frame_index, set.index);
+      d.cam0.push_back(set.frames[0].image.clone());
+      set.frames[0].image.setTo(cv::Scalar::all(7));  // the caller's buffer, not the source's
+    }
+    d.stats = source.stats();
+    d.preloaded_bytes = source.preloaded_bytes();
+    return d;
+  };
+  const Delivered plain = play(false, false);
+  // Frames 1..3 looped, frame 2 skipped each pass, then the seek to 3.
+  EXPECT_EQ(plain.index, (std::vector<int64_t>{1, 3, 1, 3, 3}));
+  EXPECT_EQ(plain.stats.skipped, 2);
+  EXPECT_EQ(plain.preloaded_bytes, 0u);
+  for (bool preload : {true, false}) {
+    const Delivered d = play(preload, !preload);
+    EXPECT_EQ(d.index, plain.index) << (preload ? "preload" : "decode ahead");
+    EXPECT_EQ(d.stats.delivered, plain.stats.delivered);
+    EXPECT_EQ(d.stats.skipped, plain.stats.skipped);
+    EXPECT_THAT(d.stats.last_error, AllOf(HasSubstr("cam5"), HasSubstr("000002.png")));
+    for (size_t i = 0; i < d.cam0.size(); ++i)
+      EXPECT_EQ(cv::norm(d.cam0[i], plain.cam0[i], cv::NORM_INF), 0) << i;
+    // Two readable frame sets of 7 BGR 640x480 images.
+    EXPECT_EQ(d.preloaded_bytes, preload ? 2u * 7 * 640 * 480 * 3 : 0u);
+  }
+}
+
 TEST(VideoCaptureFrameSourceTest, ReadsAVideoFileAndSkipsWrongSizedFrames) {
   const std::string dir = testing::MakeTempDir("tp_video");
   const std::string path = dir + "/clip.avi";

@@ -12,6 +12,8 @@
 //   tp_acquire --rig rig.yaml --cameras 0,1,2,3,4,5,6 --publish --realtime
 //
 // Exit codes: 0 ok, 1 failure, 2 usage, 3 bad input (a dataset, rig or scene that cannot be used).
+#include <sys/resource.h>
+
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -38,6 +40,14 @@ using namespace tp;
 using namespace tp::acq;
 
 namespace {
+
+// User + system CPU time of this process, all threads (seconds).
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 // Sends everything to several sinks (e.g. DDS and PLY files).
 class FanOutSink : public RegionSink {
@@ -83,7 +93,7 @@ int main(int argc, char** argv) {
       learn = 5;
   double speed = 1.0, max_depth = 6.0;
   bool realtime = false, loop = false, publish = false, quiet = false, json = false,
-       no_background = false, ros2 = false;
+       no_background = false, ros2 = false, preload = false;
   args.AddString("--dataset", &dataset, "DIR", "source: a recorded dataset (datasets/README.md)");
   args.AddString("--scene", &scene, "YAML", "source: render the synthetic world live");
   args.AddString("--rig", &rig_path, "YAML",
@@ -107,6 +117,10 @@ int main(int argc, char** argv) {
                "dataset: play at the recorded rate (default: as fast as possible)");
   args.AddDouble("--speed", &speed, "X", "dataset: real-time speed factor");
   args.AddFlag("--loop", &loop, "dataset: start again at the end");
+  args.AddFlag("--preload", &preload,
+               "dataset: decode the frame sets (the looped range) into memory before the run, so "
+               "that they arrive as from a camera (without it they are decoded one ahead, on a "
+               "thread of their own)");
   args.AddInt("--frames", &frames, "N", "stop after N frame sets");
   args.AddInt("--queue", &queue, "N", "frame sets queued per triple before the oldest is dropped");
   args.AddFlag("--publish", &publish,
@@ -145,14 +159,26 @@ int main(int argc, char** argv) {
   }
   return RunWithExitCodes("tp_acquire", [&]() -> int {
     std::unique_ptr<FrameSource> source;
+    const RecordedFrameSource* recorded = nullptr;
     if (!dataset.empty()) {
       RecordedSourceOptions o;
       o.pacing = realtime ? Pacing::kRealTime : Pacing::kAsFastAsPossible;
       o.speed = speed;
       o.loop = loop;
+      o.preload = preload;
+      o.decode_ahead = !preload;
       o.read.depth = false;
       o.read.masks = false;
-      source = std::make_unique<RecordedFrameSource>(dataset, o);
+      auto rec = std::make_unique<RecordedFrameSource>(dataset, o);
+      recorded = rec.get();
+      if (preload && !quiet)
+        std::fprintf(stderr, "[tp_acquire] preloaded %lld frame sets (%.0f MB)\n",
+                     static_cast<long long>(rec->preloaded_frames()),
+                     rec->preloaded_bytes() / 1048576.0);
+      source = std::move(rec);
+    } else if (preload) {
+      std::fprintf(stderr, "tp_acquire: --preload needs --dataset\n");
+      return kExitUsage;
     } else if (!scene.empty()) {
       auto sc = std::make_shared<Scene>(LoadScene(scene));
       SyntheticSourceOptions o;
@@ -229,7 +255,9 @@ int main(int argc, char** argv) {
     g_node = &node;
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
+    const double cpu_before = ProcessCpuSeconds();
     const NodeReport report = node.Run();
+    const double cpu_s = ProcessCpuSeconds() - cpu_before;
     g_node = nullptr;
     if (!ply.empty()) {
       // The triples' backgrounds fused in the world frame (PCL voxel grid and outlier removal).
@@ -246,6 +274,18 @@ int main(int argc, char** argv) {
       }
     }
     Json js = report.ToJson();
+    // CPU time of the whole process per frame set read (load-independent, unlike the rate).
+    js["cpu_s"] = cpu_s;
+    js["cpu_ms_per_frame_set"] =
+        report.frames_read > 0 ? 1e3 * cpu_s / static_cast<double>(report.frames_read) : 0.0;
+    if (recorded != nullptr)
+      js["source_decoding"] = {
+          {"preload", preload},
+          {"decode_ahead", !preload},
+          {"preloaded_frames", recorded->preloaded_frames()},
+          {"preloaded_mb", recorded->preloaded_bytes() / 1048576.0},
+          {"peak_rss_beyond_preload_mb",
+           (static_cast<double>(report.peak_rss_bytes) - recorded->preloaded_bytes()) / 1048576.0}};
     if (ros2_sink) {
       const transport::ros2::Ros2Stats rs = ros2_sink->stats();
       js["ros2"] = {{"clouds_written", rs.clouds_written},
@@ -263,10 +303,11 @@ int main(int argc, char** argv) {
     if (!quiet) {
       std::fprintf(stderr,
                    "[tp_acquire] %lld frame sets in %.1f s (%.1f rig frames/s), %lld unreadable, "
-                   "sink drops %lld, peak RSS %.0f MB\n",
+                   "sink drops %lld, peak RSS %.0f MB, CPU %.1f ms per frame set\n",
                    static_cast<long long>(report.frames_read), report.wall_s,
                    report.rig_frames_per_s, static_cast<long long>(report.source_skipped),
-                   static_cast<long long>(report.sink_drops), report.peak_rss_bytes / 1048576.0);
+                   static_cast<long long>(report.sink_drops), report.peak_rss_bytes / 1048576.0,
+                   js["cpu_ms_per_frame_set"].get<double>());
       for (const TripleReport& t : report.triples)
         std::fprintf(stderr,
                      "[tp_acquire] %s: %lld processed, %lld learning, %lld skipped, %lld dropped, "

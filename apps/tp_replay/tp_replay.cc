@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   transport::DdsOptions dds;
   int start = 0, end = -1, frames = -1, learn = 5;
   double speed = 1.0;
-  bool fast = false, loop = false, quiet = false, json = false;
+  bool fast = false, loop = false, quiet = false, json = false, preload = false;
   args.AddString("--dataset", &dataset, "DIR", "the recorded dataset (datasets/README.md)");
   args.AddString("--triples", &triples, "LIST", "triples to run (default: all of the rig's)");
   args.AddInt("--start", &start, "F", "seek: first frame set played");
@@ -112,6 +112,10 @@ int main(int argc, char** argv) {
   args.AddFlag("--loop", &loop, "start again at --start after the last");
   args.AddDouble("--speed", &speed, "X", "recorded-rate speed factor");
   args.AddFlag("--fast", &fast, "as fast as possible (every frame set processed)");
+  args.AddFlag("--preload", &preload,
+               "decode the played frame sets into memory before the run, so that they arrive "
+               "as from a camera (without it they are decoded one ahead, on a thread of their "
+               "own)");
   args.AddInt("--frames", &frames, "N", "stop after N frame sets (-1: no limit)");
   args.AddInt("--learn-frames", &learn, "N", "frames that learn the static background");
   args.AddInt("--domain", &dds.domain_id, "ID", "DDS domain id");
@@ -165,9 +169,15 @@ int main(int argc, char** argv) {
     ro.loop = loop;
     ro.start_frame = start;
     ro.end_frame = end;
+    ro.preload = preload;
+    ro.decode_ahead = !preload;
     ro.read.depth = false;
     ro.read.masks = false;
     RecordedFrameSource source(dataset, ro);  // throws InputError for a bad range
+    if (preload && !quiet)
+      std::fprintf(stderr, "[tp_replay] preloaded %lld frame sets (%.0f MB)\n",
+                   static_cast<long long>(source.preloaded_frames()),
+                   source.preloaded_bytes() / 1048576.0);
     if (!quiet)
       std::fprintf(stderr, "[tp_replay] %s, frames %d..%d%s, %s\n", source.Describe().c_str(),
                    start, end, loop ? ", looping" : "",
@@ -191,7 +201,11 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, OnSignal);
     const acq::NodeReport report = node.Run();
     g_node = nullptr;
-    const Json js = report.ToJson();
+    Json js = report.ToJson();
+    js["source_decoding"] = {{"preload", preload},
+                             {"decode_ahead", !preload},
+                             {"preloaded_frames", source.preloaded_frames()},
+                             {"preloaded_mb", source.preloaded_bytes() / 1048576.0}};
     if (!stats_json.empty()) WriteJsonFile(stats_json, js);
     if (json) std::printf("%s\n", DumpJson(js).c_str());
     if (!quiet)
