@@ -34,3 +34,8 @@ target_sources(tp_station PRIVATE model_builder.cc pose_predictor.cc overlay_mod
 tp_test(NAME station_stage_tests
   SRCS model_builder_test.cc pose_predictor_test.cc overlay_model_test.cc session_report_test.cc
   DEPS tp_station)
+# Collaboration (issue 19): the other users' held objects as moving pieces (other_users.h), the
+# user state published and taken by the station; the Foxglove live view (issue 18 part 5).
+target_sources(tp_station PRIVATE other_users.cc)
+target_link_libraries(tp_station PUBLIC tp_user_state tp_foxglove_live)
+tp_test(NAME other_users_tests SRCS other_users_test.cc DEPS tp_station)

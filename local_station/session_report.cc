@@ -244,6 +244,7 @@ Json StationReportJson(const StationReport& r, const SessionDescription& d) {
   haptics["compute_mean_us"] = r.loop.compute.mean * 1e6;
   haptics["compute_max_us"] = r.loop.compute.n ? r.loop.compute.max * 1e6 : 0.0;
   haptics["faults"] = haptic::FaultNames(r.faults);
+  haptics["fault_detail"] = r.fault_detail;
   haptics["compensation"] = d.compensation;
   haptics["free_space_hand_force_n"] = SummaryJson(r.free_space_hand_force_n, 1.0);
   Json phases = Json::array();
@@ -340,6 +341,22 @@ Json StationReportJson(const StationReport& r, const SessionDescription& d) {
   }
   overlay["video"] = r.video;
   overlay["snapshots"] = r.snapshots;
+  overlay["other_users_drawn_frames"] = r.other_users_drawn_frames;
+
+  Json& users = j["user_state"];
+  users["published"] = r.user_states_published;
+  users["refused"] = r.user_states_refused;
+  users["received"] = Json::object();
+  for (const auto& [k, v] : r.user_states_received) users["received"][k] = v;
+  users["latency_ms"] = SummaryJson(r.user_state_latency_s, 1e3);
+  users["rejected"] = r.user_states_rejected;
+  users["rejected_by_reason"] = Json::object();
+  for (const auto& [k, v] : r.user_states_rejected_by_reason) users["rejected_by_reason"][k] = v;
+  users["events"] = r.user_events;
+  Json& live = j["foxglove"];
+  live["port"] = r.foxglove_port;
+  live["published"] = r.foxglove_published;
+  live["errors"] = r.foxglove_errors;
   return j;
 }
 

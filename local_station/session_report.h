@@ -121,6 +121,20 @@ struct StationReport {
   double overlay_seconds = 0, overlay_ms_mean = 0;
   std::vector<std::string> snapshots;  // file names in out_dir
   std::string video;
+  // Collaboration (issue 19): this user's state published on tp_user_state, the other users'
+  // taken (publish -> take on this host's monotonic clock), rejected per reason, and their
+  // liveliness events; the other users' boxes drawn in the overlay.
+  int64_t user_states_published = 0, user_states_refused = 0;
+  std::map<std::string, int64_t> user_states_received;  // per other station
+  std::vector<double> user_state_latency_s;
+  int64_t user_states_rejected = 0;
+  std::map<std::string, int64_t> user_states_rejected_by_reason;
+  std::vector<std::string> user_events;  // "t=3.2s station2 seen", "t=40.1s station2 lost"
+  int64_t other_users_drawn_frames = 0;  // overlay frames that drew at least one other user
+  // The Foxglove live view (issue 18 part 5): port served (-1: off), messages published, errors.
+  int foxglove_port = -1;
+  Json fault_detail;  // the tick a fault latched (Station::Report); null when none
+  int64_t foxglove_published = 0, foxglove_errors = 0;
 };
 
 // What the trace analysis and the report need to know about the session (from the site and the

@@ -201,12 +201,24 @@ TEST(SessionReportTest, JsonCarriesTheAnalysisUnderTheReportsKeys) {
   r.phases = d.phases;
   r.phase_end_s = d.phase_end_s;
   r.build_s = {0.010, 0.020};
+  r.user_states_published = 4500;
+  r.user_states_received["station2"] = 4400;
+  r.user_state_latency_s = {0.001, 0.002, 0.003};
+  r.user_states_rejected_by_reason["non_finite_pose"] = 2;
+  r.user_states_rejected = 2;
   ApplyTraceAnalysis(AnalyzeTrace(trace.data(), n, -1, haptic::kFaultNone, {}, d), &r);
   const Json j = StationReportJson(r, d);
   std::vector<std::string> top;
   for (auto it = j.begin(); it != j.end(); ++it) top.push_back(it.key());
   EXPECT_THAT(top, ElementsAre("name", "scene", "model", "haptics", "vision", "overlay",
-                               "seen_felt", "seen_felt_gap_frames"));
+                               "seen_felt", "seen_felt_gap_frames", "user_state", "foxglove"));
+  // Collaboration (issue 19) and the live view (issue 18 part 5).
+  EXPECT_EQ(j["user_state"]["published"], 4500);
+  EXPECT_EQ(j["user_state"]["received"]["station2"], 4400);
+  EXPECT_NEAR(j["user_state"]["latency_ms"]["p50"].get<double>(), 2.0, 1e-9);
+  EXPECT_EQ(j["user_state"]["rejected_by_reason"]["non_finite_pose"], 2);
+  EXPECT_EQ(j["foxglove"]["port"], -1);
+  EXPECT_TRUE(j["haptics"]["fault_detail"].is_null());
   EXPECT_EQ(j["haptics"]["docking_outcome"],
             "not docked in 1 of 2 cycles (haptics.cycles says why)");
   EXPECT_EQ(j["haptics"]["docked_cycles"], 1);

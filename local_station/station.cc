@@ -16,6 +16,7 @@
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <set>
 #include <sstream>
 #include <unordered_map>
 
@@ -26,6 +27,7 @@
 #include "datasets/frame_source.h"
 #include "datasets/synthetic/scene.h"
 #include "haptic_ctrl/compensation_io.h"
+#include "local_station/other_users.h"
 #include "local_station/overlay.h"
 #include "local_station/overlay_live.h"
 #include "local_station/overlay_model.h"
@@ -35,12 +37,23 @@
 #include "local_station/voxel_mesh.h"
 #include "local_station/world_model.h"
 #include "sim/docking_scenario.h"
+#include "transport/foxglove/foxglove_live_view.h"
 #include "transport/region_subscriber.h"
+#include "transport/user_state.h"
 
 namespace tp::station {
 
 namespace fs = std::filesystem;
 using Vec3 = Eigen::Vector3d;
+
+namespace {
+// Another user whose newest state is older than this is not drawn: ten periods at 100 Hz, so a
+// late sample or two never makes the laptop flicker, while a station that stopped publishing
+// without dying (its liveliness still asserted) is off the overlay within a quarter second.
+constexpr double kOtherUserMaxAgeS = 0.25;
+// Samples of the user-state latency kept for the report (10 minutes of one other user at 100 Hz).
+constexpr size_t kMaxUserStateSamples = 60000;
+}  // namespace
 
 void StationOptions::Check() const {
   TP_THROW_UNLESS(!site.path.empty(),
@@ -55,6 +68,12 @@ void StationOptions::Check() const {
                   "StationOptions.haptic_seconds must be >= 0, got " << haptic_seconds);
   TP_THROW_UNLESS(snapshot_every >= 1,
                   "StationOptions.snapshot_every must be >= 1, got " << snapshot_every);
+  TP_THROW_UNLESS(
+      user_state_hz == 0 || (user_state_hz >= 1 && user_state_hz <= 1000),
+      "StationOptions.user_state_hz must be 0 (off) or in [1, 1000], got " << user_state_hz);
+  TP_THROW_UNLESS(
+      foxglove_port >= -1 && foxglove_port <= 65535,
+      "StationOptions.foxglove_port must be -1 (off) or in [0, 65535], got " << foxglove_port);
   const std::string head = HeadDataset();
   TP_THROW_UNLESS(head.empty() || fs::exists(fs::path(head) / "dataset.yaml"),
                   (head_dataset.empty() ? site.path + ": head_camera.dataset: "
@@ -107,6 +126,17 @@ Station::Station(const StationOptions& options)
   world_ = &builder_->world();
   participant_ = std::make_unique<transport::DdsParticipant>(options_.dds);
   vision_result_ = std::make_unique<VisionResult>();
+  others_ = std::make_unique<OtherUsers>();
+  if (options_.user_state_hz > 0)
+    user_pub_ = std::make_unique<transport::UserStatePublisher>(
+        *participant_, transport::UserStatePublisherOptions{options_.name});
+  if (options_.foxglove_port >= 0) {
+    transport::foxglove::LiveViewOptions lv;
+    lv.server.port = options_.foxglove_port;
+    lv.server.address = options_.foxglove_address;
+    lv.server.name = options_.name;
+    live_view_ = std::make_unique<transport::foxglove::FoxgloveLiveView>(lv);
+  }
   t0_ = Now();
   if (options_.haptics) {
     const SiteConfig& site = options_.site;
@@ -198,6 +228,18 @@ void Station::Event(const std::string& line) {
   if (!options_.quiet) std::fprintf(stderr, "[%s] %s\n", options_.name.c_str(), line.c_str());
 }
 
+void Station::UserEvent(const std::string& line) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    char b[32];
+    std::snprintf(b, sizeof b, "t=%.2fs ", Now() - t0_);
+    report_.user_events.push_back(b + line);
+  }
+  if (!options_.quiet) std::fprintf(stderr, "[%s] %s\n", options_.name.c_str(), line.c_str());
+}
+
+int Station::foxglove_port() const { return live_view_ ? live_view_->port() : -1; }
+
 void Station::Start() {
   stop_ = false;
   dds_thread_ = std::thread([this] { DdsThread(); });
@@ -207,6 +249,8 @@ void Station::Start() {
     vision_thread_ = std::thread([this] { VisionThread(); });
     overlay_thread_ = std::thread([this] { OverlayThread(); });
   }
+  if (user_pub_) user_thread_ = std::thread([this] { UserStateThread(); });
+  if (live_view_) live_thread_ = std::thread([this] { LiveViewThread(); });
 }
 
 bool Station::WaitForModel(int min_backgrounds, double timeout_s) {
@@ -228,8 +272,8 @@ void Station::Stop() {
   stop_ = true;
   cv_.notify_all();
   if (loop_) loop_->Stop();
-  for (std::thread* t :
-       {&haptic_thread_, &vision_thread_, &overlay_thread_, &builder_thread_, &dds_thread_})
+  for (std::thread* t : {&haptic_thread_, &vision_thread_, &overlay_thread_, &builder_thread_,
+                         &dds_thread_, &user_thread_, &live_thread_})
     if (t->joinable()) t->join();
   if (controller_) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -239,6 +283,18 @@ void Station::Stop() {
 
 // ------------------------------------------------------------------------------------------ dds
 
+// Calls `publish` when the live view is on; a message it refuses (tp::InputError: a region without
+// a finite point, an image of the wrong type) is counted, never fatal to the calling thread.
+template <typename F>
+void Station::PublishLive(F&& publish) {
+  if (!live_view_) return;
+  try {
+    publish();
+  } catch (const InputError&) {
+    live_errors_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
 void Station::DdsThread() {
   transport::SubscriberOptions so;
   so.sources = options_.sources;
@@ -247,12 +303,14 @@ void Station::DdsThread() {
   transport::SubscriberCallbacks cb;
   cb.on_region = [&](const acq::PointRegion& r, const transport::RegionInfo& info) {
     scene_.UpdateRegion(r, {Now(), info.latency_s, info.capture_to_take_s()});
+    PublishLive([&] { live_view_->PublishRegion(r); });
     std::lock_guard<std::mutex> lock(mu_);
     ++report_.regions_received;
   };
   cb.on_background = [&](const acq::PointRegion& r, const transport::RegionInfo& info) {
     const UpdateVerdict v =
         scene_.UpdateBackground(r, {Now(), info.latency_s, info.capture_to_take_s()});
+    PublishLive([&] { live_view_->PublishRegion(r, 0, /*background=*/true); });
     {
       std::lock_guard<std::mutex> lock(mu_);
       ++report_.backgrounds_received;
@@ -401,8 +459,13 @@ void Station::HapticThread() {
     // The simulated arm and hand advance one period per tick (RtLoop::Run calls Advance(period)),
     // so the hand's path runs on tick time; a late tick delays it rather than skipping ahead.
     const double t = static_cast<double>(k) * period;
-    if (o.faults != haptic::kFaultNone && fault_tick_.load(std::memory_order_relaxed) < 0)
+    if (o.faults != haptic::kFaultNone && fault_tick_.load(std::memory_order_relaxed) < 0) {
+      fault_snapshot_.device = s;  // copies of fixed-size state: no allocation
+      fault_snapshot_.contact = o.contact;
+      fault_snapshot_.model_swaps = swaps;
+      fault_snapshot_.last_swap_t = last_swap_t_.load(std::memory_order_relaxed);
       fault_tick_.store(k, std::memory_order_release);
+    }
     if (static_cast<size_t>(k) < cap) {
       HapticSample& h = trace_[k];
       h.t = t;
@@ -687,6 +750,8 @@ void Station::OverlayThread() {
   OverlayFrame of;
   LiveOverlayStats ls;
   VisionResult vr;
+  std::set<uint64_t> others_drawn;  // other users' pieces in the overlay now
+  int64_t other_frames = 0, other_piece_errors = 0;
   int64_t n = 0, stale = 0, model_pixels = 0;
   bool contact_saved = false;
   const int video_every = std::max(1, static_cast<int>(std::lround(head_fps / 20.0)));
@@ -721,9 +786,33 @@ void Station::OverlayThread() {
     PoseAges ages;
     ages.head_s = std::max(0.0, t0 - vr.received_s);
     ages.arm_s = ages.head_s + vr.arm_age_s;
+    // The other users' laptops (issue 19), where their stations last said they hold them: one
+    // small piece each, replaced every frame; a user lost or silent for kOtherUserMaxAgeS is
+    // removed.
+    {
+      std::vector<std::pair<uint64_t, ColoredMesh>> pieces;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        pieces = others_->Pieces(t0, kOtherUserMaxAgeS);
+      }
+      std::set<uint64_t> now_drawn;
+      for (const auto& [key, piece] : pieces) {
+        try {
+          overlay.SetPiece(key, piece);
+          now_drawn.insert(key);
+        } catch (const InputError&) {
+          ++other_piece_errors;
+        }
+      }
+      for (const uint64_t key : others_drawn)
+        if (!now_drawn.count(key)) overlay.RemovePiece(key);
+      others_drawn = std::move(now_drawn);
+      if (!others_drawn.empty()) ++other_frames;
+    }
     overlay.Render(vr.image, vr.reg.cam_from_robot, cam_from_laptop_fiducials, vr.robot_from_tool,
                    ages, &of, &ls);
     const double frame_ms = (Now() - t0) * 1e3;
+    PublishLive([&] { live_view_->PublishOverlay(of.side_by_side, "hmd"); });
     ++n;
     stale += of.stale;
     model_pixels += cv::countNonZero(of.left_ids == LiveOverlay::kRemoteModelId);
@@ -763,7 +852,8 @@ void Station::OverlayThread() {
     report_.overlay_frames = n;
     report_.overlay_rebuilds = model.rebuilds();
     report_.overlay_stale = stale;
-    report_.overlay_piece_errors = model.piece_errors();
+    report_.overlay_piece_errors = model.piece_errors() + other_piece_errors;
+    report_.other_users_drawn_frames = other_frames;
     report_.overlay_model_pixels = model_pixels;
     report_.overlay_pieces = static_cast<int>(overlay.num_pieces());
     report_.overlay_triangles = overlay.num_triangles();
@@ -771,6 +861,135 @@ void Station::OverlayThread() {
     report_.overlay_ms.push_back(frame_ms);
     report_.overlay_ms_mean += (frame_ms - report_.overlay_ms_mean) / n;  // running mean
     report_.video = video_name;
+  }
+}
+
+// ------------------------------------------------------------------------------- collaboration
+
+// This user's state at user_state_hz, and the other users' taken in between (issue 19). The held
+// laptop is where the arm holds it (the loop's newest tick: the forward kinematics the haptics and
+// the overlay use), the head where the vision loop last registered the head camera, the force the
+// one the loop rendered; all through the site's one placement into the shared world frame.
+void Station::UserStateThread() {
+  const SiteConfig& site = options_.site;
+  const Rigid3d& robot_from_world = site.robot_from_world;
+  const Rigid3d world_from_robot = robot_from_world.Inverse();
+  const Eigen::Matrix3d R = robot_from_world.RotationMatrix();
+  const Eigen::Vector3d offset = R * site.tool_from_object.translation;
+  transport::UserStateSubscriberOptions so;
+  so.own_station_id = options_.name;
+  transport::UserStateCallbacks cb;
+  cb.on_state = [&](const transport::ReceivedUserState& r) {
+    std::lock_guard<std::mutex> lock(mu_);
+    others_->Note(r.state, Now());
+    ++report_.user_states_received[r.state.station_id];
+    if (report_.user_state_latency_s.size() < kMaxUserStateSamples)
+      report_.user_state_latency_s.push_back(r.latency_s);
+  };
+  cb.on_liveliness = [&](const std::string& station, bool alive) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      others_->SetAlive(station, alive);
+    }
+    UserEvent("user " + station + (alive ? " seen" : " lost"));
+  };
+  transport::UserStateSubscriber sub(*participant_, so, cb);
+  const double period = 1.0 / options_.user_state_hz;
+  double next = Now();
+  while (!stop_) {
+    const double wait = next - Now();
+    sub.Poll(std::max(0.0, std::min(wait, 0.05)));
+    if (Now() < next) continue;
+    next += period;
+    if (next < Now()) next = Now() + period;  // after a stall: no burst of late states
+    transport::UserStateSample s;
+    s.shape = transport::HeldShape::kBox;
+    s.box_half_extents = 0.5 * site.object_size;
+    const long n = trace_n_.load(std::memory_order_acquire);
+    if (n > 0) {
+      const HapticSample& h = trace_[n - 1];
+      const Rigid3d robot_from_tool(R, h.x_in_robot.cast<double>() - offset);
+      s.world_from_object =
+          transport::ToWorld(robot_from_world, robot_from_tool * site.tool_from_object);
+      s.contact_force = transport::ForceToWorld(robot_from_world, h.force_in_robot.cast<double>());
+      if (fault_tick_.load(std::memory_order_acquire) >= 0) {
+        s.status = transport::UserStatus::kFault;
+        s.status_message = "fault latched";
+      } else if (haptics_done_.load()) {
+        s.status = transport::UserStatus::kIdle;
+        s.status_message = "session over";
+      } else {
+        s.status = h.force_in_robot.norm() > 0.5f ? transport::UserStatus::kContact
+                                                  : transport::UserStatus::kHolding;
+      }
+    } else {
+      s.shape = transport::HeldShape::kNone;
+      s.status = transport::UserStatus::kIdle;
+      s.status_message = "haptics not started";
+    }
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      s.head_known = vision_result_->reg.has_robot;
+      if (s.head_known)
+        s.world_from_head = world_from_robot * vision_result_->reg.cam_from_robot.Inverse();
+    }
+    user_pub_->Publish(s);
+  }
+  const transport::UserStatePublisherStats ps = user_pub_->stats();
+  std::lock_guard<std::mutex> lock(mu_);
+  report_.user_states_published = ps.published;
+  report_.user_states_refused = ps.refused;
+  report_.user_states_rejected = sub.stats().rejected;
+  for (int i = 1; i < transport::kNumUserStateRejects; ++i)
+    if (sub.stats().rejected_by_reason[i] > 0)
+      report_.user_states_rejected_by_reason[transport::UserStateRejectName(
+          static_cast<transport::UserStateReject>(i))] = sub.stats().rejected_by_reason[i];
+}
+
+// The live view's slow streams at 20 Hz (issue 18 part 5): the frames (world -> robot, robot ->
+// tool from the loop's newest tick, world -> hmd from the vision loop), the force the loop
+// renders, and the station's status once a second. Regions and overlay frames are published
+// where they arise (DdsThread, OverlayThread). Never from the haptic thread.
+void Station::LiveViewThread() {
+  const SiteConfig& site = options_.site;
+  const Rigid3d world_from_robot = site.robot_from_world.Inverse();
+  const Eigen::Matrix3d R = site.robot_from_world.RotationMatrix();
+  const Eigen::Vector3d offset = R * site.tool_from_object.translation;
+  PublishLive([&] { live_view_->PublishStaticTransforms({{"world", "robot", world_from_robot}}); });
+  int64_t ticks = 0;
+  while (!stop_) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::vector<transport::ros2::FrameTransform> tf;
+    const long n = trace_n_.load(std::memory_order_acquire);
+    if (n > 0) {
+      const HapticSample& h = trace_[n - 1];
+      tf.push_back({"robot", "tool", Rigid3d(R, h.x_in_robot.cast<double>() - offset)});
+      PublishLive([&] {
+        live_view_->PublishWrench(h.force_in_robot.cast<double>(), Eigen::Vector3d::Zero(),
+                                  "robot");
+      });
+    }
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (vision_result_->reg.has_robot)
+        tf.push_back({"robot", "hmd", vision_result_->reg.cam_from_robot.Inverse()});
+    }
+    if (!tf.empty()) PublishLive([&] { live_view_->PublishTransforms(tf); });
+    if (++ticks % 20 == 0) {
+      Json status;
+      status["station"] = options_.name;
+      status["t_s"] = Now() - t0_;
+      status["haptic_ticks"] = static_cast<int64_t>(n);
+      status["fault"] = fault_tick_.load(std::memory_order_acquire) >= 0;
+      status["models_built"] = models_built_.load();
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        status["regions_received"] = report_.regions_received;
+        status["overlay_frames"] = report_.overlay_frames;
+        status["other_users"] = static_cast<int64_t>(others_->users().size());
+      }
+      PublishLive([&] { live_view_->PublishStatus(status); });
+    }
   }
 }
 
@@ -790,6 +1009,56 @@ StationReport Station::Report() const {
   if (controller_) {
     r.faults = controller_->faults();
     r.models_swapped = controller_->model_swaps();
+  }
+  if (user_pub_) {
+    const transport::UserStatePublisherStats ps = user_pub_->stats();
+    r.user_states_published = ps.published;
+    r.user_states_refused = ps.refused;
+  }
+  if (live_view_) {
+    const transport::foxglove::LiveViewStats ls = live_view_->stats();
+    r.foxglove_port = live_view_->port();
+    r.foxglove_published =
+        ls.clouds + ls.backgrounds + ls.tf + ls.tf_static + ls.images + ls.wrenches + ls.statuses;
+    r.foxglove_errors = live_errors_.load();
+  }
+  // The tick a fault latched, for diagnosis: the contact state (the force is the static model's,
+  // before the fallback zeroed the command), the joints, the model swaps, and the 50 ticks before
+  // it at full rate (the CSV keeps every 5th).
+  const long fk = fault_tick_.load(std::memory_order_acquire);
+  if (fk >= 0) {
+    const FaultSnapshot& f = fault_snapshot_;
+    const double period = 1.0 / options_.site.rate_hz;
+    Json d;
+    d["tick"] = static_cast<int64_t>(fk);
+    d["t"] = static_cast<double>(fk) * period;
+    d["q"] = Json::array();
+    d["qd"] = Json::array();
+    for (int i = 0; i < haptic::kWamDof; ++i) {
+      d["q"].push_back(f.device.q[i]);
+      d["qd"].push_back(f.device.qd[i]);
+    }
+    auto vec = [](const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); };
+    d["contact_force"] = vec(f.contact.force);
+    d["proxy"] = vec(f.contact.proxy);
+    d["device"] = vec(f.contact.device);
+    d["depth"] = f.contact.depth;
+    d["constraints"] = f.contact.num_constraints;
+    d["region"] = haptic::RegionName(f.contact.region);
+    d["proxy_stuck"] = f.contact.proxy_stuck;
+    d["fade_force"] = vec(f.contact.fade_force);
+    d["model_swaps"] = static_cast<int64_t>(f.model_swaps);
+    d["last_swap_t"] = f.last_swap_t;
+    Json w = Json::array();
+    for (long k = std::max(0L, fk - 50); k <= fk; ++k) {
+      const HapticSample& h = trace_[k];
+      w.push_back(Json::array({h.t, h.force_in_robot.norm(), h.x_in_robot.x(), h.x_in_robot.y(),
+                               h.x_in_robot.z(), h.depth, static_cast<int>(h.region),
+                               static_cast<int>(h.constraints)}));
+    }
+    d["window_columns"] = Json::array({"t", "f", "x", "y", "z", "depth", "region", "constraints"});
+    d["window"] = std::move(w);
+    r.fault_detail = std::move(d);
   }
   // The report stage (session_report.h): the trace analysed against the session's description.
   if (r.haptics_ran)

@@ -71,7 +71,16 @@
 #include "sim/simulated_wam_device.h"
 #include "transport/dds_participant.h"
 
+namespace tp::transport {
+class UserStatePublisher;
+namespace foxglove {
+class FoxgloveLiveView;
+}  // namespace foxglove
+}  // namespace tp::transport
+
 namespace tp::station {
+
+class OtherUsers;
 
 struct StationOptions {
   std::string name = "station";  // for logs and the report
@@ -107,8 +116,17 @@ struct StationOptions {
   bool head_loop = true;
   std::string out_dir;       // overlay video and snapshots; empty: none written
   int snapshot_every = 120;  // overlay frames between PNG snapshots
-  bool quiet = false;        // no event lines on stderr
-  void Check() const;        // throws InputError naming the field
+  // Collaboration (issue 19): this user's state (head, held laptop, contact force, status, in the
+  // shared world frame through the site's placement) published on tp_user_state at user_state_hz,
+  // and the other stations' taken: their laptops drawn in the overlay (other_users.h), counted in
+  // the report. 0: off.
+  double user_state_hz = 100;
+  // The Foxglove live view (issue 18 part 5, transport/foxglove/foxglove_live_view.h): -1 off, 0
+  // any free port, else the port; on foxglove_address (loopback unless the user says otherwise).
+  int foxglove_port = -1;
+  std::string foxglove_address = "127.0.0.1";
+  bool quiet = false;  // no event lines on stderr
+  void Check() const;  // throws InputError naming the field
   // The head dataset in effect ("" when none).
   std::string HeadDataset() const;
 };
@@ -146,6 +164,8 @@ class Station {
   const StationOptions& options() const { return options_; }
   // The collision model mesh last built (copy), for checks.
   haptic::TriangleMesh LastModelMesh() const;
+  // The Foxglove live view's port (-1 when off).
+  int foxglove_port() const;
 
  private:
   void DdsThread();
@@ -153,7 +173,12 @@ class Station {
   void HapticThread();
   void VisionThread();
   void OverlayThread();
+  void UserStateThread();
+  void LiveViewThread();
   void Event(const std::string& line);
+  void UserEvent(const std::string& line);
+  template <typename F>
+  void PublishLive(F&& publish);
   static double Now();
 
   StationOptions options_;
@@ -167,9 +192,18 @@ class Station {
   std::vector<HapticSample> trace_;  // preallocated; written by the haptic thread only
   std::atomic<long> trace_n_{0};
   std::atomic<long> fault_tick_{-1};  // the first tick with a fault latched (haptic thread)
-  std::vector<double> phase_end_;     // hand segment ends (s)
-  double run_s_ = 0;                  // haptic loop run time (s of tick time)
-  double cycle_s_ = 0;                // one docking cycle of the site's user path (s)
+  // What the loop saw at the tick a fault latched (written once by the haptic thread before it
+  // publishes fault_tick_; read after): for the report's haptics.fault_detail.
+  struct FaultSnapshot {
+    haptic::DeviceState device;
+    haptic::ContactState contact;
+    long model_swaps = 0;
+    double last_swap_t = 0;
+  };
+  FaultSnapshot fault_snapshot_;
+  std::vector<double> phase_end_;  // hand segment ends (s)
+  double run_s_ = 0;               // haptic loop run time (s of tick time)
+  double cycle_s_ = 0;             // one docking cycle of the site's user path (s)
 
   std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
   std::atomic<long> swaps_seen_{0};
@@ -192,7 +226,14 @@ class Station {
   std::unique_ptr<VisionResult> vision_result_;
   uint64_t vision_seq_ = 0;
 
+  // Collaboration and the live view (non-RT threads; others_ under mu_).
+  std::unique_ptr<transport::UserStatePublisher> user_pub_;
+  std::unique_ptr<OtherUsers> others_;
+  std::unique_ptr<transport::foxglove::FoxgloveLiveView> live_view_;
+  std::atomic<int64_t> live_errors_{0};
+
   std::thread dds_thread_, builder_thread_, haptic_thread_, vision_thread_, overlay_thread_;
+  std::thread user_thread_, live_thread_;
 };
 
 }  // namespace tp::station

@@ -96,6 +96,13 @@ sleep 6
 node[t2]=$(start_node t2 "_restarted")
 pids+=("${node[t2]}")
 echo "[demo] node t2 restarted"
+# The remote site's view of the local users (issue 19): the laptops and heads the stations publish
+# on tp_user_state, drawn into a recorded frame of a remote camera.
+"$build/bin/tp_remote_view" --dataset "$out/docking_remote" --frame 0 --camera cam2 --duration 3 \
+  --domain "$domain" --partition "$partition" --min-stations 2 --quiet --out "$sess/remote_view.png" \
+  >"$sess/remote_view.log" 2>&1 ||
+  echo "[demo] tp_remote_view saw fewer than 2 users (see $sess/remote_view.log)"
+echo "[demo] the remote site's view of the local users: $sess/remote_view.png"
 
 rc1=0
 rc2=0

@@ -128,6 +128,35 @@ def recording_section(out, metrics, body):
         + table(rows, ["topic", "schema", "encoding", "messages"]))
 
 
+def collaboration_section(out, metrics):
+    """The users' states between the stations and the remote site's view of them (issue 19)."""
+    rows = []
+    for name, s in metrics["stations"].items():
+        lat = s.get("user_state_latency_ms")
+        if lat is None:
+            continue
+        rec = s.get("user_states_received") or {}
+        rows.append([name, s.get("user_states_published"), ", ".join(f"{k}: {v}" for k, v in rec.items()) or "none",
+                     fmt(lat.get("p50")), fmt(lat.get("p95")), fmt(lat.get("max")), s.get("user_states_rejected"),
+                     s.get("other_users_drawn_frames")])
+    if not rows:
+        return []
+    body = ["<h2>Collaboration: the users' states</h2>" + table(
+        rows, ["station", "states published", "states received (per station)", "publish to take p50 (ms)",
+               "p95 (ms)", "max (ms)", "rejected", "overlay frames drawing another user"]) +
+        "<p>Each station publishes its user's head, held laptop, contact force and status on <code>tp_user_state</code> "
+        "(100 Hz, best effort, 0.5 s liveliness) in the shared world frame; each other station takes them and draws the "
+        "other users' laptops in its overlay. Both demo stations run the same site and docking path, so their laptops "
+        "coincide in the world.</p>"]
+    sess = os.path.join(out, "session")
+    view = load_json(os.path.join(sess, "remote_view.json"))
+    if os.path.exists(os.path.join(sess, "remote_view.png")):
+        n = len(view.get("stations", [])) if isinstance(view, dict) else 0
+        body.append(f"<h3>The remote site's view of the local users (<code>tp_remote_view</code>, {n} users)</h3>"
+                    "<img src='session/remote_view.png' width='640'>")
+    return body
+
+
 def main(out):
     sess = os.path.join(out, "session")
     stations = {}
@@ -170,6 +199,14 @@ def main(out):
             "overlay_frames": o["frames"], "events": r["scene"]["events"],
             "regions_received": r["scene"]["regions_received"], "rejected": r["scene"]["model_rejected"] + r["scene"]["transport_rejected"],
         }
+        us = r.get("user_state")
+        if us:  # collaboration (issue 19): this user's state out, the other users' in
+            metrics["stations"][name].update({
+                "user_state_latency_ms": us.get("latency_ms"), "user_states_published": us.get("published"),
+                "user_states_received": us.get("received"), "user_states_rejected": us.get("rejected"),
+                "user_events": us.get("events"),
+                "other_users_drawn_frames": o.get("other_users_drawn_frames"),
+            })
         trace = read_csv(os.path.join(sess, f"{name}_haptics.csv"))
         if trace:
             png = f"fig9_{name}.png"
@@ -313,6 +350,7 @@ def main(out):
              "translation error median (mm)"]))
     if os.path.exists(os.path.join(ep, "fig8.png")):
         body.append("<h2>Fig 8: pose accuracy</h2><img src='eval_pose/fig8.png' width='800'>")
+    body.extend(collaboration_section(out, metrics))
     body.extend(recording_body)
     body.append("<h2>Timing of every stage</h2>" + table(timing, ["where", "stage", "p50 (ms)", "p95 (ms)", "n"]))
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>tele-presence demo</title><style>"

@@ -58,6 +58,7 @@ void SampleFromWire(const tp_dds_UserState& s, UserStateSample* out) {
   out->sequence = s.sequence_number;
   out->source_wall_ns = s.source_wall_ns;
   out->send_mono_ns = s.send_mono_ns;
+  out->head_known = s.head_known;
   out->world_from_head = PoseFromWire(s.world_from_head);
   out->world_from_object = PoseFromWire(s.world_from_object);
   out->shape = static_cast<HeldShape>(static_cast<int>(s.shape));
@@ -201,6 +202,7 @@ UserStateReject UserStatePublisher::Publish(const UserStateSample& sample) {
   w.station_id = const_cast<char*>(s.station_id.c_str());
   w.sequence_number = ++sequence_;
   w.source_wall_ns = s.source_wall_ns != 0 ? s.source_wall_ns : RealtimeNs();
+  w.head_known = s.head_known;
   PoseToWire(s.world_from_head, &w.world_from_head);
   PoseToWire(s.world_from_object, &w.world_from_object);
   w.shape = static_cast<tp_dds_UserShapeKind>(static_cast<int>(s.shape));
@@ -271,6 +273,10 @@ UserStateSubscriber::UserStateSubscriber(const DdsParticipant& participant,
     topic_ = CreateUserStateTopic(participant);
     Qos qos;
     ApplyUserStateQos(qos.get());
+    // A station's own states (its publisher on the same participant) are not delivered to its own
+    // reader: they are expected, not bad input. A sample that still claims our id comes from
+    // another participant and is rejected as kOwnStation.
+    dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
     reader_ = DdsCheck(dds_create_reader(participant.subscriber(), topic_, qos.get(), nullptr),
                        std::string("dds_create_reader(") + kUserStateTopic + ")");
     DdsCheck(dds_set_status_mask(reader_, DDS_LIVELINESS_CHANGED_STATUS |

@@ -79,7 +79,8 @@ struct UserStateSample {
   uint64_t sequence = 0;       // set by UserStatePublisher::Publish (1, 2, ...)
   int64_t source_wall_ns = 0;  // CLOCK_REALTIME ns when measured; 0: Publish stamps it
   int64_t send_mono_ns = 0;    // CLOCK_MONOTONIC ns, set by Publish just before the write
-  Rigid3d world_from_head;
+  bool head_known = true;      // false: no head pose (no head camera, or not registered yet)
+  Rigid3d world_from_head;     // unused when !head_known
   Rigid3d world_from_object;
   HeldShape shape = HeldShape::kNone;
   Eigen::Vector3d box_half_extents = Eigen::Vector3d::Zero();  // m (kBox)

@@ -238,6 +238,7 @@ TEST(UserStateDds, RoundTripOfEveryField) {
   EXPECT_LE(got.sequence, static_cast<uint64_t>(pub.stats().published));
   EXPECT_EQ(got.source_wall_ns, sent.source_wall_ns);
   EXPECT_GT(got.send_mono_ns, 0);
+  EXPECT_TRUE(got.head_known);
   EXPECT_EQ(got.world_from_head.translation, sent.world_from_head.translation);
   EXPECT_EQ(got.world_from_head.rotation.coeffs(), sent.world_from_head.rotation.coeffs());
   EXPECT_EQ(got.world_from_object.translation, sent.world_from_object.translation);
@@ -260,11 +261,13 @@ TEST(UserStateDds, RoundTripOfEveryField) {
   mesh.source_wall_ns = 0;
   mesh.status = UserStatus::kHolding;
   mesh.status_message = "";
+  mesh.head_known = false;  // a station without a head camera
   const int64_t before = RealtimeNs();
   ASSERT_TRUE(PollUntil(
       sub, [&] { return sub.latest().at("station_a").state.shape == HeldShape::kMesh; },
       kFunctionalTimeoutS, [&] { pub.Publish(mesh); }));
   EXPECT_EQ(sub.latest().at("station_a").state.mesh_id, "laptop_v2");
+  EXPECT_FALSE(sub.latest().at("station_a").state.head_known);
   EXPECT_EQ(sub.latest().at("station_a").state.status, UserStatus::kHolding);
   EXPECT_GE(sub.latest().at("station_a").state.source_wall_ns, before);
   EXPECT_EQ(sub.stats().rejected, 0);

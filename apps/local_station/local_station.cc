@@ -85,6 +85,12 @@ int main(int argc, char** argv) {
       "run time after haptics start (0: until the docking is over, or a signal without haptics)");
   args.AddString("--report", &report, "FILE", "write the report JSON to FILE");
   args.AddFlag("--json", &json, "print the report JSON on stdout");
+  args.AddDouble("--user-state-hz", &o.user_state_hz, "HZ",
+                 "publish this user's state on tp_user_state and take the others' (0: off)");
+  args.AddInt("--foxglove", &o.foxglove_port, "PORT",
+              "serve the Foxglove live view on ws://ADDRESS:PORT (0: any free port; -1: off)");
+  args.AddString("--foxglove-address", &o.foxglove_address, "ADDR",
+                 "the live view's address (loopback unless you say otherwise)");
   args.AddFlag("--quiet", &o.quiet, "no progress or event lines on stderr");
   if (const int code = args.Parse(argc, argv); code >= 0) return code;
   if (duration < 0 || wait_model <= 0 || min_backgrounds < 0) {
@@ -116,6 +122,9 @@ int main(int argc, char** argv) {
     o.haptic_rig = MakeSimulatedRig;
     Station station(o);
     station.Start();
+    if (station.foxglove_port() >= 0)
+      std::fprintf(stderr, "[%s] Foxglove live view: ws://%s:%d\n", o.name.c_str(),
+                   o.foxglove_address.c_str(), station.foxglove_port());
     const auto t_start = std::chrono::steady_clock::now();
     auto elapsed = [&] {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

@@ -64,9 +64,11 @@ ProjectedUser ProjectUser(const transport::UserStateSample& state, bool alive,
       u.box_corners[i] = ProjectPoint(camera, cam_from_world, state.world_from_object * corners[i]);
   }
   u.object_center = ProjectPoint(camera, cam_from_world, state.world_from_object.translation);
-  u.head = ProjectPoint(camera, cam_from_world, state.world_from_head.translation);
-  u.gaze_end = ProjectPoint(camera, cam_from_world,
-                            state.world_from_head * Eigen::Vector3d(0, 0, kGazeLengthM));
+  if (state.head_known) {  // else head and gaze stay not in front (null in the JSON)
+    u.head = ProjectPoint(camera, cam_from_world, state.world_from_head.translation);
+    u.gaze_end = ProjectPoint(camera, cam_from_world,
+                              state.world_from_head * Eigen::Vector3d(0, 0, kGazeLengthM));
+  }
   return u;
 }
 
@@ -119,25 +121,28 @@ void DrawUser(const transport::UserStateSample& state, const ProjectedUser& p,
                   color, 2, image);
   }
   if (label_at.x < 0 && p.object_center.in_front) label_at = ToCv(p.object_center.pixel);
-  // Head: frustum, line of sight, marker.
-  const Rigid3d& wh = state.world_from_head;
-  const Eigen::Vector3d eye = wh.translation;
-  const double w = kFrustumHalfW, h = kFrustumHalfH, d = kFrustumDepthM;
-  const Eigen::Vector3d far[4] = {wh * Eigen::Vector3d(-w, -h, d), wh * Eigen::Vector3d(w, -h, d),
-                                  wh * Eigen::Vector3d(w, h, d), wh * Eigen::Vector3d(-w, h, d)};
-  for (int i = 0; i < 4; ++i) {
-    DrawSegment(camera, cam_from_world, eye, far[i], color, 1, image);
-    DrawSegment(camera, cam_from_world, far[i], far[(i + 1) % 4], color, 1, image);
-  }
-  DrawSegment(camera, cam_from_world, eye, wh * Eigen::Vector3d(0, 0, kGazeLengthM), color, 1,
-              image);
-  if (p.head.in_front) {
-    cv::circle(*image, ToCv(p.head.pixel), 6, color, 2, cv::LINE_AA);
-    cv::drawMarker(*image, ToCv(p.head.pixel), color, cv::MARKER_CROSS, 10, 1);
+  // Head: frustum, line of sight, marker (only a head the station knows).
+  if (state.head_known) {
+    const Rigid3d& wh = state.world_from_head;
+    const Eigen::Vector3d eye = wh.translation;
+    const double w = kFrustumHalfW, h = kFrustumHalfH, d = kFrustumDepthM;
+    const Eigen::Vector3d far[4] = {wh * Eigen::Vector3d(-w, -h, d), wh * Eigen::Vector3d(w, -h, d),
+                                    wh * Eigen::Vector3d(w, h, d), wh * Eigen::Vector3d(-w, h, d)};
+    for (int i = 0; i < 4; ++i) {
+      DrawSegment(camera, cam_from_world, eye, far[i], color, 1, image);
+      DrawSegment(camera, cam_from_world, far[i], far[(i + 1) % 4], color, 1, image);
+    }
+    DrawSegment(camera, cam_from_world, eye, wh * Eigen::Vector3d(0, 0, kGazeLengthM), color, 1,
+                image);
+    if (p.head.in_front) {
+      cv::circle(*image, ToCv(p.head.pixel), 6, color, 2, cv::LINE_AA);
+      cv::drawMarker(*image, ToCv(p.head.pixel), color, cv::MARKER_CROSS, 10, 1);
+    }
   }
   if (label_at.x >= 0 || label_at.y >= 0) {
     std::string text = p.station_id;
     if (state.shape == transport::HeldShape::kMesh) text += " [" + state.mesh_id + "]";
+    if (!state.head_known) text += " (no head pose)";
     if (!p.alive) text += " (lost)";
     const cv::Point at(label_at.x - 10, label_at.y - 10);
     cv::putText(*image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3,
