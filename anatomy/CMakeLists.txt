@@ -23,3 +23,12 @@ target_include_directories(tp_ct_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
 target_compile_definitions(tp_ct_registration PRIVATE ${PCL_DEFINITIONS})
 tp_test(NAME ct_registration_tests SRCS ct_registration_test.cc
   DEPS tp_ct_registration tp_patient_view tp_ct_anatomy)
+
+# Layered tissue haptics from the CT (issue 16 part 4): the surgery tissue config and the layers'
+# signed distance grids (haptic_ctrl/tissue_sdf.h); the evaluation tool drives the simulated WAM.
+tp_library(NAME tp_ct_tissue SRCS tissue_model.cc DEPS tp_ct_anatomy tp_haptic_ctrl)
+target_compile_definitions(tp_ct_tissue PRIVATE
+  TP_ANATOMY_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
+tp_test(NAME anatomy_tissue_tests SRCS tissue_model_test.cc DEPS tp_ct_tissue)
+tp_binary(NAME tp_tissue_haptics SRCS tissue_haptics_benchmark.cc DEPS tp_ct_tissue tp_sim)
+target_compile_definitions(tp_tissue_haptics PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

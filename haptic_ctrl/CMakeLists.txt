@@ -25,3 +25,10 @@ tp_test(NAME compensation_io_test SRCS compensation_io_test.cc DEPS tp_haptic_ct
 # binary because it counts allocations (core/malloc_counter.h).
 target_sources(tp_haptic_ctrl PRIVATE delayed_coupling.cc)
 tp_test(NAME haptic_delayed_coupling_test SRCS delayed_coupling_test.cc DEPS tp_haptic_ctrl)
+# Layered tissue contact of the surgery probe (issue 16 part 4): signed distance grids, the
+# passivity observer / controller, the probe's controller and the press harness; the allocation
+# test is its own binary (core/malloc_counter.h).
+target_sources(tp_haptic_ctrl PRIVATE tissue_sdf.cc tissue_contact.cc tissue_controller.cc
+  tissue_press.cc)
+tp_test(NAME haptic_tissue_tests SRCS tissue_contact_test.cc DEPS tp_haptic_ctrl tp_sim)
+tp_test(NAME haptic_tissue_alloc_test SRCS tissue_alloc_test.cc DEPS tp_haptic_ctrl tp_sim)

@@ -18,7 +18,7 @@ declare -A ALLOWED=(
   [haptic_ctrl]="core/ calib/"
   [sim]="core/ calib/ datasets/ haptic_ctrl/"
   [local_station]="core/ calib/ datasets/ acquisition/point_region.h transport/ haptic_ctrl/ sim/"
-  [anatomy]="core/ calib/"
+  [anatomy]="core/ calib/ haptic_ctrl/"
 )
 # fuzz/ (issue 17) sits above every layer like apps/: its fuzz targets feed the parsers of all of
 # them, so it is not in the table.
