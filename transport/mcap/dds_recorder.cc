@@ -6,7 +6,8 @@
 #include <sstream>
 
 #include "core/check.h"
-#include "tp_transport.h"  // generated from transport/idl/tp_transport.idl
+#include "tp_transport.h"   // generated from transport/idl/tp_transport.idl
+#include "tp_user_state.h"  // generated from transport/idl/tp_user_state.idl
 #include "transport/qos_profiles.h"
 #include "transport/ros2/ros2_types.h"
 
@@ -26,6 +27,8 @@ const std::map<std::string, KnownType>& KnownTypes() {
     for (const dds_topic_descriptor_t* d : {&tp_dds_Region_desc, &tp_dds_RegionRemoved_desc,
                                             &tp_dds_RigCalibration_desc, &tp_dds_NodeStatus_desc})
       m[d->m_typename] = {d, d->m_typename, "omgidl", TpTransportIdl(), false};
+    m[tp_dds_UserState_desc.m_typename] = {&tp_dds_UserState_desc, tp_dds_UserState_desc.m_typename,
+                                           "omgidl", TpUserStateIdl(), false};
     for (const ros2::Ros2TypeInfo& t : ros2::Ros2Types())
       m[t.desc->m_typename] = {t.desc, t.ros_name, "ros2msg", ros2::Ros2MsgSchema(t.ros_name),
                                true};

@@ -41,6 +41,8 @@ namespace tp::transport::mcap {
 
 // The text of transport/idl/tp_transport.idl (embedded at build time).
 const std::string& TpTransportIdl();
+// The text of transport/idl/tp_user_state.idl (the users' states, issue 19), likewise.
+const std::string& TpUserStateIdl();
 
 struct RecorderOptions {
   // Topics to record, as named in the file ("/tf", "tp_regions"); an entry ending in '*' matches

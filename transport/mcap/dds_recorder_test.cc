@@ -34,6 +34,8 @@ TEST(McapRecorderOptions, CheckNamesTheField) {
   EXPECT_FALSE(TpTransportIdl().empty());
   EXPECT_NE(TpTransportIdl().find("module tp_dds"), std::string::npos)
       << "the omgidl schema is the text of tp_transport.idl";
+  EXPECT_NE(TpUserStateIdl().find("struct UserState"), std::string::npos)
+      << "the users' states are recorded with the text of tp_user_state.idl";
 }
 
 }  // namespace
