@@ -32,3 +32,12 @@ target_sources(tp_haptic_ctrl PRIVATE tissue_sdf.cc tissue_contact.cc tissue_con
   tissue_press.cc)
 tp_test(NAME haptic_tissue_tests SRCS tissue_contact_test.cc DEPS tp_haptic_ctrl tp_sim)
 tp_test(NAME haptic_tissue_alloc_test SRCS tissue_alloc_test.cc DEPS tp_haptic_ctrl tp_sim)
+# Other users' held objects as moving obstacles of the haptic loop (issue 19 part 2, touch):
+# box-box contact, the lock-free obstacle hand-off, the two-user delay test; the allocation test
+# and the Step benchmark are their own binaries.
+target_sources(tp_haptic_ctrl PRIVATE moving_obstacles.cc)
+tp_test(NAME haptic_obstacle_tests SRCS moving_obstacles_test.cc DEPS tp_haptic_ctrl tp_sim)
+tp_test(NAME haptic_obstacle_alloc_test SRCS moving_obstacles_alloc_test.cc
+  DEPS tp_haptic_ctrl tp_sim)
+tp_benchmark(NAME haptic_obstacle_benchmark SRCS moving_obstacles_benchmark.cc
+  DEPS tp_haptic_ctrl tp_sim)

@@ -103,6 +103,7 @@ void HapticControllerConfig::Check(const std::string& ctx) const {
                   ctx << ": null_kp, null_kd must be >= 0");
   TP_THROW_UNLESS(q_rest.allFinite(), ctx << ": q_rest must be finite");
   contact_config.Check(ctx + ".contact_config");
+  obstacle_config.Check(ctx + ".obstacle_config");
 }
 
 namespace {
@@ -125,7 +126,14 @@ HapticController::HapticController(const WamModel& model, const Compensation& co
     : model_(model),
       comp_(Checked(comp)),
       config_(Checked(config)),
-      renderer_(config.contact_config) {}
+      renderer_(config.contact_config),
+      obstacle_renderer_(
+          [&] {
+            ObstacleConfig o = config.obstacle_config;
+            o.sample_period = 1.0 / config.rate_hz;
+            return o;
+          }(),
+          config.contact_config.laptop_size) {}
 
 WamVector HapticController::GravityEstimate(const WamVector& q) const noexcept {
   return GravityRegressor(model_, q) * comp_.gravity_k;
@@ -164,6 +172,7 @@ const StepOutput& HapticController::Step(const DeviceState& s) noexcept {
   if (clear_requested_.exchange(false, std::memory_order_acq_rel)) {
     faults_.store(kFaultNone, std::memory_order_release);
     proxy_reset_ = true;
+    obstacles_reset_ = true;
   }
   // Inputs from other threads.
   double mstamp = 0;
@@ -171,6 +180,9 @@ const StepOutput& HapticController::Step(const DeviceState& s) noexcept {
     ++model_swaps_;
   }
   model_stamp_ = mstamp;
+  const ObstacleSet* obstacle_set = nullptr;
+  // A new set is remembered until the obstacle renderer runs (not while faulted).
+  obstacles_pending_ |= obstacles_in_.Acquire(&obstacle_set);
   out_.have_model = model_now_ != nullptr;
   {
     Eigen::Matrix3d R;
@@ -221,6 +233,22 @@ const StepOutput& HapticController::Step(const DeviceState& s) noexcept {
     out_.contact = ContactState();
     out_.contact.device = out_.contact.proxy = x_s;
     proxy_reset_ = true;
+  }
+  // Moving obstacles (moving_obstacles.h), only while there are any (no cost otherwise).
+  if (config_.contact && (obstacle_set->count > 0 || obstacle_renderer_.tracked() > 0)) {
+    const Eigen::Vector3d p_static = model_now_ != nullptr ? out_.contact.proxy : x_s;
+    if (obstacles_reset_) {
+      obstacle_renderer_.Reset(p_static);
+      obstacles_reset_ = false;
+    }
+    out_.obstacles =
+        obstacle_renderer_.Step(obstacle_set, obstacles_pending_, s.t, p_static, x_s, xd_s);
+    obstacles_pending_ = false;
+    f_r += R_rs_ * out_.obstacles.force;
+  } else if (out_.obstacles.count != 0) {
+    out_.obstacles.count = 0;
+    out_.obstacles.force.setZero();
+    out_.obstacles.proxy = x_s;
   }
   out_.force_in_robot = f_r;
   out_.tau_contact = Jv.transpose() * f_r;

@@ -6,6 +6,7 @@
 // TORQUE (one Step, q and qd from the device):
 //   x = station_from_robot * p_tool(q),  xdot = R_station_from_robot Jv(q) qd
 //   F = ContactRenderer::Step(model, x, xdot)            (station frame, contact.h)
+//     + ObstacleRenderer::Step(...).force               (other users' boxes, moving_obstacles.h)
 //   tau = Jv^T R_robot_from_station F + g^(q) + f^(qd) + r^(q) + tau_null
 // g^ = psi(q) K^ (identified gravity, identification.h), f^ the friction model (friction.h) with
 // the identified V, S, r^ the ripple tables (ripple.h), tau_null = (I - Jv^T Jv^+T)(-Kn (q -
@@ -36,6 +37,7 @@
 #include "haptic_ctrl/contact.h"
 #include "haptic_ctrl/friction.h"
 #include "haptic_ctrl/identification.h"
+#include "haptic_ctrl/moving_obstacles.h"
 #include "haptic_ctrl/ripple.h"
 #include "haptic_ctrl/wam_model.h"
 
@@ -110,6 +112,8 @@ struct HapticControllerConfig {
   double null_kp = 0.0, null_kd = 0.0;          // posture term gains (N m/rad, N m s/rad)
   WamVector q_rest{0.0, 0.0, 0.0, 1.5};
   ContactConfig contact_config;
+  // Other users' held objects (moving_obstacles.h); its sample_period is replaced by 1 / rate_hz.
+  ObstacleConfig obstacle_config;
   // Throws tp::InputError naming `context` and the field.
   void Check(const std::string& context) const;
 };
@@ -132,9 +136,13 @@ struct StepOutput {
   bool saturated = false;
   double saturation_scale = 1.0;
   bool have_model = false;
-  ContactState contact;  // station frame
+  ContactState contact;  // station frame; the static model's part (force: without obstacles)
+  // The moving obstacles' part (moving_obstacles.h): per-obstacle forces on this user (station
+  // frame; publish them as contact_force), their sum, the pushed proxy. count == 0 when none.
+  ObstacleState obstacles;
   Eigen::Vector3d x_in_robot = Eigen::Vector3d::Zero();
-  Eigen::Vector3d force_in_robot = Eigen::Vector3d::Zero();  // contact force on the user
+  // Contact force on the user: contact.force + obstacles.force, robot frame.
+  Eigen::Vector3d force_in_robot = Eigen::Vector3d::Zero();
   WamVector tau_contact = WamVector::Zero(), tau_gravity = WamVector::Zero(),
             tau_friction = WamVector::Zero(), tau_ripple = WamVector::Zero();
 };
@@ -156,6 +164,15 @@ class HapticController {
     models_.Publish(std::move(model), stamp);
   }
   void CollectRetiredModels() { models_.Collect(); }
+  // Other users' held objects (moving_obstacles.h), station frame, stamps on DeviceState::t's
+  // clock: replaces the whole set (an id absent from it fades out). One producer thread, ~100 Hz;
+  // lock-free (triple buffer), no allocation. Keeps the first kMaxObstacles valid boxes and
+  // returns how many; the rest are counted (obstacle_exchange().refused_capacity(),
+  // rejected_invalid()).
+  int SetObstacles(const ObstacleBox* boxes, int n) noexcept {
+    return obstacles_in_.Publish(boxes, n);
+  }
+  const ObstacleExchange& obstacle_exchange() const { return obstacles_in_; }
 
   // Clears latched faults (non-RT; takes effect at the next Step) and re-places the proxy.
   void ClearFault() noexcept { clear_requested_.store(true, std::memory_order_release); }
@@ -177,6 +194,9 @@ class HapticController {
   Compensation comp_;
   HapticControllerConfig config_;
   ContactRenderer renderer_;
+  ObstacleRenderer obstacle_renderer_;
+  ObstacleExchange obstacles_in_;
+  bool obstacles_reset_ = true, obstacles_pending_ = false;
   ModelExchange models_;
   PoseMailbox pose_;
   const CollisionModel* model_now_ = nullptr;
