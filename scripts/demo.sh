@@ -72,9 +72,11 @@ for t in t0 t1 t2; do
 done
 
 echo "[demo] local stations: 'station' (vision + overlay + haptics) and 'station2' (haptics), ${session_s} s"
+# DEMO_FOXGLOVE_PORT=8765: the first station also serves its live view (Foxglove: Open connection ->
+# Foxglove WebSocket -> ws://localhost:8765) while the session runs.
 "$build/bin/local_station" --site "$site" --name station --domain "$domain" --partition "$partition" --min-backgrounds 3 \
   --head "$out/headcam_session" --out "$sess" --duration "$session_s" --report "$sess/station.json" \
-  2>"$sess/station.log" &
+  ${DEMO_FOXGLOVE_PORT:+--foxglove "$DEMO_FOXGLOVE_PORT"} 2>"$sess/station.log" &
 st1=$!
 pids+=("$st1")
 "$build/bin/local_station" --site "$site" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
