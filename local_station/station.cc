@@ -218,24 +218,22 @@ Station::Station(const StationOptions& options)
 
 Station::~Station() { Stop(); }
 
-void Station::Event(const std::string& line) {
+void Station::Event(const std::string& line) { Event(line, &StationReport::node_events); }
+
+void Station::Event(const std::string& line, std::vector<std::string> StationReport::*log) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     char b[32];
     std::snprintf(b, sizeof b, "t=%.2fs ", Now() - t0_);
-    report_.node_events.push_back(b + line);
+    (report_.*log).push_back(b + line);
   }
   if (!options_.quiet) std::fprintf(stderr, "[%s] %s\n", options_.name.c_str(), line.c_str());
 }
 
-void Station::UserEvent(const std::string& line) {
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    char b[32];
-    std::snprintf(b, sizeof b, "t=%.2fs ", Now() - t0_);
-    report_.user_events.push_back(b + line);
-  }
-  if (!options_.quiet) std::fprintf(stderr, "[%s] %s\n", options_.name.c_str(), line.c_str());
+Rigid3d Station::ToolPoseAt(const HapticSample& h) const {
+  const SiteConfig& site = options_.site;
+  const Eigen::Matrix3d R = site.robot_from_world.RotationMatrix();
+  return Rigid3d(R, h.x_in_robot.cast<double>() - R * site.tool_from_object.translation);
 }
 
 int Station::foxglove_port() const { return live_view_ ? live_view_->port() : -1; }
@@ -510,8 +508,6 @@ void Station::HapticThread() {
 class Station::ArmToolSource : public ToolPoseSource {
  public:
   ArmToolSource(const Station* station, double max_wait_s) : st_(station), max_wait_s_(max_wait_s) {
-    R_ = st_->options_.site.robot_from_world.RotationMatrix();
-    offset_ = R_ * st_->options_.site.tool_from_object.translation;
     rate_ = st_->options_.site.rate_hz;
   }
   // t: the frame's time on the user's path clock; the tick is the first whose path time reaches
@@ -536,8 +532,7 @@ class Station::ArmToolSource : public ToolPoseSource {
     const long k = lo;
     last_age_s_ =
         st_->haptics_done_.load() || reached() ? 0.0 : std::max(0.0, t - st_->trace_[k].path_t);
-    const Eigen::Vector3d x = st_->trace_[k].x_in_robot.cast<double>();
-    *robot_from_tool = Rigid3d(R_, x - offset_);
+    *robot_from_tool = st_->ToolPoseAt(st_->trace_[k]);
     return true;
   }
   double last_age_s() const { return last_age_s_; }
@@ -545,8 +540,6 @@ class Station::ArmToolSource : public ToolPoseSource {
  private:
   const Station* st_;
   double max_wait_s_, rate_ = 1000;
-  Eigen::Matrix3d R_;
-  Eigen::Vector3d offset_;
   double last_age_s_ = 0;
 };
 
@@ -874,8 +867,6 @@ void Station::UserStateThread() {
   const SiteConfig& site = options_.site;
   const Rigid3d& robot_from_world = site.robot_from_world;
   const Rigid3d world_from_robot = robot_from_world.Inverse();
-  const Eigen::Matrix3d R = robot_from_world.RotationMatrix();
-  const Eigen::Vector3d offset = R * site.tool_from_object.translation;
   transport::UserStateSubscriberOptions so;
   so.own_station_id = options_.name;
   transport::UserStateCallbacks cb;
@@ -891,7 +882,7 @@ void Station::UserStateThread() {
       std::lock_guard<std::mutex> lock(mu_);
       others_->SetAlive(station, alive);
     }
-    UserEvent("user " + station + (alive ? " seen" : " lost"));
+    Event("user " + station + (alive ? " seen" : " lost"), &StationReport::user_events);
   };
   transport::UserStateSubscriber sub(*participant_, so, cb);
   const double period = 1.0 / options_.user_state_hz;
@@ -908,7 +899,7 @@ void Station::UserStateThread() {
     const long n = trace_n_.load(std::memory_order_acquire);
     if (n > 0) {
       const HapticSample& h = trace_[n - 1];
-      const Rigid3d robot_from_tool(R, h.x_in_robot.cast<double>() - offset);
+      const Rigid3d robot_from_tool = ToolPoseAt(h);
       s.world_from_object =
           transport::ToWorld(robot_from_world, robot_from_tool * site.tool_from_object);
       s.contact_force = transport::ForceToWorld(robot_from_world, h.force_in_robot.cast<double>());
@@ -953,8 +944,6 @@ void Station::UserStateThread() {
 void Station::LiveViewThread() {
   const SiteConfig& site = options_.site;
   const Rigid3d world_from_robot = site.robot_from_world.Inverse();
-  const Eigen::Matrix3d R = site.robot_from_world.RotationMatrix();
-  const Eigen::Vector3d offset = R * site.tool_from_object.translation;
   PublishLive([&] { live_view_->PublishStaticTransforms({{"world", "robot", world_from_robot}}); });
   int64_t ticks = 0;
   while (!stop_) {
@@ -963,7 +952,7 @@ void Station::LiveViewThread() {
     const long n = trace_n_.load(std::memory_order_acquire);
     if (n > 0) {
       const HapticSample& h = trace_[n - 1];
-      tf.push_back({"robot", "tool", Rigid3d(R, h.x_in_robot.cast<double>() - offset)});
+      tf.push_back({"robot", "tool", ToolPoseAt(h)});
       PublishLive([&] {
         live_view_->PublishWrench(h.force_in_robot.cast<double>(), Eigen::Vector3d::Zero(),
                                   "robot");

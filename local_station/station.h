@@ -176,7 +176,11 @@ class Station {
   void UserStateThread();
   void LiveViewThread();
   void Event(const std::string& line);
-  void UserEvent(const std::string& line);
+  // Appends "t=..s line" to the report's `log` (node_events by default) and prints it unless quiet.
+  void Event(const std::string& line, std::vector<std::string> StationReport::*log);
+  // The arm's forward kinematics at a trace tick: robot_from_tool, the held object's axes the
+  // world's (the 4-DOF arm has no wrist; the contact renders translation only).
+  Rigid3d ToolPoseAt(const HapticSample& h) const;
   template <typename F>
   void PublishLive(F&& publish);
   static double Now();

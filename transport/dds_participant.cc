@@ -41,6 +41,26 @@ dds_return_t DdsCheck(dds_return_t rc, const std::string& what) {
   return rc;
 }
 
+void TakeDiscoveredWriters(dds_entity_t publication_reader,
+                           const std::function<void(const char* topic, const char* type,
+                                                    const dds_qos_t* qos)>& on_writer) {
+  constexpr int kBatch = 16;
+  for (;;) {
+    void* samples[kBatch] = {};
+    dds_sample_info_t info[kBatch];
+    const dds_return_t n = DdsCheck(dds_take(publication_reader, samples, info, kBatch, kBatch),
+                                    "dds_take(DCPSPublication)");
+    for (int i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto* ep = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+      if (ep->topic_name != nullptr && ep->type_name != nullptr)
+        on_writer(ep->topic_name, ep->type_name, ep->qos);
+    }
+    if (n > 0) dds_return_loan(publication_reader, samples, n);
+    if (n < kBatch) break;
+  }
+}
+
 void DdsOptions::Check() const {
   TP_THROW_UNLESS(domain_id >= 0 && domain_id <= 230,
                   "DDS option 'domain' = " << domain_id << ": must lie in [0, 230]");

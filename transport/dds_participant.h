@@ -15,6 +15,7 @@
 
 #include <dds/dds.h>
 
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -27,6 +28,13 @@ class DdsError : public std::runtime_error {
 
 // Throws DdsError("<what>: <dds_strretcode(rc)>") when rc < 0; returns rc otherwise.
 dds_return_t DdsCheck(dds_return_t rc, const std::string& what);
+
+// Takes every sample waiting on a reader of Cyclone's DCPSPublication built-in topic and calls
+// on_writer(topic name, type name, the writer's QoS) for each valid one with both names set (the
+// discovery step of tp_record and tp_foxglove). Throws DdsError when the take fails.
+void TakeDiscoveredWriters(dds_entity_t publication_reader,
+                           const std::function<void(const char* topic, const char* type,
+                                                    const dds_qos_t* qos)>& on_writer);
 
 // Topic names (one place).
 inline constexpr const char* kRegionsTopic = "tp_regions";

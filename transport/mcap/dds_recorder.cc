@@ -111,21 +111,10 @@ DdsRecorder::~DdsRecorder() {
 }
 
 void DdsRecorder::Discover() {
-  constexpr int kBatch = 16;
-  for (;;) {
-    void* samples[kBatch] = {};
-    dds_sample_info_t info[kBatch];
-    const dds_return_t n = DdsCheck(dds_take(builtin_reader_, samples, info, kBatch, kBatch),
-                                    "dds_take(DCPSPublication)");
-    for (int i = 0; i < n; ++i) {
-      if (!info[i].valid_data) continue;
-      const auto* ep = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
-      if (ep->topic_name != nullptr && ep->type_name != nullptr)
-        AddReader(ep->topic_name, ep->type_name, ep->qos);
-    }
-    if (n > 0) dds_return_loan(builtin_reader_, samples, n);
-    if (n < kBatch) break;
-  }
+  TakeDiscoveredWriters(builtin_reader_,
+                        [this](const char* topic, const char* type, const dds_qos_t* qos) {
+                          AddReader(topic, type, qos);
+                        });
 }
 
 void DdsRecorder::AddReader(const std::string& dds_topic, const std::string& type_name,
