@@ -162,7 +162,11 @@ const ContactState& ContactRenderer::Step(const CollisionModel& model, const Vec
     done = Slide(model, x, prev, n_prev, &p);
   if (!done) Sweep(model, x, &p);
   proxy_ = p;
-  Force(p, x, xdot);
+  // A stuck proxy renders no spring force: in a region whose gains are on without a constraint
+  // (inside the slot) K (p - x) would otherwise be rendered over the whole proxy-device distance
+  // (2026-12-17: 282 N at t = 6.357 s of the demo, proxy 111 mm from the device, torque_limit).
+  Force(state_.proxy_stuck ? x : p, x, xdot);
+  state_.proxy = p;
   Fade(swapped, last_force);
   return state_;
 }
