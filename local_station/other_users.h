@@ -13,12 +13,14 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "haptic_ctrl/moving_obstacles.h"
 #include "local_station/colored_mesh.h"
 #include "transport/user_state.h"
 
@@ -42,8 +44,12 @@ struct OtherUsersStats {
 
 class OtherUsers {
  public:
-  // Notes the newest accepted state of a station (taken at now_s, this host's monotonic s).
-  void Note(const transport::UserStateSample& state, double now_s);
+  // Notes the newest accepted state of a station, taken at now_s and measured at measured_s (both
+  // this host's monotonic s; measured_s <= now_s: the take time less the sample's age by the wall
+  // clocks, MeasuredAt). The velocity of its object is the finite difference over the measured
+  // times of successive states (haptic::ObstacleVelocityEstimator: zero after a gap over 0.1 s).
+  void Note(const transport::UserStateSample& state, double now_s, double measured_s);
+  void Note(const transport::UserStateSample& state, double now_s) { Note(state, now_s, now_s); }
   // The station's liveliness (transport::UserStateCallbacks::on_liveliness).
   void SetAlive(const std::string& station, bool alive);
 
@@ -53,10 +59,21 @@ class OtherUsers {
   // Every key this stage may have drawn (to remove the ones Pieces no longer gives).
   std::vector<uint64_t> Keys() const;
 
+  // The same users as Pieces, as the haptic loop's moving obstacles (the controller's station
+  // frame is the shared world frame: the station places it with SetStationPose(robot_from_world)),
+  // stamped with their measured times and velocities; id = ObstacleId (stable for the session).
+  // At most `capacity`; returns the number written.
+  int Obstacles(double now_s, double max_age_s, haptic::ObstacleBox* out, int capacity) const;
+  // The station an obstacle id stands for ("" when none).
+  std::string StationOfObstacle(int id) const;
+  static int ObstacleId(uint64_t key) { return static_cast<int>(key & ~kOtherUserKeyBit); }
+
   struct User {
     transport::UserStateSample state;
     bool alive = true;
     double received_s = 0;
+    double measured_s = 0;
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // of the held object, world frame, m/s
     uint64_t key = 0;
     std::array<uint8_t, 3> rgb{};
   };
@@ -66,6 +83,34 @@ class OtherUsers {
  private:
   std::map<std::string, User> users_;
   OtherUsersStats stats_;
+  haptic::ObstacleVelocityEstimator velocity_;
+};
+
+// When a received state was measured, on this host's monotonic clock: its take time less its age
+// by the wall clocks (receive_wall_ns - source_wall_ns, the hosts' clocks assumed in step, as
+// NTP/PTP keeps them; a negative age, a clock ahead of ours, counts as 0).
+double MeasuredAt(const transport::ReceivedUserState& r);
+
+// The haptic loop's newest forces from the other users' objects (haptic::ObstacleState, per
+// obstacle id, the controller's station frame = the world frame), handed from the loop's observer
+// to the user-state thread by a sequence lock: one writer that never waits, locks or allocates;
+// readers retry while a write is in progress (the writer takes well under a microsecond).
+class UserForceBoard {
+ public:
+  struct Entry {
+    int id = 0;
+    Eigen::Vector3d force = Eigen::Vector3d::Zero();  // on this user, N
+  };
+  // The loop's observer: the obstacles in contact (in_contact, weight > 0) of `s`.
+  void Write(const haptic::ObstacleState& s) noexcept;
+  // The entries of the last complete write; returns their count (<= kMaxTracked).
+  int Read(std::array<Entry, haptic::kMaxTracked>* out) const noexcept;
+
+ private:
+  std::atomic<uint32_t> seq_{0};
+  std::atomic<int> count_{0};
+  std::array<std::atomic<int>, haptic::kMaxTracked> id_{};
+  std::array<std::atomic<double>, 3 * haptic::kMaxTracked> force_{};
 };
 
 }  // namespace tp::station

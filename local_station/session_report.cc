@@ -65,12 +65,27 @@ TraceAnalysis AnalyzeTrace(const HapticSample* trace, long n, long fault_tick, u
   const double t_last = n > 0 ? trace[n - 1].path_t : 0.0;
   for (int c = 0; c < cycles; ++c) a.cycle_complete[c] = t_last >= (c + 1) * d.cycle_s - 1e-3;
   a.fault_t = fault_tick >= 0 ? fault_tick / d.rate_hz : -1.0;
+  bool in_user_contact = false;
   for (long k = 0; k < n; ++k) {
     const HapticSample& h = trace[k];
+    // Contact with the other users' objects (issue 19): episodes, time and the largest force.
+    const double fu = h.user_force_in_robot.norm();
+    const bool touching = h.user_contacts > 0 && fu > kContactForceN;
+    if (touching) {
+      if (!in_user_contact) {
+        ++a.user_contact_episodes;
+        if (a.user_contact_first_t < 0) a.user_contact_first_t = h.t;
+      }
+      a.user_contact_s += 1.0 / d.rate_hz;
+      a.user_contact_max_force_n = std::max(a.user_contact_max_force_n, fu);
+    }
+    in_user_contact = touching;
     if (cycles > 0 && d.cycle_s > 0) {
       const int c = std::min(cycles - 1, static_cast<int>(h.path_t / d.cycle_s));
       // Felt on the path clock, as the head-camera sequence (and so the seen contact) runs.
-      if (a.felt_touch_t[c] < 0 && h.force_in_robot.norm() > kContactForceN)
+      // The remote scene's part only: a touch of another user's object is not the dock's.
+      if (a.felt_touch_t[c] < 0 &&
+          (h.force_in_robot - h.user_force_in_robot).norm() > kContactForceN)
         a.felt_touch_t[c] = h.path_t;
       const Eigen::Vector3d xw = world_from_robot * h.x_in_robot.cast<double>();
       if (xw[axis] > a.cycle_max_coord[c]) {
@@ -157,6 +172,10 @@ void ApplyTraceAnalysis(const TraceAnalysis& a, StationReport* r) {
   r->cycle_outcome = a.cycle_outcome_text;
   r->docked_cycles = a.docked_cycles;
   r->docking_outcome = a.docking_outcome;
+  r->user_contact_episodes = a.user_contact_episodes;
+  r->user_contact_s = a.user_contact_s;
+  r->user_contact_max_force_n = a.user_contact_max_force_n;
+  r->user_contact_first_t = a.user_contact_first_t;
 }
 
 std::vector<SeenFelt> SeenFeltGaps(const std::vector<double>& seen_t,
@@ -353,6 +372,40 @@ Json StationReportJson(const StationReport& r, const SessionDescription& d) {
   users["rejected_by_reason"] = Json::object();
   for (const auto& [k, v] : r.user_states_rejected_by_reason) users["rejected_by_reason"][k] = v;
   users["events"] = r.user_events;
+  // Touch between the users (issue 19 parts 2 and 4).
+  Json& uc = j["user_contact"];
+  uc["episodes"] = r.user_contact_episodes;
+  uc["contact_s"] = r.user_contact_s;
+  uc["max_force_n"] = r.user_contact_max_force_n;
+  uc["first_t"] = OrNull(r.user_contact_first_t >= 0, r.user_contact_first_t);
+  {
+    // Mismatch |F_mine + F_theirs| (equal and opposite: 0) over the pairs in which either side
+    // feels more than kContactForceN, and over those in which both do (steady contact, where the
+    // delay's onset and release transients are left out); relative to the larger force there.
+    std::vector<double> any, both, relative, t, mine, theirs, mismatch;
+    for (const StationReport::ForcePair& p : r.user_force_pairs) {
+      const double a = p.mine.norm(), b = p.theirs.norm(), m = (p.mine + p.theirs).norm();
+      t.push_back(p.t);
+      mine.push_back(a);
+      theirs.push_back(b);
+      mismatch.push_back(m);
+      if (std::max(a, b) <= kContactForceN) continue;
+      any.push_back(m);
+      if (std::min(a, b) > kContactForceN) {
+        both.push_back(m);
+        relative.push_back(m / std::max(a, b));
+      }
+    }
+    uc["force_pairs"] = static_cast<int64_t>(r.user_force_pairs.size());
+    uc["force_pairs_unmatched"] = r.user_force_pairs_unmatched;
+    uc["force_mismatch_n"] = SummaryJson(any);
+    uc["force_mismatch_steady_n"] = SummaryJson(both);
+    uc["force_mismatch_steady_relative"] = SummaryJson(relative);
+    uc["pairs"]["t"] = SamplesJson(t);
+    uc["pairs"]["mine_n"] = SamplesJson(mine);
+    uc["pairs"]["theirs_n"] = SamplesJson(theirs);
+    uc["pairs"]["mismatch_n"] = SamplesJson(mismatch);
+  }
   Json& live = j["foxglove"];
   live["port"] = r.foxglove_port;
   live["published"] = r.foxglove_published;
@@ -365,7 +418,8 @@ void WriteHapticCsv(const std::string& path, const HapticSample* trace, long n,
                     int every) {
   std::ofstream f(path);
   TP_THROW_UNLESS(f.good(), path << ": cannot write");
-  f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t\n";
+  f << "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t,f_user,"
+       "user_contacts\n";
   const Rigid3d station_from_robot = robot_from_world.Inverse();
   f.precision(6);
   f << std::fixed;
@@ -377,7 +431,8 @@ void WriteHapticCsv(const std::string& path, const HapticSample* trace, long n,
     f << x.x() << "," << x.y() << "," << x.z() << "," << h.depth << ","
       << haptic::RegionName(static_cast<haptic::Region>(h.region)) << ","
       << (h.phase >= 0 && h.phase < static_cast<int>(phases.size()) ? phases[h.phase] : "end")
-      << "," << h.path_t << "\n";
+      << "," << h.path_t << "," << h.user_force_in_robot.norm() << ","
+      << static_cast<int>(h.user_contacts) << "\n";
   }
   TP_THROW_UNLESS(f.good(), path << ": write failed");
 }

@@ -39,10 +39,13 @@ struct HapticSample {
   Eigen::Vector3f force_in_robot = Eigen::Vector3f::Zero();
   Eigen::Vector3f x_in_robot = Eigen::Vector3f::Zero();
   Eigen::Vector3f hand_force_in_robot = Eigen::Vector3f::Zero();  // the handle's force sensor
+  // The part of force_in_robot from the other users' objects (moving obstacles, issue 19).
+  Eigen::Vector3f user_force_in_robot = Eigen::Vector3f::Zero();
   float depth = 0;
   int8_t region = 0;  // haptic::Region
   int8_t phase = -1;  // index into the hand's path (-1 after its end)
   uint8_t constraints = 0;
+  uint8_t user_contacts = 0;  // other users' objects in contact
 };
 
 struct StationReport {
@@ -131,6 +134,20 @@ struct StationReport {
   std::map<std::string, int64_t> user_states_rejected_by_reason;
   std::vector<std::string> user_events;  // "t=3.2s station2 seen", "t=40.1s station2 lost"
   int64_t other_users_drawn_frames = 0;  // overlay frames that drew at least one other user
+  // Touch (the trace analysis: TraceAnalysis's fields of the same names).
+  int user_contact_episodes = 0;
+  double user_contact_s = 0, user_contact_max_force_n = 0, user_contact_first_t = -1;
+  // Equal and opposite: per state received from another station while either touches the other,
+  // the force this user's object felt from it and the force that station's object felt from this
+  // one (its user_contacts), at that station's measured time (this side's force interpolated
+  // between its own published states), world frame.
+  struct ForcePair {
+    double t = 0;  // s since the haptic loop started (HapticSample::wall_t's clock)
+    std::string station;
+    Eigen::Vector3d mine = Eigen::Vector3d::Zero(), theirs = Eigen::Vector3d::Zero();
+  };
+  std::vector<ForcePair> user_force_pairs;
+  int64_t user_force_pairs_unmatched = 0;  // a state outside this side's history (not paired)
   // The Foxglove live view (issue 18 part 5): port served (-1: off), messages published, errors.
   int foxglove_port = -1;
   Json fault_detail;  // the tick a fault latched (Station::Report); null when none
@@ -179,6 +196,11 @@ struct TraceAnalysis {
   double fault_t = -1;          // s of tick time; -1: none
   int fault_cycle = -1;         // on the path clock; -1: none
   int gave_up_cycle = -1;
+  // The other users' objects (issue 19): ticks with one in contact and more than kContactForceN
+  // from them; episodes are runs of such ticks.
+  int user_contact_episodes = 0;
+  double user_contact_s = 0, user_contact_max_force_n = 0;
+  double user_contact_first_t = -1;  // s of tick time; -1: none
 };
 
 // Contact force threshold of the analysis (N): a tick with |F| above it is in contact.
@@ -208,7 +230,8 @@ bool WorstGap(const std::vector<SeenFelt>& cycles, long* gap);
 Json StationReportJson(const StationReport& r, const SessionDescription& session);
 
 // The trace as CSV, every `every`-th tick (Fig 9):
-// t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t
+// t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t,f_user,user_contacts
+// (f_user: |the other users' part of the force|, user_contacts: their objects in contact)
 void WriteHapticCsv(const std::string& path, const HapticSample* trace, long n,
                     const std::vector<std::string>& phases, const Rigid3d& robot_from_world,
                     int every = 5);

@@ -210,8 +210,9 @@ TEST(SessionReportTest, JsonCarriesTheAnalysisUnderTheReportsKeys) {
   const Json j = StationReportJson(r, d);
   std::vector<std::string> top;
   for (auto it = j.begin(); it != j.end(); ++it) top.push_back(it.key());
-  EXPECT_THAT(top, ElementsAre("name", "scene", "model", "haptics", "vision", "overlay",
-                               "seen_felt", "seen_felt_gap_frames", "user_state", "foxglove"));
+  EXPECT_THAT(top,
+              ElementsAre("name", "scene", "model", "haptics", "vision", "overlay", "seen_felt",
+                          "seen_felt_gap_frames", "user_state", "user_contact", "foxglove"));
   // Collaboration (issue 19) and the live view (issue 18 part 5).
   EXPECT_EQ(j["user_state"]["published"], 4500);
   EXPECT_EQ(j["user_state"]["received"]["station2"], 4400);
@@ -238,6 +239,53 @@ TEST(SessionReportTest, JsonCarriesTheAnalysisUnderTheReportsKeys) {
   EXPECT_FALSE(StationReportJson(r, hold)["haptics"].contains("cycles"));
 }
 
+// Touch between users (issue 19). The trace: the other user's laptop pushes 3 N along world z
+// from t = 0.5 to 1.0 s and 6 N from 2.2 to 2.5 s (two episodes, 0.8 s, max 6 N), and 0.3 N
+// (below the 0.5 N contact threshold) at t = 3.0 to 3.2 s; the dock is touched (2 N static) from
+// t = 0.75 s. Known answers: the episodes, time and largest force; the felt touch of cycle 1 is the
+// dock's at 0.75 s, not the user's at 0.5 s. Mismatch over the force pairs: |mine + theirs|.
+TEST(SessionReportTest, ContactWithTheOtherUserAndTheForceMismatch) {
+  const SessionDescription d = TwoCycles();
+  auto trace = Trace(d, 401, DockThenBlock, ForceDockThenBlock);
+  for (HapticSample& h : trace) {
+    const double t = h.t + 1e-9;
+    const double fu = (t >= 0.5 && t < 1.0)   ? 3.0
+                      : (t >= 2.2 && t < 2.5) ? 6.0
+                      : (t >= 3.0 && t < 3.2) ? 0.3
+                                              : 0.0;
+    if (fu == 0) continue;
+    h.user_force_in_robot = (d.robot_from_world.RotationMatrix() * Vec3(0, 0, fu)).cast<float>();
+    h.force_in_robot += h.user_force_in_robot;
+    h.user_contacts = 1;
+  }
+  const TraceAnalysis a = AnalyzeTrace(trace.data(), static_cast<long>(trace.size()), -1, 0, {}, d);
+  EXPECT_EQ(a.user_contact_episodes, 2);
+  EXPECT_NEAR(a.user_contact_s, 0.8, 1e-9);
+  EXPECT_NEAR(a.user_contact_max_force_n, 6.0, 1e-5);
+  EXPECT_NEAR(a.user_contact_first_t, 0.5, 1e-9);
+  EXPECT_NEAR(a.felt_touch_t[0], 0.75, 1e-9);  // the dock's touch, not the other user's
+  StationReport r;
+  ApplyTraceAnalysis(a, &r);
+  // Pairs: equal and opposite (0), 1 N off in steady contact, an onset with one side only (2 N
+  // vs 0: counted in "any", not in "steady"), and both below the threshold (in neither).
+  r.user_force_pairs = {{0.1, "b", Vec3(0, 0, 4), Vec3(0, 0, -4)},
+                        {0.2, "b", Vec3(0, 0, 4), Vec3(0, 0, -3)},
+                        {0.3, "b", Vec3(0, 2, 0), Vec3(0, 0, 0)},
+                        {0.4, "b", Vec3(0, 0, 0.2), Vec3(0, 0, -0.1)}};
+  const Json j = StationReportJson(r, d);
+  const Json& uc = j["user_contact"];
+  EXPECT_EQ(uc["episodes"], 2);
+  EXPECT_NEAR(uc["contact_s"].get<double>(), 0.8, 1e-9);
+  EXPECT_EQ(uc["force_pairs"], 4);
+  EXPECT_EQ(uc["force_mismatch_n"]["n"], 3);
+  EXPECT_NEAR(uc["force_mismatch_n"]["max"].get<double>(), 2.0, 1e-12);
+  EXPECT_EQ(uc["force_mismatch_steady_n"]["n"], 2);
+  EXPECT_NEAR(uc["force_mismatch_steady_n"]["max"].get<double>(), 1.0, 1e-12);
+  EXPECT_NEAR(uc["force_mismatch_steady_n"]["min"].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(uc["force_mismatch_steady_relative"]["max"].get<double>(), 0.25, 1e-12);
+  EXPECT_EQ(uc["pairs"]["mismatch_n"].size(), 4u);
+}
+
 TEST(SessionReportTest, HapticCsvHasTheColumnsAndAnUnwritablePathIsNamed) {
   const SessionDescription d = TwoCycles();
   const auto trace = Trace(d, 10, DockThenBlock, ForceDockThenBlock);
@@ -249,10 +297,12 @@ TEST(SessionReportTest, HapticCsvHasTheColumnsAndAnUnwritablePathIsNamed) {
   std::getline(f, header);
   std::getline(f, row0);
   std::getline(f, row1);
-  EXPECT_EQ(header, "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t");
+  EXPECT_EQ(header,
+            "t,wall_t,fx,fy,fz,f,x_station,y_station,z_station,depth,region,phase,path_t,f_user,"
+            "user_contacts");
   EXPECT_EQ(row0,
             "0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.010000,-0.200000,0.050000,"
-            "0.000000,free_space,approach,0.000000");
+            "0.000000,free_space,approach,0.000000,0.000000,0");
   EXPECT_THAT(row1, ::testing::StartsWith("0.050000,"));  // every 5th tick
   EXPECT_FALSE(std::getline(f, extra));
   const std::string bad = dir + "/no_such_dir/h.csv";

@@ -178,6 +178,16 @@ SiteConfig ParseSite(const std::string& text, const std::string& name,
                                                   << ": must be > 0 s, got "
                                                   << s.user_give_up_after);
   }
+  const std::string task = user.GetString("task", "dock");
+  TP_THROW_UNLESS(task == "dock" || task == "path",
+                  user.Required("task").Location() << ": 'dock' or 'path', got '" << task << "'");
+  s.user_docks = task == "dock";
+  if (!s.user_docks) {
+    TP_THROW_UNLESS(!user.Has("docked_when"), user["docked_when"].Location()
+                                                  << ": only for task 'dock' (this user's task "
+                                                     "is 'path': nothing is judged)");
+    return s;
+  }
   const YamlNode docked = user.Required("docked_when");
   const std::string axis = docked.GetString("axis");
   TP_THROW_UNLESS(axis == "x" || axis == "y" || axis == "z",

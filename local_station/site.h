@@ -23,7 +23,8 @@
 //   phase: NAME}], max_force: N,
 //                    waits_for_tool: {lead_slow: M, lead_stop: M, give_up_after: S,
 //                                     wiggle_m: M},                     # optional; wiggle 0
-//                    docked_when: {axis: y, above: 0.0}}                # world frame
+//                    task: dock,                                      # or path (default dock)
+//                    docked_when: {axis: y, above: 0.0}}                # world frame; dock only
 // Every field is required unless shown with a default in SiteConfig. Errors are tp::InputError
 // naming the file and the field.
 #pragma once
@@ -81,6 +82,9 @@ struct SiteConfig {
   double user_lead_stop = std::numeric_limits<double>::infinity();
   double user_give_up_after = std::numeric_limits<double>::infinity();
   double user_wiggle_m = 0.0;
+  // The user's task: true ("dock", the default) judges each cycle docked or not by docked_when;
+  // false ("path": e.g. a second user who blocks the slot for a while) follows the path only.
+  bool user_docks = true;
   int docked_axis = 1;  // 0 x, 1 y, 2 z: docked when the laptop ends with this coordinate above
   double docked_above = 0.0;
 

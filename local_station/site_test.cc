@@ -8,6 +8,7 @@
 #include "core/check.h"
 #include "core/yaml.h"
 #include "datasets/synthetic/scene.h"
+#include "haptic_ctrl/collision_model.h"
 #include "local_station/session_plan.h"
 #include "local_station/station.h"
 #include "sim/docking_scenario.h"
@@ -145,6 +146,53 @@ TEST(SiteTest, StationRefusesOptionsWithoutASite) {
   }
   o.head_dataset = "none";
   EXPECT_NO_THROW(o.Check());
+}
+
+// The second user's site (the demo's shared task, issue 19 part 4). Known answers from the two
+// shipped site files and the true dock: the task is a path (nothing judged, no docked_when), no
+// head camera, a placement other than the first site's; its laptop, held in front of the slot
+// (hold_block), lies under the first user's laptop where that one comes down the face (its
+// align_slot phase starts at the first site's slide_face end: x = 0, hand at y = -0.195, z = 0.86):
+// their footprints overlap in x and y, its top is below the first laptop's bottom there and above
+// the slot's top (z = 0.805, so the first laptop is stopped before the slot); and at each of its
+// waypoints it is clear of the true dock (no overlapping triangle).
+TEST(SiteTest, SecondUserBlocksTheSlotUnderTheFirstUsersPathClearOfTheDock) {
+  const SiteConfig a = LoadSite(DefaultSitePath());
+  const SiteConfig b = LoadSite(ShippedDir() + "/docking_site_b.yaml");
+  EXPECT_EQ(b.name, "docking_b");
+  EXPECT_FALSE(b.user_docks);
+  EXPECT_TRUE(a.user_docks);
+  EXPECT_EQ(b.head_source, "none");
+  EXPECT_GT((b.robot_from_world.translation - a.robot_from_world.translation).norm(), 0.05);
+  EXPECT_EQ(b.object_size, a.object_size);
+  const Eigen::Vector3d h = 0.5 * b.object_size;
+  Eigen::Vector3d block = Eigen::Vector3d::Constant(NAN), a_align = block;
+  for (const SiteWaypoint& w : b.user_path)
+    if (w.phase == "hold_block") block = w.to_in_world;
+  for (size_t i = 0; i + 1 < a.user_path.size(); ++i)
+    if (a.user_path[i + 1].phase == "align_slot") a_align = a.user_path[i].to_in_world;
+  ASSERT_TRUE(block.allFinite() && a_align.allFinite());
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT(std::abs(block[k] - a_align[k]), 2 * h[k]) << "footprints apart along axis " << k;
+  EXPECT_LT(block.z() + h.z(), a_align.z() - h.z());
+  EXPECT_GT(block.z() + h.z(), 0.805);
+  const std::unique_ptr<haptic::CollisionModel> dock =
+      haptic::CollisionModel::FromMesh(sim::DockMesh(b.user_scene, b.user_object), "dock");
+  haptic::BoxProbe probe(b.object_size);
+  for (const SiteWaypoint& w : b.user_path)
+    EXPECT_FALSE(probe.Collides(*dock, w.to_in_world)) << w.phase;
+  EXPECT_FALSE(probe.Collides(*dock, b.user_start));
+  // task: only dock or path; docked_when only with dock.
+  EXPECT_THAT(ErrorOf("docked_when:", "  task: carry"),
+              HasSubstr("simulated_user.task: 'dock' or 'path', got 'carry'"));
+  std::string t = ShippedText();
+  t.replace(t.find("  start:"), 0, "  task: path\n");
+  try {
+    ParseSite(t, "edited_site.yaml", ShippedDir());
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("simulated_user.docked_when: only for task 'dock'"));
+  }
 }
 
 // The head-camera scene of the site: its tool frame follows the arm's simulated cycle, keyed at

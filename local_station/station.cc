@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -127,6 +128,7 @@ Station::Station(const StationOptions& options)
   participant_ = std::make_unique<transport::DdsParticipant>(options_.dds);
   vision_result_ = std::make_unique<VisionResult>();
   others_ = std::make_unique<OtherUsers>();
+  user_forces_ = std::make_unique<UserForceBoard>();
   if (options_.user_state_hz > 0)
     user_pub_ = std::make_unique<transport::UserStatePublisher>(
         *participant_, transport::UserStatePublisherOptions{options_.name});
@@ -193,7 +195,8 @@ Station::Station(const StationOptions& options)
     for (const auto& w : path) report_.phases.push_back(w.phase);
     report_.phase_end_s = phase_end_;
     report_.hand_duration_s = hand_duration;
-    report_.cycles = options_.docking_user ? cycles : 0;
+    // Cycles judged docked or not: a docking user's (a user whose task is a path is not judged).
+    report_.cycles = options_.docking_user && site.user_docks ? cycles : 0;
   }
   report_.seen_touch_t.assign(std::max(1, report_.cycles), -1.0);
   report_.drawn_touch_t.assign(std::max(1, report_.cycles), -1.0);
@@ -210,7 +213,7 @@ Station::Station(const StationOptions& options)
   session_.docked_above = site.docked_above;
   session_.user_max_force = site.user_max_force;
   session_.user_waits_for_tool = std::isfinite(site.user_lead_stop);
-  session_.docking_user = options_.docking_user;
+  session_.docking_user = options_.docking_user && site.user_docks;
   session_.compensation = site.compensation;
   session_.voxel_m = options_.voxel_m;
   session_.min_points_per_voxel = options_.min_points_per_voxel;
@@ -439,6 +442,7 @@ void Station::HapticThread() {
   sp.sched_priority = 80;
   const bool rt = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
   const double t_start = Now();
+  haptic_t0_.store(t_start, std::memory_order_release);
   const double run_s = run_s_;
   const size_t cap = trace_.size();
   const int nphases = static_cast<int>(phase_end_.size());
@@ -446,6 +450,7 @@ void Station::HapticThread() {
   const double period = loop_->period();
   const std::function<Eigen::Vector3d()>& hand_force = rig_.hand_force_in_robot;
   const bool has_hand_force = static_cast<bool>(hand_force);
+  const Eigen::Matrix3d R_rw = options_.site.robot_from_world.RotationMatrix();
   loop_->SetObserver([&, this](const haptic::DeviceState& s, const haptic::StepOutput& o) {
     const long swaps = controller_->model_swaps();
     if (swaps != last_swaps) {
@@ -464,6 +469,7 @@ void Station::HapticThread() {
       fault_snapshot_.last_swap_t = last_swap_t_.load(std::memory_order_relaxed);
       fault_tick_.store(k, std::memory_order_release);
     }
+    user_forces_->Write(o.obstacles);  // for the user-state thread (seqlock: no wait, no lock)
     if (static_cast<size_t>(k) < cap) {
       HapticSample& h = trace_[k];
       h.t = t;
@@ -476,6 +482,12 @@ void Station::HapticThread() {
       h.depth = static_cast<float>(o.contact.depth);
       h.region = static_cast<int8_t>(o.contact.region);
       h.constraints = static_cast<uint8_t>(o.contact.num_constraints);
+      // The other users' part (moving obstacles), station (= world) frame to robot.
+      h.user_force_in_robot = (R_rw * o.obstacles.force).cast<float>();
+      uint8_t in_contact = 0;
+      for (int i = 0; i < o.obstacles.count; ++i)
+        in_contact += o.obstacles.per_obstacle[i].in_contact ? 1 : 0;
+      h.user_contacts = in_contact;
       int8_t ph = -1;
       for (int i = 0; i < nphases; ++i)
         if (h.path_t < phase_end_[i]) {
@@ -869,22 +881,85 @@ void Station::UserStateThread() {
   const Rigid3d world_from_robot = robot_from_world.Inverse();
   transport::UserStateSubscriberOptions so;
   so.own_station_id = options_.name;
+  // The other users' objects as the haptic loop's moving obstacles: the controller's station frame
+  // is the world frame (SetStationPose(robot_from_world)), so their world poses go in unchanged,
+  // stamped on the loop's clock (Now) at their measured times. Sent on every accepted state and
+  // liveliness change (under mu_); an obstacle absent from a set, or older than the controller's
+  // stale_after, fades out there.
+  std::array<haptic::ObstacleBox, haptic::kMaxObstacles> boxes;
+  auto update_obstacles = [&] {
+    if (!controller_) return;
+    const int n = others_->Obstacles(Now(), kOtherUserMaxAgeS, boxes.data(), haptic::kMaxObstacles);
+    controller_->SetObstacles(boxes.data(), n);
+  };
+  // Equal and opposite: this user's published forces from the others (own, by wall time), paired
+  // with what each other station says its object feels from this one at its measured time.
+  struct OwnForces {
+    int64_t wall_ns = 0;
+    std::vector<transport::UserStateSample::Contact> contacts;
+  };
+  std::deque<OwnForces> own;
+  struct Theirs {
+    std::string station;
+    int64_t wall_ns = 0;
+    Eigen::Vector3d force = Eigen::Vector3d::Zero();  // on their object from this user's
+  };
+  std::deque<Theirs> pending;
+  auto own_force = [&](const OwnForces& o, const std::string& station) {
+    for (const auto& c : o.contacts)
+      if (c.station_id == station) return c.force;
+    return Eigen::Vector3d(Eigen::Vector3d::Zero());
+  };
+  // Pairs what can be paired (under mu_): a state measured within this side's history; one older
+  // than it is dropped (counted), one newer waits for this side's next state.
+  auto pair_pending = [&] {
+    while (!pending.empty()) {
+      const Theirs& p = pending.front();
+      if (own.empty() || p.wall_ns > own.back().wall_ns) break;
+      if (p.wall_ns < own.front().wall_ns) {
+        ++report_.user_force_pairs_unmatched;
+      } else {
+        size_t i = 1;
+        while (i < own.size() && own[i].wall_ns < p.wall_ns) ++i;
+        const OwnForces& b = own[std::min(i, own.size() - 1)];
+        const OwnForces& a = own[i < own.size() ? i - 1 : own.size() - 1];
+        const double span = static_cast<double>(b.wall_ns - a.wall_ns);
+        const double w = span > 0 ? static_cast<double>(p.wall_ns - a.wall_ns) / span : 1.0;
+        const Eigen::Vector3d mine =
+            (1 - w) * own_force(a, p.station) + w * own_force(b, p.station);
+        if (std::max(mine.norm(), p.force.norm()) > 0 &&
+            report_.user_force_pairs.size() < kMaxUserStateSamples)
+          report_.user_force_pairs.push_back(
+              {Now() - haptic_t0_.load(std::memory_order_acquire), p.station, mine, p.force});
+      }
+      pending.pop_front();
+    }
+  };
   transport::UserStateCallbacks cb;
   cb.on_state = [&](const transport::ReceivedUserState& r) {
     std::lock_guard<std::mutex> lock(mu_);
-    others_->Note(r.state, Now());
+    others_->Note(r.state, Now(), MeasuredAt(r));
+    update_obstacles();
     ++report_.user_states_received[r.state.station_id];
     if (report_.user_state_latency_s.size() < kMaxUserStateSamples)
       report_.user_state_latency_s.push_back(r.latency_s);
+    Theirs t{r.state.station_id, r.state.source_wall_ns, Eigen::Vector3d::Zero()};
+    for (const auto& c : r.state.user_contacts)
+      if (c.station_id == options_.name) t.force = c.force;
+    // A state in which neither side touches the other pairs as two zeros: skipped in pair_pending.
+    if (pending.size() < 1000) pending.push_back(std::move(t));
+    pair_pending();
   };
   cb.on_liveliness = [&](const std::string& station, bool alive) {
     {
       std::lock_guard<std::mutex> lock(mu_);
       others_->SetAlive(station, alive);
+      update_obstacles();
     }
     Event("user " + station + (alive ? " seen" : " lost"), &StationReport::user_events);
   };
   transport::UserStateSubscriber sub(*participant_, so, cb);
+  std::array<UserForceBoard::Entry, haptic::kMaxTracked> forces;
   const double period = 1.0 / options_.user_state_hz;
   double next = Now();
   while (!stop_) {
@@ -903,6 +978,13 @@ void Station::UserStateThread() {
       s.world_from_object =
           transport::ToWorld(robot_from_world, robot_from_tool * site.tool_from_object);
       s.contact_force = transport::ForceToWorld(robot_from_world, h.force_in_robot.cast<double>());
+      // Per other user, the force from its object (the loop's newest: station frame = world).
+      const int nf = user_forces_->Read(&forces);
+      for (int i = 0; i < nf && s.user_contacts.size() < transport::kMaxUserContacts; ++i) {
+        std::lock_guard<std::mutex> lock(mu_);
+        const std::string station = others_->StationOfObstacle(forces[i].id);
+        if (!station.empty()) s.user_contacts.push_back({station, forces[i].force});
+      }
       if (fault_tick_.load(std::memory_order_acquire) >= 0) {
         s.status = transport::UserStatus::kFault;
         s.status_message = "fault latched";
@@ -924,7 +1006,14 @@ void Station::UserStateThread() {
       if (s.head_known)
         s.world_from_head = world_from_robot * vision_result_->reg.cam_from_robot.Inverse();
     }
-    user_pub_->Publish(s);
+    s.source_wall_ns = transport::RealtimeNs();
+    if (user_pub_->Publish(s) == transport::UserStateReject::kOk) {
+      std::lock_guard<std::mutex> lock(mu_);
+      own.push_back({s.source_wall_ns, s.user_contacts});
+      while (own.size() > 1 && own.back().wall_ns - own.front().wall_ns > 2'000'000'000)
+        own.pop_front();
+      pair_pending();
+    }
   }
   const transport::UserStatePublisherStats ps = user_pub_->stats();
   std::lock_guard<std::mutex> lock(mu_);

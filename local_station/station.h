@@ -81,6 +81,7 @@ class FoxgloveLiveView;
 namespace tp::station {
 
 class OtherUsers;
+class UserForceBoard;
 
 struct StationOptions {
   std::string name = "station";  // for logs and the report
@@ -212,6 +213,7 @@ class Station {
   std::atomic<bool> stop_{false}, haptics_started_{false}, haptics_done_{false};
   std::atomic<long> swaps_seen_{0};
   std::atomic<double> last_swap_t_{0};
+  std::atomic<double> haptic_t0_{0};  // Now() when the haptic loop started
   std::atomic<int64_t> models_built_{0};
   std::atomic<int> backgrounds_in_model_{0};
   double t0_ = 0;
@@ -233,6 +235,8 @@ class Station {
   // Collaboration and the live view (non-RT threads; others_ under mu_).
   std::unique_ptr<transport::UserStatePublisher> user_pub_;
   std::unique_ptr<OtherUsers> others_;
+  // The loop's forces from the other users' objects, for the user-state thread (seqlock).
+  std::unique_ptr<UserForceBoard> user_forces_;
   std::unique_ptr<transport::foxglove::FoxgloveLiveView> live_view_;
   std::atomic<int64_t> live_errors_{0};
 

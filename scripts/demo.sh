@@ -8,7 +8,9 @@
 #      docking dataset at its frame rate, looping, publishing over DDS;
 #   3. starts two local stations on the same remote model: `station` (vision loop on the head camera,
 #      HMD overlay video and snapshots, haptic loop with the simulated user docking) and `station2`
-#      (a second user: haptics only);
+#      (a second user at another site, docking_site_b.yaml: haptics only; they hold a laptop in
+#      front of the slot until the first user's laptop has come down onto it, then move it away:
+#      each feels the other's laptop, issue 19);
 #   4. mid-docking, kills the t2 node and restarts it 6 s later (the stations keep the last model,
 #      say so, and reconnect);
 #   5. after about a minute, stops everything, runs the pose evaluation (Table 1, Fig 8; shortened;
@@ -71,7 +73,8 @@ for t in t0 t1 t2; do
   pids+=("${node[$t]}")
 done
 
-echo "[demo] local stations: 'station' (vision + overlay + haptics) and 'station2' (haptics), ${session_s} s"
+site_b=local_station/config/docking_site_b.yaml
+echo "[demo] local stations: 'station' (vision + overlay + haptics; docks) and 'station2' (haptics; blocks the slot for a while), ${session_s} s"
 # DEMO_FOXGLOVE_PORT=8765: the first station also serves its live view (Foxglove: Open connection ->
 # Foxglove WebSocket -> ws://localhost:8765) while the session runs.
 "$build/bin/local_station" --site "$site" --name station --domain "$domain" --partition "$partition" --min-backgrounds 3 \
@@ -79,7 +82,7 @@ echo "[demo] local stations: 'station' (vision + overlay + haptics) and 'station
   ${DEMO_FOXGLOVE_PORT:+--foxglove "$DEMO_FOXGLOVE_PORT"} 2>"$sess/station.log" &
 st1=$!
 pids+=("$st1")
-"$build/bin/local_station" --site "$site" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
+"$build/bin/local_station" --site "$site_b" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
   --head none --out "$sess" --duration "$session_s" --report "$sess/station2.json" 2>"$sess/station2.log" &
 st2=$!
 pids+=("$st2")

@@ -128,9 +128,36 @@ def recording_section(out, metrics, body):
         + table(rows, ["topic", "schema", "encoding", "messages"]))
 
 
-def collaboration_section(out, metrics):
-    """The users' states between the stations and the remote site's view of them (issue 19)."""
-    rows = []
+def user_force_plot(stations, sess, path):
+    """Per station: the force its user felt from the other user's object (its trace), and, paired at the
+    other station's measured times, what the other user felt from this one and their mismatch."""
+    names = [n for n, r in stations.items() if (r.get("user_contact") or {}).get("episodes")]
+    if not names:
+        return False
+    fig, axes = plt.subplots(len(names), 1, figsize=(10, 2.6 * len(names) + 0.6), squeeze=False)
+    for ax, name in zip(axes[:, 0], names):
+        trace = read_csv(os.path.join(sess, f"{name}_haptics.csv"))
+        if trace and "f_user" in trace[0]:
+            ax.plot([float(r["wall_t"]) for r in trace], [float(r["f_user"]) for r in trace], lw=0.9,
+                    label=f"{name}: |F| from the other user's laptop (its 1 kHz trace)")
+        pairs = (stations[name].get("user_contact") or {}).get("pairs") or {}
+        if pairs.get("t"):
+            ts = pairs["t"]  # s since the haptic loop started, as the trace's wall_t
+            ax.plot(ts, pairs["theirs_n"], ".", ms=2.5, label="|F| the other user felt from this laptop (its state)")
+            ax.plot(ts, pairs["mismatch_n"], ".", ms=2.5, label="mismatch |F_mine + F_theirs|")
+        ax.set_ylabel("N")
+        ax.legend(fontsize=7, loc="upper right")
+        ax.set_title(f"{name}: contact between the users' laptops", fontsize=9)
+    axes[-1, 0].set_xlabel("time since the haptic loop started (s, wall clock)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def collaboration_section(out, metrics, stations=None):
+    """The users' states between the stations, their contact, and the remote site's view of them (issue 19)."""
+    rows, touch = [], []
     for name, s in metrics["stations"].items():
         lat = s.get("user_state_latency_ms")
         if lat is None:
@@ -139,16 +166,37 @@ def collaboration_section(out, metrics):
         rows.append([name, s.get("user_states_published"), ", ".join(f"{k}: {v}" for k, v in rec.items()) or "none",
                      fmt(lat.get("p50")), fmt(lat.get("p95")), fmt(lat.get("max")), s.get("user_states_rejected"),
                      s.get("other_users_drawn_frames")])
+        uc = s.get("user_contact")
+        if uc:
+            mm, st, rel = (uc.get(k) or {} for k in
+                           ("force_mismatch_n", "force_mismatch_steady_n", "force_mismatch_steady_relative"))
+            touch.append([name, uc.get("episodes"), fmt(uc.get("contact_s")), fmt(uc.get("max_force_n")),
+                          uc.get("force_pairs"), fmt(mm.get("p50")), fmt(mm.get("p95")), fmt(st.get("p50")),
+                          fmt(st.get("p95")), fmt(rel.get("p50"))])
     if not rows:
         return []
     body = ["<h2>Collaboration: the users' states</h2>" + table(
         rows, ["station", "states published", "states received (per station)", "publish to take p50 (ms)",
                "p95 (ms)", "max (ms)", "rejected", "overlay frames drawing another user"]) +
-        "<p>Each station publishes its user's head, held laptop, contact force and status on <code>tp_user_state</code> "
-        "(100 Hz, best effort, 0.5 s liveliness) in the shared world frame; each other station takes them and draws the "
-        "other users' laptops in its overlay. Both demo stations run the same site and docking path, so their laptops "
-        "coincide in the world.</p>"]
+        "<p>Each station publishes its user's head, held laptop, contact force (and, per other user, the force "
+        "from that user's laptop) and status on <code>tp_user_state</code> (100 Hz, best effort, 0.5 s "
+        "liveliness) in the shared world frame, each through its own site's placement; each other station "
+        "takes them, draws the other users' laptops in its overlay and feels them as moving obstacles "
+        "(<code>haptic_ctrl/moving_obstacles.h</code>). The shared task: <code>station</code> docks "
+        "(<code>docking_site.yaml</code>); <code>station2</code>'s user (<code>docking_site_b.yaml</code>, "
+        "placed differently) holds a laptop in front of the slot, so the first laptop comes down onto it, "
+        "then moves it away.</p>"]
+    if touch:
+        body.append("<h3>Contact between the users</h3>" + table(
+            touch, ["station", "contacts", "in contact (s)", "max |F| (N)", "force pairs",
+                    "mismatch p50 (N)", "p95 (N)", "steady p50 (N)", "steady p95 (N)", "steady relative p50"]) +
+            "<p>Mismatch: |F_mine + F_theirs| (0 for equal and opposite), where F_mine is the force this user's "
+            "laptop felt from the other's and F_theirs the one the other station says its laptop felt from this "
+            "one, at the other station's measured time (this side interpolated between its own published states). "
+            "All pairs with either above 0.5 N; steady: both above 0.5 N (the delay's onset and release left out).</p>")
     sess = os.path.join(out, "session")
+    if stations and user_force_plot(stations, sess, os.path.join(out, "user_contact.png")):
+        body.append("<img src='user_contact.png' width='900'>")
     view = load_json(os.path.join(sess, "remote_view.json"))
     if os.path.exists(os.path.join(sess, "remote_view.png")):
         n = len(view.get("stations", [])) if isinstance(view, dict) else 0
@@ -207,6 +255,9 @@ def main(out):
                 "user_events": us.get("events"),
                 "other_users_drawn_frames": o.get("other_users_drawn_frames"),
             })
+        uc = r.get("user_contact")
+        if uc:  # touch between the users (issue 19): contacts with the other user's object, mismatch
+            metrics["stations"][name]["user_contact"] = {k: v for k, v in uc.items() if k != "pairs"}
         trace = read_csv(os.path.join(sess, f"{name}_haptics.csv"))
         if trace:
             png = f"fig9_{name}.png"
@@ -350,7 +401,7 @@ def main(out):
              "translation error median (mm)"]))
     if os.path.exists(os.path.join(ep, "fig8.png")):
         body.append("<h2>Fig 8: pose accuracy</h2><img src='eval_pose/fig8.png' width='800'>")
-    body.extend(collaboration_section(out, metrics))
+    body.extend(collaboration_section(out, metrics, stations))
     body.extend(recording_body)
     body.append("<h2>Timing of every stage</h2>" + table(timing, ["where", "stage", "p50 (ms)", "p95 (ms)", "n"]))
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>tele-presence demo</title><style>"

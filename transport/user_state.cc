@@ -68,6 +68,14 @@ void SampleFromWire(const tp_dds_UserState& s, UserStateSample* out) {
   out->contact_force = Eigen::Vector3d(s.contact_force[0], s.contact_force[1], s.contact_force[2]);
   out->status = static_cast<UserStatus>(static_cast<int>(s.status));
   out->status_message = s.status_message ? s.status_message : "";
+  out->user_contacts.clear();
+  // A sample over the bound keeps one entry more than allowed, so CheckUserState rejects it.
+  const uint32_t n = std::min<uint32_t>(s.user_contacts._length, kMaxUserContacts + 1);
+  for (uint32_t i = 0; i < n && s.user_contacts._buffer; ++i) {
+    const tp_dds_UserContact& c = s.user_contacts._buffer[i];
+    out->user_contacts.push_back(
+        {c.station_id ? c.station_id : "", Eigen::Vector3d(c.force[0], c.force[1], c.force[2])});
+  }
 }
 
 }  // namespace
@@ -94,6 +102,8 @@ const char* UserStateRejectName(UserStateReject r) {
       return "bad_mesh_id";
     case UserStateReject::kBadStatus:
       return "bad_status";
+    case UserStateReject::kBadUserContact:
+      return "bad_user_contact";
     case UserStateReject::kStale:
       return "stale";
     case UserStateReject::kCount:
@@ -132,6 +142,14 @@ UserStateReject CheckUserState(UserStateSample* s) {
   if (status < 0 || status > static_cast<int>(UserStatus::kFault) ||
       s->status_message.size() > kMaxStatusMessageLength)
     return UserStateReject::kBadStatus;
+  if (s->user_contacts.size() > kMaxUserContacts) return UserStateReject::kBadUserContact;
+  for (size_t i = 0; i < s->user_contacts.size(); ++i) {
+    const UserStateSample::Contact& c = s->user_contacts[i];
+    if (!ValidId(c.station_id) || c.station_id == s->station_id || !c.force.allFinite())
+      return UserStateReject::kBadUserContact;
+    for (size_t j = 0; j < i; ++j)
+      if (s->user_contacts[j].station_id == c.station_id) return UserStateReject::kBadUserContact;
+  }
   s->world_from_head.rotation = qh;
   s->world_from_object.rotation = qo;
   return UserStateReject::kOk;
@@ -213,6 +231,15 @@ UserStateReject UserStatePublisher::Publish(const UserStateSample& sample) {
   w.mesh_id = const_cast<char*>(s.mesh_id.c_str());
   w.status = static_cast<tp_dds_UserStatusKind>(static_cast<int>(s.status));
   w.status_message = const_cast<char*>(s.status_message.c_str());
+  std::vector<tp_dds_UserContact> contacts(s.user_contacts.size());  // unchecked: may exceed 8
+  for (size_t i = 0; i < s.user_contacts.size(); ++i) {
+    contacts[i].station_id = const_cast<char*>(s.user_contacts[i].station_id.c_str());
+    for (int k = 0; k < 3; ++k) contacts[i].force[k] = s.user_contacts[i].force[k];
+  }
+  w.user_contacts._buffer = contacts.data();
+  w.user_contacts._length = static_cast<uint32_t>(s.user_contacts.size());
+  w.user_contacts._maximum = static_cast<uint32_t>(contacts.size());
+  w.user_contacts._release = false;
   w.send_mono_ns = MonotonicNs();
   DdsCheck(dds_write(writer_, &w), std::string("dds_write(") + kUserStateTopic + ")");
   ++stats_.published;

@@ -30,11 +30,13 @@
 // Checks (both ends, CheckUserState): a sample with a non-finite pose or force, a quaternion whose
 // norm is off 1 by more than kQuaternionNormTolerance (smaller errors are normalised), a box edge
 // (2 x half extent) outside (0, 1 m], a mesh id that is empty or longer than kMaxIdLength, an
-// unknown shape or status value, or a bad station id is rejected. The publisher refuses it
-// (Publish returns the reason, nothing is written); the subscriber drops it, never stores it, and
-// counts it per reason (stats().rejected). The subscriber also rejects a station not in its
-// allow-list (when one is given), a sample that claims the subscriber's own station id, and a
-// sequence number not above the last one from the same writer (a reordered, stale sample).
+// unknown shape or status value, a bad station id, or a bad user_contacts list (over
+// kMaxUserContacts entries, a bad, repeated or own station id, a non-finite force) is rejected. The
+// publisher refuses it (Publish returns the reason, nothing is written); the subscriber drops it,
+// never stores it, and counts it per reason (stats().rejected). The subscriber also rejects a
+// station not in its allow-list (when one is given), a sample that claims the subscriber's own
+// station id, and a sequence number not above the last one from the same writer (a reordered, stale
+// sample).
 //
 // Threads: a publisher may be used from one thread at a time per call (Publish takes a mutex);
 // a subscriber's Poll and accessors from one thread. The participant must outlive both. DDS
@@ -69,6 +71,7 @@ inline constexpr double kQuaternionNormTolerance = 1e-3;
 inline constexpr double kMaxBoxEdgeM = 1.0;  // a held object's box edge (2 x half extent), m
 inline constexpr size_t kMaxIdLength = 64;   // station and mesh ids, characters
 inline constexpr size_t kMaxStatusMessageLength = 256;
+inline constexpr size_t kMaxUserContacts = 8;  // entries of UserStateSample::user_contacts
 
 enum class HeldShape : uint8_t { kNone = 0, kBox = 1, kMesh = 2 };
 enum class UserStatus : uint8_t { kIdle = 0, kHolding = 1, kContact = 2, kFault = 3 };
@@ -88,6 +91,13 @@ struct UserStateSample {
   Eigen::Vector3d contact_force = Eigen::Vector3d::Zero();     // N, world frame
   UserStatus status = UserStatus::kIdle;
   std::string status_message;
+  // The other users' objects this user's object touches: per other station, the force on this
+  // user's object from it (N, world frame). contact_force includes these and the remote scene's.
+  struct Contact {
+    std::string station_id;
+    Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  };
+  std::vector<Contact> user_contacts;  // at most kMaxUserContacts, distinct station ids
 };
 
 // Why a sample was refused; the order is the order of the checks.
@@ -102,6 +112,7 @@ enum class UserStateReject : int {
   kBadShape,           // unknown shape value, or a box edge outside (0, kMaxBoxEdgeM]
   kBadMeshId,          // kMesh with an empty or overlong mesh id
   kBadStatus,          // unknown status value or an overlong status message
+  kBadUserContact,     // over kMaxUserContacts, a bad or repeated station id, a non-finite force
   kStale,              // sequence not above the last accepted one from the same writer
   kCount
 };

@@ -184,6 +184,23 @@ TEST(UserStateCheck, EveryReasonOfTheForm) {
               s->status_message = std::string(kMaxStatusMessageLength + 1, 's');
             }),
             R::kBadStatus);
+  // Contacts with other users: at most kMaxUserContacts, each a valid, distinct, other station
+  // with a finite force.
+  auto contacts = [&](std::vector<UserStateSample::Contact> c) {
+    return reason([&](UserStateSample* s) { s->user_contacts = c; });
+  };
+  const Eigen::Vector3d f(1.5, -2.0, 0.25);
+  EXPECT_EQ(contacts({{"station_b", f}, {"station_c", -f}}), R::kOk);
+  EXPECT_EQ(contacts({{"station_b", Eigen::Vector3d(0, kNaN, 0)}}), R::kBadUserContact);
+  EXPECT_EQ(contacts({{"station_b", Eigen::Vector3d(0, 0, kInf)}}), R::kBadUserContact);
+  EXPECT_EQ(contacts({{"", f}}), R::kBadUserContact);
+  EXPECT_EQ(contacts({{std::string(kMaxIdLength + 1, 'b'), f}}), R::kBadUserContact);
+  EXPECT_EQ(contacts({{"station_b", f}, {"station_b", f}}), R::kBadUserContact);  // repeated
+  std::vector<UserStateSample::Contact> many;
+  for (size_t i = 0; i < kMaxUserContacts; ++i) many.push_back({"s" + std::to_string(i), f});
+  EXPECT_EQ(contacts(many), R::kOk);
+  many.push_back({"s_extra", f});
+  EXPECT_EQ(contacts(many), R::kBadUserContact);
   for (int r = 0; r < kNumUserStateRejects; ++r)
     EXPECT_STRNE(UserStateRejectName(static_cast<R>(r)), "invalid") << r;
 }
@@ -227,7 +244,9 @@ TEST(UserStateDds, RoundTripOfEveryField) {
   DdsParticipant pub_participant(opts), sub_participant(opts);
   UserStatePublisher pub(pub_participant, PubOptions("station_a"));
   UserStateSubscriber sub(sub_participant, SubOptions("station_b", {}));
-  const UserStateSample sent = GoodSample();
+  UserStateSample sent = GoodSample();
+  sent.user_contacts = {{"station_b", Eigen::Vector3d(1.25, -3.5, 0.0625)},
+                        {"station_c", Eigen::Vector3d(-0.5, 0.0, 7.0)}};
   ASSERT_TRUE(PollUntil(
       sub, [&] { return sub.latest().count("station_a") > 0; }, kFunctionalTimeoutS,
       [&] { ASSERT_EQ(pub.Publish(sent), UserStateReject::kOk); }));
@@ -249,6 +268,11 @@ TEST(UserStateDds, RoundTripOfEveryField) {
   EXPECT_EQ(got.contact_force, sent.contact_force);
   EXPECT_EQ(got.status, UserStatus::kContact);
   EXPECT_EQ(got.status_message, "pushing the dock");
+  ASSERT_EQ(got.user_contacts.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(got.user_contacts[i].station_id, sent.user_contacts[i].station_id);
+    EXPECT_EQ(got.user_contacts[i].force, sent.user_contacts[i].force);
+  }
   EXPECT_TRUE(r.alive);
   EXPECT_GE(r.receive_mono_ns, got.send_mono_ns);  // one host, one monotonic clock
   EXPECT_GE(r.latency_s, 0.0);
@@ -262,12 +286,14 @@ TEST(UserStateDds, RoundTripOfEveryField) {
   mesh.status = UserStatus::kHolding;
   mesh.status_message = "";
   mesh.head_known = false;  // a station without a head camera
+  mesh.user_contacts.clear();
   const int64_t before = RealtimeNs();
   ASSERT_TRUE(PollUntil(
       sub, [&] { return sub.latest().at("station_a").state.shape == HeldShape::kMesh; },
       kFunctionalTimeoutS, [&] { pub.Publish(mesh); }));
   EXPECT_EQ(sub.latest().at("station_a").state.mesh_id, "laptop_v2");
   EXPECT_FALSE(sub.latest().at("station_a").state.head_known);
+  EXPECT_TRUE(sub.latest().at("station_a").state.user_contacts.empty());
   EXPECT_EQ(sub.latest().at("station_a").state.status, UserStatus::kHolding);
   EXPECT_GE(sub.latest().at("station_a").state.source_wall_ns, before);
   EXPECT_EQ(sub.stats().rejected, 0);
@@ -432,6 +458,13 @@ class RawWriter {
     w.mesh_id = const_cast<char*>(s.mesh_id.c_str());
     w.status = static_cast<tp_dds_UserStatusKind>(s.status);
     w.status_message = const_cast<char*>(s.status_message.c_str());
+    std::vector<tp_dds_UserContact> contacts(s.user_contacts.size());
+    for (size_t i = 0; i < contacts.size(); ++i) {
+      contacts[i].station_id = const_cast<char*>(s.user_contacts[i].station_id.c_str());
+      for (int k = 0; k < 3; ++k) contacts[i].force[k] = s.user_contacts[i].force[k];
+    }
+    w.user_contacts._buffer = contacts.data();
+    w.user_contacts._length = w.user_contacts._maximum = static_cast<uint32_t>(contacts.size());
     DdsCheck(dds_write(writer_, &w), "dds_write");
   }
 
@@ -481,6 +514,16 @@ TEST(UserStateDds, EveryBadInputIsCountedAndNeverUsed) {
          s->mesh_id = std::string(100, 'm');
        }},
       {R::kBadStatus, [](UserStateSample* s) { s->status_message = std::string(300, 's'); }},
+      {R::kBadUserContact,
+       [](UserStateSample* s) {
+         s->user_contacts = {{"station_b", Eigen::Vector3d(kNaN, 0, 0)}};
+       }},
+      {R::kBadUserContact,
+       [](UserStateSample* s) {
+         s->user_contacts.assign(kMaxUserContacts + 1, {"station_b", Eigen::Vector3d::Zero()});
+         for (size_t i = 0; i < s->user_contacts.size(); ++i)
+           s->user_contacts[i].station_id += std::to_string(i);
+       }},
   };
   std::array<int64_t, kNumUserStateRejects> want{};
   for (size_t c = 0; c < cases.size(); ++c) {

@@ -111,6 +111,8 @@ size_t SerializedSize(const std::string& station, const std::string& mesh,
   n += 3 * 8;  // contact_force
   n += 4;      // status
   str(message);
+  align(4);
+  n += 4;  // user_contacts: an empty sequence (its length)
   return 4 + n;
 }
 
