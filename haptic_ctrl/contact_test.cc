@@ -243,5 +243,48 @@ TEST_F(DockTest, RegionsAlongTheDockingPath) {
   EXPECT_NEAR(s.force.z(), -kh * 0.002, kh * 2e-5);
 }
 
+// A stuck proxy renders no spring force, also where a region's gains are on without a constraint
+// (inside the slot: Table 2's inside row has stiffness on y and z with no surface touched). The
+// demo's torque_limit of 2026-12-17 (fault_detail: proxy_stuck, proxy 111 mm from the device,
+// 282 N): a model swapped in around a laptop in the slot (a received block filling the slot, as
+// stereo noise at the slot floor can) leaves the proxy stuck; the device then moves 40 mm deeper
+// and 4 mm up, still overlapping the block. Known answer: no force while stuck (rendering K (p - x)
+// there, as before the fix, gives 0.25 N by the 40th tick here, growing with the distance: 282 N
+// at 111 mm in the demo); released when the device is free again, the proxy joins it.
+TEST_F(DockTest, StuckProxyInsideTheSlotRendersNoSpringForce) {
+  ContactRenderer r(config_);
+  r.Reset(Vec3(0.0, -0.25, 0.7875));
+  ContactState s;
+  for (int i = 0; i <= 230; ++i)
+    s = r.Step(*model_, Vec3(0.0, -0.25 + 0.001 * i, 0.7875), Vec3::Zero());
+  ASSERT_EQ(s.region, Region::kInside);
+  ASSERT_EQ(s.force.norm(), 0.0);
+  // The dock plus a block filling the slot from y = -0.10 to 0.16 (0.30 x 0.26 x 0.03 m).
+  TriangleMesh filled = sim::DockMesh(sim::DefaultScenePath());
+  TriangleMesh block = VoxelBoxMesh({Vec3::Zero()}, 1.0, "block");
+  for (auto& v : block.vertices) v = Vec3(0.30 * v.x(), 0.26 * v.y() + 0.03, 0.03 * v.z() + 0.7875);
+  const int base = static_cast<int>(filled.vertices.size());
+  filled.vertices.insert(filled.vertices.end(), block.vertices.begin(), block.vertices.end());
+  for (const Eigen::Vector3i& t : block.triangles)
+    filled.triangles.push_back(t + Eigen::Vector3i::Constant(base));
+  const auto swapped = CollisionModel::FromMesh(filled, "filled slot");
+  s = r.Step(*swapped, Vec3(0.0, -0.02, 0.7875), Vec3::Zero());
+  ASSERT_TRUE(s.proxy_stuck);
+  const Vec3 stuck_at = s.proxy;
+  for (int i = 1; i <= 40; ++i) {
+    const Vec3 x(0.0, -0.02 + 0.001 * i, 0.7875 + 0.0001 * i);
+    s = r.Step(*swapped, x, Vec3::Zero());
+    ASSERT_TRUE(s.proxy_stuck) << "tick " << i;
+    ASSERT_TRUE(s.active_regions & (1u << static_cast<int>(Region::kInside))) << "tick " << i;
+    ASSERT_NEAR(s.force.norm(), 0.0, 1e-9)
+        << "tick " << i << ", proxy " << (s.proxy - x).norm() << " m from the device";
+  }
+  EXPECT_EQ(r.state().proxy, stuck_at);
+  // The block goes again (the next model is the dock): released, the proxy joins the device.
+  s = r.Step(*model_, Vec3(0.0, 0.02, 0.7875), Vec3::Zero());
+  EXPECT_FALSE(s.proxy_stuck);
+  EXPECT_LT((s.proxy - Vec3(0.0, 0.02, 0.7875)).norm(), 1e-9);
+}
+
 }  // namespace
 }  // namespace tp::haptic
