@@ -32,3 +32,10 @@ target_compile_definitions(tp_ct_tissue PRIVATE
 tp_test(NAME anatomy_tissue_tests SRCS tissue_model_test.cc DEPS tp_ct_tissue)
 tp_binary(NAME tp_tissue_haptics SRCS tissue_haptics_benchmark.cc DEPS tp_ct_tissue tp_sim)
 target_compile_definitions(tp_tissue_haptics PRIVATE TP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The remote patient (issue 16 part 2): the surgery_remote scene rendered, reconstructed by the
+# acquisition node and measured against ground truth, the CT registered to the received points
+# (~30 s on 2 cores; skips naming TP_DATASETS without the CT). Also the measurement tool of
+# scripts/surgery_scene.sh (SurgeryRemote.DISABLED_MeasureRenderedDataset).
+tp_test(NAME surgery_remote_tests SRCS surgery_remote_test.cc
+  DEPS tp_ct_registration tp_ct_anatomy tp_acquisition tp_datasets)

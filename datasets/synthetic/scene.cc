@@ -1,10 +1,12 @@
 #include "datasets/synthetic/scene.h"
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include "core/check.h"
 #include "core/yaml.h"
+#include "datasets/synthetic/mesh_file.h"
 
 namespace tp {
 namespace {
@@ -48,7 +50,24 @@ Mesh MakeDock(const YamlNode& n) {
   return m;
 }
 
-Mesh MakeShape(const YamlNode& n) {
+// `shape: mesh`: a PLY or OBJ file, a relative path taken from the scene file's folder, scaled,
+// with box-projected texture coordinates (mesh_file.h). Errors name the scene field and the file.
+Mesh MakeFileMesh(const YamlNode& n, const std::string& scene_file) {
+  const std::string file = n.GetString("file");
+  std::filesystem::path path(file);
+  if (path.is_relative()) path = std::filesystem::path(scene_file).parent_path() / path;
+  MeshFileOptions o;
+  o.scale = n.GetDouble("scale", 1.0);
+  TP_THROW_UNLESS(std::isfinite(o.scale) && o.scale > 0,
+                  n["scale"].Location() << ": must be positive, got " << o.scale);
+  try {
+    return BoxProjectUv(ReadMeshFile(path.string(), o));
+  } catch (const InputError& e) {
+    TP_THROW(n["file"].Location() << ": " << e.what());
+  }
+}
+
+Mesh MakeShape(const YamlNode& n, const std::string& scene_file) {
   const std::string shape = n.GetString("shape");
   if (shape == "box") return MakeBox(PositiveSize(n.Required("size")));
   if (shape == "quad") {
@@ -62,8 +81,9 @@ Mesh MakeShape(const YamlNode& n) {
     return MakeCylinder(r, l, n.GetInt("segments", 24));
   }
   if (shape == "dock") return MakeDock(n);
+  if (shape == "mesh") return MakeFileMesh(n, scene_file);
   TP_THROW(n["shape"].Location() << ": unknown shape '" << shape
-                                 << "' (box, quad, cylinder, dock)");
+                                 << "' (box, quad, cylinder, dock, mesh)");
 }
 
 Eigen::Vector3f NamedColor(const std::string& name, const YamlNode& where) {
@@ -332,7 +352,7 @@ Scene ParseScene(const std::string& yaml_text, const std::string& file) {
     TP_THROW_UNLESS(ids.insert(obj.id).second, o["id"].Location()
                                                    << ": id " << obj.id << " used twice");
     obj.frame = o.GetString("frame", "world");
-    Mesh local = MakeShape(o);
+    Mesh local = MakeShape(o, file);
     obj.mesh.Append(local, ParsePose(o["pose"]));
     obj.texture = ParseTexture(o["texture"]);
     s.objects.push_back(std::move(obj));
