@@ -367,7 +367,9 @@ Json StationReportJson(const StationReport& r, const SessionDescription& d) {
   users["refused"] = r.user_states_refused;
   users["received"] = Json::object();
   for (const auto& [k, v] : r.user_states_received) users["received"][k] = v;
+  // Publish to use (the injected hold-back included).
   users["latency_ms"] = SummaryJson(r.user_state_latency_s, 1e3);
+  users["injected_delay_ms"] = 1e3 * r.user_state_delay_s;
   users["rejected"] = r.user_states_rejected;
   users["rejected_by_reason"] = Json::object();
   for (const auto& [k, v] : r.user_states_rejected_by_reason) users["rejected_by_reason"][k] = v;
@@ -378,6 +380,10 @@ Json StationReportJson(const StationReport& r, const SessionDescription& d) {
   uc["contact_s"] = r.user_contact_s;
   uc["max_force_n"] = r.user_contact_max_force_n;
   uc["first_t"] = OrNull(r.user_contact_first_t >= 0, r.user_contact_first_t);
+  uc["passivity_controller_ticks"] = r.obstacle_pc_ticks;
+  uc["obstacles_stale_dropped"] = r.obstacle_stale_drops;
+  uc["obstacles_removed"] = r.obstacle_removed_drops;
+  uc["obstacles_refused"] = r.obstacles_refused;
   {
     // Mismatch |F_mine + F_theirs| (equal and opposite: 0) over the pairs in which either side
     // feels more than kContactForceN, and over those in which both do (steady contact, where the

@@ -131,6 +131,7 @@ struct StationReport {
   std::map<std::string, int64_t> user_states_received;  // per other station
   std::vector<double> user_state_latency_s;
   int64_t user_states_rejected = 0;
+  double user_state_delay_s = 0;  // injected hold-back (StationOptions::user_state_delay_s)
   std::map<std::string, int64_t> user_states_rejected_by_reason;
   std::vector<std::string> user_events;  // "t=3.2s station2 seen", "t=40.1s station2 lost"
   int64_t other_users_drawn_frames = 0;  // overlay frames that drew at least one other user
@@ -148,6 +149,10 @@ struct StationReport {
   };
   std::vector<ForcePair> user_force_pairs;
   int64_t user_force_pairs_unmatched = 0;  // a state outside this side's history (not paired)
+  // The controller's moving obstacles (moving_obstacles.h): ticks its passivity controller acted
+  // (summed over obstacles), obstacles dropped stale or absent, boxes refused (capacity, invalid).
+  int64_t obstacle_pc_ticks = 0, obstacle_stale_drops = 0, obstacle_removed_drops = 0;
+  int64_t obstacles_refused = 0;
   // The Foxglove live view (issue 18 part 5): port served (-1: off), messages published, errors.
   int foxglove_port = -1;
   Json fault_detail;  // the tick a fault latched (Station::Report); null when none

@@ -101,6 +101,19 @@ SiteConfig ParseSite(const std::string& text, const std::string& name,
                                                          << ".size: every side must be > 0");
   s.tool_from_object = PoseField(held, "tool_from_object");
 
+  // Contact with the other users' held objects (moving obstacles): optional, default Table 2's L.
+  if (root.Has("other_users")) {
+    const YamlNode ou = root["other_users"];
+    s.other_user_stiffness = ou.GetDouble("stiffness", s.other_user_stiffness);
+    s.other_user_damping = ou.GetDouble("damping", s.other_user_damping);
+    TP_THROW_UNLESS(std::isfinite(s.other_user_stiffness) && s.other_user_stiffness > 0,
+                    ou.Required("stiffness").Location()
+                        << ": must be > 0 N/m, got " << s.other_user_stiffness);
+    TP_THROW_UNLESS(std::isfinite(s.other_user_damping) && s.other_user_damping >= 0,
+                    ou.Required("damping").Location()
+                        << ": must be >= 0 N s/m, got " << s.other_user_damping);
+  }
+
   const YamlNode target = root.Required("target");
   const YamlNode fid = target.Required("fiducials");
   TP_THROW_UNLESS(fid.IsSeq() && fid.size() == 4,

@@ -16,6 +16,7 @@
 //   device: {type: simulated_wam, wam: FILE, compensation: FILE, rate_hz: 1000}
 //   hand_eye: FILE                   # tp_calibrate hand-eye result (tool_from_fiducials: 3x4)
 //   held_object: {size: [x, y, z], tool_from_object: POSE}            # the laptop (m)
+//   other_users: {stiffness: N/m, damping: N s/m}   # optional: contact with others' objects
 //   target: {fiducials: [[x, y, z] x 4]}                              # centres, tracker order
 //   head_camera: {source: dataset|none, dataset: DIR, calibration: FILE, sync: session|free}
 //   overlay: {box_min: [..], box_max: [..], eye_offset_m: 0.065, robot_hide: {radius, length}}
@@ -61,7 +62,9 @@ struct SiteConfig {
   Rigid3d tool_from_fiducials;
   Eigen::Vector3d object_size = Eigen::Vector3d::Zero();  // the held laptop's box (m)
   Rigid3d tool_from_object;                               // its centre in the tool frame
-  std::array<Eigen::Vector3d, 4> fiducial_centers;        // in the fiducials frame, tracker order
+  // Contact with the other users' held objects (haptic::ObstacleConfig stiffness and damping).
+  double other_user_stiffness = 500.0, other_user_damping = 2.0;  // N/m, N s/m (Table 2's L)
+  std::array<Eigen::Vector3d, 4> fiducial_centers;  // in the fiducials frame, tracker order
   // Head camera.
   std::string head_source;        // "dataset" or "none"
   std::string head_dataset;       // resolved; "" for none

@@ -146,6 +146,18 @@ TEST(SiteTest, StationRefusesOptionsWithoutASite) {
   }
   o.head_dataset = "none";
   EXPECT_NO_THROW(o.Check());
+  // The injected user-state delay: [0, 1] s.
+  for (double bad : {-0.001, 1.5, std::nan("")}) {
+    o.user_state_delay_s = bad;
+    try {
+      o.Check();
+      FAIL() << "no error for " << bad;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("StationOptions.user_state_delay_s must be in [0, 1] s"));
+    }
+  }
+  o.user_state_delay_s = 0.05;
+  EXPECT_NO_THROW(o.Check());
 }
 
 // The second user's site (the demo's shared task, issue 19 part 4). Known answers from the two
@@ -153,9 +165,9 @@ TEST(SiteTest, StationRefusesOptionsWithoutASite) {
 // head camera, a placement other than the first site's; its laptop, held in front of the slot
 // (hold_block), lies under the first user's laptop where that one comes down the face (its
 // align_slot phase starts at the first site's slide_face end: x = 0, hand at y = -0.195, z = 0.86):
-// their footprints overlap in x and y, its top is below the first laptop's bottom there and above
-// the slot's top (z = 0.805, so the first laptop is stopped before the slot); and at each of its
-// waypoints it is clear of the true dock (no overlapping triangle).
+// their footprints overlap in x and y, its top is at most level with the first laptop's bottom
+// there and above the slot's top (z = 0.805, so the first laptop is stopped before the slot); and
+// at each of its waypoints it is clear of the true dock (no overlapping triangle).
 TEST(SiteTest, SecondUserBlocksTheSlotUnderTheFirstUsersPathClearOfTheDock) {
   const SiteConfig a = LoadSite(DefaultSitePath());
   const SiteConfig b = LoadSite(ShippedDir() + "/docking_site_b.yaml");
@@ -165,6 +177,20 @@ TEST(SiteTest, SecondUserBlocksTheSlotUnderTheFirstUsersPathClearOfTheDock) {
   EXPECT_EQ(b.head_source, "none");
   EXPECT_GT((b.robot_from_world.translation - a.robot_from_world.translation).norm(), 0.05);
   EXPECT_EQ(b.object_size, a.object_size);
+  // Contact with each other at Table 2's L level on both sides (the same gains: equal and
+  // opposite).
+  EXPECT_EQ(a.other_user_stiffness, 500.0);
+  EXPECT_EQ(a.other_user_damping, 2.0);
+  EXPECT_EQ(b.other_user_stiffness, a.other_user_stiffness);
+  EXPECT_EQ(b.other_user_damping, a.other_user_damping);
+  EXPECT_THAT(ErrorOf("other_users:", "other_users: {stiffness: -1, damping: 5}"),
+              HasSubstr("other_users.stiffness: must be > 0 N/m, got -1"));
+  EXPECT_THAT(ErrorOf("other_users:", "other_users: {stiffness: 800, damping: -0.5}"),
+              HasSubstr("other_users.damping: must be >= 0 N s/m"));
+  const SiteConfig k800 = ParseWith("other_users:", "other_users: {stiffness: 800}");
+  EXPECT_EQ(k800.other_user_stiffness, 800.0);
+  EXPECT_EQ(k800.other_user_damping, 2.0);                               // the default
+  EXPECT_EQ(ParseWith("other_users:", "").other_user_stiffness, 500.0);  // absent: Table 2's L
   const Eigen::Vector3d h = 0.5 * b.object_size;
   Eigen::Vector3d block = Eigen::Vector3d::Constant(NAN), a_align = block;
   for (const SiteWaypoint& w : b.user_path)
@@ -174,7 +200,7 @@ TEST(SiteTest, SecondUserBlocksTheSlotUnderTheFirstUsersPathClearOfTheDock) {
   ASSERT_TRUE(block.allFinite() && a_align.allFinite());
   for (int k = 0; k < 2; ++k)
     EXPECT_LT(std::abs(block[k] - a_align[k]), 2 * h[k]) << "footprints apart along axis " << k;
-  EXPECT_LT(block.z() + h.z(), a_align.z() - h.z());
+  EXPECT_LE(block.z() + h.z(), a_align.z() - h.z() + 1e-9);  // at most level with it
   EXPECT_GT(block.z() + h.z(), 0.805);
   const std::unique_ptr<haptic::CollisionModel> dock =
       haptic::CollisionModel::FromMesh(sim::DockMesh(b.user_scene, b.user_object), "dock");

@@ -73,6 +73,9 @@ void StationOptions::Check() const {
       user_state_hz == 0 || (user_state_hz >= 1 && user_state_hz <= 1000),
       "StationOptions.user_state_hz must be 0 (off) or in [1, 1000], got " << user_state_hz);
   TP_THROW_UNLESS(
+      std::isfinite(user_state_delay_s) && user_state_delay_s >= 0 && user_state_delay_s <= 1.0,
+      "StationOptions.user_state_delay_s must be in [0, 1] s, got " << user_state_delay_s);
+  TP_THROW_UNLESS(
       foxglove_port >= -1 && foxglove_port <= 65535,
       "StationOptions.foxglove_port must be -1 (off) or in [0, 65535], got " << foxglove_port);
   const std::string head = HeadDataset();
@@ -129,6 +132,7 @@ Station::Station(const StationOptions& options)
   vision_result_ = std::make_unique<VisionResult>();
   others_ = std::make_unique<OtherUsers>();
   user_forces_ = std::make_unique<UserForceBoard>();
+  report_.user_state_delay_s = options_.user_state_delay_s;
   if (options_.user_state_hz > 0)
     user_pub_ = std::make_unique<transport::UserStatePublisher>(
         *participant_, transport::UserStatePublisherOptions{options_.name});
@@ -153,6 +157,8 @@ Station::Station(const StationOptions& options)
     cfg.max_pose_age = 1e9;
     cfg.max_model_age = 0.0;  // a lost node leaves the last model in use (issue 8, bad input)
     cfg.null_kd = 0.3;
+    cfg.obstacle_config.stiffness = site.other_user_stiffness;
+    cfg.obstacle_config.damping = site.other_user_damping;
     // The compensation identified on the arm (the site's file, tp_eval_haptics identify): the
     // simulator's true parameters are never read by the controller.
     controller_ = std::make_unique<haptic::HapticController>(
@@ -470,6 +476,9 @@ void Station::HapticThread() {
       fault_tick_.store(k, std::memory_order_release);
     }
     user_forces_->Write(o.obstacles);  // for the user-state thread (seqlock: no wait, no lock)
+    obstacle_stats_ = {o.obstacles.pc_ticks, o.obstacles.stale_drops, o.obstacles.removed_drops,
+                       controller_->obstacle_exchange().refused_capacity(),
+                       controller_->obstacle_exchange().rejected_invalid()};
     if (static_cast<size_t>(k) < cap) {
       HapticSample& h = trace_[k];
       h.t = t;
@@ -506,6 +515,10 @@ void Station::HapticThread() {
   report_.realtime_priority = rt;
   report_.loop = st;
   report_.faults = controller_->faults();
+  report_.obstacle_pc_ticks = obstacle_stats_[0];
+  report_.obstacle_stale_drops = obstacle_stats_[1];
+  report_.obstacle_removed_drops = obstacle_stats_[2];
+  report_.obstacles_refused = obstacle_stats_[3] + obstacle_stats_[4];
   if (hand_) report_.user = hand_->path_stats();
   haptics_done_ = true;
 }
@@ -935,20 +948,39 @@ void Station::UserStateThread() {
       pending.pop_front();
     }
   };
-  transport::UserStateCallbacks cb;
-  cb.on_state = [&](const transport::ReceivedUserState& r) {
+  // An accepted state in use (held_s: how long it was held back, user_state_delay_s).
+  auto use_state = [&](const transport::ReceivedUserState& r, double held_s) {
     std::lock_guard<std::mutex> lock(mu_);
     others_->Note(r.state, Now(), MeasuredAt(r));
     update_obstacles();
     ++report_.user_states_received[r.state.station_id];
     if (report_.user_state_latency_s.size() < kMaxUserStateSamples)
-      report_.user_state_latency_s.push_back(r.latency_s);
+      report_.user_state_latency_s.push_back(r.latency_s + held_s);
     Theirs t{r.state.station_id, r.state.source_wall_ns, Eigen::Vector3d::Zero()};
     for (const auto& c : r.state.user_contacts)
       if (c.station_id == options_.name) t.force = c.force;
     // A state in which neither side touches the other pairs as two zeros: skipped in pair_pending.
     if (pending.size() < 1000) pending.push_back(std::move(t));
     pair_pending();
+  };
+  // The injected delay (StationOptions::user_state_delay_s): states held back in arrival order.
+  const double hold_s = options_.user_state_delay_s;
+  std::deque<transport::ReceivedUserState> held;
+  auto release_at = [&](const transport::ReceivedUserState& r) {
+    return 1e-9 * static_cast<double>(r.receive_mono_ns) + hold_s;
+  };
+  auto release_held = [&] {
+    while (!held.empty() && release_at(held.front()) <= Now()) {
+      use_state(held.front(), Now() - 1e-9 * static_cast<double>(held.front().receive_mono_ns));
+      held.pop_front();
+    }
+  };
+  transport::UserStateCallbacks cb;
+  cb.on_state = [&](const transport::ReceivedUserState& r) {
+    if (hold_s > 0 && held.size() < 10000)
+      held.push_back(r);
+    else
+      use_state(r, 0.0);
   };
   cb.on_liveliness = [&](const std::string& station, bool alive) {
     {
@@ -963,8 +995,10 @@ void Station::UserStateThread() {
   const double period = 1.0 / options_.user_state_hz;
   double next = Now();
   while (!stop_) {
-    const double wait = next - Now();
-    sub.Poll(std::max(0.0, std::min(wait, 0.05)));
+    double wait = std::min(next - Now(), 0.05);
+    if (!held.empty()) wait = std::min(wait, release_at(held.front()) - Now());
+    sub.Poll(std::max(0.0, wait));
+    release_held();
     if (Now() < next) continue;
     next += period;
     if (next < Now()) next = Now() + period;  // after a stall: no burst of late states

@@ -122,6 +122,9 @@ struct StationOptions {
   // and the other stations' taken: their laptops drawn in the overlay (other_users.h), counted in
   // the report. 0: off.
   double user_state_hz = 100;
+  // Testing: every received user state is held back this long (s) before it is used, a stand-in
+  // for a one-way network delay (netem) on the user-state path where the kernel has no netem.
+  double user_state_delay_s = 0;
   // The Foxglove live view (issue 18 part 5, transport/foxglove/foxglove_live_view.h): -1 off, 0
   // any free port, else the port; on foxglove_address (loopback unless the user says otherwise).
   int foxglove_port = -1;
@@ -214,6 +217,8 @@ class Station {
   std::atomic<long> swaps_seen_{0};
   std::atomic<double> last_swap_t_{0};
   std::atomic<double> haptic_t0_{0};  // Now() when the haptic loop started
+  // The moving obstacles' counters at the loop's last tick (haptic thread only; read after it).
+  std::array<long, 5> obstacle_stats_{};
   std::atomic<int64_t> models_built_{0};
   std::atomic<int> backgrounds_in_model_{0};
   double t0_ = 0;

@@ -74,16 +74,19 @@ for t in t0 t1 t2; do
 done
 
 site_b=local_station/config/docking_site_b.yaml
+# DEMO_USER_STATE_DELAY_MS=50: both stations hold every received user state that long before use
+# (a one-way delay between the users; this kernel has no netem).
+delay_flag=(--user-state-delay-ms "${DEMO_USER_STATE_DELAY_MS:-0}")
 echo "[demo] local stations: 'station' (vision + overlay + haptics; docks) and 'station2' (haptics; blocks the slot for a while), ${session_s} s"
 # DEMO_FOXGLOVE_PORT=8765: the first station also serves its live view (Foxglove: Open connection ->
 # Foxglove WebSocket -> ws://localhost:8765) while the session runs.
 "$build/bin/local_station" --site "$site" --name station --domain "$domain" --partition "$partition" --min-backgrounds 3 \
-  --head "$out/headcam_session" --out "$sess" --duration "$session_s" --report "$sess/station.json" \
+  "${delay_flag[@]}" --head "$out/headcam_session" --out "$sess" --duration "$session_s" --report "$sess/station.json" \
   ${DEMO_FOXGLOVE_PORT:+--foxglove "$DEMO_FOXGLOVE_PORT"} 2>"$sess/station.log" &
 st1=$!
 pids+=("$st1")
 "$build/bin/local_station" --site "$site_b" --name station2 --domain "$domain" --partition "$partition" --min-backgrounds 3 \
-  --head none --out "$sess" --duration "$session_s" --report "$sess/station2.json" 2>"$sess/station2.log" &
+  "${delay_flag[@]}" --head none --out "$sess" --duration "$session_s" --report "$sess/station2.json" 2>"$sess/station2.log" &
 st2=$!
 pids+=("$st2")
 

@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
   std::string site = DefaultSitePath(), write_head_scene,
               head_template = DefaultHeadSessionTemplate();
   std::string sources, out, report;
-  double duration = 0, wait_model = 30;
+  double duration = 0, wait_model = 30, user_state_delay_ms = 0;
   int min_backgrounds = 1;
   bool no_haptics = false, hold = false, head_fast = false, json = false;
   args.AddString("--site", &site, "FILE",
@@ -87,6 +87,9 @@ int main(int argc, char** argv) {
   args.AddFlag("--json", &json, "print the report JSON on stdout");
   args.AddDouble("--user-state-hz", &o.user_state_hz, "HZ",
                  "publish this user's state on tp_user_state and take the others' (0: off)");
+  args.AddDouble("--user-state-delay-ms", &user_state_delay_ms, "MS",
+                 "testing: hold every received user state MS ms before use (a one-way delay "
+                 "stand-in where netem is unavailable)");
   args.AddInt("--foxglove", &o.foxglove_port, "PORT",
               "serve the Foxglove live view on ws://ADDRESS:PORT (0: any free port; -1: off)");
   args.AddString("--foxglove-address", &o.foxglove_address, "ADDR",
@@ -109,6 +112,7 @@ int main(int argc, char** argv) {
       return kExitOk;
     });
   o.haptic_seconds = duration;
+  o.user_state_delay_s = 1e-3 * user_state_delay_ms;
   o.haptics = !no_haptics;
   o.docking_user = !hold;
   o.head_realtime = !head_fast;

@@ -32,6 +32,13 @@ hand_eye: docking_hand_eye.yaml
 # (the 4-DOF arm has no wrist: the contact renders translation only).
 held_object: {size: [0.30, 0.22, 0.025], tool_from_object: {translation: [0, 0, 0]}}
 
+# Contact with the other users' laptops (moving obstacles, haptic_ctrl/moving_obstacles.h): Table
+# 2's L level. Measured in the demo's shared task (2026-12-17): at M (1200 N/m, 5 N s/m) the
+# coupling is stable at 0 and 10 ms of one-way user-state delay but at 50 ms falls into a limit
+# cycle between 0 and the 15 N cap; at L it stays stable (the laptops interpenetrate about 16 mm
+# under the 8 N of one resting on the other, which the second site's block height allows for).
+other_users: {stiffness: 500.0, damping: 2.0}
+
 # The fiducial target on the end effector: centres in its frame, tracker order (0 green, then
 # counter-clockwise seen from +z).
 target:
