@@ -28,7 +28,7 @@ void ContactRenderer::Reset(const Vec3& x) noexcept {
   proxy_ = x;
   initialised_ = true;
   last_model_ = nullptr;  // check the proxy against the model at the next Step
-  fade_step_.setZero();
+  fade_from_.setZero();
   fade_total_ = 0;
   state_ = ContactState();
   state_.device = state_.proxy = x;
@@ -175,12 +175,19 @@ void ContactRenderer::Fade(bool swapped, const Vec3& last_force) noexcept {
   const ContactConfig& c = config_;
   if (swapped && c.swap_fade_time > 0 &&
       (last_force - state_.force).norm() > c.swap_fade_min_force) {
-    fade_step_ = last_force - state_.force;
+    fade_from_ = last_force;
     fade_total_ = std::max(1, static_cast<int>(std::lround(c.swap_fade_time / c.sample_period)));
     state_.fade_ticks_left = fade_total_;
   }
   if (state_.fade_ticks_left > 0) {
-    state_.fade_force = (static_cast<double>(state_.fade_ticks_left) / fade_total_) * fade_step_;
+    // The blend of the force rendered before the swap and the new model's force of THIS tick:
+    // F = w F_old + (1 - w) F_new(t), w from 1 down to 0. Blending against the force at the swap
+    // tick instead (adding the constant step F_old - F_new(swap)) rendered a phantom force when
+    // the new force changed right after the swap (2026-12-17: a swap at the slot's mouth gave
+    // -35 N for one tick, the laptop was free the next, and the step rendered +35 N into the slot:
+    // velocity_limit).
+    const double w = static_cast<double>(state_.fade_ticks_left) / fade_total_;
+    state_.fade_force = w * (fade_from_ - state_.force);
     state_.force += state_.fade_force;
     --state_.fade_ticks_left;
   } else {
