@@ -29,6 +29,7 @@ void ContactRenderer::Reset(const Vec3& x) noexcept {
   initialised_ = true;
   last_model_ = nullptr;  // check the proxy against the model at the next Step
   fade_from_.setZero();
+  fade_step_.setZero();
   fade_total_ = 0;
   state_ = ContactState();
   state_.device = state_.proxy = x;
@@ -176,19 +177,26 @@ void ContactRenderer::Fade(bool swapped, const Vec3& last_force) noexcept {
   if (swapped && c.swap_fade_time > 0 &&
       (last_force - state_.force).norm() > c.swap_fade_min_force) {
     fade_from_ = last_force;
+    fade_step_ = last_force - state_.force;
     fade_total_ = std::max(1, static_cast<int>(std::lround(c.swap_fade_time / c.sample_period)));
     state_.fade_ticks_left = fade_total_;
   }
   if (state_.fade_ticks_left > 0) {
-    // The blend of the force rendered before the swap and the new model's force of THIS tick:
-    // F = w F_old + (1 - w) F_new(t), w from 1 down to 0. Blending against the force at the swap
-    // tick instead (adding the constant step F_old - F_new(swap)) rendered a phantom force when
-    // the new force changed right after the swap (2026-12-17: a swap at the slot's mouth gave
-    // -35 N for one tick, the laptop was free the next, and the step rendered +35 N into the slot:
-    // velocity_limit).
+    // The swap's force step (old - new at the swap) is blended out linearly, on top of the new
+    // model's force of this tick, and the sum is kept, per axis, between this tick's new force and
+    // the force rendered before the swap. So a change after the swap is rendered at once: a
+    // deeper press stiffens the wall as without a fade, and a new force that falls away (the device
+    // free the tick after a swap put a surface around it) leaves no phantom force. (2026-12-17: the
+    // unclamped step rendered +35 N into the slot for a laptop that was free, velocity_limit; a
+    // pure blend w F_old + (1 - w) F_new(t) instead let the device sink 19 cm into a face during
+    // the 0.5 s fade, torque_limit.)
     const double w = static_cast<double>(state_.fade_ticks_left) / fade_total_;
-    state_.fade_force = w * (fade_from_ - state_.force);
-    state_.force += state_.fade_force;
+    Vec3 f = state_.force + w * fade_step_;
+    for (int a = 0; a < 3; ++a)
+      f[a] = std::clamp(f[a], std::min(fade_from_[a], state_.force[a]),
+                        std::max(fade_from_[a], state_.force[a]));
+    state_.fade_force = f - state_.force;
+    state_.force = f;
     --state_.fade_ticks_left;
   } else {
     state_.fade_force.setZero();

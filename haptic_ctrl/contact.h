@@ -134,9 +134,9 @@ class ContactRenderer {
   bool initialised_ = false;
   const CollisionModel* last_model_ = nullptr;
   ContactState state_;
-  // The swap fade: the force rendered before the swap, blended into the new model's force linearly
-  // over fade_total_ ticks.
-  Eigen::Vector3d fade_from_ = Eigen::Vector3d::Zero();
+  // The swap fade: the force rendered before the swap and the step (old - new) at the swap, blended
+  // out linearly over fade_total_ ticks (Fade: kept between the old and this tick's new force).
+  Eigen::Vector3d fade_from_ = Eigen::Vector3d::Zero(), fade_step_ = Eigen::Vector3d::Zero();
   int fade_total_ = 0;
 };
 

@@ -189,27 +189,33 @@ TEST(ContactRendererTest, SwapFadeBlendsFromTheOldForceToTheNew) {
   EXPECT_EQ(r.state().fade_ticks_left, 0);
 }
 
-// The fade blends into the new model's force of each tick, not of the swap tick only. Known answer:
-// pressing 3 mm into `a` (3 N); the swap to `b2` (its face 10 mm nearer: 13 N at the swap tick) and
-// the device then free (moved out of reach): the rendered force is w x 3 N (w the old force's
-// weight, 1 down to 0), never beyond [0, 3] N. Blending against the swap tick's 13 N instead
-// renders 3 + (0 - 13) w... a phantom -10 N pull at once (the demo's velocity_limit of 2026-12-17
-// was the same with +35 N into the slot).
-TEST(ContactRendererTest, SwapFadeFollowsTheNewForceAfterTheSwap) {
+// The fade smooths the swap's step only; what changes after the swap is rendered at once. Known
+// answers, pressing 3 mm into `a` (3 N), then the swap to `b2` (its face 10 mm nearer: 13 N at the
+// swap tick, rendered as the old 3 N):
+//  - the device then free (moved out of reach): the new force is 0, and so is the rendered one, at
+//    once (kept between the new force and the old); the unclamped step rendered 0 + w (3 - 13), a
+//    phantom pull of up to -10 N (the demo's velocity_limit of 2026-12-17 was the same with +35 N);
+//  - the device pressing 5 mm deeper instead (18 N): rendered 18 - 10 w, the 5 N increase in full;
+//    a pure blend w 3 + (1 - w) 18 let a device sink 19 cm into a face during a demo's fade.
+TEST(ContactRendererTest, SwapFadeSmoothsTheStepOnlyAndFollowsLaterChanges) {
   const auto a = CollisionModel::FromMesh(Cube(Vec3::Zero(), 0.1), "a");
   const auto b2 = CollisionModel::FromMesh(Cube(Vec3(0.010, 0, 0), 0.1), "b2");
   ContactConfig cfg = UniformConfig(1000, 0);
   cfg.swap_fade_time = 0.01;  // 10 ticks at 1 kHz
-  ContactRenderer r(cfg);
-  r.Reset(Vec3(0.08, 0, 0));
-  for (int i = 0; i <= 23; ++i) r.Step(*a, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
-  ASSERT_NEAR(r.state().force.x(), 3.0, 0.01);
-  const ContactState& s0 = r.Step(*b2, Vec3(0.057, 0, 0), Vec3::Zero());
-  EXPECT_NEAR(s0.force.x(), 3.0, 0.01);  // the swap tick renders the old force
-  for (int k = 1; k <= 12; ++k) {
-    const ContactState& s = r.Step(*b2, Vec3(0.20, 0, 0), Vec3::Zero());  // free
-    const double w = std::max(0.0, 1.0 - k / 10.0);
-    EXPECT_NEAR(s.force.x(), w * 3.0, 0.01) << "tick " << k;
+  for (const bool press : {false, true}) {
+    ContactRenderer r(cfg);
+    r.Reset(Vec3(0.08, 0, 0));
+    for (int i = 0; i <= 23; ++i) r.Step(*a, Vec3(0.08 - 0.001 * i, 0, 0), Vec3::Zero());
+    ASSERT_NEAR(r.state().force.x(), 3.0, 0.01);
+    const ContactState& s0 = r.Step(*b2, Vec3(0.057, 0, 0), Vec3::Zero());
+    EXPECT_NEAR(s0.force.x(), 3.0, 0.01);  // the swap tick renders the old force
+    for (int k = 1; k <= 12; ++k) {
+      const Vec3 x = press ? Vec3(0.052, 0, 0) : Vec3(0.20, 0, 0);
+      const ContactState& s = r.Step(*b2, x, Vec3::Zero());
+      const double w = std::max(0.0, 1.0 - k / 10.0);
+      const double want = press ? 18.0 - 10.0 * w : 0.0;
+      EXPECT_NEAR(s.force.x(), want, 0.02) << (press ? "press" : "free") << " tick " << k;
+    }
   }
 }
 
