@@ -476,9 +476,6 @@ void Station::HapticThread() {
       fault_tick_.store(k, std::memory_order_release);
     }
     user_forces_->Write(o.obstacles);  // for the user-state thread (seqlock: no wait, no lock)
-    obstacle_stats_ = {o.obstacles.pc_ticks, o.obstacles.stale_drops, o.obstacles.removed_drops,
-                       controller_->obstacle_exchange().refused_capacity(),
-                       controller_->obstacle_exchange().rejected_invalid()};
     if (static_cast<size_t>(k) < cap) {
       HapticSample& h = trace_[k];
       h.t = t;
@@ -515,10 +512,13 @@ void Station::HapticThread() {
   report_.realtime_priority = rt;
   report_.loop = st;
   report_.faults = controller_->faults();
-  report_.obstacle_pc_ticks = obstacle_stats_[0];
-  report_.obstacle_stale_drops = obstacle_stats_[1];
-  report_.obstacle_removed_drops = obstacle_stats_[2];
-  report_.obstacles_refused = obstacle_stats_[3] + obstacle_stats_[4];
+  // The moving obstacles' counters, once the loop is over (its last output; no per-tick copy).
+  const haptic::ObstacleState& obstacles = controller_->last().obstacles;
+  const haptic::ObstacleExchange& exchange = controller_->obstacle_exchange();
+  report_.obstacle_pc_ticks = obstacles.pc_ticks;
+  report_.obstacle_stale_drops = obstacles.stale_drops;
+  report_.obstacle_removed_drops = obstacles.removed_drops;
+  report_.obstacles_refused = exchange.refused_capacity() + exchange.rejected_invalid();
   if (hand_) report_.user = hand_->path_stats();
   haptics_done_ = true;
 }

@@ -217,8 +217,6 @@ class Station {
   std::atomic<long> swaps_seen_{0};
   std::atomic<double> last_swap_t_{0};
   std::atomic<double> haptic_t0_{0};  // Now() when the haptic loop started
-  // The moving obstacles' counters at the loop's last tick (haptic thread only; read after it).
-  std::array<long, 5> obstacle_stats_{};
   std::atomic<int64_t> models_built_{0};
   std::atomic<int> backgrounds_in_model_{0};
   double t0_ = 0;
